@@ -1,0 +1,440 @@
+//! The paper's pose estimator (Eq. 2-11): ray lengths from two cosine-law systems, the PSD pose
+//! from a linear solve, the platform pose from the PSD pose.
+//!
+//! With `e_ij` the distance between hits i and j on the PSD (Eq. 3) and `u_i` the ray directions,
+//! the ray lengths `d_i` satisfy the cosine law (Eq. 6 for rays 1-2-3, Eq. 7 for rays 1-3-4). The
+//! bundle is narrow, so each equation is written without cancellation (`MODEL.md`):
+//! `(d_i - d_j)^2 + d_i d_j |u_i - u_j|^2 = e_ij^2`, and solved by Newton (on faer) from the ray
+//! lengths at the desired pose. Each triangle alone has two (rarely four) positive roots; the right
+//! one is the `(d_1, d_3)` pair both systems share. The hits `d_i u_i` and their PSD coordinates
+//! then give the first and third columns of the PSD's rotation and its position (Eq. 9, three hits
+//! or least squares over all four), the second column by a cross product (Eq. 10), the Euler
+//! angles (Eq. 11) and the platform pose (Eq. 2).
+
+use crate::geometry::{Isometry, Pose, Rot3, Vec3};
+use crate::linalg;
+use crate::sensing::{Aim, Readings, RAYS};
+
+/// How Eq. 9 uses the hits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Eq9Mode {
+    /// Rays 1, 2, 3, as in the paper: a square 3x3 system.
+    #[default]
+    ThreeHits,
+    /// Least squares over all four hits (normal equations).
+    LeastSquares,
+}
+
+/// Settings of the estimator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EstimatorConfig {
+    /// How Eq. 9 uses the hits.
+    pub eq9: Eq9Mode,
+    /// Largest `|d_1^A - d_1^B|`, `|d_3^A - d_3^B|` (mm) for the two systems to count as sharing a root.
+    pub agreement_tol_mm: f64,
+    /// Also search each system's mirror root when the primary roots agree, and report an
+    /// ambiguity when a second shared pair exists (twice the cost; off in the paper's set-up).
+    pub exhaustive: bool,
+}
+
+impl Default for EstimatorConfig {
+    fn default() -> Self {
+        EstimatorConfig {
+            eq9: Eq9Mode::ThreeHits,
+            agreement_tol_mm: 1e-6,
+            exhaustive: false,
+        }
+    }
+}
+
+/// Which cosine-law system.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum System {
+    /// Eq. 6: rays 1, 2, 3.
+    Eq6,
+    /// Eq. 7: rays 1, 3, 4.
+    Eq7,
+}
+
+/// Why the estimator gave no pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum EstimationError {
+    /// Newton on a cosine-law system did not converge.
+    NotConverged {
+        /// Which system.
+        system: System,
+        /// Largest residual (mm^2) at the end.
+        residual: f64,
+    },
+    /// A cosine-law system converged to a root with a non-positive ray length.
+    NoAdmissibleRoot {
+        /// Which system.
+        system: System,
+    },
+    /// A cosine-law Jacobian was singular (the two roots merged).
+    SingularSystem {
+        /// Which system.
+        system: System,
+    },
+    /// No root of Eq. 6 shares its `(d_1, d_3)` with a root of Eq. 7.
+    SystemsDisagree {
+        /// Smallest mismatch found (mm).
+        mismatch_mm: f64,
+    },
+    /// Two different shared pairs exist.
+    Ambiguous {
+        /// Mismatch of the runner-up pair (mm).
+        mismatch_mm: f64,
+    },
+    /// Eq. 9 is singular (hits collinear).
+    SingularEq9,
+    /// The readings or directions are not finite.
+    NonFinite,
+}
+
+impl EstimationError {
+    /// A short stable name for statistics.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EstimationError::NotConverged { .. } => "estimation_not_converged",
+            EstimationError::NoAdmissibleRoot { .. } => "estimation_no_admissible_root",
+            EstimationError::SingularSystem { .. } => "estimation_singular_system",
+            EstimationError::SystemsDisagree { .. } => "estimation_systems_disagree",
+            EstimationError::Ambiguous { .. } => "estimation_ambiguous",
+            EstimationError::SingularEq9 => "estimation_singular_eq9",
+            EstimationError::NonFinite => "estimation_non_finite",
+        }
+    }
+}
+
+/// An estimate of the platform pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// The platform pose in the world (mm, deg).
+    pub pose: Pose,
+    /// `world_from_psd` as estimated (rebuilt from the Euler angles, so orthonormal).
+    pub world_from_psd: Isometry,
+    /// Ray lengths (mm): rays 1-3 from Eq. 6, ray 4 from Eq. 7.
+    pub lengths_mm: [f64; RAYS],
+    /// `max(|d_1^A - d_1^B|, |d_3^A - d_3^B|)` of the chosen pair (mm).
+    pub mismatch_mm: f64,
+}
+
+const NEWTON_MAX_ITERATIONS: usize = 40;
+const NEWTON_STEP_TOL_MM: f64 = 1e-11;
+
+/// The rays of each triangle, in the order `(a, b, c)`; equations on pairs (a,b), (b,c), (a,c).
+const TRIANGLES: [(System, [usize; 3]); 2] = [(System::Eq6, [0, 1, 2]), (System::Eq7, [0, 2, 3])];
+
+/// Squared chord `|u_i - u_j|^2` and squared hit distance `e_ij^2` for one triangle's pairs.
+struct Triangle {
+    rays: [usize; 3],
+    chord_sq: [f64; 3],
+    e_sq: [f64; 3],
+}
+
+const PAIRS: [(usize, usize); 3] = [(0, 1), (1, 2), (0, 2)];
+
+impl Triangle {
+    fn new(rays: [usize; 3], aim: &Aim, r: &Readings) -> Triangle {
+        let mut chord_sq = [0.0; 3];
+        let mut e_sq = [0.0; 3];
+        for (k, &(i, j)) in PAIRS.iter().enumerate() {
+            let (a, b) = (rays[i], rays[j]);
+            chord_sq[k] = (aim.directions[a] - aim.directions[b]).norm_sq();
+            e_sq[k] = (r[a][0] - r[b][0]).powi(2) + (r[a][1] - r[b][1]).powi(2);
+            // Eq. 3
+        }
+        Triangle {
+            rays,
+            chord_sq,
+            e_sq,
+        }
+    }
+
+    /// Residuals and row-major Jacobian of the cancellation-free cosine law at `d`.
+    fn eval(&self, d: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+        let mut g = [0.0; 3];
+        let mut jac = [[0.0; 3]; 3];
+        for (k, &(i, j)) in PAIRS.iter().enumerate() {
+            let diff = d[i] - d[j];
+            g[k] = diff * diff + d[i] * d[j] * self.chord_sq[k] - self.e_sq[k];
+            jac[k][i] = 2.0 * diff + d[j] * self.chord_sq[k];
+            jac[k][j] = -2.0 * diff + d[i] * self.chord_sq[k];
+        }
+        (g, jac)
+    }
+
+    /// Newton from `start`; a root with every length positive.
+    fn solve(&self, system: System, start: [f64; 3]) -> Result<[f64; 3], EstimationError> {
+        let mut d = start;
+        let mut residual = f64::INFINITY;
+        for _ in 0..NEWTON_MAX_ITERATIONS {
+            let (g, jac) = self.eval(&d);
+            residual = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let step =
+                linalg::solve3(&jac, g).map_err(|_| EstimationError::SingularSystem { system })?;
+            let mut size = 0.0f64;
+            for k in 0..3 {
+                d[k] -= step[k];
+                size = size.max(step[k].abs());
+            }
+            if !size.is_finite() {
+                break;
+            }
+            if size <= NEWTON_STEP_TOL_MM {
+                return if d.iter().all(|&v| v > 0.0) {
+                    Ok(d)
+                } else {
+                    Err(EstimationError::NoAdmissibleRoot { system })
+                };
+            }
+        }
+        Err(EstimationError::NotConverged { system, residual })
+    }
+
+    /// A start for the other (mirror) root: the plane through the root's hits, reflected about
+    /// the triangle's mean ray, intersected with the rays.
+    fn mirror_start(&self, aim: &Aim, root: &[f64; 3]) -> [f64; 3] {
+        let u = self.rays.map(|r| aim.directions[r]);
+        let p = [0, 1, 2].map(|k| u[k] * root[k]);
+        let n = (p[1] - p[0]).cross(p[2] - p[0]).normalized();
+        let m = (u[0] + u[1] + u[2]).normalized();
+        let n2 = m * (2.0 * n.dot(m)) - n;
+        let g = (p[0] + p[1] + p[2]) * (1.0 / 3.0);
+        let along = n2.dot(g);
+        u.map(|uk| along / n2.dot(uk))
+    }
+}
+
+/// Estimates the platform pose from the readings of rays aimed by `aim` (Eq. 2-11).
+pub fn estimate(
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+) -> Result<Estimate, EstimationError> {
+    if !readings.iter().flatten().all(|v| v.is_finite())
+        || !aim.directions.iter().all(|u| u.is_finite())
+    {
+        return Err(EstimationError::NonFinite);
+    }
+    let (lengths_mm, mismatch_mm) = ray_lengths(aim, readings, cfg)?;
+    let hits = [0, 1, 2, 3].map(|i| aim.directions[i] * lengths_mm[i]); // Eq. 4
+    let world_from_psd_raw = solve_eq9(&hits, readings, cfg.eq9)?;
+    // Eq. 11, then W_T_Da rebuilt from the Euler angles, then Eq. 2.
+    let psd_pose = Pose::from_isometry(&world_from_psd_raw);
+    let world_from_psd = psd_pose.to_isometry();
+    let platform = world_from_psd.compose(&platform_from_psd.inverse());
+    let pose = Pose::from_isometry(&platform);
+    if !pose.is_finite() {
+        return Err(EstimationError::NonFinite);
+    }
+    Ok(Estimate {
+        pose,
+        world_from_psd,
+        lengths_mm,
+        mismatch_mm,
+    })
+}
+
+/// Ray lengths from Eq. 6 and Eq. 7, disambiguated by the shared `(d_1, d_3)`.
+fn ray_lengths(
+    aim: &Aim,
+    r: &Readings,
+    cfg: &EstimatorConfig,
+) -> Result<([f64; RAYS], f64), EstimationError> {
+    let tri = TRIANGLES.map(|(_, rays)| Triangle::new(rays, aim, r));
+    let start = |t: &Triangle| t.rays.map(|k| aim.lengths_mm[k]);
+    let a = tri[0].solve(System::Eq6, start(&tri[0]));
+    let b = tri[1].solve(System::Eq7, start(&tri[1]));
+    let combine = |a: &[f64; 3], b: &[f64; 3]| [a[0], a[1], a[2], b[2]];
+    // In both triangles d_1 is the first unknown and d_3 is rays[2] of Eq. 6, rays[1] of Eq. 7.
+    let mismatch = |a: &[f64; 3], b: &[f64; 3]| (a[0] - b[0]).abs().max((a[2] - b[1]).abs());
+    if let (Ok(a), Ok(b)) = (&a, &b) {
+        let m = mismatch(a, b);
+        if m <= cfg.agreement_tol_mm && !cfg.exhaustive {
+            return Ok((combine(a, b), m));
+        }
+    }
+    // Full search: each system's primary root and its mirror root.
+    let roots = |t: &Triangle, sys: System, primary: Result<[f64; 3], EstimationError>| {
+        let mirror = match &primary {
+            Ok(p) => t.solve(sys, t.mirror_start(aim, p)),
+            Err(e) => Err(*e),
+        };
+        [primary, mirror]
+    };
+    let ra = roots(&tri[0], System::Eq6, a);
+    let rb = roots(&tri[1], System::Eq7, b);
+    let mut best: Option<([f64; RAYS], f64)> = None;
+    let mut runner_up = f64::INFINITY;
+    let mut first_err = None;
+    for x in &ra {
+        for y in &rb {
+            let (x, y) = match (x, y) {
+                (Ok(x), Ok(y)) => (x, y),
+                (Err(e), _) | (_, Err(e)) => {
+                    first_err.get_or_insert(*e);
+                    continue;
+                }
+            };
+            let m = mismatch(x, y);
+            match best {
+                Some((bl, bm)) if m >= bm => {
+                    if !same_root(&bl, &combine(x, y)) {
+                        runner_up = runner_up.min(m);
+                    }
+                }
+                Some((bl, bm)) => {
+                    if !same_root(&bl, &combine(x, y)) {
+                        runner_up = runner_up.min(bm);
+                    }
+                    best = Some((combine(x, y), m));
+                }
+                None => best = Some((combine(x, y), m)),
+            }
+        }
+    }
+    match best {
+        None => Err(first_err.unwrap_or(EstimationError::NonFinite)),
+        Some((_, m)) if m > cfg.agreement_tol_mm => {
+            Err(EstimationError::SystemsDisagree { mismatch_mm: m })
+        }
+        Some(_) if runner_up <= cfg.agreement_tol_mm => Err(EstimationError::Ambiguous {
+            mismatch_mm: runner_up,
+        }),
+        Some(found) => Ok(found),
+    }
+}
+
+/// True when two length vectors are the same root (within 1e-7 mm per ray).
+fn same_root(a: &[f64; RAYS], b: &[f64; RAYS]) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-7)
+}
+
+/// Eq. 9: `r_k1 x_Li + r_k3 z_Li + t_k = w_ik` for each world axis k, from three hits or by least
+/// squares over four; then Eq. 10 for the second column.
+fn solve_eq9(
+    hits: &[Vec3; RAYS],
+    r: &Readings,
+    mode: Eq9Mode,
+) -> Result<Isometry, EstimationError> {
+    let rows = r.map(|[x, z]| [x, z, 1.0]);
+    let rhs = hits.map(|h| h.0);
+    let (a, b) = match mode {
+        Eq9Mode::ThreeHits => ([rows[0], rows[1], rows[2]], [rhs[0], rhs[1], rhs[2]]),
+        Eq9Mode::LeastSquares => linalg::normal_equations3(&rows, &rhs),
+    };
+    // Column-major A and B for faer: A[i][j] at j*3+i.
+    let mut am = [0.0; 9];
+    let mut bm = [0.0; 9];
+    for i in 0..3 {
+        for j in 0..3 {
+            am[j * 3 + i] = a[i][j];
+            bm[j * 3 + i] = b[i][j];
+        }
+    }
+    linalg::solve_in_place(&mut am, 3, &mut bm, 3).map_err(|_| EstimationError::SingularEq9)?;
+    // Column k of the solution (world axis k) holds (r_k1, r_k3, t_k).
+    let c1 = Vec3::new(bm[0], bm[3], bm[6]);
+    let c3 = Vec3::new(bm[1], bm[4], bm[7]);
+    let t = Vec3::new(bm[2], bm[5], bm[8]);
+    let c2 = c3.cross(c1); // Eq. 10
+    Ok(Isometry::new(Rot3::from_columns(c1, c2, c3), t))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sensing::Sensing;
+
+    fn setup(actual: Pose, desired: Pose) -> (Aim, Readings) {
+        let s = Sensing::default();
+        let aim = s.aim(&desired.to_isometry());
+        let r = s.read(&aim, &actual.to_isometry()).unwrap();
+        (aim, r)
+    }
+
+    #[test]
+    fn exact_readings_give_the_exact_pose() {
+        let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+        let actual = Pose::new(9.19, 306.12, -10.23, -5.12, 7.15, -2.05);
+        let (aim, r) = setup(actual, desired);
+        for eq9 in [Eq9Mode::ThreeHits, Eq9Mode::LeastSquares] {
+            for exhaustive in [false, true] {
+                let cfg = EstimatorConfig {
+                    eq9,
+                    exhaustive,
+                    ..Default::default()
+                };
+                let e = estimate(&aim, &r, &Isometry::IDENTITY, &cfg).unwrap();
+                for i in 0..6 {
+                    assert!(
+                        (e.pose.0[i] - actual.0[i]).abs() < 1e-9,
+                        "{eq9:?} {:?}",
+                        e.pose
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mirror_root_is_found_and_rejected() {
+        // Start Newton of both systems near the mirror plane: the full search must still land on
+        // the shared pair.
+        let desired = Pose::new(0.0, 300.0, 0.0, 8.0, 0.0, 6.0);
+        let actual = Pose::new(0.1, 300.1, -0.1, 8.1, 0.1, 6.1);
+        let (aim, r) = setup(actual, desired);
+        let tri = Triangle::new([0, 1, 2], &aim, &r);
+        let truth = tri
+            .solve(
+                System::Eq6,
+                [aim.lengths_mm[0], aim.lengths_mm[1], aim.lengths_mm[2]],
+            )
+            .unwrap();
+        let mirror = tri
+            .solve(System::Eq6, tri.mirror_start(&aim, &truth))
+            .unwrap();
+        assert!(
+            (mirror[0] - truth[0]).abs() > 1e-3,
+            "mirror {mirror:?} truth {truth:?}"
+        );
+        let (g, _) = tri.eval(&mirror);
+        assert!(g.iter().all(|v| v.abs() < 1e-9));
+        let cfg = EstimatorConfig {
+            exhaustive: true,
+            ..Default::default()
+        };
+        let e = estimate(&aim, &r, &Isometry::IDENTITY, &cfg).unwrap();
+        for i in 0..6 {
+            assert!((e.pose.0[i] - actual.0[i]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn collinear_hits_are_singular() {
+        let desired = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0);
+        let s = Sensing {
+            targets_mm: [[-4.0, 0.0], [0.0, 0.0], [4.0, 0.0], [0.0, 4.0]],
+            ..Sensing::default()
+        };
+        let aim = s.aim(&desired.to_isometry());
+        let r = s.read(&aim, &desired.to_isometry()).unwrap();
+        let e = estimate(&aim, &r, &Isometry::IDENTITY, &EstimatorConfig::default());
+        assert!(e.is_err(), "{e:?}");
+    }
+
+    #[test]
+    fn non_finite_readings() {
+        let desired = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0);
+        let (aim, mut r) = setup(desired, desired);
+        r[2][1] = f64::NAN;
+        assert_eq!(
+            estimate(&aim, &r, &Isometry::IDENTITY, &EstimatorConfig::default()),
+            Err(EstimationError::NonFinite)
+        );
+    }
+}

@@ -1,0 +1,454 @@
+//! Inverse and forward kinematics of the 3xPPRS mechanism (the paper's Appendix A) and the frames
+//! of `MODEL.md`.
+//!
+//! Chain `i` (angle `theta_i = 2 pi (i-1) / 3`) puts its spherical joint at (Eq. A7)
+//! `p_i = Rz(theta_i) [Rb + u_i - L cos phi_i, s_i, L sin phi_i]` in the root frame; the platform
+//! joints sit at `Cp_i = Rp (cos theta_i, sin theta_i, 0)` in the centroid frame (Eq. A9).
+//! Inverse kinematics is closed form; forward kinematics solves the three constraints
+//! `|p_i - p_j|^2 = l^2` (Eq. A10, squared: the paper's typo) for `phi` by Newton on faer, then builds
+//! the centroid frame by Eq. A11-A15. World pose of the platform frame:
+//! `world_from_platform(q) = world_from_root * root_from_centroid(q) * centroid_from_platform`.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use crate::geometry::{Isometry, Pose, Rot3, Vec3};
+use crate::linalg;
+
+/// Joint vector `q = [s1, s2, s3, u1, u2, u3]` in mm (tangential then radial prismatic joints).
+pub type JointsMm = [f64; 6];
+
+/// Dimensions of the mechanism (mm).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Geometry {
+    /// Link length L.
+    pub link_mm: f64,
+    /// Platform radius Rp (centroid to spherical joint).
+    pub platform_radius_mm: f64,
+    /// Base radius Rb.
+    pub base_radius_mm: f64,
+    /// Distance of the LOS source from the PSD at home along world y.
+    pub source_distance_mm: f64,
+}
+
+impl Geometry {
+    /// The paper's dimensions: L = 164, Rp = 34.89, Rb = 150 mm, source 300 mm from home.
+    pub const PAPER: Geometry = Geometry {
+        link_mm: 164.0,
+        platform_radius_mm: 34.89,
+        base_radius_mm: 150.0,
+        source_distance_mm: 300.0,
+    };
+
+    /// Platform edge `l = Rp sqrt(3)` (Eq. A2).
+    pub fn edge_mm(&self) -> f64 {
+        self.platform_radius_mm * 3f64.sqrt()
+    }
+    /// `phi` of every chain at home (q = 0): `cos phi0 = (Rb - Rp) / L`.
+    pub fn home_phi(&self) -> f64 {
+        ((self.base_radius_mm - self.platform_radius_mm) / self.link_mm).acos()
+    }
+    /// Centroid height at home, `z0 = sqrt(L^2 - (Rb - Rp)^2)`.
+    pub fn home_height_mm(&self) -> f64 {
+        self.link_mm * self.home_phi().sin()
+    }
+}
+
+/// Why inverse kinematics has no solution on the working branch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum IkError {
+    /// The pose is not finite.
+    NonFinite,
+    /// Chain `chain` (0-based) would need `sin phi = sin_phi`, outside the working branch (0, 1).
+    OffBranch {
+        /// 0-based chain index.
+        chain: usize,
+        /// The required `sin phi`.
+        sin_phi: f64,
+    },
+}
+
+/// A joint beyond its stroke.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimitError {
+    /// 0-based joint index in `[s1, s2, s3, u1, u2, u3]`.
+    pub joint: usize,
+    /// Its value in mm.
+    pub value_mm: f64,
+    /// The limit in mm.
+    pub limit_mm: f64,
+}
+
+/// Why forward kinematics failed, with its diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum FkError {
+    /// Newton did not reach the tolerance within the iteration limit.
+    NotConverged {
+        /// Newton iterations done.
+        iterations: usize,
+        /// Largest constraint residual `| |p_i - p_j|^2 - l^2 |` (mm^2) at the end.
+        residual: f64,
+    },
+    /// The constraint Jacobian became singular (a direct-kinematic singularity).
+    Singular {
+        /// Newton iteration at which it happened.
+        iteration: usize,
+    },
+    /// Newton converged to an assembly mode not connected to home.
+    WrongAssembly {
+        /// The solution's revolute angles (rad).
+        phi: [f64; 3],
+        /// Determinant of d(A10)/d(phi) there (home has a positive one).
+        det: f64,
+    },
+}
+
+/// A forward-kinematics solution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FkSolution {
+    /// `root_from_centroid`.
+    pub root_from_centroid: Isometry,
+    /// Revolute angles (rad), to warm-start the next solve.
+    pub phi: [f64; 3],
+    /// Newton iterations used.
+    pub iterations: usize,
+    /// Final largest constraint residual (mm^2).
+    pub residual: f64,
+}
+
+/// An inverse-kinematics solution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkSolution {
+    /// The joints (mm).
+    pub joints: JointsMm,
+    /// Revolute angles (rad).
+    pub phi: [f64; 3],
+}
+
+/// Newton settings for forward kinematics.
+const FK_MAX_ITERATIONS: usize = 30;
+const FK_STEP_TOL: f64 = 1e-14;
+
+/// The mechanism: dimensions, joint stroke, and the constant frames of `MODEL.md`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mechanism {
+    /// Dimensions.
+    pub geometry: Geometry,
+    /// Every joint is limited to `[-limit, limit]` mm.
+    pub joint_limit_mm: f64,
+    /// `world_from_root = [Rz(+90 deg) | (0, d + Rp/2, -z0)]`.
+    pub world_from_root: Isometry,
+    /// `centroid_from_platform = [Rz(-90 deg) | (-Rp/2, 0, 0)]`.
+    pub centroid_from_platform: Isometry,
+    /// `platform_from_psd` (identity by default).
+    pub platform_from_psd: Isometry,
+    cos_theta: [f64; 3],
+    sin_theta: [f64; 3],
+    home_det_sign: f64,
+}
+
+impl Mechanism {
+    /// The paper's mechanism with joints limited to +-30 mm.
+    pub fn paper() -> Mechanism {
+        Mechanism::new(Geometry::PAPER, 30.0)
+    }
+
+    /// A mechanism of the given dimensions and joint stroke, with the frames of `MODEL.md`.
+    pub fn new(geometry: Geometry, joint_limit_mm: f64) -> Mechanism {
+        let rp = geometry.platform_radius_mm;
+        let z0 = geometry.home_height_mm();
+        let theta = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
+        let mut m = Mechanism {
+            geometry,
+            joint_limit_mm,
+            world_from_root: Isometry::new(
+                Rot3::rz(FRAC_PI_2),
+                Vec3::new(0.0, geometry.source_distance_mm + rp / 2.0, -z0),
+            ),
+            centroid_from_platform: Isometry::new(
+                Rot3::rz(-FRAC_PI_2),
+                Vec3::new(-rp / 2.0, 0.0, 0.0),
+            ),
+            platform_from_psd: Isometry::IDENTITY,
+            cos_theta: theta.map(f64::cos),
+            sin_theta: theta.map(f64::sin),
+            home_det_sign: 1.0,
+        };
+        let phi0 = [geometry.home_phi(); 3];
+        let (_, jac) = m.constraints(&[0.0; 6], &phi0);
+        m.home_det_sign = det3(&jac).signum();
+        m
+    }
+
+    /// The home pose of the platform frame in the world (`q = 0`).
+    pub fn home_pose(&self) -> Pose {
+        Pose::from_isometry(&self.world_from_platform(&self.root_from_centroid_home()))
+    }
+
+    fn root_from_centroid_home(&self) -> Isometry {
+        Isometry::new(
+            Rot3::IDENTITY,
+            Vec3::new(0.0, 0.0, self.geometry.home_height_mm()),
+        )
+    }
+
+    /// `phi` of every chain at home.
+    pub fn home_phi(&self) -> [f64; 3] {
+        [self.geometry.home_phi(); 3]
+    }
+
+    /// `world_from_platform` for a given `root_from_centroid`.
+    pub fn world_from_platform(&self, root_from_centroid: &Isometry) -> Isometry {
+        self.world_from_root
+            .compose(root_from_centroid)
+            .compose(&self.centroid_from_platform)
+    }
+
+    /// `root_from_centroid` for a given `world_from_platform`.
+    pub fn root_from_centroid(&self, world_from_platform: &Isometry) -> Isometry {
+        self.world_from_root
+            .inverse()
+            .compose(world_from_platform)
+            .compose(&self.centroid_from_platform.inverse())
+    }
+
+    /// `world_from_psd` for a given `world_from_platform`.
+    pub fn world_from_psd(&self, world_from_platform: &Isometry) -> Isometry {
+        world_from_platform.compose(&self.platform_from_psd)
+    }
+
+    /// Platform joint `i` in the centroid frame (Eq. A9).
+    fn platform_joint(&self, i: usize) -> Vec3 {
+        let rp = self.geometry.platform_radius_mm;
+        Vec3::new(rp * self.cos_theta[i], rp * self.sin_theta[i], 0.0)
+    }
+
+    /// Closed-form inverse kinematics (Eq. A6-A9) of a world platform pose on the working branch
+    /// `0 < phi_i < pi/2`. Joint limits are not checked here: see [`Mechanism::check_limits`].
+    pub fn inverse(&self, pose: &Pose) -> Result<IkSolution, IkError> {
+        if !pose.is_finite() {
+            return Err(IkError::NonFinite);
+        }
+        self.inverse_iso(&pose.to_isometry())
+    }
+
+    /// [`Mechanism::inverse`] from a `world_from_platform` transform.
+    pub fn inverse_iso(&self, world_from_platform: &Isometry) -> Result<IkSolution, IkError> {
+        let rc = self.root_from_centroid(world_from_platform);
+        let g = &self.geometry;
+        let mut joints = [0.0; 6];
+        let mut phi = [0.0; 3];
+        for i in 0..3 {
+            let p = rc.transform_point(self.platform_joint(i));
+            let (c, s) = (self.cos_theta[i], self.sin_theta[i]);
+            // loc = Rz(theta_i)^T p
+            let loc = [c * p.0[0] + s * p.0[1], -s * p.0[0] + c * p.0[1], p.0[2]];
+            let sin_phi = loc[2] / g.link_mm;
+            if !(sin_phi > 0.0 && sin_phi < 1.0) {
+                return Err(IkError::OffBranch { chain: i, sin_phi });
+            }
+            phi[i] = sin_phi.asin();
+            joints[i] = loc[1];
+            joints[3 + i] = loc[0] - g.base_radius_mm + g.link_mm * phi[i].cos();
+        }
+        Ok(IkSolution { joints, phi })
+    }
+
+    /// Checks every joint against `[-limit, limit]`; reports the first one beyond (or NaN).
+    pub fn check_limits(&self, q: &JointsMm) -> Result<(), JointLimitError> {
+        self.check_limits_with_margin(q, 0.0)
+    }
+
+    /// Checks every joint against `[-(limit - margin), limit - margin]`.
+    pub fn check_limits_with_margin(
+        &self,
+        q: &JointsMm,
+        margin_mm: f64,
+    ) -> Result<(), JointLimitError> {
+        let limit_mm = self.joint_limit_mm - margin_mm;
+        match q.iter().position(|v| !(v.abs() <= limit_mm)) {
+            Some(joint) => Err(JointLimitError {
+                joint,
+                value_mm: q[joint],
+                limit_mm,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Spherical joint `i` in the root frame for joints `q` and revolute angle `phi` (Eq. A7), with
+    /// its derivative with respect to `phi`.
+    fn chain_point(&self, q: &JointsMm, i: usize, phi: f64) -> (Vec3, Vec3) {
+        let g = &self.geometry;
+        let (sp, cp) = phi.sin_cos();
+        let (c, s) = (self.cos_theta[i], self.sin_theta[i]);
+        let a = g.base_radius_mm + q[3 + i] - g.link_mm * cp;
+        let b = q[i];
+        let h = g.link_mm * sp;
+        let da = g.link_mm * sp;
+        let dh = g.link_mm * cp;
+        (
+            Vec3::new(c * a - s * b, s * a + c * b, h),
+            Vec3::new(c * da, s * da, dh),
+        )
+    }
+
+    /// Residuals of Eq. A10 for pairs (1,2), (2,3), (1,3) and their Jacobian d/d(phi) (row-major).
+    fn constraints(&self, q: &JointsMm, phi: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+        let l2 = self.geometry.edge_mm().powi(2);
+        let pts = [0, 1, 2].map(|i| self.chain_point(q, i, phi[i]));
+        let mut f = [0.0; 3];
+        let mut jac = [[0.0; 3]; 3];
+        for (row, (i, j)) in [(0, 1), (1, 2), (0, 2)].into_iter().enumerate() {
+            let d = pts[i].0 - pts[j].0;
+            f[row] = d.norm_sq() - l2;
+            jac[row][i] = 2.0 * d.dot(pts[i].1);
+            jac[row][j] = -2.0 * d.dot(pts[j].1);
+        }
+        (f, jac)
+    }
+
+    /// Analytic Jacobian of Eq. A10 with respect to `phi` (exposed for tests and diagnostics).
+    pub fn constraint_jacobian(&self, q: &JointsMm, phi: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+        self.constraints(q, phi)
+    }
+
+    /// True when `phi` is on the working assembly mode connected to home: `0 < phi_i < pi/2` and
+    /// the constraint Jacobian's determinant has home's sign.
+    pub fn in_working_mode(&self, q: &JointsMm, phi: &[f64; 3]) -> bool {
+        let (_, jac) = self.constraints(q, phi);
+        phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det3(&jac) * self.home_det_sign > 0.0
+    }
+
+    /// Forward kinematics (Eq. A10-A15) by Newton from `phi_start` (warm start; cold start:
+    /// [`Mechanism::home_phi`]). Accepts only the working assembly mode connected to home.
+    pub fn forward(&self, q: &JointsMm, phi_start: &[f64; 3]) -> Result<FkSolution, FkError> {
+        let mut phi = *phi_start;
+        let mut residual = f64::INFINITY;
+        for it in 0..FK_MAX_ITERATIONS {
+            let (f, jac) = self.constraints(q, &phi);
+            residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let step = linalg::solve3(&jac, f).map_err(|_| FkError::Singular { iteration: it })?;
+            for k in 0..3 {
+                phi[k] -= step[k];
+            }
+            let step_size = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if !step_size.is_finite() {
+                break;
+            }
+            if step_size <= FK_STEP_TOL {
+                return self.finish_forward(q, phi, it + 1);
+            }
+        }
+        Err(FkError::NotConverged {
+            iterations: FK_MAX_ITERATIONS,
+            residual,
+        })
+    }
+
+    fn finish_forward(
+        &self,
+        q: &JointsMm,
+        phi: [f64; 3],
+        iterations: usize,
+    ) -> Result<FkSolution, FkError> {
+        let (f, jac) = self.constraints(q, &phi);
+        let residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let det = det3(&jac);
+        if !(phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det * self.home_det_sign > 0.0) {
+            return Err(FkError::WrongAssembly { phi, det });
+        }
+        let p = [0, 1, 2].map(|i| self.chain_point(q, i, phi[i]).0);
+        let l = self.geometry.edge_mm();
+        let centroid = (p[0] + p[1] + p[2]) * (1.0 / 3.0); // Eq. A11
+        let r1 = (p[0] - centroid) * (3f64.sqrt() / l); // Eq. A12
+        let r2 = (p[1] - p[2]) * (1.0 / l); // Eq. A13
+        let r3 = r1.cross(r2); // Eq. A14
+        let root_from_centroid = Isometry::new(Rot3::from_columns(r1, r2, r3), centroid); // Eq. A15
+        Ok(FkSolution {
+            root_from_centroid,
+            phi,
+            iterations,
+            residual,
+        })
+    }
+
+    /// Forward kinematics straight to the world pose of the platform frame.
+    pub fn forward_pose(
+        &self,
+        q: &JointsMm,
+        phi_start: &[f64; 3],
+    ) -> Result<(Pose, FkSolution), FkError> {
+        let sol = self.forward(q, phi_start)?;
+        Ok((
+            Pose::from_isometry(&self.world_from_platform(&sol.root_from_centroid)),
+            sol,
+        ))
+    }
+}
+
+/// Determinant of a row-major 3x3 matrix.
+pub fn det3(m: &[[f64; 3]; 3]) -> f64 {
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn home_is_the_papers_home() {
+        let m = Mechanism::paper();
+        let home = m.home_pose();
+        let expect = [0.0, 300.0, 0.0, 0.0, 0.0, 0.0];
+        for i in 0..6 {
+            assert!((home.0[i] - expect[i]).abs() < 1e-12, "{home:?}");
+        }
+        assert!((m.geometry.home_height_mm() - 116.814759).abs() < 1e-6);
+        assert!((m.geometry.home_phi().to_degrees() - 45.4211).abs() < 1e-4);
+        let ik = m.inverse(&home).unwrap();
+        assert!(ik.joints.iter().all(|v| v.abs() < 1e-12), "{ik:?}");
+    }
+
+    #[test]
+    fn ik_then_fk_round_trip() {
+        let m = Mechanism::paper();
+        let pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+        let ik = m.inverse(&pose).unwrap();
+        m.check_limits(&ik.joints).unwrap();
+        let (back, sol) = m.forward_pose(&ik.joints, &m.home_phi()).unwrap();
+        assert!(sol.iterations < 10);
+        for i in 0..6 {
+            assert!((back.0[i] - pose.0[i]).abs() < 1e-10, "{back:?}");
+        }
+    }
+
+    #[test]
+    fn off_branch_is_an_error() {
+        let m = Mechanism::paper();
+        let e = m
+            .inverse(&Pose::new(0.0, 300.0, 200.0, 0.0, 0.0, 0.0))
+            .unwrap_err();
+        assert!(matches!(e, IkError::OffBranch { .. }));
+        assert_eq!(
+            m.inverse(&Pose::new(f64::NAN, 300.0, 0.0, 0.0, 0.0, 0.0)),
+            Err(IkError::NonFinite)
+        );
+    }
+
+    #[test]
+    fn limits() {
+        let m = Mechanism::paper();
+        assert!(m.check_limits(&[0.0, 30.0, -30.0, 0.0, 0.0, 0.0]).is_ok());
+        let e = m
+            .check_limits(&[0.0, 30.5, 0.0, 0.0, 0.0, 0.0])
+            .unwrap_err();
+        assert_eq!(e.joint, 1);
+        assert!(m
+            .check_limits(&[0.0, 0.0, 0.0, f64::NAN, 0.0, 0.0])
+            .is_err());
+    }
+}

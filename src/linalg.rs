@@ -1,0 +1,221 @@
+//! Small dense linear solves on faer, without heap allocation.
+//!
+//! Every solve in a trial is tiny (3x3 Newton steps, Eq. 9's 3x3 system with three right-hand
+//! sides, a 3x3 normal-equation system for the least-squares variant). They go through faer's
+//! partial-pivoting LU (`faer::linalg::lu::partial_pivoting`) with `Par::Seq`, over column-major
+//! buffers and a `MemStack` that live on the caller's stack, so a solve allocates nothing.
+//! faer's LU reports no singular pivot, so [`solve_in_place`] checks the pivots of U itself.
+//!
+//! [`solve3_hand`] is a hand-written 3x3 Gaussian elimination kept as the reference that the
+//! benches compare faer against.
+
+use core::mem::MaybeUninit;
+
+use faer::dyn_stack::MemStack;
+use faer::linalg::lu::partial_pivoting::{factor, solve};
+use faer::{Conj, MatMut, MatRef, Par};
+
+/// Largest system order [`solve_in_place`] accepts.
+pub const MAX_ORDER: usize = 8;
+
+/// Relative pivot threshold: a pivot below `PIVOT_RTOL * max|A|` marks the matrix singular.
+pub const PIVOT_RTOL: f64 = 1e-13;
+
+/// A linear system that cannot be solved reliably.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SingularPivot {
+    /// Index of the first pivot of U that fell below the threshold (or was not finite).
+    pub index: usize,
+    /// Its absolute value.
+    pub pivot: f64,
+    /// The largest absolute entry of the matrix before factorization.
+    pub scale: f64,
+}
+
+/// Solves `A X = B` in place for square `A` (`n x n`, column-major in `a`) and `nrhs` right-hand
+/// sides (`n x nrhs`, column-major in `b`). On success `b` holds `X`; `a` holds the LU factors.
+///
+/// # Panics
+/// Only on caller bugs: `n` of 0 or above [`MAX_ORDER`], or buffers of the wrong length.
+pub fn solve_in_place(
+    a: &mut [f64],
+    n: usize,
+    b: &mut [f64],
+    nrhs: usize,
+) -> Result<(), SingularPivot> {
+    assert!(n > 0 && n <= MAX_ORDER && a.len() == n * n && b.len() == n * nrhs);
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(SingularPivot {
+            index: 0,
+            pivot: 0.0,
+            scale,
+        });
+    }
+    let mut perm = [0usize; MAX_ORDER];
+    let mut perm_inv = [0usize; MAX_ORDER];
+    // Scratch for the transpositions and the row permutation of B: a few hundred bytes suffice
+    // for MAX_ORDER rows; faer aligns inside the buffer.
+    let mut buf = [MaybeUninit::<u8>::uninit(); 1024];
+    let stack = MemStack::new(&mut buf);
+    let mut lu = MatMut::from_column_major_slice_mut(a, n, n);
+    let (_, p) = factor::lu_in_place(
+        lu.as_mut(),
+        &mut perm[..n],
+        &mut perm_inv[..n],
+        Par::Seq,
+        stack,
+        Default::default(),
+    );
+    for i in 0..n {
+        let pivot = lu[(i, i)].abs();
+        if !(pivot > PIVOT_RTOL * scale) {
+            return Err(SingularPivot {
+                index: i,
+                pivot,
+                scale,
+            });
+        }
+    }
+    let lu = lu.as_ref();
+    let rhs = MatMut::from_column_major_slice_mut(b, n, nrhs);
+    solve::solve_in_place_with_conj(lu, lu, p, Conj::No, rhs, Par::Seq, stack);
+    if b.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SingularPivot {
+            index: n - 1,
+            pivot: f64::NAN,
+            scale,
+        })
+    }
+}
+
+/// Solves the 3x3 system `A x = b` (row-major `a`) with faer; returns `x`.
+pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
+    let mut m = [
+        a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
+    ];
+    let mut x = b;
+    solve_in_place(&mut m, 3, &mut x, 1)?;
+    Ok(x)
+}
+
+/// Hand-written 3x3 Gaussian elimination with partial pivoting and the same pivot test as
+/// [`solve_in_place`]: the reference that faer's small solves are benchmarked against.
+pub fn solve3_hand(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
+    let mut m = [
+        [a[0][0], a[0][1], a[0][2], b[0]],
+        [a[1][0], a[1][1], a[1][2], b[1]],
+        [a[2][0], a[2][1], a[2][2], b[2]],
+    ];
+    let scale = a.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(SingularPivot {
+            index: 0,
+            pivot: 0.0,
+            scale,
+        });
+    }
+    for k in 0..3 {
+        let p = (k..3)
+            .max_by(|&i, &j| m[i][k].abs().total_cmp(&m[j][k].abs()))
+            .unwrap_or(k);
+        m.swap(k, p);
+        let pivot = m[k][k];
+        if !(pivot.abs() > PIVOT_RTOL * scale) {
+            return Err(SingularPivot {
+                index: k,
+                pivot: pivot.abs(),
+                scale,
+            });
+        }
+        for i in k + 1..3 {
+            let f = m[i][k] / pivot;
+            for j in k..4 {
+                m[i][j] -= f * m[k][j];
+            }
+        }
+    }
+    let x2 = m[2][3] / m[2][2];
+    let x1 = (m[1][3] - m[1][2] * x2) / m[1][1];
+    let x0 = (m[0][3] - m[0][1] * x1 - m[0][2] * x2) / m[0][0];
+    Ok([x0, x1, x2])
+}
+
+/// `A^T A` and `A^T B` for a tall `m x 3` matrix given by rows, for least squares by normal
+/// equations (the matrices here are well conditioned: rows `[x, z, 1]` of PSD hits).
+pub fn normal_equations3(rows: &[[f64; 3]], rhs: &[[f64; 3]]) -> ([[f64; 3]; 3], [[f64; 3]; 3]) {
+    let mut ata = [[0.0; 3]; 3];
+    let mut atb = [[0.0; 3]; 3];
+    for (r, b) in rows.iter().zip(rhs) {
+        for i in 0..3 {
+            for j in 0..3 {
+                ata[i][j] += r[i] * r[j];
+                atb[i][j] += r[i] * b[j];
+            }
+        }
+    }
+    (ata, atb)
+}
+
+/// A read-only view used in tests to check a solution: `A x` for row-major 3x3 `A`.
+pub fn mul3(a: &[[f64; 3]; 3], x: [f64; 3]) -> [f64; 3] {
+    let v = MatRef::from_row_major_slice(a.as_flattened(), 3, 3);
+    let mut out = [0.0; 3];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = (0..3).map(|j| v[(i, j)] * x[j]).sum();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn faer_and_hand_agree() {
+        let a = [[2.0, 1.0, -1.0], [-3.0, -1.0, 2.0], [-2.0, 1.0, 2.0]];
+        let b = [8.0, -11.0, -3.0];
+        let x = solve3(&a, b).unwrap();
+        let y = solve3_hand(&a, b).unwrap();
+        let expect = [2.0, 3.0, -1.0];
+        for i in 0..3 {
+            assert!((x[i] - expect[i]).abs() < 1e-14, "{x:?}");
+            assert!((y[i] - expect[i]).abs() < 1e-14, "{y:?}");
+        }
+        let r = mul3(&a, x);
+        for i in 0..3 {
+            assert!((r[i] - b[i]).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn singular_is_reported() {
+        let a = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [1.0, 0.0, 1.0]];
+        let e = solve3(&a, [1.0, 2.0, 3.0]).unwrap_err();
+        assert_eq!(e.index, 2);
+        assert!(solve3_hand(&a, [1.0, 2.0, 3.0]).is_err());
+        assert!(solve3(&[[0.0; 3]; 3], [1.0; 3]).is_err());
+        assert!(solve3(
+            &[[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            [1.0; 3]
+        )
+        .is_err());
+    }
+
+    #[test]
+    fn multiple_rhs() {
+        let mut a = [4.0, 1.0, 0.0, 1.0, 3.0, 1.0, 0.0, 1.0, 2.0]; // symmetric, column-major
+        let mut b = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let a0 = a;
+        solve_in_place(&mut a, 3, &mut b, 3).unwrap();
+        // A * inv(A) = I
+        for c in 0..3 {
+            for r in 0..3 {
+                let v: f64 = (0..3).map(|k| a0[r + 3 * k] * b[k + 3 * c]).sum();
+                assert!((v - if r == c { 1.0 } else { 0.0 }).abs() < 1e-14);
+            }
+        }
+    }
+}

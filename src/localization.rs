@@ -1,0 +1,465 @@
+//! The correction loop (the paper's Section III.C, Figure 3; conventions of `MODEL.md`).
+//!
+//! The platform starts at `IK(P_start)` (exact start) or at `(1 + eta) IK(P_start)` (from home).
+//! Move 1 commands `IK(P_d) - IK(P_start)`. Measurement k estimates `P_est,k` from the PSD
+//! readings; `offset_k = P_est,k - P_d`. The loop has converged at k when every offset component is
+//! within the tolerance; otherwise it commands `IK(P_d) - IK(P_est,k)` and measures again.
+//! One trial allocates nothing: its state lives on the stack, and per-iteration records go to an
+//! [`Observer`] chosen by the caller.
+
+use rand::Rng;
+
+use crate::actuation::Actuation;
+use crate::estimation::{self, EstimationError, EstimatorConfig};
+use crate::geometry::Pose;
+use crate::kinematics::{FkError, IkError, JointLimitError, JointsMm, Mechanism};
+use crate::sensing::{PsdMiss, Sensing};
+
+/// Default translation tolerance (mm), Table B1's heading.
+pub const DEFAULT_TOLERANCE_MM: f64 = 0.00012;
+/// Default rotation tolerance (deg), Table B1's heading (the prose's 0.000035 is a typo).
+pub const DEFAULT_TOLERANCE_DEG: f64 = 0.00035;
+/// Default maximum number of measurements.
+pub const DEFAULT_MAX_ITERATIONS: usize = 10;
+
+/// Where the platform is before move 1.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StartMode {
+    /// Exactly at `IK(P_start)`.
+    #[default]
+    Exact,
+    /// At `(1 + eta) IK(P_start)`: it reached the start from home with the same error.
+    FromHome,
+}
+
+impl StartMode {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            StartMode::Exact => "exact",
+            StartMode::FromHome => "from-home",
+        }
+    }
+}
+
+/// Settings of the loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopConfig {
+    /// Translation tolerance (mm).
+    pub tolerance_mm: f64,
+    /// Rotation tolerance (deg).
+    pub tolerance_deg: f64,
+    /// Largest number of measurements (at least 1).
+    pub max_iterations: usize,
+    /// Run all `max_iterations` measurements without stopping at convergence.
+    pub run_all: bool,
+    /// Start mode.
+    pub start_mode: StartMode,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        LoopConfig {
+            tolerance_mm: DEFAULT_TOLERANCE_MM,
+            tolerance_deg: DEFAULT_TOLERANCE_DEG,
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            run_all: false,
+            start_mode: StartMode::Exact,
+        }
+    }
+}
+
+impl LoopConfig {
+    /// True when every component of `offset` is within the tolerance.
+    pub fn within_tolerance(&self, offset: &[f64; 6]) -> bool {
+        offset[..3].iter().all(|v| v.abs() <= self.tolerance_mm)
+            && offset[3..].iter().all(|v| v.abs() <= self.tolerance_deg)
+    }
+}
+
+/// Everything a trial needs besides its poses and its random stream.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Localizer {
+    /// The mechanism.
+    pub mechanism: Mechanism,
+    /// Rays and PSD.
+    pub sensing: Sensing,
+    /// The estimator's settings.
+    pub estimator: EstimatorConfig,
+    /// The actuation error model.
+    pub actuation: Actuation,
+    /// The loop's settings.
+    pub config: LoopConfig,
+}
+
+/// One measurement of the loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IterationRecord {
+    /// 1-based measurement index.
+    pub iteration: usize,
+    /// `P_est - P_d` (mm, deg).
+    pub offset: [f64; 6],
+    /// The estimated pose.
+    pub estimated_pose: Pose,
+    /// The true pose (forward kinematics of the actual joints).
+    pub true_pose: Pose,
+    /// `P_est - P_true` (mm, deg): the estimator's error.
+    pub estimation_error: [f64; 6],
+    /// The actual joints (mm) at this measurement.
+    pub joints_mm: JointsMm,
+}
+
+/// Receives each measurement of a trial.
+pub trait Observer {
+    /// Called once per measurement, in order.
+    fn iteration(&mut self, record: &IterationRecord);
+}
+
+impl Observer for () {
+    fn iteration(&mut self, _: &IterationRecord) {}
+}
+
+impl Observer for Vec<IterationRecord> {
+    fn iteration(&mut self, record: &IterationRecord) {
+        self.push(*record);
+    }
+}
+
+/// How a trial ended. Every variant is a counted outcome, never a panic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Outcome {
+    /// Within tolerance at measurement `at`.
+    Converged {
+        /// 1-based measurement index.
+        at: usize,
+    },
+    /// `max_iterations` measurements without convergence.
+    IterationLimit,
+    /// A move drove a joint beyond its stroke.
+    JointLimitExceeded {
+        /// After move `iteration` (1-based).
+        iteration: usize,
+        /// The joint and value.
+        error: JointLimitError,
+    },
+    /// Forward kinematics of the actual joints failed (simulation side).
+    FkFailed {
+        /// Measurement index.
+        iteration: usize,
+        /// Diagnostics.
+        error: FkError,
+    },
+    /// A ray missed the PSD.
+    PsdMiss {
+        /// Measurement index.
+        iteration: usize,
+        /// Which ray.
+        miss: PsdMiss,
+    },
+    /// The estimator gave no pose.
+    EstimationFailed {
+        /// Measurement index.
+        iteration: usize,
+        /// Why.
+        error: EstimationError,
+    },
+    /// The estimated pose has no inverse kinematics, so no correction can be commanded.
+    CorrectionUnreachable {
+        /// Measurement index.
+        iteration: usize,
+    },
+}
+
+/// Every outcome name, in the order summaries list them.
+pub const OUTCOME_NAMES: [&str; 7] = [
+    "converged",
+    "iteration_limit",
+    "joint_limit_exceeded",
+    "fk_failed",
+    "psd_miss",
+    "estimation_failed",
+    "correction_unreachable",
+];
+
+impl Outcome {
+    /// A short stable name (one of [`OUTCOME_NAMES`]).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Outcome::Converged { .. } => OUTCOME_NAMES[0],
+            Outcome::IterationLimit => OUTCOME_NAMES[1],
+            Outcome::JointLimitExceeded { .. } => OUTCOME_NAMES[2],
+            Outcome::FkFailed { .. } => OUTCOME_NAMES[3],
+            Outcome::PsdMiss { .. } => OUTCOME_NAMES[4],
+            Outcome::EstimationFailed { .. } => OUTCOME_NAMES[5],
+            Outcome::CorrectionUnreachable { .. } => OUTCOME_NAMES[6],
+        }
+    }
+    /// Index of the name in [`OUTCOME_NAMES`].
+    pub fn index(&self) -> usize {
+        OUTCOME_NAMES
+            .iter()
+            .position(|n| *n == self.name())
+            .unwrap_or(0)
+    }
+}
+
+/// What is special about the start pose (the loop runs anyway: it never needs FK there).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StartFlags {
+    /// `IK(P_start)` has a joint beyond its stroke.
+    pub beyond_joint_limits: bool,
+    /// Cold-start FK of `IK(P_start)` does not return to the start pose: the start lies beyond a
+    /// direct-kinematic singularity from home (another assembly mode).
+    pub beyond_singularity: bool,
+}
+
+/// The result of one trial.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrialResult {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// First measurement within tolerance (also in `run_all` mode, where the loop goes on).
+    pub converged_at: Option<usize>,
+    /// Measurements done.
+    pub iterations: usize,
+    /// Offset at the first measurement (after the long-range move).
+    pub first_offset: Option<[f64; 6]>,
+    /// Offset at the last measurement.
+    pub final_offset: Option<[f64; 6]>,
+    /// `IK(P_d)` (mm).
+    pub desired_joints_mm: JointsMm,
+    /// `IK(P_start)` (mm).
+    pub start_joints_mm: JointsMm,
+    /// Flags of the start pose.
+    pub start_flags: StartFlags,
+}
+
+/// A start or desired pose that cannot define a trial.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum PoseError {
+    /// The start pose has no inverse kinematics on the working branch.
+    StartUnreachable(IkError),
+    /// The desired pose has no inverse kinematics on the working branch.
+    DesiredUnreachable(IkError),
+    /// The desired pose needs a joint beyond its stroke.
+    DesiredBeyondLimits(JointLimitError),
+    /// The desired pose is not on the working assembly mode connected to home.
+    DesiredBeyondSingularity,
+}
+
+impl std::fmt::Display for PoseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PoseError::StartUnreachable(e) => {
+                write!(f, "start pose has no inverse kinematics: {e:?}")
+            }
+            PoseError::DesiredUnreachable(e) => {
+                write!(f, "desired pose has no inverse kinematics: {e:?}")
+            }
+            PoseError::DesiredBeyondLimits(e) => write!(
+                f,
+                "desired pose needs joint {} = {:.6} mm, beyond +-{} mm",
+                JOINT_NAMES[e.joint], e.value_mm, e.limit_mm
+            ),
+            PoseError::DesiredBeyondSingularity => {
+                write!(
+                    f,
+                    "desired pose lies beyond a direct-kinematic singularity from home"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for PoseError {}
+
+/// Joint names in the order of [`JointsMm`].
+pub const JOINT_NAMES: [&str; 6] = ["s1", "s2", "s3", "u1", "u2", "u3"];
+
+impl Localizer {
+    /// The paper's set-up: mechanism, default targets, estimator, eta and sigma, tolerances.
+    pub fn paper() -> Localizer {
+        Localizer {
+            mechanism: Mechanism::paper(),
+            sensing: Sensing::default(),
+            estimator: EstimatorConfig::default(),
+            actuation: Actuation::PAPER,
+            config: LoopConfig::default(),
+        }
+    }
+
+    /// Flags of a start pose whose IK is `q` (cold-start FK from home's angles).
+    pub fn start_flags(&self, start: &Pose, q: &JointsMm) -> StartFlags {
+        let m = &self.mechanism;
+        let beyond_singularity = match m.forward_pose(q, &m.home_phi()) {
+            Ok((p, _)) => p.offset_from(start).iter().any(|d| !(d.abs() <= 1e-6)),
+            Err(_) => true,
+        };
+        StartFlags {
+            beyond_joint_limits: m.check_limits(q).is_err(),
+            beyond_singularity,
+        }
+    }
+
+    /// Runs one trial from `start` to `desired`, drawing actuation noise from `rng` and reporting
+    /// each measurement to `observer`.
+    pub fn run<R: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        start: &Pose,
+        desired: &Pose,
+        rng: &mut R,
+        observer: &mut O,
+    ) -> Result<TrialResult, PoseError> {
+        let m = &self.mechanism;
+        let ik_start = m.inverse(start).map_err(PoseError::StartUnreachable)?;
+        let ik_desired = m.inverse(desired).map_err(PoseError::DesiredUnreachable)?;
+        m.check_limits(&ik_desired.joints)
+            .map_err(PoseError::DesiredBeyondLimits)?;
+        if !m.in_working_mode(&ik_desired.joints, &ik_desired.phi) {
+            return Err(PoseError::DesiredBeyondSingularity);
+        }
+        let start_flags = self.start_flags(start, &ik_start.joints);
+        let mut result = TrialResult {
+            outcome: Outcome::IterationLimit,
+            converged_at: None,
+            iterations: 0,
+            first_offset: None,
+            final_offset: None,
+            desired_joints_mm: ik_desired.joints,
+            start_joints_mm: ik_start.joints,
+            start_flags,
+        };
+        result.outcome = self.correct(
+            &ik_start.joints,
+            &ik_desired,
+            desired,
+            rng,
+            observer,
+            &mut result,
+        );
+        Ok(result)
+    }
+
+    fn correct<R: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        q_start_ik: &JointsMm,
+        ik_desired: &crate::kinematics::IkSolution,
+        desired: &Pose,
+        rng: &mut R,
+        observer: &mut O,
+        result: &mut TrialResult,
+    ) -> Outcome {
+        let m = &self.mechanism;
+        let cfg = &self.config;
+        let q_d = ik_desired.joints;
+        let mut q = *q_start_ik;
+        if cfg.start_mode == StartMode::FromHome {
+            q.iter_mut().for_each(|v| *v *= 1.0 + self.actuation.eta);
+        }
+        let aim = self.sensing.aim(&m.world_from_psd(&desired.to_isometry()));
+        let mut phi = ik_desired.phi;
+        let mut believed = *q_start_ik;
+        for k in 1..=cfg.max_iterations.max(1) {
+            let dq: JointsMm = std::array::from_fn(|i| q_d[i] - believed[i]);
+            self.actuation.execute(&mut q, &dq, rng);
+            if let Err(error) = m.check_limits(&q) {
+                return Outcome::JointLimitExceeded {
+                    iteration: k,
+                    error,
+                };
+            }
+            let (true_pose, fk) = match m.forward_pose(&q, &phi) {
+                Ok(v) => v,
+                Err(error) => {
+                    return Outcome::FkFailed {
+                        iteration: k,
+                        error,
+                    }
+                }
+            };
+            phi = fk.phi;
+            let psd = m.world_from_psd(&true_pose.to_isometry());
+            let readings = match self.sensing.read(&aim, &psd) {
+                Ok(r) => r,
+                Err(miss) => return Outcome::PsdMiss { iteration: k, miss },
+            };
+            let est = match estimation::estimate(
+                &aim,
+                &readings,
+                &m.platform_from_psd,
+                &self.estimator,
+            ) {
+                Ok(e) => e,
+                Err(error) => {
+                    return Outcome::EstimationFailed {
+                        iteration: k,
+                        error,
+                    }
+                }
+            };
+            let offset = est.pose.offset_from(desired);
+            result.iterations = k;
+            result.first_offset.get_or_insert(offset);
+            result.final_offset = Some(offset);
+            observer.iteration(&IterationRecord {
+                iteration: k,
+                offset,
+                estimated_pose: est.pose,
+                true_pose,
+                estimation_error: est.pose.offset_from(&true_pose),
+                joints_mm: q,
+            });
+            if cfg.within_tolerance(&offset) && result.converged_at.is_none() {
+                result.converged_at = Some(k);
+                if !cfg.run_all {
+                    return Outcome::Converged { at: k };
+                }
+            }
+            if k == cfg.max_iterations {
+                break;
+            }
+            believed = match m.inverse(&est.pose) {
+                Ok(ik) => ik.joints,
+                Err(_) => return Outcome::CorrectionUnreachable { iteration: k },
+            };
+        }
+        match result.converged_at {
+            Some(at) => Outcome::Converged { at },
+            None => Outcome::IterationLimit,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn noise_free_without_error_converges_at_once() {
+        let mut loc = Localizer::paper();
+        loc.actuation = Actuation {
+            eta: 0.0,
+            sigma_mm: 0.0,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let home = loc.mechanism.home_pose();
+        let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+        let r = loc.run(&home, &desired, &mut rng, &mut ()).unwrap();
+        assert_eq!(r.outcome, Outcome::Converged { at: 1 });
+        assert!(r.final_offset.unwrap().iter().all(|v| v.abs() < 1e-9));
+    }
+
+    #[test]
+    fn unreachable_desired_is_an_error() {
+        let loc = Localizer::paper();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let home = loc.mechanism.home_pose();
+        let far = Pose::new(45.0, 300.0, 0.0, 0.0, 0.0, 0.0);
+        let e = loc.run(&home, &far, &mut rng, &mut ()).unwrap_err();
+        assert!(matches!(e, PoseError::DesiredBeyondLimits(_)), "{e:?}");
+    }
+}
