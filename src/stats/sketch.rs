@@ -1,0 +1,552 @@
+//! [`LogSketch`]: a mergeable quantile sketch with a relative-error bound
+//! (DDSketch-style, without bucket collapsing).
+//!
+//! A value `x` with `|x| >= SKETCH_ZERO_THRESHOLD` falls into bucket
+//! `k = ceil(ln|x| / ln γ)` of the store for its sign, where
+//! `γ = (1 + α) / (1 - α)` and `α = SKETCH_RELATIVE_ACCURACY`; that bucket
+//! covers `(γ^(k-1), γ^k]` and is represented by `2γ^k / (γ + 1)`, which is
+//! within relative error `α` of every value in it. Smaller magnitudes (and
+//! zeros) go to a separate zero bucket, represented by 0. Counts are `u64`,
+//! so merging is exact, commutative and associative.
+//!
+//! The logarithm and the powers of γ are computed with a small portable
+//! implementation built only from IEEE-754 basic operations (no platform
+//! `libm`), so bucket indices and representative values are bit-identical on
+//! every platform.
+//!
+//! Storage is dense per sign: a `Vec<u64>` covering exactly the bucket
+//! range from the smallest to the largest index seen. Adding to a bucket
+//! inside the range is an index computation and an increment; only a value
+//! outside the range grows the vector (amortized, so allocation is rare
+//! once the range has been seen). Memory is 8 bytes per bucket of the
+//! range: ≈ 230 buckets (1.8 KiB) per factor of 10 between the smallest and
+//! largest magnitude of each sign, at most ≈ 140 000 buckets (1.1 MiB) for
+//! data spanning the whole range `1e-300 ..= f64::MAX`.
+//!
+//! Serialized form (bucket indices as string keys, sorted numerically):
+//! `{"positive":{"-12":5,"230":1},"negative":{"0":2},"zero":3}`.
+
+use super::count_map;
+use serde::{de, Deserialize, Deserializer, Serialize, Serializer};
+use std::collections::BTreeMap;
+
+/// Relative accuracy α of [`LogSketch`] quantiles: every reported quantile is
+/// within a factor `1 ± α` of an element of the requested rank.
+pub const SKETCH_RELATIVE_ACCURACY: f64 = 0.005;
+/// Bucket growth factor γ = (1 + α) / (1 - α).
+pub const SKETCH_GAMMA: f64 = (1.0 + SKETCH_RELATIVE_ACCURACY) / (1.0 - SKETCH_RELATIVE_ACCURACY);
+/// Magnitudes below this value are counted in the zero bucket.
+pub const SKETCH_ZERO_THRESHOLD: f64 = 1e-300;
+/// Smallest bucket index (that of [`SKETCH_ZERO_THRESHOLD`]).
+pub const SKETCH_MIN_INDEX: i32 = bucket_index(SKETCH_ZERO_THRESHOLD);
+/// Largest bucket index (that of `f64::MAX`).
+pub const SKETCH_MAX_INDEX: i32 = bucket_index(f64::MAX);
+
+/// `ln γ`, computed with [`portable_ln`].
+const LN_GAMMA: f64 = portable_ln(SKETCH_GAMMA);
+/// `2γ / (γ + 1)`: the representative of bucket `k` is this times `γ^(k-1)`.
+const REPRESENTATIVE_FACTOR: f64 = 2.0 * SKETCH_GAMMA / (SKETCH_GAMMA + 1.0);
+/// Number of terms of the atanh series in [`portable_ln`].
+const LN_TERMS: u32 = 12;
+
+/// Natural logarithm of a positive, finite, normal `x`, using only IEEE
+/// basic operations (deterministic on every platform, error of a few ulp).
+///
+/// Writes `x = 2^e m` with `m` in `(√½, √2]` and sums the series
+/// `ln m = 2 Σ s^(2j+1) / (2j+1)` with `s = (m-1)/(m+1)`, `|s| < 0.172`.
+const fn portable_ln(x: f64) -> f64 {
+    let bits = x.to_bits();
+    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let mut m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    if m > std::f64::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let mut j = LN_TERMS - 1;
+    let mut acc = 1.0 / (2 * LN_TERMS - 1) as f64;
+    while j > 0 {
+        j -= 1;
+        acc = acc * s2 + 1.0 / (2 * j + 1) as f64;
+    }
+    e as f64 * std::f64::consts::LN_2 + 2.0 * s * acc
+}
+
+/// Bucket index `ceil(ln(magnitude) / ln γ)` of a magnitude `>= SKETCH_ZERO_THRESHOLD`.
+const fn bucket_index(magnitude: f64) -> i32 {
+    let r = portable_ln(magnitude) / LN_GAMMA;
+    let t = r as i64; // truncation toward zero
+    (if (t as f64) < r { t + 1 } else { t }) as i32
+}
+
+/// `γ^k` by binary exponentiation (IEEE multiplications only).
+fn gamma_pow(k: i32) -> f64 {
+    let (mut base, mut e, mut acc) = (SKETCH_GAMMA, k.unsigned_abs(), 1.0f64);
+    while e > 0 {
+        if e & 1 == 1 {
+            acc *= base;
+        }
+        e >>= 1;
+        if e > 0 {
+            base *= base;
+        }
+    }
+    if k < 0 {
+        1.0 / acc
+    } else {
+        acc
+    }
+}
+
+/// Representative value `2γ^k / (γ + 1)` of bucket `k` (clamped to `f64::MAX`).
+fn representative(k: i32) -> f64 {
+    (REPRESENTATIVE_FACTOR * gamma_pow(k - 1)).min(f64::MAX)
+}
+
+/// Rank `floor(q (n - 1))` used for quantiles; requires `q` in `[0, 1]`, `n > 0`.
+pub(super) fn quantile_rank(q: f64, n: u64) -> u64 {
+    ((q * (n - 1) as f64).floor() as u64).min(n - 1)
+}
+
+/// Dense counts of the buckets `offset .. offset + counts.len()`.
+///
+/// Invariant: either `counts` is empty or its first and last entries are
+/// non-zero, so equal contents have equal representations.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+struct Store {
+    offset: i32,
+    counts: Vec<u64>,
+}
+
+impl Store {
+    /// An empty store.
+    const fn new() -> Self {
+        Store {
+            offset: 0,
+            counts: Vec::new(),
+        }
+    }
+
+    /// Adds `n > 0` to bucket `k`.
+    #[inline]
+    fn add(&mut self, k: i32, n: u64) {
+        let i = k.wrapping_sub(self.offset) as usize; // huge if k < offset
+        if i >= self.counts.len() {
+            self.cover(k);
+        }
+        let slot = &mut self.counts[(k - self.offset) as usize];
+        *slot = slot.saturating_add(n);
+    }
+
+    /// Grows the range to include bucket `k` (cold path).
+    #[cold]
+    fn cover(&mut self, k: i32) {
+        if self.counts.is_empty() {
+            self.offset = k;
+            self.counts.push(0);
+        } else if k < self.offset {
+            let extra = (self.offset - k) as usize;
+            self.counts.splice(0..0, std::iter::repeat_n(0, extra));
+            self.offset = k;
+        } else {
+            self.counts.resize((k - self.offset) as usize + 1, 0);
+        }
+    }
+
+    /// Adds all counts of `other`.
+    fn merge(&mut self, other: &Store) {
+        let Some(last) = other.last_index() else {
+            return;
+        };
+        self.cover_range(other.offset, last);
+        let start = (other.offset - self.offset) as usize;
+        for (mine, &theirs) in self.counts[start..].iter_mut().zip(&other.counts) {
+            *mine = mine.saturating_add(theirs);
+        }
+    }
+
+    /// Grows the range to include `first ..= last`.
+    fn cover_range(&mut self, first: i32, last: i32) {
+        for k in [first, last] {
+            if k.wrapping_sub(self.offset) as usize >= self.counts.len() {
+                self.cover(k);
+            }
+        }
+    }
+
+    /// Largest bucket index in the range, `None` if empty.
+    fn last_index(&self) -> Option<i32> {
+        let len = i32::try_from(self.counts.len()).ok()?;
+        (len > 0).then(|| self.offset + len - 1)
+    }
+
+    /// Non-empty buckets `(index, count)` in increasing index order.
+    fn iter(&self) -> impl DoubleEndedIterator<Item = (i32, u64)> + '_ {
+        let offset = self.offset;
+        self.counts
+            .iter()
+            .enumerate()
+            .filter(|&(_, &c)| c != 0)
+            .map(move |(i, &c)| (offset + i as i32, c)) // the range has < 2^31 buckets
+    }
+}
+
+impl Serialize for Store {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_map(self.iter())
+    }
+}
+
+/// Mergeable quantile sketch with relative accuracy [`SKETCH_RELATIVE_ACCURACY`].
+/// See the [module documentation](self). Min and max are not tracked.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LogSketch {
+    positive: Store,
+    negative: Store,
+    zero: u64,
+    /// Total of all counts (derived, not serialized).
+    count: u64,
+}
+
+impl LogSketch {
+    /// An empty sketch.
+    pub const fn new() -> Self {
+        LogSketch {
+            positive: Store::new(),
+            negative: Store::new(),
+            zero: 0,
+            count: 0,
+        }
+    }
+
+    /// Adds one value. Non-finite values are ignored (not counted).
+    #[inline]
+    pub fn add(&mut self, x: f64) {
+        if !x.is_finite() {
+            return;
+        }
+        let magnitude = x.abs();
+        if magnitude < SKETCH_ZERO_THRESHOLD {
+            self.zero = self.zero.saturating_add(1);
+        } else if x > 0.0 {
+            self.positive.add(bucket_index(magnitude), 1);
+        } else {
+            self.negative.add(bucket_index(magnitude), 1);
+        }
+        self.count = self.count.saturating_add(1);
+    }
+
+    /// Adds all counts of `other` (exact; counts saturate at `u64::MAX`).
+    pub fn merge(&mut self, other: &LogSketch) {
+        self.positive.merge(&other.positive);
+        self.negative.merge(&other.negative);
+        self.zero = self.zero.saturating_add(other.zero);
+        self.count = self.count.saturating_add(other.count);
+    }
+
+    /// Number of values added.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// Whether no value was added.
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// Number of values in the zero bucket (`|x| < SKETCH_ZERO_THRESHOLD`).
+    pub fn zero_count(&self) -> u64 {
+        self.zero
+    }
+
+    /// Number of distinct non-empty buckets (excluding the zero bucket).
+    pub fn bucket_count(&self) -> usize {
+        self.positive.iter().count() + self.negative.iter().count()
+    }
+
+    /// Approximate value of the element of rank `floor(q (count - 1))`
+    /// (0-based, ascending), as its bucket's representative value: within
+    /// relative error [`SKETCH_RELATIVE_ACCURACY`] of the exact order
+    /// statistic, and exactly 0 for the zero bucket. `None` if the sketch is
+    /// empty or `q` is not in `[0, 1]`.
+    pub fn quantile(&self, q: f64) -> Option<f64> {
+        if self.count == 0 || !(0.0..=1.0).contains(&q) {
+            return None;
+        }
+        let rank = quantile_rank(q, self.count);
+        let mut seen = 0u64;
+        for (k, c) in self.negative.iter().rev() {
+            seen = seen.saturating_add(c);
+            if rank < seen {
+                return Some(-representative(k));
+            }
+        }
+        seen = seen.saturating_add(self.zero);
+        if rank < seen {
+            return Some(0.0);
+        }
+        for (k, c) in self.positive.iter() {
+            seen = seen.saturating_add(c);
+            if rank < seen {
+                return Some(representative(k));
+            }
+        }
+        None // unreachable: `count` is the total of the buckets
+    }
+}
+
+/// Borrowed serialized form of a [`LogSketch`].
+#[derive(Serialize)]
+struct SketchRef<'a> {
+    positive: &'a Store,
+    negative: &'a Store,
+    zero: u64,
+}
+
+/// Owned serialized form of a [`LogSketch`], before validation.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SketchRepr {
+    #[serde(deserialize_with = "count_map::deserialize")]
+    positive: BTreeMap<i32, u64>,
+    #[serde(deserialize_with = "count_map::deserialize")]
+    negative: BTreeMap<i32, u64>,
+    zero: u64,
+}
+
+impl Serialize for LogSketch {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        SketchRef {
+            positive: &self.positive,
+            negative: &self.negative,
+            zero: self.zero,
+        }
+        .serialize(serializer)
+    }
+}
+
+/// Builds a store from a validated map (keys within the index range).
+fn store_from_map(map: &BTreeMap<i32, u64>) -> Store {
+    let mut store = Store::new();
+    if let (Some((&first, _)), Some((&last, _))) = (map.first_key_value(), map.last_key_value()) {
+        store.cover_range(first, last);
+        for (&k, &c) in map {
+            store.add(k, c);
+        }
+    }
+    store
+}
+
+impl<'de> Deserialize<'de> for LogSketch {
+    /// Rejects unknown or missing fields, duplicate keys, zero counts,
+    /// bucket indices outside `[SKETCH_MIN_INDEX, SKETCH_MAX_INDEX]` and
+    /// totals that overflow `u64`.
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let repr = SketchRepr::deserialize(deserializer)?;
+        let valid = SKETCH_MIN_INDEX..=SKETCH_MAX_INDEX;
+        let mut keys = repr.positive.keys().chain(repr.negative.keys());
+        if let Some(k) = keys.find(|k| !valid.contains(k)) {
+            return Err(de::Error::custom(format_args!(
+                "bucket index {k} out of range"
+            )));
+        }
+        let zero = [repr.zero];
+        let values = repr.positive.values().chain(repr.negative.values());
+        let count = count_map::checked_total(values.chain(&zero))?;
+        Ok(LogSketch {
+            positive: store_from_map(&repr.positive),
+            negative: store_from_map(&repr.negative),
+            zero: repr.zero,
+            count,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TOLERANCE: f64 = SKETCH_RELATIVE_ACCURACY * (1.0 + 1e-9);
+
+    fn sketch_of(values: &[f64]) -> LogSketch {
+        let mut s = LogSketch::new();
+        values.iter().for_each(|&v| s.add(v));
+        s
+    }
+
+    /// Checks every percentile against the exact order statistic.
+    fn check_quantiles(values: &[f64]) {
+        let mut sorted = values.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let sketch = sketch_of(values);
+        assert_eq!(sketch.count(), values.len() as u64);
+        for i in 0..=100 {
+            let q = f64::from(i) / 100.0;
+            let exact = sorted[quantile_rank(q, sorted.len() as u64) as usize];
+            let approx = sketch.quantile(q).unwrap();
+            if exact.abs() < SKETCH_ZERO_THRESHOLD {
+                assert_eq!(approx, 0.0, "q = {q}");
+            } else {
+                let err = (approx - exact).abs() / exact.abs();
+                assert!(
+                    err <= TOLERANCE,
+                    "q = {q}: exact {exact}, approx {approx}, err {err}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn portable_ln_is_accurate() {
+        let mut x = 1e-300f64;
+        while x < 1e300 {
+            for y in [x, x * 1.0001, x * 0.9999, 1.0 + x.min(0.5)] {
+                let (got, want) = (portable_ln(y), y.ln());
+                assert!(
+                    (got - want).abs() <= 4e-16 * want.abs().max(1.0),
+                    "ln({y:e}): {got} vs {want}"
+                );
+            }
+            x *= 1.37;
+        }
+        assert_eq!(portable_ln(1.0), 0.0);
+        assert!((LN_GAMMA - SKETCH_GAMMA.ln()).abs() < 1e-18);
+    }
+
+    #[test]
+    fn every_value_is_near_its_representative() {
+        let mut x = SKETCH_ZERO_THRESHOLD;
+        while x.is_finite() {
+            for y in [x, x * 1.003, f64::MAX]
+                .into_iter()
+                .filter(|y| y.is_finite())
+            {
+                let rep = representative(bucket_index(y));
+                assert!(rep.is_finite());
+                assert!((rep - y).abs() / y <= TOLERANCE, "{y:e} -> {rep:e}");
+            }
+            x *= 1.0071;
+        }
+        assert_eq!(bucket_index(1.0), 0);
+        assert_eq!(bucket_index(SKETCH_GAMMA * 1.000_000_1), 2);
+        const { assert!(SKETCH_MIN_INDEX < -68_000 && SKETCH_MAX_INDEX > 70_000) };
+        assert!(representative(SKETCH_MAX_INDEX) >= f64::MAX * (1.0 - SKETCH_RELATIVE_ACCURACY));
+    }
+
+    #[test]
+    fn quantiles_of_positive_range() {
+        check_quantiles(&(1..=10_000).map(f64::from).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn quantiles_of_negative_and_mixed_data() {
+        check_quantiles(&(1..=10_000).map(|i| -f64::from(i)).collect::<Vec<_>>());
+        let mut mixed: Vec<f64> = (-5000..=5000).map(|i| f64::from(i) * 0.37).collect();
+        mixed.extend([0.0, -0.0, 1e-310, -1e-305, 1e300, -1e-290]);
+        check_quantiles(&mixed);
+        let s = sketch_of(&mixed);
+        assert_eq!(s.zero_count(), 5);
+        assert!(s.quantile(0.0).unwrap() < -1849.0 * (1.0 - TOLERANCE));
+    }
+
+    #[test]
+    fn merge_of_halves_equals_whole() {
+        let values: Vec<f64> = (0..20_000)
+            .map(|i| (f64::from(i) * 0.731).sin() * 1e3)
+            .collect();
+        let whole = sketch_of(&values);
+        for split in [0, 1, 7_777, 20_000] {
+            let (a, b) = values.split_at(split);
+            let mut ab = sketch_of(a);
+            ab.merge(&sketch_of(b));
+            let mut ba = sketch_of(b);
+            ba.merge(&sketch_of(a));
+            assert_eq!(ab, whole);
+            assert_eq!(ba, whole);
+            assert_eq!(
+                serde_json::to_string(&ab).unwrap(),
+                serde_json::to_string(&whole).unwrap()
+            );
+        }
+    }
+
+    #[test]
+    fn empty_sketch_and_invalid_q() {
+        let empty = LogSketch::new();
+        assert!(empty.is_empty());
+        assert_eq!(empty.quantile(0.5), None);
+        assert_eq!(
+            serde_json::to_string(&empty).unwrap(),
+            r#"{"positive":{},"negative":{},"zero":0}"#
+        );
+        let s = sketch_of(&[1.0, f64::NAN, f64::INFINITY]);
+        assert_eq!(s.count(), 1);
+        for q in [-0.1, 1.1, f64::NAN] {
+            assert_eq!(s.quantile(q), None);
+        }
+        assert_eq!(s.quantile(1.0), s.quantile(0.0));
+    }
+
+    #[test]
+    fn serde_round_trip() {
+        let s = sketch_of(&[-2.0, -2.0, 0.0, 1.0, 1.5, 1e10]);
+        let json = serde_json::to_string(&s).unwrap();
+        assert_eq!(
+            json,
+            r#"{"positive":{"0":1,"41":1,"2303":1},"negative":{"70":2},"zero":1}"#
+        );
+        let back: LogSketch = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, s);
+        assert_eq!(back.count(), 6);
+        assert_eq!(serde_json::to_string(&back).unwrap(), json);
+    }
+
+    #[test]
+    fn extreme_ranges_and_insertion_order() {
+        let values = [1e-300, f64::MAX, -1e-300, -f64::MAX, 1.0, 5e-324, -0.0];
+        let forward = sketch_of(&values);
+        let mut reversed = values;
+        reversed.reverse();
+        assert_eq!(sketch_of(&reversed), forward);
+        assert_eq!(forward.bucket_count(), 5);
+        let json = serde_json::to_string(&forward).unwrap();
+        let back: LogSketch = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, forward);
+        check_quantiles(&values);
+        assert_eq!(
+            forward.quantile(1.0).unwrap(),
+            representative(SKETCH_MAX_INDEX)
+        );
+    }
+
+    #[test]
+    fn malformed_json_is_rejected() {
+        let too_big = format!(
+            r#"{{"positive":{{"{}":1}},"negative":{{}},"zero":0}}"#,
+            SKETCH_MAX_INDEX + 1
+        );
+        let overflow = format!(
+            r#"{{"positive":{{"1":{}}},"negative":{{}},"zero":1}}"#,
+            u64::MAX
+        );
+        for bad in [
+            r#"{"positive":{"1":0},"negative":{},"zero":0}"#,
+            r#"{"positive":{"1":1,"1":2},"negative":{},"zero":0}"#,
+            r#"{"positive":{"x":1},"negative":{},"zero":0}"#,
+            r#"{"positive":{"1.5":1},"negative":{},"zero":0}"#,
+            r#"{"positive":{"1":-1},"negative":{},"zero":0}"#,
+            r#"{"positive":{},"negative":{},"zero":0,"extra":1}"#,
+            r#"{"positive":{},"negative":{}}"#,
+            r#"{"positive":[],"negative":{},"zero":0}"#,
+            r#"[]"#,
+            too_big.as_str(),
+            overflow.as_str(),
+        ] {
+            assert!(
+                serde_json::from_str::<LogSketch>(bad).is_err(),
+                "accepted {bad}"
+            );
+        }
+    }
+}
