@@ -1,0 +1,402 @@
+//! The experiment file: a TOML document checked once into a typed, validated [`ExperimentSpec`].
+//!
+//! Every section and key is optional except `name` (and `poses.cases` for `source = "cases"`);
+//! the defaults are the paper's (Section IV, Table B1's heading, `MODEL.md`): L = 164,
+//! Rp = 34.89, Rb = 150 mm, source 300 mm from home, joints within +-30 mm, eta = 0.02,
+//! sigma = 0.0333 um, tolerances (0.00012 mm, 0.00035 deg). `experiments/default.toml` spells
+//! them all out and documents each key. Reading is two passes: deserialization (syntax, types,
+//! unknown keys, with the key path from `serde_path_to_error`), then [`ExperimentSpec::validate`]
+//! (ranges and consistency), which can be re-run after command-line overrides.
+//!
+//! Serialization emits the fully resolved spec (all defaults, `trials` filled in) in field order;
+//! its [`Deserialize`] reads that resolved form back (every key present). Read experiment files
+//! with [`ExperimentSpec::from_toml_str`] or [`ExperimentSpec::from_file`].
+
+mod error;
+mod raw;
+mod validate;
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+pub use error::{Location, SpecError};
+
+use crate::actuation::Actuation;
+use crate::estimation::{Eq9Mode, EstimatorConfig};
+use crate::geometry::Pose;
+use crate::kinematics::{Geometry, Mechanism};
+use crate::localization::{Localizer, LoopConfig, StartMode};
+use crate::sensing::{Sensing, DEFAULT_PSD_HALF_SIZE_MM, DEFAULT_TARGETS_MM, RAYS};
+
+/// The shipped default experiment (`experiments/default.toml`).
+pub const DEFAULT_EXPERIMENT_TOML: &str = include_str!("../../experiments/default.toml");
+
+/// Origin named in errors about [`DEFAULT_EXPERIMENT_TOML`].
+pub const EMBEDDED_DEFAULT_ORIGIN: &str = "<embedded default>";
+
+/// Default master seed.
+pub const DEFAULT_SEED: u64 = 1;
+
+/// Default number of trials of a random experiment.
+pub const DEFAULT_TRIALS: u64 = 10_000;
+
+/// Largest seed or trial count: TOML integers are 64-bit signed.
+pub const MAX_TOML_INTEGER: u64 = i64::MAX as u64;
+
+/// A fully resolved experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSpec {
+    /// Name of the experiment (`[A-Za-z0-9._-]+`).
+    pub name: String,
+    /// Master seed (`0..=i64::MAX`).
+    pub seed: u64,
+    /// Number of trials; for `cases` it is `cases.len() * repeats`.
+    pub trials: u64,
+    /// The mechanism's dimensions and joint stroke.
+    pub mechanism: MechanismSpec,
+    /// The actuation error model.
+    pub actuation: ActuationSpec,
+    /// LOS targets and PSD.
+    pub sensing: SensingSpec,
+    /// The estimator's settings.
+    pub estimator: EstimatorSpec,
+    /// The correction loop's settings.
+    #[serde(rename = "loop")]
+    pub r#loop: LoopSpec,
+    /// Where the (start, desired) pose pairs come from.
+    pub poses: PoseSource,
+}
+
+/// `[mechanism]`: dimensions (mm) and joint stroke.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MechanismSpec {
+    /// Link length L (mm).
+    pub link_mm: f64,
+    /// Platform radius Rp (mm).
+    pub platform_radius_mm: f64,
+    /// Base radius Rb (mm).
+    pub base_radius_mm: f64,
+    /// Distance of the LOS source from the PSD at home (mm).
+    pub source_distance_mm: f64,
+    /// Every joint is limited to `[-limit, limit]` (mm).
+    pub joint_limit_mm: f64,
+}
+
+impl Default for MechanismSpec {
+    fn default() -> Self {
+        let g = Geometry::PAPER;
+        MechanismSpec {
+            link_mm: g.link_mm,
+            platform_radius_mm: g.platform_radius_mm,
+            base_radius_mm: g.base_radius_mm,
+            source_distance_mm: g.source_distance_mm,
+            joint_limit_mm: 30.0,
+        }
+    }
+}
+
+/// `[actuation]`: every move executes as `(1 + eta) dq + N(0, sigma)` per joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActuationSpec {
+    /// Systematic error per mm of move (0.02 = 20 um/mm).
+    pub eta: f64,
+    /// Joint noise standard deviation (micrometres).
+    pub sigma_um: f64,
+}
+
+impl Default for ActuationSpec {
+    fn default() -> Self {
+        ActuationSpec {
+            eta: Actuation::PAPER.eta,
+            sigma_um: 0.0333,
+        }
+    }
+}
+
+/// `[sensing]`: the four LOS target points and the PSD's active area.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensingSpec {
+    /// Target points `(x_L, z_L)` on the PSD (mm), in the order of Eq. 6-7.
+    pub targets_mm: [[f64; 2]; RAYS],
+    /// Half-size of the square active area (mm).
+    pub psd_half_size_mm: f64,
+}
+
+impl Default for SensingSpec {
+    fn default() -> Self {
+        SensingSpec {
+            targets_mm: DEFAULT_TARGETS_MM,
+            psd_half_size_mm: DEFAULT_PSD_HALF_SIZE_MM,
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "Eq9Mode", rename_all = "kebab-case")]
+enum Eq9ModeDef {
+    ThreeHits,
+    LeastSquares,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "StartMode", rename_all = "kebab-case")]
+enum StartModeDef {
+    Exact,
+    FromHome,
+}
+
+/// `[estimator]`: how the pose is computed from the PSD hits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EstimatorSpec {
+    /// `"three-hits"` (the paper) or `"least-squares"`.
+    #[serde(with = "Eq9ModeDef")]
+    pub eq9: Eq9Mode,
+    /// Largest disagreement of the two cosine-law systems' shared lengths (mm).
+    pub agreement_tol_mm: f64,
+    /// Also search the mirror roots and report ambiguities.
+    pub exhaustive: bool,
+}
+
+impl Default for EstimatorSpec {
+    fn default() -> Self {
+        let e = EstimatorConfig::default();
+        EstimatorSpec {
+            eq9: e.eq9,
+            agreement_tol_mm: e.agreement_tol_mm,
+            exhaustive: e.exhaustive,
+        }
+    }
+}
+
+/// `[loop]`: convergence tolerances and iteration budget.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LoopSpec {
+    /// Translation tolerance (mm).
+    pub tolerance_mm: f64,
+    /// Rotation tolerance (deg).
+    pub tolerance_deg: f64,
+    /// Largest number of measurements (`1..=1000`).
+    pub max_iterations: usize,
+    /// Run every measurement even after convergence.
+    pub run_all: bool,
+    /// `"exact"` or `"from-home"`.
+    #[serde(with = "StartModeDef")]
+    pub start_mode: StartMode,
+}
+
+impl Default for LoopSpec {
+    fn default() -> Self {
+        let c = LoopConfig::default();
+        LoopSpec {
+            tolerance_mm: c.tolerance_mm,
+            tolerance_deg: c.tolerance_deg,
+            max_iterations: c.max_iterations,
+            run_all: c.run_all,
+            start_mode: c.start_mode,
+        }
+    }
+}
+
+/// `[poses]`: where the (start, desired) pairs come from, tagged by `source`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "source", rename_all = "kebab-case")]
+pub enum PoseSource {
+    /// Uniform random pairs in boxes around the home pose.
+    Random(RandomPoses),
+    /// Listed pairs, each run `repeats` times with different noise.
+    Cases(CasesSpec),
+}
+
+impl Default for PoseSource {
+    fn default() -> Self {
+        PoseSource::Random(RandomPoses::default())
+    }
+}
+
+/// `source = "random"`: start uniform in home +- start box, desired uniform in home +- desired box,
+/// each redrawn (at most `max_draws` times) until admissible.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomPoses {
+    /// Half-width of the start box in x, y, z (mm).
+    pub start_half_width_mm: f64,
+    /// Half-width of the start box in gamma, beta, alpha (deg).
+    pub start_half_width_deg: f64,
+    /// Half-width of the desired box in x, y, z (mm).
+    pub desired_half_width_mm: f64,
+    /// Half-width of the desired box in gamma, beta, alpha (deg).
+    pub desired_half_width_deg: f64,
+    /// Sampled poses keep every joint this far inside its limit (mm).
+    pub joint_margin_mm: f64,
+    /// Largest number of draws per pose.
+    pub max_draws: u64,
+}
+
+impl Default for RandomPoses {
+    fn default() -> Self {
+        RandomPoses {
+            start_half_width_mm: 20.0,
+            start_half_width_deg: 15.0,
+            desired_half_width_mm: 15.0,
+            desired_half_width_deg: 10.0,
+            joint_margin_mm: 0.5,
+            max_draws: 10_000,
+        }
+    }
+}
+
+/// `source = "cases"`: listed pose pairs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CasesSpec {
+    /// Trials per case (different noise each).
+    pub repeats: u64,
+    /// The cases, in order.
+    pub cases: Vec<Case>,
+}
+
+/// Default `repeats` of a cases experiment.
+pub const DEFAULT_REPEATS: u64 = 1000;
+
+/// One (start, desired) pair, `[x, y, z, gamma, beta, alpha]` in mm and deg.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Optional label, e.g. `"B1-1"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// Start pose.
+    pub start: [f64; 6],
+    /// Desired pose.
+    pub desired: [f64; 6],
+}
+
+impl Case {
+    /// The start pose.
+    pub fn start_pose(&self) -> Pose {
+        Pose(self.start)
+    }
+    /// The desired pose.
+    pub fn desired_pose(&self) -> Pose {
+        Pose(self.desired)
+    }
+}
+
+impl ExperimentSpec {
+    /// Parses and validates an experiment file's text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SpecError> {
+        let de = toml::Deserializer::parse(text).map_err(|e| SpecError::Syntax {
+            origin: origin.to_string(),
+            message: e.message().trim().to_string(),
+            location: e.span().map(|s| Location::of_offset(text, s.start)),
+        })?;
+        let raw: raw::RawSpec = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let path = if path == "." { String::new() } else { path };
+            error::from_serde(origin, text, &path, e.inner())
+        })?;
+        let spec = raw::resolve(raw, origin)?;
+        spec.validate_as(origin)?;
+        Ok(spec)
+    }
+
+    /// Reads, parses and validates an experiment file.
+    pub fn from_file(path: &Path) -> Result<Self, SpecError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError::Io {
+            origin: origin.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text, &origin)
+    }
+
+    /// The shipped default experiment ([`DEFAULT_EXPERIMENT_TOML`]).
+    pub fn default_experiment() -> Self {
+        Self::from_toml_str(DEFAULT_EXPERIMENT_TOML, EMBEDDED_DEFAULT_ORIGIN)
+            .expect("the embedded default experiment is valid (tested)")
+    }
+
+    /// Checks every range and consistency rule (also after command-line overrides); errors name
+    /// the origin `<spec>`. [`ExperimentSpec::from_toml_str`] runs it with the file's name.
+    pub fn validate(&self) -> Result<(), SpecError> {
+        self.validate_as("<spec>")
+    }
+
+    /// [`ExperimentSpec::validate`] with errors naming `origin`.
+    pub fn validate_as(&self, origin: &str) -> Result<(), SpecError> {
+        validate::spec(self, origin)
+    }
+
+    /// The mechanism of `[mechanism]`.
+    pub fn mechanism(&self) -> Mechanism {
+        let m = &self.mechanism;
+        let geometry = Geometry {
+            link_mm: m.link_mm,
+            platform_radius_mm: m.platform_radius_mm,
+            base_radius_mm: m.base_radius_mm,
+            source_distance_mm: m.source_distance_mm,
+        };
+        Mechanism::new(geometry, m.joint_limit_mm)
+    }
+
+    /// Everything a trial needs besides its poses and its random stream.
+    pub fn localizer(&self) -> Localizer {
+        let (e, l) = (&self.estimator, &self.r#loop);
+        Localizer {
+            mechanism: self.mechanism(),
+            sensing: Sensing {
+                targets_mm: self.sensing.targets_mm,
+                psd_half_size_mm: self.sensing.psd_half_size_mm,
+            },
+            estimator: EstimatorConfig {
+                eq9: e.eq9,
+                agreement_tol_mm: e.agreement_tol_mm,
+                exhaustive: e.exhaustive,
+            },
+            actuation: Actuation {
+                eta: self.actuation.eta,
+                sigma_mm: self.actuation.sigma_um / 1000.0,
+            },
+            config: LoopConfig {
+                tolerance_mm: l.tolerance_mm,
+                tolerance_deg: l.tolerance_deg,
+                max_iterations: l.max_iterations,
+                run_all: l.run_all,
+                start_mode: l.start_mode,
+            },
+        }
+    }
+
+    /// The home pose `(0, source_distance_mm, 0, 0, 0, 0)`: by construction of the world frame,
+    /// the pose at `q = 0` (the centre of the random boxes).
+    pub fn home_pose(&self) -> Pose {
+        Pose::new(0.0, self.mechanism.source_distance_mm, 0.0, 0.0, 0.0, 0.0)
+    }
+
+    /// Number of trials.
+    pub fn trials(&self) -> u64 {
+        self.trials
+    }
+
+    /// For a cases experiment, the case (index and case) of trial `index`: trial `i` runs case
+    /// `i / repeats`. `None` for random experiments and for `index >= trials`.
+    pub fn case_of_trial(&self, index: u64) -> Option<(usize, &Case)> {
+        match &self.poses {
+            PoseSource::Cases(c) if index < self.trials && c.repeats > 0 => {
+                let i = usize::try_from(index / c.repeats).ok()?;
+                c.cases.get(i).map(|case| (i, case))
+            }
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

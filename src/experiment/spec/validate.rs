@@ -1,0 +1,287 @@
+//! The range and consistency checks of an [`ExperimentSpec`], run after deserialization and again
+//! after command-line overrides. The first violation is reported with its key path and value.
+
+use super::{CasesSpec, ExperimentSpec, PoseSource, RandomPoses, SpecError, MAX_TOML_INTEGER};
+
+/// A float as TOML writes it: `-1`, `0.0333`, `1e-20`, `nan`, `inf`.
+pub(crate) fn fmt_f64(v: f64) -> String {
+    if v.is_nan() {
+        "nan".to_string()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else if v == v.trunc() && v.abs() < 1e15 {
+        format!("{v}")
+    } else {
+        format!("{v:?}")
+    }
+}
+
+fn fmt_array(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|x| fmt_f64(*x)).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// Collects the origin so that each check is one line.
+struct Checker<'a> {
+    origin: &'a str,
+}
+
+impl Checker<'_> {
+    fn invalid(&self, path: &str, value: String, reason: impl Into<String>) -> SpecError {
+        SpecError::Invalid {
+            origin: self.origin.to_string(),
+            path: path.to_string(),
+            value,
+            reason: reason.into(),
+        }
+    }
+
+    fn finite(&self, path: &str, v: f64) -> Result<(), SpecError> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.invalid(path, fmt_f64(v), "must be a finite number"))
+        }
+    }
+
+    /// Finite and `> 0`.
+    fn positive(&self, path: &str, v: f64) -> Result<(), SpecError> {
+        self.finite(path, v)?;
+        if v > 0.0 {
+            Ok(())
+        } else {
+            Err(self.invalid(path, fmt_f64(v), "must be > 0"))
+        }
+    }
+
+    /// Finite and `>= 0`.
+    fn non_negative(&self, path: &str, v: f64) -> Result<(), SpecError> {
+        self.finite(path, v)?;
+        if v >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.invalid(path, fmt_f64(v), "must be >= 0"))
+        }
+    }
+
+    fn count(&self, path: &str, v: u64, max: u64) -> Result<(), SpecError> {
+        if v == 0 {
+            Err(self.invalid(path, v.to_string(), "must be >= 1"))
+        } else if v > max {
+            Err(self.invalid(path, v.to_string(), format!("must be <= {max}")))
+        } else {
+            Ok(())
+        }
+    }
+}
+
+/// Checks every rule of the format on `spec`, naming `origin` in the error.
+pub(crate) fn spec(spec: &ExperimentSpec, origin: &str) -> Result<(), SpecError> {
+    let c = Checker { origin };
+    name(&c, &spec.name)?;
+    if spec.seed > MAX_TOML_INTEGER {
+        return Err(c.invalid(
+            "seed",
+            spec.seed.to_string(),
+            format!("must be <= {MAX_TOML_INTEGER} (TOML integers are 64-bit signed)"),
+        ));
+    }
+    mechanism(&c, spec)?;
+    actuation(&c, spec)?;
+    sensing(&c, spec)?;
+    estimator_and_loop(&c, spec)?;
+    match &spec.poses {
+        PoseSource::Random(r) => {
+            random(&c, r, spec.mechanism.joint_limit_mm)?;
+            c.count("trials", spec.trials, MAX_TOML_INTEGER)
+        }
+        PoseSource::Cases(cs) => cases(&c, cs, spec.trials),
+    }
+}
+
+fn name(c: &Checker, name: &str) -> Result<(), SpecError> {
+    let ok = |ch: char| ch.is_ascii_alphanumeric() || matches!(ch, '.' | '_' | '-');
+    if !name.is_empty() && name.chars().all(ok) {
+        Ok(())
+    } else {
+        Err(c.invalid(
+            "name",
+            format!("{name:?}"),
+            "must be a non-empty name of letters, digits, '.', '_', '-'",
+        ))
+    }
+}
+
+fn mechanism(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
+    let m = &spec.mechanism;
+    c.positive("mechanism.link_mm", m.link_mm)?;
+    c.positive("mechanism.platform_radius_mm", m.platform_radius_mm)?;
+    c.positive("mechanism.base_radius_mm", m.base_radius_mm)?;
+    c.positive("mechanism.source_distance_mm", m.source_distance_mm)?;
+    c.positive("mechanism.joint_limit_mm", m.joint_limit_mm)?;
+    let reach = m.base_radius_mm - m.platform_radius_mm;
+    if reach <= 0.0 {
+        return Err(c.invalid(
+            "mechanism.platform_radius_mm",
+            fmt_f64(m.platform_radius_mm),
+            format!("must be < base_radius_mm = {}", fmt_f64(m.base_radius_mm)),
+        ));
+    }
+    if m.link_mm <= reach {
+        return Err(c.invalid(
+            "mechanism.link_mm",
+            fmt_f64(m.link_mm),
+            format!(
+                "must be > base_radius_mm - platform_radius_mm = {} (no home pose otherwise)",
+                fmt_f64(reach)
+            ),
+        ));
+    }
+    if m.joint_limit_mm >= reach {
+        return Err(c.invalid(
+            "mechanism.joint_limit_mm",
+            fmt_f64(m.joint_limit_mm),
+            format!(
+                "beyond the mechanism's reach: must be < base_radius_mm - platform_radius_mm = {}",
+                fmt_f64(reach)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn actuation(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
+    let a = &spec.actuation;
+    c.finite("actuation.eta", a.eta)?;
+    if a.eta <= -1.0 {
+        return Err(c.invalid("actuation.eta", fmt_f64(a.eta), "must be > -1"));
+    }
+    c.non_negative("actuation.sigma_um", a.sigma_um)
+}
+
+/// Twice the area of triangle (a, b, c) relative to |b - a| |c - a|: the sine of the angle at a.
+fn collinear(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> bool {
+    let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
+    let cross = u[0] * v[1] - u[1] * v[0];
+    let scale = u[0].hypot(u[1]) * v[0].hypot(v[1]);
+    scale == 0.0 || cross.abs() <= 1e-9 * scale
+}
+
+fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
+    let s = &spec.sensing;
+    c.positive("sensing.psd_half_size_mm", s.psd_half_size_mm)?;
+    let t = &s.targets_mm;
+    for (i, p) in t.iter().enumerate() {
+        let path = format!("sensing.targets_mm[{i}]");
+        if p.iter().any(|v| !v.is_finite()) {
+            let reason = "coordinates must be finite numbers";
+            return Err(c.invalid(&path, fmt_array(p), reason));
+        }
+        if p.iter().any(|v| v.abs() >= s.psd_half_size_mm) {
+            return Err(c.invalid(
+                &path,
+                fmt_array(p),
+                format!(
+                    "off the PSD: |x_L| and |z_L| must be < psd_half_size_mm = {}",
+                    fmt_f64(s.psd_half_size_mm)
+                ),
+            ));
+        }
+    }
+    for (i, j, k) in [(0, 1, 2), (0, 2, 3)] {
+        if collinear(t[i], t[j], t[k]) {
+            return Err(c.invalid(
+                "sensing.targets_mm",
+                format!(
+                    "[{}, {}, {}]",
+                    fmt_array(&t[i]),
+                    fmt_array(&t[j]),
+                    fmt_array(&t[k])
+                ),
+                format!(
+                    "targets {}, {}, {} are collinear (Eq. 6-7 need two triangles: 1-2-3 and 1-3-4)",
+                    i + 1,
+                    j + 1,
+                    k + 1
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn estimator_and_loop(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
+    c.positive(
+        "estimator.agreement_tol_mm",
+        spec.estimator.agreement_tol_mm,
+    )?;
+    let l = &spec.r#loop;
+    c.positive("loop.tolerance_mm", l.tolerance_mm)?;
+    c.positive("loop.tolerance_deg", l.tolerance_deg)?;
+    c.count("loop.max_iterations", l.max_iterations as u64, 1000)
+}
+
+fn random(c: &Checker, r: &RandomPoses, joint_limit_mm: f64) -> Result<(), SpecError> {
+    c.non_negative("poses.start_half_width_mm", r.start_half_width_mm)?;
+    c.non_negative("poses.start_half_width_deg", r.start_half_width_deg)?;
+    c.non_negative("poses.desired_half_width_mm", r.desired_half_width_mm)?;
+    c.non_negative("poses.desired_half_width_deg", r.desired_half_width_deg)?;
+    c.non_negative("poses.joint_margin_mm", r.joint_margin_mm)?;
+    if r.joint_margin_mm >= joint_limit_mm {
+        return Err(c.invalid(
+            "poses.joint_margin_mm",
+            fmt_f64(r.joint_margin_mm),
+            format!(
+                "must be < mechanism.joint_limit_mm = {}",
+                fmt_f64(joint_limit_mm)
+            ),
+        ));
+    }
+    c.count("poses.max_draws", r.max_draws, u64::MAX)
+}
+
+fn cases(c: &Checker, cs: &CasesSpec, trials: u64) -> Result<(), SpecError> {
+    c.count("poses.repeats", cs.repeats, MAX_TOML_INTEGER)?;
+    if cs.cases.is_empty() {
+        return Err(c.invalid("poses.cases", "[]".into(), "must list at least one case"));
+    }
+    for (i, case) in cs.cases.iter().enumerate() {
+        for (key, pose) in [("start", &case.start), ("desired", &case.desired)] {
+            if pose.iter().any(|v| !v.is_finite()) {
+                let label = case
+                    .label
+                    .as_ref()
+                    .map_or(String::new(), |l| format!(" (case {l:?})"));
+                return Err(c.invalid(
+                    &format!("poses.cases[{i}].{key}"),
+                    fmt_array(pose),
+                    format!("every component must be a finite number{label}"),
+                ));
+            }
+        }
+    }
+    let derived = (cs.cases.len() as u64)
+        .checked_mul(cs.repeats)
+        .filter(|t| *t <= MAX_TOML_INTEGER);
+    match derived {
+        None => Err(c.invalid(
+            "poses.repeats",
+            cs.repeats.to_string(),
+            format!(
+                "{} cases x repeats exceeds {MAX_TOML_INTEGER} trials",
+                cs.cases.len()
+            ),
+        )),
+        Some(d) if d != trials => Err(c.invalid(
+            "trials",
+            trials.to_string(),
+            format!(
+                "must equal cases x repeats = {} x {} = {d} for poses.source = \"cases\" \
+                 (leave it out, or change poses.repeats)",
+                cs.cases.len(),
+                cs.repeats
+            ),
+        )),
+        Some(_) => Ok(()),
+    }
+}
