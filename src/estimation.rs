@@ -30,7 +30,8 @@ pub enum Eq9Mode {
 pub struct EstimatorConfig {
     /// How Eq. 9 uses the hits.
     pub eq9: Eq9Mode,
-    /// Largest `|d_1^A - d_1^B|`, `|d_3^A - d_3^B|` (mm) for the two systems to count as sharing a root.
+    /// Largest `|d_1^A - d_1^B|`, `|d_3^A - d_3^B|` (mm) for the two systems to count as sharing a
+    /// root; also the largest difference between a reading and its prediction from the estimate.
     pub agreement_tol_mm: f64,
     /// Also search each system's mirror root when the primary roots agree, and report an
     /// ambiguity when a second shared pair exists (twice the cost; off in the paper's set-up).
@@ -89,6 +90,11 @@ pub enum EstimationError {
     },
     /// Eq. 9 is singular (hits collinear).
     SingularEq9,
+    /// The estimated PSD pose does not reproduce every reading (a wrong root slipped through).
+    Inconsistent {
+        /// Largest difference between a reading and its prediction (mm).
+        residual_mm: f64,
+    },
     /// The readings or directions are not finite.
     NonFinite,
 }
@@ -103,6 +109,7 @@ impl EstimationError {
             EstimationError::SystemsDisagree { .. } => "estimation_systems_disagree",
             EstimationError::Ambiguous { .. } => "estimation_ambiguous",
             EstimationError::SingularEq9 => "estimation_singular_eq9",
+            EstimationError::Inconsistent { .. } => "estimation_inconsistent",
             EstimationError::NonFinite => "estimation_non_finite",
         }
     }
@@ -173,6 +180,9 @@ impl Triangle {
         for _ in 0..NEWTON_MAX_ITERATIONS {
             let (g, jac) = self.eval(&d);
             residual = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if residual <= self.residual_floor() {
+                return admissible(system, d);
+            }
             let step =
                 linalg::solve3(&jac, g).map_err(|_| EstimationError::SingularSystem { system })?;
             let mut size = 0.0f64;
@@ -184,14 +194,15 @@ impl Triangle {
                 break;
             }
             if size <= NEWTON_STEP_TOL_MM {
-                return if d.iter().all(|&v| v > 0.0) {
-                    Ok(d)
-                } else {
-                    Err(EstimationError::NoAdmissibleRoot { system })
-                };
+                return admissible(system, d);
             }
         }
         Err(EstimationError::NotConverged { system, residual })
+    }
+
+    /// Rounding level of the residuals (mm^2): below it Newton cannot improve the root.
+    fn residual_floor(&self) -> f64 {
+        residual_floor(&self.e_sq)
     }
 
     /// A start for the other (mirror) root: the plane through the root's hits, reflected about
@@ -226,6 +237,10 @@ pub fn estimate(
     // Eq. 11, then W_T_Da rebuilt from the Euler angles, then Eq. 2.
     let psd_pose = Pose::from_isometry(&world_from_psd_raw);
     let world_from_psd = psd_pose.to_isometry();
+    let residual_mm = reading_residual(aim, readings, &world_from_psd);
+    if !(residual_mm <= cfg.agreement_tol_mm) {
+        return Err(EstimationError::Inconsistent { residual_mm });
+    }
     let platform = world_from_psd.compose(&platform_from_psd.inverse());
     let pose = Pose::from_isometry(&platform);
     if !pose.is_finite() {
@@ -258,16 +273,32 @@ fn ray_lengths(
             return Ok((combine(a, b), m));
         }
     }
-    // Full search: each system's primary root and its mirror root.
-    let roots = |t: &Triangle, sys: System, primary: Result<[f64; 3], EstimationError>| {
-        let mirror = match &primary {
-            Ok(p) => t.solve(sys, t.mirror_start(aim, p)),
+    // Search: each system seeded from the plane of the other's root (a shared root gives the
+    // whole PSD plane, hence all four lengths), and in exhaustive mode from its own mirror plane.
+    let seeded = |t: &Triangle,
+                  sys: System,
+                  other: &Result<[f64; 3], EstimationError>,
+                  other_rays: [usize; 3]| {
+        match other {
+            Ok(o) => t.solve(sys, plane_lengths(aim, other_rays, o, t.rays)),
             Err(e) => Err(*e),
-        };
-        [primary, mirror]
+        }
     };
-    let ra = roots(&tri[0], System::Eq6, a);
-    let rb = roots(&tri[1], System::Eq7, b);
+    let mirrored = |t: &Triangle, sys: System, own: &Result<[f64; 3], EstimationError>| match own {
+        Ok(p) if cfg.exhaustive => t.solve(sys, t.mirror_start(aim, p)),
+        Ok(_) => Err(EstimationError::NonFinite),
+        Err(e) => Err(*e),
+    };
+    let (a_seeded, a_mirror) = (
+        seeded(&tri[0], System::Eq6, &b, tri[1].rays),
+        mirrored(&tri[0], System::Eq6, &a),
+    );
+    let (b_seeded, b_mirror) = (
+        seeded(&tri[1], System::Eq7, &a, tri[0].rays),
+        mirrored(&tri[1], System::Eq7, &b),
+    );
+    let ra = [a, a_seeded, a_mirror];
+    let rb = [b, b_seeded, b_mirror];
     let mut best: Option<([f64; RAYS], f64)> = None;
     let mut runner_up = f64::INFINITY;
     let mut first_err = None;
@@ -298,15 +329,124 @@ fn ray_lengths(
         }
     }
     match best {
-        None => Err(first_err.unwrap_or(EstimationError::NonFinite)),
-        Some((_, m)) if m > cfg.agreement_tol_mm => {
-            Err(EstimationError::SystemsDisagree { mismatch_mm: m })
+        None => {
+            // Neither system gave a usable pair: the joint system from the desired lengths.
+            joint_solve(aim, r, aim.lengths_mm, cfg.agreement_tol_mm)
+                .map(|d| (d, 0.0))
+                .ok_or(first_err.unwrap_or(EstimationError::NonFinite))
         }
+        Some((start, m)) if m > cfg.agreement_tol_mm => [start, aim.lengths_mm]
+            .iter()
+            .find_map(|s| joint_solve(aim, r, *s, cfg.agreement_tol_mm))
+            .map(|d| (d, 0.0))
+            .ok_or(EstimationError::SystemsDisagree { mismatch_mm: m }),
         Some(_) if runner_up <= cfg.agreement_tol_mm => Err(EstimationError::Ambiguous {
             mismatch_mm: runner_up,
         }),
         Some(found) => Ok(found),
     }
+}
+
+/// Largest difference (mm) between a reading and the hit predicted by `world_from_psd`.
+fn reading_residual(aim: &Aim, readings: &Readings, world_from_psd: &Isometry) -> f64 {
+    let n = world_from_psd.rot.column(1);
+    let along = n.dot(world_from_psd.trans);
+    let mut worst = 0.0f64;
+    for (u, r) in aim.directions.iter().zip(readings) {
+        let local = world_from_psd.inverse_transform_point(*u * (along / n.dot(*u)));
+        worst = worst
+            .max((local.0[0] - r[0]).abs())
+            .max((local.0[2] - r[1]).abs());
+    }
+    worst
+}
+
+/// The pairs of Eq. 6 and Eq. 7 together (the shared pair (1, 3) once), and the diagonal (2, 4)
+/// that neither uses: without it a mirror configuration can satisfy the other five.
+const JOINT_PAIRS: [(usize, usize); 6] = [(0, 1), (1, 2), (0, 2), (2, 3), (0, 3), (1, 3)];
+
+/// The cosine law over all six pairs of hits (Eq. 6 and Eq. 7 together, plus the diagonal (2, 4)),
+/// solved for `(d_1 .. d_4)` by Gauss-Newton (normal equations on faer),
+/// from the closest pair the separate solves found. Near a pose where a triangle's two roots
+/// merge (the PSD nearly square to that triangle's rays) each system alone is ill-conditioned,
+/// and the separate roots can disagree by more than the tolerance although the readings are
+/// exact; the joint system is not degenerate there. Accepted only when every pair's implied
+/// hit distance matches its reading within `tol_mm`.
+fn joint_solve(aim: &Aim, r: &Readings, start: [f64; RAYS], tol_mm: f64) -> Option<[f64; RAYS]> {
+    let mut chord_sq = [0.0; 6];
+    let mut e = [0.0; 6];
+    for (k, &(i, j)) in JOINT_PAIRS.iter().enumerate() {
+        chord_sq[k] = (aim.directions[i] - aim.directions[j]).norm_sq();
+        e[k] = ((r[i][0] - r[j][0]).powi(2) + (r[i][1] - r[j][1]).powi(2)).sqrt();
+    }
+    let e_sq = e.map(|v| v * v);
+    let floor = residual_floor(&e_sq);
+    let mut d = start;
+    for _ in 0..NEWTON_MAX_ITERATIONS {
+        let mut residual = 0.0f64;
+        let mut jtj = [0.0; 16];
+        let mut jtg = [0.0; 4];
+        for (k, &(i, j)) in JOINT_PAIRS.iter().enumerate() {
+            let diff = d[i] - d[j];
+            let g = diff * diff + d[i] * d[j] * chord_sq[k] - e_sq[k];
+            residual = residual.max(g.abs());
+            let mut row = [0.0; 4];
+            row[i] = 2.0 * diff + d[j] * chord_sq[k];
+            row[j] = -2.0 * diff + d[i] * chord_sq[k];
+            for a in 0..4 {
+                jtg[a] += row[a] * g;
+                for b in 0..4 {
+                    jtj[b * 4 + a] += row[a] * row[b];
+                }
+            }
+        }
+        if residual <= floor {
+            break;
+        }
+        linalg::solve_in_place(&mut jtj, 4, &mut jtg, 1).ok()?;
+        let mut size = 0.0f64;
+        for k in 0..4 {
+            d[k] -= jtg[k];
+            size = size.max(jtg[k].abs());
+        }
+        if !size.is_finite() {
+            return None;
+        }
+        if size <= NEWTON_STEP_TOL_MM {
+            break;
+        }
+    }
+    // Accepted when every pair's implied hit distance matches its reading (also after the
+    // iteration limit: near-degenerate poses stall at the rounding level without meeting the
+    // step test).
+    let consistent = JOINT_PAIRS.iter().enumerate().all(|(k, &(i, j))| {
+        let diff = d[i] - d[j];
+        let implied = (diff * diff + d[i] * d[j] * chord_sq[k]).max(0.0).sqrt();
+        (implied - e[k]).abs() <= tol_mm
+    });
+    (consistent && d.iter().all(|&v| v > 0.0)).then_some(d)
+}
+
+/// Rounding level (mm^2) of cosine-law residuals whose right-hand sides are `e_sq`.
+fn residual_floor(e_sq: &[f64]) -> f64 {
+    8.0 * f64::EPSILON * e_sq.iter().fold(1.0f64, |m, v| m.max(*v))
+}
+
+/// A converged root, if every length is positive.
+fn admissible(system: System, d: [f64; 3]) -> Result<[f64; 3], EstimationError> {
+    if d.iter().all(|&v| v > 0.0) {
+        Ok(d)
+    } else {
+        Err(EstimationError::NoAdmissibleRoot { system })
+    }
+}
+
+/// Lengths along `want` rays to the plane through the hits `root` of rays `rays`.
+fn plane_lengths(aim: &Aim, rays: [usize; 3], root: &[f64; 3], want: [usize; 3]) -> [f64; 3] {
+    let p = [0, 1, 2].map(|k| aim.directions[rays[k]] * root[k]);
+    let n = (p[1] - p[0]).cross(p[2] - p[0]);
+    let along = n.dot(p[0]);
+    want.map(|r| along / n.dot(aim.directions[r]))
 }
 
 /// True when two length vectors are the same root (within 1e-7 mm per ray).
@@ -411,6 +551,47 @@ mod tests {
         let e = estimate(&aim, &r, &Isometry::IDENTITY, &cfg).unwrap();
         for i in 0..6 {
             assert!((e.pose.0[i] - actual.0[i]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn wrong_primary_root_is_repaired_by_the_other_system() {
+        // Found in a batch (default experiment, trial 258): the PSD nearly faces the source, the two
+        // roots of Eq. 6 are close, and Newton from the desired lengths lands on the wrong one.
+        let desired = Pose::new(
+            -0.265521467,
+            300.428975345,
+            -9.499828264,
+            -1.804048241,
+            4.520404818,
+            1.055146282,
+        );
+        let dx = [
+            -0.263803992,
+            0.020976907,
+            -0.360384408,
+            -0.533290339,
+            0.096242373,
+            -0.002658280,
+        ];
+        let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
+        let (aim, r) = setup(actual, desired);
+        let tri = Triangle::new([0, 1, 2], &aim, &r);
+        let primary = tri
+            .solve(
+                System::Eq6,
+                [aim.lengths_mm[0], aim.lengths_mm[1], aim.lengths_mm[2]],
+            )
+            .unwrap();
+        let d1_true = actual.to_isometry().rot.column(1).dot(actual.position_mm())
+            / actual.to_isometry().rot.column(1).dot(aim.directions[0]);
+        assert!(
+            (primary[0] - d1_true).abs() > 0.1,
+            "the primary root is the wrong one: {primary:?}"
+        );
+        let e = estimate(&aim, &r, &Isometry::IDENTITY, &EstimatorConfig::default()).unwrap();
+        for i in 0..6 {
+            assert!((e.pose.0[i] - actual.0[i]).abs() < 1e-9, "{:?}", e.pose);
         }
     }
 

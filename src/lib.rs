@@ -1,2 +1,23 @@
-//! losloc: line-of-sight localization of a 3xPPRS parallel kinematic mechanism.
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+// `!(x <= limit)` is deliberate throughout: it rejects NaN, which `x > limit` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops over several fixed-size arrays at once read like the paper's equations.
+#![allow(clippy::needless_range_loop)]
+
+pub mod actuation;
+pub mod estimation;
+pub mod experiment;
+pub mod geometry;
+pub mod io;
+pub mod kinematics;
+pub mod linalg;
+pub mod localization;
+pub mod report;
+pub mod sensing;
 pub mod stats;
+pub mod streams;
+pub mod summary;
+
+pub use geometry::Pose;
+pub use localization::{Localizer, Outcome, TrialResult};

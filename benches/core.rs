@@ -1,0 +1,92 @@
+//! Criterion benches of the per-trial hot functions: IK, FK, the estimator, one full trial, and
+//! faer's 3x3 solve against a hand-written one. Results and commands: BENCHMARKS.md.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use losloc::estimation::{estimate, EstimatorConfig};
+use losloc::linalg;
+use losloc::{streams, Localizer, Pose};
+
+const DESIRED: Pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+
+fn kinematics(c: &mut Criterion) {
+    let loc = Localizer::paper();
+    let m = loc.mechanism;
+    let ik = m.inverse(&DESIRED).unwrap();
+    let mut g = c.benchmark_group("kinematics");
+    g.bench_function("ik", |b| b.iter(|| m.inverse(black_box(&DESIRED))));
+    // Warm start as in the loop: from angles a correction step away.
+    let warm = [ik.phi[0] + 1e-4, ik.phi[1] - 1e-4, ik.phi[2] + 1e-4];
+    g.bench_function("fk_warm", |b| {
+        b.iter(|| m.forward(black_box(&ik.joints), black_box(&warm)))
+    });
+    g.bench_function("fk_cold", |b| {
+        b.iter(|| m.forward(black_box(&ik.joints), black_box(&m.home_phi())))
+    });
+    g.finish();
+}
+
+fn estimator(c: &mut Criterion) {
+    let loc = Localizer::paper();
+    let m = loc.mechanism;
+    let aim = loc.sensing.aim(&m.world_from_psd(&DESIRED.to_isometry()));
+    let actual = Pose::new(9.19, 306.12, -10.23, -5.12, 7.15, -2.05);
+    let r = loc
+        .sensing
+        .read(&aim, &m.world_from_psd(&actual.to_isometry()))
+        .unwrap();
+    let mut g = c.benchmark_group("estimation");
+    let cfg = EstimatorConfig::default();
+    g.bench_function("paper", |b| {
+        b.iter(|| estimate(black_box(&aim), black_box(&r), &m.platform_from_psd, &cfg))
+    });
+    let ex = EstimatorConfig {
+        exhaustive: true,
+        ..cfg
+    };
+    g.bench_function("paper_exhaustive", |b| {
+        b.iter(|| estimate(black_box(&aim), black_box(&r), &m.platform_from_psd, &ex))
+    });
+    g.bench_function("read_psd", |b| {
+        b.iter(|| {
+            loc.sensing
+                .read(black_box(&aim), &m.world_from_psd(&actual.to_isometry()))
+        })
+    });
+    g.finish();
+}
+
+fn solve3(c: &mut Criterion) {
+    let a = [[0.21, 1.6, 0.0], [0.0, 0.2, -1.1], [0.4, 0.0, 0.19]];
+    let rhs = [1.0, -2.0, 0.5];
+    let mut g = c.benchmark_group("solve3");
+    g.bench_function("faer_lu", |b| {
+        b.iter(|| linalg::solve3(black_box(&a), black_box(rhs)))
+    });
+    g.bench_function("hand", |b| {
+        b.iter(|| linalg::solve3_hand(black_box(&a), black_box(rhs)))
+    });
+    g.finish();
+}
+
+fn trial(c: &mut Criterion) {
+    let loc = Localizer::paper();
+    let home = loc.mechanism.home_pose();
+    let mut g = c.benchmark_group("trial");
+    let mut index = 0u64;
+    g.bench_function("table1_with_noise", |b| {
+        b.iter_batched(
+            || {
+                index += 1;
+                streams::noise_rng(1, index)
+            },
+            |mut rng| loc.run(&home, black_box(&DESIRED), &mut rng, &mut ()),
+            BatchSize::SmallInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, kinematics, estimator, solve3, trial);
+criterion_main!(benches);

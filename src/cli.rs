@@ -1,0 +1,155 @@
+//! Command-line parsing (clap) and the checks that turn flags into typed options.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// Monte Carlo studies of line-of-sight localization of a 3xPPRS parallel kinematic mechanism.
+#[derive(Debug, Parser)]
+#[command(name = "losloc", version, about, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run one localization trial and print its offsets per iteration (like the paper's Table 1).
+    Trial(TrialArgs),
+    /// Run an experiment (a batch of trials) and write its JSON summary.
+    Run(RunArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Experiment file (TOML) [default: the embedded default experiment, experiments/default.toml].
+    pub experiment: Option<PathBuf>,
+    /// Write the summary here (atomically) instead of stdout.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub threads: Option<u32>,
+    /// Override the number of trials (random poses only).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=(i64::MAX as u64)))]
+    pub trials: Option<u64>,
+    /// Override the master seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Stream one CSV row per trial to this file.
+    #[arg(long, value_name = "FILE.csv")]
+    pub trials_out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum StartModeArg {
+    /// The platform starts exactly at IK(start).
+    Exact,
+    /// The platform starts at (1 + eta) IK(start): it reached the start from home with the same error.
+    FromHome,
+}
+
+#[derive(Debug, Args)]
+pub struct TrialArgs {
+    /// Start pose x,y,z,gamma,beta,alpha (mm, deg) [default: home, 0,300,0,0,0,0].
+    #[arg(long, value_name = "X,Y,Z,GAMMA,BETA,ALPHA", allow_hyphen_values = true, value_parser = parse_pose)]
+    pub start: Option<[f64; 6]>,
+    /// Desired pose x,y,z,gamma,beta,alpha (mm, deg).
+    #[arg(long, value_name = "X,Y,Z,GAMMA,BETA,ALPHA", allow_hyphen_values = true, value_parser = parse_pose,
+          required_unless_present = "from_experiment")]
+    pub desired: Option<[f64; 6]>,
+    /// Replay trial --index of this experiment exactly (its poses, noise stream and settings).
+    #[arg(long, value_name = "FILE", requires = "index", conflicts_with_all = ["start", "desired", "eta", "sigma_um", "seed", "start_mode", "tolerance_mm", "tolerance_deg", "max_iterations"])]
+    pub from_experiment: Option<PathBuf>,
+    /// Trial index to replay with --from-experiment.
+    #[arg(long, requires = "from_experiment")]
+    pub index: Option<u64>,
+    /// Systematic actuator error per mm of move (> -1).
+    #[arg(long, default_value_t = 0.02, allow_hyphen_values = true, value_parser = parse_eta)]
+    pub eta: f64,
+    /// Standard deviation of the joint noise per move, in micrometres (0 disables noise).
+    #[arg(long, default_value_t = 0.0333, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    pub sigma_um: f64,
+    /// Seed of the noise stream (the stream of trial 0 of an experiment with this seed).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Largest number of measurements.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub max_iterations: u32,
+    /// Run exactly N measurements, without stopping at convergence.
+    #[arg(long, value_name = "N", conflicts_with = "max_iterations", value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub iterations: Option<u32>,
+    /// Where the platform starts.
+    #[arg(long, value_enum, default_value_t = StartModeArg::Exact)]
+    pub start_mode: StartModeArg,
+    /// Translation tolerance (mm, > 0).
+    #[arg(long, default_value_t = 0.00012, allow_hyphen_values = true, value_parser = parse_positive)]
+    pub tolerance_mm: f64,
+    /// Rotation tolerance (deg, > 0).
+    #[arg(long, default_value_t = 0.00035, allow_hyphen_values = true, value_parser = parse_positive)]
+    pub tolerance_deg: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the output to this file (atomically).
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+fn parse_f64(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("'{s}' is not finite"))
+    }
+}
+
+/// Six comma-separated finite numbers.
+pub fn parse_pose(s: &str) -> Result<[f64; 6], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 6 {
+        return Err(format!(
+            "expected 6 comma-separated numbers x,y,z,gamma,beta,alpha, got {}",
+            parts.len()
+        ));
+    }
+    let mut p = [0.0; 6];
+    for (v, part) in p.iter_mut().zip(parts) {
+        *v = parse_f64(part)?;
+    }
+    Ok(p)
+}
+
+fn parse_eta(s: &str) -> Result<f64, String> {
+    let v = parse_f64(s)?;
+    if v > -1.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} must be > -1"))
+    }
+}
+
+fn parse_non_negative(s: &str) -> Result<f64, String> {
+    let v = parse_f64(s)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} must be >= 0"))
+    }
+}
+
+fn parse_positive(s: &str) -> Result<f64, String> {
+    let v = parse_f64(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} must be > 0"))
+    }
+}

@@ -1,0 +1,351 @@
+//! The batch runner: trials of an experiment in parallel (rayon), each on its own random streams,
+//! aggregated into an exact [`Accumulator`].
+//!
+//! Trial indices are cut into chunks of [`CHUNK_SIZE`] aligned to multiples of it (so shards of
+//! whole chunks line up). Chunks run in waves of a few per worker; each worker adds its chunks into
+//! its own accumulator, kept for the whole batch (no allocation per trial once its sketches have
+//! their buckets), and the accumulators merge exactly, so the result
+//! does not depend on scheduling or on the number of threads. Trial CSV rows of a wave are written
+//! in index order before the next wave starts, so nothing holds all trials in memory.
+
+use std::fmt::Write as _;
+use std::io::Write;
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use crate::experiment::sampling::{self, PoseBox, SamplingExhausted};
+use crate::experiment::spec::{ExperimentSpec, PoseSource};
+use crate::geometry::Pose;
+use crate::localization::{Localizer, PoseError, TrialResult};
+use crate::streams;
+use crate::summary::{Accumulator, TrialRange};
+
+/// Trials per chunk.
+pub const CHUNK_SIZE: u64 = 1024;
+
+/// Why a batch stopped.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The pose box gave no admissible pose within `max_draws` draws.
+    Sampling {
+        /// Trial index.
+        trial: u64,
+        /// Details.
+        error: SamplingExhausted,
+    },
+    /// An explicit case cannot define a trial (unreachable pose).
+    Pose {
+        /// Trial index.
+        trial: u64,
+        /// Details.
+        error: PoseError,
+    },
+    /// The trial range is not inside the experiment.
+    Range {
+        /// The range asked for.
+        range: TrialRange,
+        /// Trials in the experiment.
+        trials: u64,
+    },
+    /// Writing the trial CSV failed.
+    Io(std::io::Error),
+    /// The run was cancelled (Ctrl-C); the accumulator covers `completed`.
+    Cancelled {
+        /// Trials completed, from the start of the range, in whole waves.
+        completed: TrialRange,
+        /// Their statistics.
+        accumulator: Box<Accumulator>,
+    },
+    /// The thread pool could not be built.
+    Threads(String),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Sampling { trial, error } => write!(
+                f,
+                "trial {trial}: no admissible {} pose in {} draws: the pose box (poses.*_half_width_*) or joint margin leaves too little of the workspace",
+                error.which, error.draws
+            ),
+            RunError::Pose { trial, error } => write!(f, "trial {trial}: {error}"),
+            RunError::Range { range, trials } => {
+                write!(f, "trial range {}..{} is not within the experiment's {trials} trials", range.start, range.end)
+            }
+            RunError::Io(e) => write!(f, "writing trial rows: {e}"),
+            RunError::Cancelled { completed, .. } => {
+                write!(f, "interrupted after trials {}..{}", completed.start, completed.end)
+            }
+            RunError::Threads(e) => write!(f, "thread pool: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+/// Everything a trial needs, resolved once per batch.
+pub struct TrialContext<'a> {
+    spec: &'a ExperimentSpec,
+    /// The localizer of the experiment.
+    pub localizer: Localizer,
+    home: Pose,
+}
+
+/// A trial's poses and the draws they cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrialPoses {
+    /// Start pose.
+    pub start: Pose,
+    /// Desired pose.
+    pub desired: Pose,
+    /// Rejected start draws.
+    pub start_rejections: u64,
+    /// Rejected desired draws.
+    pub desired_rejections: u64,
+}
+
+impl<'a> TrialContext<'a> {
+    /// Resolves an experiment.
+    pub fn new(spec: &'a ExperimentSpec) -> Self {
+        TrialContext {
+            spec,
+            localizer: spec.localizer(),
+            home: spec.home_pose(),
+        }
+    }
+
+    /// The poses of trial `index` (from its pose stream, or its case).
+    pub fn poses(&self, index: u64) -> Result<TrialPoses, RunError> {
+        match &self.spec.poses {
+            PoseSource::Random(r) => {
+                let mut rng = streams::pose_rng(self.spec.seed, index);
+                let m = &self.localizer.mechanism;
+                let draw = |rng: &mut streams::TrialRng, mm, deg, which| {
+                    let bx = PoseBox {
+                        half_width_mm: mm,
+                        half_width_deg: deg,
+                    };
+                    sampling::draw_admissible(
+                        rng,
+                        m,
+                        &self.home,
+                        &bx,
+                        r.joint_margin_mm,
+                        r.max_draws,
+                        which,
+                    )
+                    .map_err(|error| RunError::Sampling {
+                        trial: index,
+                        error,
+                    })
+                };
+                let (start, sr) = draw(
+                    &mut rng,
+                    r.start_half_width_mm,
+                    r.start_half_width_deg,
+                    "start",
+                )?;
+                let (desired, dr) = draw(
+                    &mut rng,
+                    r.desired_half_width_mm,
+                    r.desired_half_width_deg,
+                    "desired",
+                )?;
+                Ok(TrialPoses {
+                    start,
+                    desired,
+                    start_rejections: sr,
+                    desired_rejections: dr,
+                })
+            }
+            PoseSource::Cases(_) => {
+                let (_, case) = self.spec.case_of_trial(index).ok_or(RunError::Range {
+                    range: TrialRange {
+                        start: index,
+                        end: index + 1,
+                    },
+                    trials: self.spec.trials(),
+                })?;
+                Ok(TrialPoses {
+                    start: Pose(case.start),
+                    desired: Pose(case.desired),
+                    start_rejections: 0,
+                    desired_rejections: 0,
+                })
+            }
+        }
+    }
+
+    /// Runs trial `index` into `acc`; returns its poses and result.
+    pub fn run_trial(
+        &self,
+        index: u64,
+        acc: &mut Accumulator,
+    ) -> Result<(TrialPoses, TrialResult), RunError> {
+        let poses = self.poses(index)?;
+        let mut rng = streams::noise_rng(self.spec.seed, index);
+        let result = self
+            .localizer
+            .run(&poses.start, &poses.desired, &mut rng, &mut acc.observer())
+            .map_err(|error| RunError::Pose {
+                trial: index,
+                error,
+            })?;
+        acc.record(&result);
+        acc.start_rejections += poses.start_rejections;
+        acc.desired_rejections += poses.desired_rejections;
+        Ok((poses, result))
+    }
+}
+
+/// Options of a batch.
+pub struct RunOptions<'a> {
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    /// Called after each chunk with the number of trials it completed (from worker threads).
+    pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// Trial rows, CSV, in index order.
+    pub trials_out: Option<&'a mut dyn Write>,
+    /// Set to stop the batch at the next wave boundary.
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+/// Header of the trial CSV.
+pub const CSV_HEADER: &str = "index,start_x_mm,start_y_mm,start_z_mm,start_gamma_deg,start_beta_deg,start_alpha_deg,\
+desired_x_mm,desired_y_mm,desired_z_mm,desired_gamma_deg,desired_beta_deg,desired_alpha_deg,outcome,converged_at,\
+measurements,final_x_mm,final_y_mm,final_z_mm,final_gamma_deg,final_beta_deg,final_alpha_deg\n";
+
+fn csv_row(out: &mut String, index: u64, p: &TrialPoses, r: &TrialResult) {
+    let _ = write!(out, "{index}");
+    for v in p.start.0.iter().chain(&p.desired.0) {
+        let _ = write!(out, ",{v}");
+    }
+    let _ = write!(out, ",{},", r.outcome.name());
+    if let Some(k) = r.converged_at {
+        let _ = write!(out, "{k}");
+    }
+    let _ = write!(out, ",{}", r.iterations);
+    match &r.final_offset {
+        Some(o) => o.iter().for_each(|v| {
+            let _ = write!(out, ",{v}");
+        }),
+        None => out.push_str(",,,,,,"),
+    }
+    out.push('\n');
+}
+
+/// The chunks of a range: `[max(start, c*CHUNK), min(end, (c+1)*CHUNK))`.
+fn chunks(range: &Range<u64>) -> Vec<Range<u64>> {
+    if range.start >= range.end {
+        return Vec::new();
+    }
+    let first = range.start / CHUNK_SIZE;
+    let last = (range.end - 1) / CHUNK_SIZE;
+    (first..=last)
+        .map(|c| (c * CHUNK_SIZE).max(range.start)..((c + 1) * CHUNK_SIZE).min(range.end))
+        .collect()
+}
+
+/// Runs trials `range` of `spec`.
+pub fn run(
+    spec: &ExperimentSpec,
+    range: TrialRange,
+    opts: RunOptions<'_>,
+) -> Result<Accumulator, RunError> {
+    if range.end > spec.trials() || range.start > range.end {
+        return Err(RunError::Range {
+            range,
+            trials: spec.trials(),
+        });
+    }
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if opts.threads > 0 {
+        builder = builder.num_threads(opts.threads);
+    }
+    let pool = builder
+        .build()
+        .map_err(|e| RunError::Threads(e.to_string()))?;
+    let ctx = TrialContext::new(spec);
+    let all = chunks(&(range.start..range.end));
+    let wave = 8 * pool.current_num_threads().max(1);
+    // One accumulator per worker, reused across chunks: no allocation per trial once warm.
+    let workers: Vec<Mutex<Accumulator>> = (0..pool.current_num_threads().max(1))
+        .map(|_| Mutex::new(Accumulator::default()))
+        .collect();
+    let mut trials_out = opts.trials_out;
+    if let Some(w) = trials_out.as_mut() {
+        w.write_all(CSV_HEADER.as_bytes()).map_err(RunError::Io)?;
+    }
+    let want_rows = trials_out.is_some();
+    let mut done_until = range.start;
+    for batch in all.chunks(wave) {
+        if opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(RunError::Cancelled {
+                completed: TrialRange {
+                    start: range.start,
+                    end: done_until,
+                },
+                accumulator: Box::new(merge_workers(workers)),
+            });
+        }
+        let rows: Vec<Result<String, RunError>> = pool.install(|| {
+            batch
+                .par_iter()
+                .map(|chunk| {
+                    let worker = rayon::current_thread_index().unwrap_or(0) % workers.len();
+                    let mut acc = workers[worker].lock().unwrap_or_else(|p| p.into_inner());
+                    let mut rows = String::new();
+                    for i in chunk.clone() {
+                        let (p, r) = ctx.run_trial(i, &mut acc)?;
+                        if want_rows {
+                            csv_row(&mut rows, i, &p, &r);
+                        }
+                    }
+                    if let Some(cb) = opts.progress {
+                        cb(chunk.end - chunk.start);
+                    }
+                    Ok(rows)
+                })
+                .collect()
+        });
+        for r in rows {
+            let r = r?;
+            if let Some(w) = trials_out.as_mut() {
+                w.write_all(r.as_bytes()).map_err(RunError::Io)?;
+            }
+        }
+        done_until = batch.last().map_or(done_until, |c| c.end);
+    }
+    if let Some(w) = trials_out.as_mut() {
+        w.flush().map_err(RunError::Io)?;
+    }
+    Ok(merge_workers(workers))
+}
+
+fn merge_workers(workers: Vec<Mutex<Accumulator>>) -> Accumulator {
+    let mut total = Accumulator::default();
+    for w in workers {
+        total.merge(&w.into_inner().unwrap_or_else(|p| p.into_inner()));
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunks_are_aligned() {
+        assert_eq!(chunks(&(0..0)), Vec::<Range<u64>>::new());
+        assert_eq!(chunks(&(0..10)), vec![0..10]);
+        assert_eq!(
+            chunks(&(1000..2100)),
+            vec![1000..1024, 1024..2048, 2048..2100]
+        );
+        assert_eq!(chunks(&(2048..3072)), vec![2048..3072]);
+    }
+}

@@ -1,0 +1,72 @@
+//! Reproducible random streams: trial `i` of an experiment with master seed `s` draws from streams
+//! that depend only on `(s, i)`.
+//!
+//! Derivation (enough to regenerate any trial alone, in any language with ChaCha8):
+//! 1. The 256-bit ChaCha key is four 64-bit words `k_j = splitmix64(s + (j + 1) * 0x9E3779B97F4A7C15)`
+//!    for `j = 0..4` (wrapping arithmetic), written little-endian in order `k_0 .. k_3`.
+//! 2. Trial `i`'s pose stream is ChaCha8 with that key, stream id `2 i`, word position 0; its
+//!    noise stream is stream id `2 i + 1`. (`rand_chacha::ChaCha8Rng::from_seed(key)` then
+//!    `set_stream(id)`.)
+//!
+//! Pose and noise streams are separate, so changing eta or sigma keeps every trial's pose pair
+//! (common random numbers across variants of an experiment).
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// The random-number generator used for every stream.
+pub type TrialRng = ChaCha8Rng;
+
+/// SplitMix64's output function (Steele, Lea, Flood 2014).
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The 256-bit ChaCha key of a master seed.
+pub fn key(seed: u64) -> [u8; 32] {
+    let mut k = [0u8; 32];
+    for j in 0..4u64 {
+        let w = splitmix64(seed.wrapping_add((j + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)));
+        k[(j as usize) * 8..(j as usize + 1) * 8].copy_from_slice(&w.to_le_bytes());
+    }
+    k
+}
+
+/// Trial `index`'s pose stream.
+pub fn pose_rng(seed: u64, index: u64) -> TrialRng {
+    stream(seed, index.wrapping_mul(2))
+}
+
+/// Trial `index`'s actuation-noise stream.
+pub fn noise_rng(seed: u64, index: u64) -> TrialRng {
+    stream(seed, index.wrapping_mul(2).wrapping_add(1))
+}
+
+fn stream(seed: u64, id: u64) -> TrialRng {
+    let mut rng = ChaCha8Rng::from_seed(key(seed));
+    rng.set_stream(id);
+    rng
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn streams_are_distinct_and_reproducible() {
+        let a: u64 = pose_rng(1, 0).next_u64();
+        assert_eq!(a, pose_rng(1, 0).next_u64());
+        assert_ne!(a, noise_rng(1, 0).next_u64());
+        assert_ne!(a, pose_rng(1, 1).next_u64());
+        assert_ne!(a, pose_rng(2, 0).next_u64());
+    }
+
+    #[test]
+    fn splitmix_reference_value() {
+        // First output of the reference SplitMix64 generator seeded with 0 (state advanced once).
+        assert_eq!(splitmix64(0x9E37_79B9_7F4A_7C15), 0xE220_A839_7B1D_CDAF);
+    }
+}

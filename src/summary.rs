@@ -1,0 +1,549 @@
+//! Aggregated statistics of a batch of trials and the JSON summary built from them.
+//!
+//! An [`Accumulator`] holds only exact, mergeable state (integer counts, exact sums, min/max,
+//! sketches with integer bucket counts: see [`crate::stats`]), so merging accumulators in any order
+//! or grouping gives the same bits. The [`Summary`] is derived from an accumulator alone, which is
+//! why a summary is identical at any thread count and why shard summaries merge exactly: each
+//! carries its accumulator under `state`. Non-deterministic figures live under `timing` only.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::estimation::EstimationError;
+use crate::kinematics::FkError;
+use crate::localization::{IterationRecord, Observer, Outcome, TrialResult, OUTCOME_NAMES};
+use crate::stats::{Histogram, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
+
+/// Version of the summary's JSON layout.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Names of the six offset axes, in the order of a pose vector.
+pub const AXES: [&str; 6] = ["x_mm", "y_mm", "z_mm", "gamma_deg", "beta_deg", "alpha_deg"];
+
+/// Names of the failure details counted beside the outcomes.
+pub const DETAIL_NAMES: [&str; 21] = [
+    "fk_not_converged",
+    "fk_singular",
+    "fk_wrong_assembly",
+    "estimation_not_converged",
+    "estimation_no_admissible_root",
+    "estimation_singular_system",
+    "estimation_systems_disagree",
+    "estimation_ambiguous",
+    "estimation_singular_eq9",
+    "estimation_inconsistent",
+    "estimation_non_finite",
+    "joint_limit_s1",
+    "joint_limit_s2",
+    "joint_limit_s3",
+    "joint_limit_u1",
+    "joint_limit_u2",
+    "joint_limit_u3",
+    "psd_miss_ray1",
+    "psd_miss_ray2",
+    "psd_miss_ray3",
+    "psd_miss_ray4",
+];
+
+fn detail_index(o: &Outcome) -> Option<usize> {
+    match o {
+        Outcome::FkFailed { error, .. } => Some(match error {
+            FkError::NotConverged { .. } => 0,
+            FkError::Singular { .. } => 1,
+            _ => 2,
+        }),
+        Outcome::EstimationFailed { error, .. } => estimation_detail(error),
+        Outcome::JointLimitExceeded { error, .. } => Some(11 + error.joint.min(5)),
+        Outcome::PsdMiss { miss, .. } => Some(17 + miss.ray.min(3)),
+        _ => None,
+    }
+}
+
+fn estimation_detail(e: &EstimationError) -> Option<usize> {
+    DETAIL_NAMES.iter().position(|n| *n == e.name())
+}
+
+/// Statistics of an offset-like 6-vector: per axis, and as translation and rotation norms.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OffsetStats {
+    /// Per axis, in the order of [`AXES`].
+    pub axes: [Moments; 6],
+    /// `sqrt(x^2 + y^2 + z^2)` (mm).
+    pub translation_norm_mm: Moments,
+    /// `sqrt(gamma^2 + beta^2 + alpha^2)` (deg).
+    pub rotation_norm_deg: Moments,
+}
+
+impl OffsetStats {
+    /// Adds one 6-vector.
+    pub fn add(&mut self, v: &[f64; 6]) {
+        for (m, x) in self.axes.iter_mut().zip(v) {
+            m.add(*x);
+        }
+        self.translation_norm_mm
+            .add((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
+        self.rotation_norm_deg
+            .add((v[3] * v[3] + v[4] * v[4] + v[5] * v[5]).sqrt());
+    }
+    /// Merges another accumulator into this one.
+    pub fn merge(&mut self, o: &OffsetStats) {
+        for (m, x) in self.axes.iter_mut().zip(&o.axes) {
+            m.merge(x);
+        }
+        self.translation_norm_mm.merge(&o.translation_norm_mm);
+        self.rotation_norm_deg.merge(&o.rotation_norm_deg);
+    }
+    /// The derived statistics.
+    pub fn summary(&self) -> OffsetSummary {
+        OffsetSummary {
+            x_mm: self.axes[0].summary(),
+            y_mm: self.axes[1].summary(),
+            z_mm: self.axes[2].summary(),
+            gamma_deg: self.axes[3].summary(),
+            beta_deg: self.axes[4].summary(),
+            alpha_deg: self.axes[5].summary(),
+            translation_norm_mm: self.translation_norm_mm.summary(),
+            rotation_norm_deg: self.rotation_norm_deg.summary(),
+        }
+    }
+}
+
+/// Derived statistics of an offset-like 6-vector.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OffsetSummary {
+    /// x (mm).
+    pub x_mm: ScalarSummary,
+    /// y (mm).
+    pub y_mm: ScalarSummary,
+    /// z (mm).
+    pub z_mm: ScalarSummary,
+    /// gamma, rotation about x (deg).
+    pub gamma_deg: ScalarSummary,
+    /// beta, rotation about y (deg).
+    pub beta_deg: ScalarSummary,
+    /// alpha, rotation about z (deg).
+    pub alpha_deg: ScalarSummary,
+    /// Translation norm (mm).
+    pub translation_norm_mm: ScalarSummary,
+    /// Rotation norm (deg): the norm of the three angle offsets.
+    pub rotation_norm_deg: ScalarSummary,
+}
+
+/// The exact, mergeable state of a batch.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Accumulator {
+    /// Trials recorded.
+    pub trials: u64,
+    /// Count per outcome, in the order of [`OUTCOME_NAMES`].
+    pub outcomes: [u64; 7],
+    /// Count per failure detail, in the order of [`DETAIL_NAMES`].
+    pub details: [u64; 21],
+    /// Measurement at which converged trials converged.
+    pub converged_at: Histogram,
+    /// Measurements made per trial (all trials).
+    pub measurements: Histogram,
+    /// Offset at the last measurement of converged trials (the residual).
+    pub final_offset: OffsetStats,
+    /// Offset at the first measurement (after the long-range move), all trials that made one.
+    pub first_offset: OffsetStats,
+    /// Estimated minus true pose, every measurement of every trial.
+    pub estimation_error: OffsetStats,
+    /// Trials whose start pose needs joints beyond their stroke.
+    pub start_beyond_joint_limits: u64,
+    /// Trials whose start pose lies beyond a singularity from home.
+    pub start_beyond_singularity: u64,
+    /// Rejected draws of start poses.
+    pub start_rejections: u64,
+    /// Rejected draws of desired poses.
+    pub desired_rejections: u64,
+}
+
+impl Accumulator {
+    /// Records a finished trial (its measurements were recorded through [`Accumulator::observer`]).
+    pub fn record(&mut self, r: &TrialResult) {
+        self.trials += 1;
+        self.outcomes[r.outcome.index()] += 1;
+        if let Some(d) = detail_index(&r.outcome) {
+            self.details[d] += 1;
+        }
+        self.measurements.add(r.iterations as u32);
+        if let Outcome::Converged { at } = r.outcome {
+            self.converged_at.add(at as u32);
+            if let Some(o) = &r.final_offset {
+                self.final_offset.add(o);
+            }
+        }
+        if let Some(o) = &r.first_offset {
+            self.first_offset.add(o);
+        }
+        self.start_beyond_joint_limits += u64::from(r.start_flags.beyond_joint_limits);
+        self.start_beyond_singularity += u64::from(r.start_flags.beyond_singularity);
+    }
+
+    /// An observer that records each measurement's estimation error.
+    pub fn observer(&mut self) -> MeasurementObserver<'_> {
+        MeasurementObserver { acc: self }
+    }
+
+    /// Merges another accumulator into this one (exact: order and grouping do not matter).
+    pub fn merge(&mut self, o: &Accumulator) {
+        self.trials += o.trials;
+        for (a, b) in self.outcomes.iter_mut().zip(&o.outcomes) {
+            *a += b;
+        }
+        for (a, b) in self.details.iter_mut().zip(&o.details) {
+            *a += b;
+        }
+        self.converged_at.merge(&o.converged_at);
+        self.measurements.merge(&o.measurements);
+        self.final_offset.merge(&o.final_offset);
+        self.first_offset.merge(&o.first_offset);
+        self.estimation_error.merge(&o.estimation_error);
+        self.start_beyond_joint_limits += o.start_beyond_joint_limits;
+        self.start_beyond_singularity += o.start_beyond_singularity;
+        self.start_rejections += o.start_rejections;
+        self.desired_rejections += o.desired_rejections;
+    }
+}
+
+/// Records the estimation error of every measurement.
+pub struct MeasurementObserver<'a> {
+    acc: &'a mut Accumulator,
+}
+
+impl Observer for MeasurementObserver<'_> {
+    fn iteration(&mut self, r: &IterationRecord) {
+        self.acc.estimation_error.add(&r.estimation_error);
+    }
+}
+
+/// The engine that wrote a summary.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Engine {
+    /// "losloc".
+    pub name: String,
+    /// The crate version.
+    pub version: String,
+}
+
+impl Engine {
+    /// This engine.
+    pub fn current() -> Engine {
+        Engine {
+            name: env!("CARGO_PKG_NAME").into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        }
+    }
+}
+
+/// A half-open range of trial indices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct TrialRange {
+    /// First index.
+    pub start: u64,
+    /// One past the last index.
+    pub end: u64,
+}
+
+impl TrialRange {
+    /// Number of trials.
+    pub fn len(&self) -> u64 {
+        self.end - self.start
+    }
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.end <= self.start
+    }
+}
+
+/// Convergence-iteration statistics.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IterationsSummary {
+    /// Measurement at convergence -> number of trials that converged there.
+    pub histogram: BTreeMap<String, u64>,
+    /// Converged trials.
+    pub converged: u64,
+    /// Share of all trials that converged.
+    pub convergence_rate: Option<f64>,
+    /// Mean measurement index at convergence.
+    pub mean: Option<f64>,
+    /// Median.
+    pub p50: Option<u32>,
+    /// 90th percentile.
+    pub p90: Option<u32>,
+    /// 95th percentile.
+    pub p95: Option<u32>,
+    /// 99th percentile.
+    pub p99: Option<u32>,
+    /// Largest.
+    pub max: Option<u32>,
+}
+
+/// Start-pose flags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StartFlagCounts {
+    /// Trials whose start pose needs joints beyond their stroke.
+    pub beyond_joint_limits: u64,
+    /// Trials whose start pose lies beyond a singularity from home.
+    pub beyond_singularity: u64,
+}
+
+/// Rejection-sampling counts.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SamplerSummary {
+    /// Rejected start-pose draws.
+    pub start_rejections: u64,
+    /// Rejected desired-pose draws.
+    pub desired_rejections: u64,
+    /// Accepted draws over all draws (null for explicit cases).
+    pub acceptance_rate: Option<f64>,
+}
+
+/// Wall-clock facts of a run: the only non-deterministic part of a summary.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Wall time of the batch (s).
+    pub wall_s: f64,
+    /// Trials per second.
+    pub trials_per_s: f64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Host name, if known.
+    pub host: Option<String>,
+    /// Other per-run facts (shard source, ...).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub facts: BTreeMap<String, String>,
+}
+
+/// A batch summary, as written to JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary<E> {
+    /// Version of this layout.
+    pub schema_version: u32,
+    /// The engine.
+    pub engine: Engine,
+    /// The fully resolved experiment.
+    pub experiment: E,
+    /// FNV-1a 64 of the experiment's canonical JSON and the engine version, hex.
+    pub experiment_hash: String,
+    /// The trials this summary covers.
+    pub trial_range: TrialRange,
+    /// Ranges of the experiment's trials that are missing (partial summaries only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing_ranges: Vec<TrialRange>,
+    /// Number of trials.
+    pub trials: u64,
+    /// Outcome name -> count (sums to `trials`).
+    pub outcomes: BTreeMap<String, u64>,
+    /// Failure detail -> count (non-zero only).
+    pub outcome_details: BTreeMap<String, u64>,
+    /// Convergence iterations.
+    pub iterations: IterationsSummary,
+    /// Residual offset (estimated minus desired) at convergence, converged trials.
+    pub final_offset: OffsetSummary,
+    /// Offset after the first (long-range) move.
+    pub first_offset: OffsetSummary,
+    /// Estimated minus true pose over every measurement.
+    pub estimation_error: OffsetSummary,
+    /// Start-pose flags.
+    pub start_flags: StartFlagCounts,
+    /// Rejection sampling.
+    pub sampler: SamplerSummary,
+    /// Relative accuracy of every quantile of a continuous statistic (sketch).
+    pub quantile_relative_accuracy: f64,
+    /// The exact mergeable state everything above is derived from.
+    pub state: Accumulator,
+    /// Non-deterministic facts of the run.
+    pub timing: Option<Timing>,
+}
+
+/// FNV-1a 64-bit hash, hex.
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+impl<E: Serialize> Summary<E> {
+    /// Derives a summary from an accumulator.
+    pub fn build(
+        experiment: E,
+        range: TrialRange,
+        acc: Accumulator,
+        random_poses: bool,
+    ) -> Summary<E> {
+        let engine = Engine::current();
+        let canonical = serde_json::to_string(&experiment).unwrap_or_default();
+        let experiment_hash =
+            fnv1a_hex(format!("{}@{}:{}", engine.name, engine.version, canonical).as_bytes());
+        let outcomes = OUTCOME_NAMES
+            .iter()
+            .map(|n| (*n).to_string())
+            .zip(acc.outcomes)
+            .collect();
+        let outcome_details = DETAIL_NAMES
+            .iter()
+            .zip(acc.details)
+            .filter(|(_, c)| *c > 0)
+            .map(|(n, c)| ((*n).to_string(), c))
+            .collect();
+        let h = &acc.converged_at;
+        let converged = h.count();
+        let iterations = IterationsSummary {
+            histogram: h.iter().map(|(k, c)| (k.to_string(), c)).collect(),
+            converged,
+            convergence_rate: (acc.trials > 0).then(|| converged as f64 / acc.trials as f64),
+            mean: h.mean(),
+            p50: h.quantile(0.5),
+            p90: h.quantile(0.9),
+            p95: h.quantile(0.95),
+            p99: h.quantile(0.99),
+            max: h.quantile(1.0),
+        };
+        let pose_draws = 2 * acc.trials + acc.start_rejections + acc.desired_rejections;
+        Summary {
+            schema_version: SCHEMA_VERSION,
+            engine,
+            experiment,
+            experiment_hash,
+            trial_range: range,
+            missing_ranges: Vec::new(),
+            trials: acc.trials,
+            outcomes,
+            outcome_details,
+            iterations,
+            final_offset: acc.final_offset.summary(),
+            first_offset: acc.first_offset.summary(),
+            estimation_error: acc.estimation_error.summary(),
+            start_flags: StartFlagCounts {
+                beyond_joint_limits: acc.start_beyond_joint_limits,
+                beyond_singularity: acc.start_beyond_singularity,
+            },
+            sampler: SamplerSummary {
+                start_rejections: acc.start_rejections,
+                desired_rejections: acc.desired_rejections,
+                acceptance_rate: (random_poses && pose_draws > 0)
+                    .then(|| (2 * acc.trials) as f64 / pose_draws as f64),
+            },
+            quantile_relative_accuracy: SKETCH_RELATIVE_ACCURACY,
+            state: acc,
+            timing: None,
+        }
+    }
+
+    /// Pretty JSON with a trailing newline.
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::JointLimitError;
+    use crate::sensing::PsdMiss;
+
+    #[test]
+    fn detail_names_line_up_with_outcomes() {
+        for joint in 0..6 {
+            let o = Outcome::JointLimitExceeded {
+                iteration: 1,
+                error: JointLimitError {
+                    joint,
+                    value_mm: 31.0,
+                    limit_mm: 30.0,
+                },
+            };
+            let name = DETAIL_NAMES[detail_index(&o).unwrap()];
+            assert_eq!(
+                name,
+                format!("joint_limit_{}", crate::localization::JOINT_NAMES[joint])
+            );
+        }
+        for ray in 0..4 {
+            let o = Outcome::PsdMiss {
+                iteration: 1,
+                miss: PsdMiss { ray },
+            };
+            assert_eq!(
+                DETAIL_NAMES[detail_index(&o).unwrap()],
+                format!("psd_miss_ray{}", ray + 1)
+            );
+        }
+        for e in [
+            EstimationError::SingularEq9,
+            EstimationError::NonFinite,
+            EstimationError::Inconsistent { residual_mm: 1.0 },
+        ] {
+            let o = Outcome::EstimationFailed {
+                iteration: 1,
+                error: e,
+            };
+            assert_eq!(DETAIL_NAMES[detail_index(&o).unwrap()], e.name());
+        }
+        let fk = Outcome::FkFailed {
+            iteration: 1,
+            error: FkError::Singular { iteration: 0 },
+        };
+        assert_eq!(DETAIL_NAMES[detail_index(&fk).unwrap()], "fk_singular");
+    }
+
+    #[test]
+    fn merge_equals_sequential() {
+        let mut a = Accumulator::default();
+        let mut b = Accumulator::default();
+        let mut all = Accumulator::default();
+        for k in 0..50u32 {
+            let off = [
+                f64::from(k) * 1e-5,
+                -1e-6,
+                3e-7,
+                1e-4,
+                -2e-5,
+                f64::from(k % 7) * 1e-6,
+            ];
+            let r = TrialResult {
+                outcome: if k % 5 == 0 {
+                    Outcome::IterationLimit
+                } else {
+                    Outcome::Converged {
+                        at: 3 + (k % 2) as usize,
+                    }
+                },
+                converged_at: None,
+                iterations: 3,
+                first_offset: Some(off),
+                final_offset: Some(off),
+                desired_joints_mm: [0.0; 6],
+                start_joints_mm: [0.0; 6],
+                start_flags: Default::default(),
+            };
+            all.record(&r);
+            if k < 20 {
+                a.record(&r)
+            } else {
+                b.record(&r)
+            }
+        }
+        let mut ab = a.clone();
+        ab.merge(&b);
+        let mut ba = b;
+        ba.merge(&a);
+        assert_eq!(
+            serde_json::to_string(&ab).unwrap(),
+            serde_json::to_string(&all).unwrap()
+        );
+        assert_eq!(
+            serde_json::to_string(&ba).unwrap(),
+            serde_json::to_string(&all).unwrap()
+        );
+        assert_eq!(all.outcomes[0], 40);
+        assert_eq!(all.converged_at.count(), 40);
+    }
+}

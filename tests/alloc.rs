@@ -1,0 +1,69 @@
+//! One full localization trial allocates nothing once its set-up exists.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use losloc::{streams, Localizer, Pose};
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if ARMED.with(|a| a.get()) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if ARMED.with(|a| a.get()) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> u64 {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    COUNT.with(|c| c.get())
+}
+
+#[test]
+fn counter_sees_allocations() {
+    // The check can fail: a Vec allocation is counted.
+    let n = allocations_during(|| {
+        let v: Vec<u64> = Vec::with_capacity(16);
+        std::hint::black_box(v);
+    });
+    assert_eq!(n, 1);
+}
+
+#[test]
+fn one_trial_allocates_nothing() {
+    let loc = Localizer::paper();
+    let start = loc.mechanism.home_pose();
+    let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+    let mut rng = streams::noise_rng(42, 7);
+    // Warm-up outside the counted region (lazy statics, if any).
+    loc.run(&start, &desired, &mut rng, &mut ()).unwrap();
+    let n = allocations_during(|| {
+        for _ in 0..10 {
+            let r = loc.run(&start, &desired, &mut rng, &mut ()).unwrap();
+            std::hint::black_box(r);
+        }
+    });
+    assert_eq!(n, 0, "heap allocations in 10 trials");
+}
