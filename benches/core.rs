@@ -64,6 +64,9 @@ fn solve3(c: &mut Criterion) {
     g.bench_function("faer_lu", |b| {
         b.iter(|| linalg::solve3(black_box(&a), black_box(rhs)))
     });
+    g.bench_function("faer_lu_general_solve", |b| {
+        b.iter(|| linalg::solve3_faer_general(black_box(&a), black_box(rhs)))
+    });
     g.bench_function("hand", |b| {
         b.iter(|| linalg::solve3_hand(black_box(&a), black_box(rhs)))
     });

@@ -175,29 +175,22 @@ impl Triangle {
 
     /// Newton from `start`; a root with every length positive.
     fn solve(&self, system: System, start: [f64; 3]) -> Result<[f64; 3], EstimationError> {
-        let mut d = start;
-        let mut residual = f64::INFINITY;
-        for _ in 0..NEWTON_MAX_ITERATIONS {
-            let (g, jac) = self.eval(&d);
-            residual = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if residual <= self.residual_floor() {
-                return admissible(system, d);
+        let eval = |d: &[f64; 3]| self.eval(d);
+        match linalg::newton3(
+            start,
+            eval,
+            self.residual_floor(),
+            NEWTON_STEP_TOL_MM,
+            NEWTON_MAX_ITERATIONS,
+        ) {
+            Ok(root) => admissible(system, root.x),
+            Err(linalg::NewtonFailure::Singular { .. }) => {
+                Err(EstimationError::SingularSystem { system })
             }
-            let step =
-                linalg::solve3(&jac, g).map_err(|_| EstimationError::SingularSystem { system })?;
-            let mut size = 0.0f64;
-            for k in 0..3 {
-                d[k] -= step[k];
-                size = size.max(step[k].abs());
-            }
-            if !size.is_finite() {
-                break;
-            }
-            if size <= NEWTON_STEP_TOL_MM {
-                return admissible(system, d);
+            Err(linalg::NewtonFailure::NotConverged { residual, .. }) => {
+                Err(EstimationError::NotConverged { system, residual })
             }
         }
-        Err(EstimationError::NotConverged { system, residual })
     }
 
     /// Rounding level of the residuals (mm^2): below it Newton cannot improve the root.

@@ -324,38 +324,31 @@ impl Mechanism {
     /// Forward kinematics (Eq. A10-A15) by Newton from `phi_start` (warm start; cold start:
     /// [`Mechanism::home_phi`]). Accepts only the working assembly mode connected to home.
     pub fn forward(&self, q: &JointsMm, phi_start: &[f64; 3]) -> Result<FkSolution, FkError> {
-        let mut phi = *phi_start;
-        let mut residual = f64::INFINITY;
-        for it in 0..FK_MAX_ITERATIONS {
-            let (f, jac) = self.constraints(q, &phi);
-            residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let step = linalg::solve3(&jac, f).map_err(|_| FkError::Singular { iteration: it })?;
-            for k in 0..3 {
-                phi[k] -= step[k];
+        // Residuals are differences of squared lengths near l^2: their rounding level.
+        let floor = 8.0 * f64::EPSILON * self.geometry.edge_mm().powi(2);
+        let eval = |phi: &[f64; 3]| self.constraints(q, phi);
+        match linalg::newton3(*phi_start, eval, floor, FK_STEP_TOL, FK_MAX_ITERATIONS) {
+            Ok(root) => self.finish_forward(q, &root),
+            Err(linalg::NewtonFailure::Singular { iteration }) => {
+                Err(FkError::Singular { iteration })
             }
-            let step_size = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if !step_size.is_finite() {
-                break;
-            }
-            if step_size <= FK_STEP_TOL {
-                return self.finish_forward(q, phi, it + 1);
-            }
+            Err(linalg::NewtonFailure::NotConverged {
+                iterations,
+                residual,
+            }) => Err(FkError::NotConverged {
+                iterations,
+                residual,
+            }),
         }
-        Err(FkError::NotConverged {
-            iterations: FK_MAX_ITERATIONS,
-            residual,
-        })
     }
 
     fn finish_forward(
         &self,
         q: &JointsMm,
-        phi: [f64; 3],
-        iterations: usize,
+        root: &linalg::NewtonRoot,
     ) -> Result<FkSolution, FkError> {
-        let (f, jac) = self.constraints(q, &phi);
-        let residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let det = det3(&jac);
+        let (phi, residual, iterations) = (root.x, root.residual, root.iterations);
+        let det = det3(&root.jacobian);
         if !(phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det * self.home_det_sign > 0.0) {
             return Err(FkError::WrongAssembly { phi, det });
         }

@@ -91,6 +91,219 @@ pub fn solve_in_place(
     }
 }
 
+/// Factors `a` (column-major `n x n`) in place with faer's partial-pivoting LU and checks the
+/// pivots; returns the row permutation (`perm[i]` = original row of row i).
+fn factor_checked(a: &mut [f64], n: usize) -> Result<[usize; MAX_ORDER], SingularPivot> {
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(SingularPivot {
+            index: 0,
+            pivot: 0.0,
+            scale,
+        });
+    }
+    let mut perm = [0usize; MAX_ORDER];
+    let mut perm_inv = [0usize; MAX_ORDER];
+    let mut buf = [MaybeUninit::<u8>::uninit(); 256];
+    let stack = MemStack::new(&mut buf);
+    let mut lu = MatMut::from_column_major_slice_mut(a, n, n);
+    factor::lu_in_place(
+        lu.as_mut(),
+        &mut perm[..n],
+        &mut perm_inv[..n],
+        Par::Seq,
+        stack,
+        Default::default(),
+    );
+    for i in 0..n {
+        let pivot = lu[(i, i)].abs();
+        if !(pivot > PIVOT_RTOL * scale) {
+            return Err(SingularPivot {
+                index: i,
+                pivot,
+                scale,
+            });
+        }
+    }
+    Ok(perm)
+}
+
+/// Solves `A x = b` for one right-hand side: faer's LU ([`factor_checked`]), then forward and
+/// back substitution over the factors (for n <= 8 a plain loop beats faer's general triangular
+/// solves, whose set-up dominates at this size).
+pub fn solve_vec_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> Result<(), SingularPivot> {
+    assert!(n > 0 && n <= MAX_ORDER && a.len() == n * n && b.len() == n);
+    let perm = factor_checked(a, n)?;
+    let mut y = [0.0; MAX_ORDER];
+    for i in 0..n {
+        let mut v = b[perm[i]];
+        for j in 0..i {
+            v -= a[j * n + i] * y[j];
+        }
+        y[i] = v;
+    }
+    for i in (0..n).rev() {
+        let mut v = y[i];
+        for j in i + 1..n {
+            v -= a[j * n + i] * b[j];
+        }
+        b[i] = v / a[i * n + i];
+    }
+    if b.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SingularPivot {
+            index: n - 1,
+            pivot: f64::NAN,
+            scale: f64::NAN,
+        })
+    }
+}
+
+/// [`solve3`] through faer's LU and faer's triangular solves (the general path, for the bench).
+pub fn solve3_faer_general(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
+    let mut m = [
+        a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
+    ];
+    let mut x = b;
+    solve_in_place(&mut m, 3, &mut x, 1)?;
+    Ok(x)
+}
+
+/// A 3x3 LU factorization by faer, kept to solve several right-hand sides.
+#[derive(Clone, Copy, Debug)]
+pub struct Lu3 {
+    lu: [f64; 9],
+    perm: [usize; MAX_ORDER],
+}
+
+impl Lu3 {
+    /// Factors the row-major `a` with faer (partial pivoting) and checks the pivots.
+    pub fn factor(a: &[[f64; 3]; 3]) -> Result<Lu3, SingularPivot> {
+        let mut lu = [
+            a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
+        ];
+        let perm = factor_checked(&mut lu, 3)?;
+        Ok(Lu3 { lu, perm })
+    }
+
+    /// Solves `A x = b` by substitution over the factors.
+    pub fn solve(&self, b: [f64; 3]) -> [f64; 3] {
+        let l = &self.lu;
+        let y0 = b[self.perm[0]];
+        let y1 = b[self.perm[1]] - l[1] * y0;
+        let y2 = b[self.perm[2]] - l[2] * y0 - l[5] * y1;
+        let x2 = y2 / l[8];
+        let x1 = (y1 - l[7] * x2) / l[4];
+        let x0 = (y0 - l[3] * x1 - l[6] * x2) / l[0];
+        [x0, x1, x2]
+    }
+}
+
+/// [`newton3`] keeps the LU factors of an earlier Jacobian while each step shrinks the residual by
+/// at least this factor; otherwise it factors the current Jacobian (a Newton step).
+pub const CHORD_CONTRACTION: f64 = 1e-2;
+
+/// Why [`newton3`] stopped without a root.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NewtonFailure {
+    /// The Jacobian was singular at iteration `iteration`.
+    Singular {
+        /// 0-based iteration.
+        iteration: usize,
+    },
+    /// No convergence within the iteration limit (or the iterate stopped being finite).
+    NotConverged {
+        /// Iterations done.
+        iterations: usize,
+        /// Largest residual component at the end.
+        residual: f64,
+    },
+}
+
+/// A root found by [`newton3`], with its diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonRoot {
+    /// The root.
+    pub x: [f64; 3],
+    /// Iterations (residual evaluations).
+    pub iterations: usize,
+    /// LU factorizations (faer) used.
+    pub factorizations: usize,
+    /// Largest residual component at the root.
+    pub residual: f64,
+    /// The Jacobian at the root (row-major).
+    pub jacobian: [[f64; 3]; 3],
+}
+
+/// Newton's method for three equations in three unknowns, reusing the LU factors of the Jacobian
+/// while they work (a residual that shrank by less than [`CHORD_CONTRACTION`] since the last step
+/// triggers a fresh factorization). From a warm start a solve then costs one faer factorization and a few
+/// substitutions. Stops when the residual is at most `residual_floor` (its rounding level) or a
+/// step is at most `step_tol`.
+pub fn newton3(
+    x0: [f64; 3],
+    mut eval: impl FnMut(&[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]),
+    residual_floor: f64,
+    step_tol: f64,
+    max_iterations: usize,
+) -> Result<NewtonRoot, NewtonFailure> {
+    let mut x = x0;
+    let mut lu: Option<Lu3> = None;
+    let mut factorizations = 0;
+    let mut last_residual = f64::INFINITY;
+    let mut residual = f64::INFINITY;
+    for it in 0..max_iterations {
+        let (f, jac) = eval(&x);
+        residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if !residual.is_finite() {
+            break;
+        }
+        if residual <= residual_floor {
+            return Ok(NewtonRoot {
+                x,
+                iterations: it,
+                factorizations,
+                residual,
+                jacobian: jac,
+            });
+        }
+        // Keep the old factors only while they shrink the residual fast (else Newton is better).
+        let current = match lu {
+            Some(l) if residual <= CHORD_CONTRACTION * last_residual => l,
+            _ => {
+                factorizations += 1;
+                Lu3::factor(&jac).map_err(|_| NewtonFailure::Singular { iteration: it })?
+            }
+        };
+        lu = Some(current);
+        let step = current.solve(f);
+        let size = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for k in 0..3 {
+            x[k] -= step[k];
+        }
+        if !size.is_finite() {
+            break;
+        }
+        if size <= step_tol {
+            let (f, jacobian) = eval(&x);
+            let residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            return Ok(NewtonRoot {
+                x,
+                iterations: it + 1,
+                factorizations,
+                residual,
+                jacobian,
+            });
+        }
+        last_residual = residual;
+    }
+    Err(NewtonFailure::NotConverged {
+        iterations: max_iterations,
+        residual,
+    })
+}
+
 /// Solves the 3x3 system `A x = b` (row-major `a`) with faer; returns `x`.
 pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
     let mut m = [
@@ -188,6 +401,47 @@ mod tests {
         for i in 0..3 {
             assert!((r[i] - b[i]).abs() < 1e-13);
         }
+    }
+
+    #[test]
+    fn lu3_matches_and_newton_converges() {
+        let a = [[2.0, 1.0, -1.0], [-3.0, -1.0, 2.0], [-2.0, 1.0, 2.0]];
+        let x = Lu3::factor(&a).unwrap().solve([8.0, -11.0, -3.0]);
+        for (v, e) in x.iter().zip([2.0, 3.0, -1.0]) {
+            assert!((v - e).abs() < 1e-14);
+        }
+        // x^2 = 2, y^3 = 3, x + y + z = 1.
+        let f = |v: &[f64; 3]| {
+            (
+                [
+                    v[0] * v[0] - 2.0,
+                    v[1].powi(3) - 3.0,
+                    v[0] + v[1] + v[2] - 1.0,
+                ],
+                [
+                    [2.0 * v[0], 0.0, 0.0],
+                    [0.0, 3.0 * v[1] * v[1], 0.0],
+                    [1.0, 1.0, 1.0],
+                ],
+            )
+        };
+        let r = newton3([1.0, 1.0, 0.0], f, 1e-15, 1e-15, 50).unwrap();
+        assert!((r.x[0] - 2f64.sqrt()).abs() < 1e-14 && (r.x[1] - 3f64.cbrt()).abs() < 1e-14);
+        assert!((r.x[2] - (1.0 - 2f64.sqrt() - 3f64.cbrt())).abs() < 1e-14);
+        // From a warm start one factorization suffices.
+        let warm = newton3([1.4143, 1.4423, -1.8566], f, 1e-15, 1e-15, 50).unwrap();
+        assert_eq!(warm.factorizations, 1, "{warm:?}");
+        // A singular Jacobian is reported.
+        let g = |v: &[f64; 3]| {
+            (
+                [v[0] - 1.0, 0.0 * v[1] + 1.0, v[2]],
+                [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+            )
+        };
+        assert_eq!(
+            newton3([0.0; 3], g, 1e-15, 1e-15, 10),
+            Err(NewtonFailure::Singular { iteration: 0 })
+        );
     }
 
     #[test]

@@ -312,6 +312,19 @@ impl Localizer {
         rng: &mut R,
         observer: &mut O,
     ) -> Result<TrialResult, PoseError> {
+        self.run_with_flags(start, desired, None, rng, observer)
+    }
+
+    /// [`Localizer::run`] with the start pose's flags already known (they cost a cold-start FK;
+    /// a batch knows them from its sampler or computes them once per case).
+    pub fn run_with_flags<R: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        start: &Pose,
+        desired: &Pose,
+        start_flags: Option<StartFlags>,
+        rng: &mut R,
+        observer: &mut O,
+    ) -> Result<TrialResult, PoseError> {
         let m = &self.mechanism;
         let ik_start = m.inverse(start).map_err(PoseError::StartUnreachable)?;
         let ik_desired = m.inverse(desired).map_err(PoseError::DesiredUnreachable)?;
@@ -320,7 +333,7 @@ impl Localizer {
         if !m.in_working_mode(&ik_desired.joints, &ik_desired.phi) {
             return Err(PoseError::DesiredBeyondSingularity);
         }
-        let start_flags = self.start_flags(start, &ik_start.joints);
+        let start_flags = start_flags.unwrap_or_else(|| self.start_flags(start, &ik_start.joints));
         let mut result = TrialResult {
             outcome: Outcome::IterationLimit,
             converged_at: None,

@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use crate::experiment::sampling::{self, PoseBox, SamplingExhausted};
 use crate::experiment::spec::{ExperimentSpec, PoseSource};
 use crate::geometry::Pose;
-use crate::localization::{Localizer, PoseError, TrialResult};
+use crate::localization::{Localizer, PoseError, StartFlags, TrialResult};
 use crate::streams;
 use crate::summary::{Accumulator, TrialRange};
 
@@ -93,6 +93,7 @@ pub struct TrialContext<'a> {
     /// The localizer of the experiment.
     pub localizer: Localizer,
     home: Pose,
+    case_flags: Vec<Option<StartFlags>>,
 }
 
 /// A trial's poses and the draws they cost.
@@ -111,10 +112,36 @@ pub struct TrialPoses {
 impl<'a> TrialContext<'a> {
     /// Resolves an experiment.
     pub fn new(spec: &'a ExperimentSpec) -> Self {
+        let localizer = spec.localizer();
+        let case_flags = match &spec.poses {
+            PoseSource::Cases(c) => c
+                .cases
+                .iter()
+                .map(|case| {
+                    let start = Pose(case.start);
+                    let ik = localizer.mechanism.inverse(&start).ok()?;
+                    Some(localizer.start_flags(&start, &ik.joints))
+                })
+                .collect(),
+            PoseSource::Random(_) => Vec::new(),
+        };
         TrialContext {
             spec,
-            localizer: spec.localizer(),
+            localizer,
             home: spec.home_pose(),
+            case_flags,
+        }
+    }
+
+    /// The start pose's flags: none for sampled poses (the sampler admits only poses within the
+    /// limits and connected to home), computed once per case otherwise.
+    fn start_flags(&self, index: u64) -> Option<StartFlags> {
+        match &self.spec.poses {
+            PoseSource::Random(_) => Some(StartFlags::default()),
+            PoseSource::Cases(_) => {
+                let (case, _) = self.spec.case_of_trial(index)?;
+                self.case_flags.get(case).copied().flatten()
+            }
         }
     }
 
@@ -190,7 +217,13 @@ impl<'a> TrialContext<'a> {
         let mut rng = streams::noise_rng(self.spec.seed, index);
         let result = self
             .localizer
-            .run(&poses.start, &poses.desired, &mut rng, &mut acc.observer())
+            .run_with_flags(
+                &poses.start,
+                &poses.desired,
+                self.start_flags(index),
+                &mut rng,
+                &mut acc.observer(),
+            )
             .map_err(|error| RunError::Pose {
                 trial: index,
                 error,

@@ -31,3 +31,85 @@ pub fn admissible_pose() -> impl Strategy<Value = Pose> {
     let m = Mechanism::paper();
     pose_in_box(20.0, 15.0).prop_filter("admissible", move |p| admissible(&m, p))
 }
+
+// ---- Helpers for the command-line tests (tests/cli.rs, tests/batch.rs). ----
+
+/// Longest a single `losloc` invocation may take in a test before it counts as hung.
+pub const CMD_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(300);
+
+/// The crate root (where `experiments/` lives).
+pub fn crate_root() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A path under the crate root, e.g. `repo_path("experiments/default.toml")`.
+pub fn repo_path(rel: &str) -> std::path::PathBuf {
+    crate_root().join(rel)
+}
+
+/// The `losloc` binary, run from the crate root with a timeout.
+pub fn losloc() -> assert_cmd::Command {
+    let mut c = assert_cmd::Command::cargo_bin("losloc").expect("the losloc binary is built");
+    c.current_dir(crate_root()).timeout(CMD_TIMEOUT);
+    c
+}
+
+/// Runs `losloc args...` and returns its output (whatever the exit status).
+pub fn losloc_output(args: &[&str]) -> std::process::Output {
+    losloc().args(args).output().expect("losloc runs")
+}
+
+/// Runs `losloc args...`, requires exit status 0, and returns stdout.
+pub fn losloc_ok(args: &[&str]) -> String {
+    let out = losloc_output(args);
+    assert!(
+        out.status.success(),
+        "losloc {args:?} failed ({:?}):\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("stdout is UTF-8")
+}
+
+/// Parses JSON text, with the text in the panic message when it is not JSON.
+pub fn parse_json(text: &str) -> serde_json::Value {
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}):\n{text}"))
+}
+
+/// A JSON array of exactly six numbers, as an array.
+pub fn six_numbers(v: &serde_json::Value, what: &str) -> [f64; 6] {
+    let a = v
+        .as_array()
+        .unwrap_or_else(|| panic!("{what} is not an array: {v}"));
+    assert_eq!(a.len(), 6, "{what} has {} entries: {v}", a.len());
+    let mut out = [0.0; 6];
+    for (o, x) in out.iter_mut().zip(a) {
+        *o = x
+            .as_f64()
+            .unwrap_or_else(|| panic!("{what} has a non-number: {v}"));
+    }
+    out
+}
+
+/// The names of the entries of a folder, sorted.
+pub fn dir_entries(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .expect("folder is readable")
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// True when `a` and `b` are the same number up to one unit in the last place. Numbers read back
+/// from JSON need this: serde_json (without its `float_roundtrip` feature) may parse a decimal
+/// one ulp away from the correctly rounded value that Rust's `str::parse` (used for CSV) gives.
+pub fn same_f64(a: f64, b: f64) -> bool {
+    a == b
+        || (a.is_sign_positive() == b.is_sign_positive() && a.to_bits().abs_diff(b.to_bits()) <= 1)
+}
+
+/// [`same_f64`] for every component.
+pub fn same_six(a: &[f64; 6], b: &[f64; 6]) -> bool {
+    a.iter().zip(b).all(|(x, y)| same_f64(*x, *y))
+}

@@ -1,0 +1,461 @@
+//! `losloc trial` as a user drives it: the Table 1 table and JSON, pose parsing (negative first
+//! components), seeds, input errors (exit 2, flag and value named, no output file), start modes,
+//! and replaying a trial of an experiment.
+
+mod common;
+
+use common::{dir_entries, losloc_ok, losloc_output, parse_json, repo_path, same_six, six_numbers};
+use losloc::experiment::runner::TrialContext;
+use losloc::experiment::ExperimentSpec;
+use serde_json::Value;
+
+const HOME: &str = "0,300,0,0,0,0";
+const TABLE1_DESIRED: &str = "9,306,-10,-5,7,-2";
+
+/// Table 1, first row, as the paper prints it (x, y, z mm; gamma, beta, alpha deg).
+const TABLE1_ROW1: [f64; 6] = [
+    0.186786, 0.123310, -0.227655, -0.116450, 0.149631, -0.048170,
+];
+
+/// The Table 1 case without noise, five measurements, as JSON.
+fn table1_json() -> Value {
+    parse_json(&losloc_ok(&[
+        "trial",
+        "--start",
+        HOME,
+        "--desired",
+        TABLE1_DESIRED,
+        "--sigma-um",
+        "0",
+        "--iterations",
+        "5",
+        "--json",
+    ]))
+}
+
+/// The offsets of every iteration of a trial report.
+fn offsets(report: &Value) -> Vec<[f64; 6]> {
+    report["iterations"]
+        .as_array()
+        .expect("iterations is an array")
+        .iter()
+        .map(|it| six_numbers(&it["offset"], "offset"))
+        .collect()
+}
+
+#[test]
+fn table1_table_has_five_rows_and_converges_at_three() {
+    let out = losloc_ok(&[
+        "trial",
+        "--start",
+        HOME,
+        "--desired",
+        TABLE1_DESIRED,
+        "--sigma-um",
+        "0",
+        "--iterations",
+        "5",
+    ]);
+    // Iteration rows start with the iteration number (right-aligned), then six numbers.
+    let rows: Vec<&str> = out
+        .lines()
+        .filter(|l| {
+            let mut f = l.split_whitespace();
+            f.next().is_some_and(|n| n.parse::<u32>().is_ok())
+                && f.take(6).filter(|v| v.parse::<f64>().is_ok()).count() == 6
+        })
+        .collect();
+    assert_eq!(rows.len(), 5, "expected 5 iteration rows:\n{out}");
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(
+            row.split_whitespace().next(),
+            Some((k + 1).to_string().as_str()),
+            "row {k} is not iteration {}:\n{out}",
+            k + 1
+        );
+    }
+    assert!(rows[0].contains("0.186786"), "row 1: {}", rows[0]);
+    assert!(rows[0].contains("-0.227655"), "row 1: {}", rows[0]);
+    // The converged marker sits on row 3 and only there.
+    let marked: Vec<usize> = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.contains("converged"))
+        .map(|(k, _)| k + 1)
+        .collect();
+    assert_eq!(marked, vec![3], "converged marker:\n{out}");
+    assert!(
+        out.contains("outcome: converged") && out.contains("iteration 3"),
+        "outcome line:\n{out}"
+    );
+}
+
+#[test]
+fn table1_json_has_the_documented_shape_and_the_papers_first_row() {
+    let v = table1_json();
+    assert!(v["outcome"].is_string(), "outcome: {}", v["outcome"]);
+    assert_eq!(v["outcome"], "converged");
+    assert!(
+        v["converged_at"].is_u64() || v["converged_at"].is_null(),
+        "converged_at: {}",
+        v["converged_at"]
+    );
+    assert_eq!(v["converged_at"].as_u64(), Some(3));
+    six_numbers(&v["desired_joints_mm"], "desired_joints_mm");
+    let desired = six_numbers(&v["desired_pose"], "desired_pose");
+    assert_eq!(desired, [9.0, 306.0, -10.0, -5.0, 7.0, -2.0]);
+
+    let its = v["iterations"].as_array().expect("iterations is an array");
+    assert_eq!(its.len(), 5);
+    for (k, it) in its.iter().enumerate() {
+        assert!(it.is_object(), "iteration {k}: {it}");
+        assert_eq!(it["iteration"].as_u64(), Some(k as u64 + 1), "{it}");
+        let off = six_numbers(&it["offset"], "offset");
+        let est = six_numbers(&it["estimated_pose"], "estimated_pose");
+        six_numbers(&it["true_pose"], "true_pose");
+        // The offset is estimated minus desired (the sign Table 1 prints).
+        for c in 0..6 {
+            assert!(
+                (est[c] - desired[c] - off[c]).abs() < 1e-9,
+                "iteration {}: offset[{c}] {} != estimated - desired {}",
+                k + 1,
+                off[c],
+                est[c] - desired[c]
+            );
+        }
+    }
+    let row1 = six_numbers(&its[0]["offset"], "offset");
+    for c in 0..6 {
+        assert!(
+            (row1[c] - TABLE1_ROW1[c]).abs() < 1e-6,
+            "iteration 1 column {c}: {} vs paper {}",
+            row1[c],
+            TABLE1_ROW1[c]
+        );
+    }
+}
+
+#[test]
+fn negative_first_pose_component_parses_with_and_without_equals() {
+    let start = "1,308,-5,10,-38,-24";
+    let spaced = losloc_ok(&[
+        "trial",
+        "--start",
+        start,
+        "--desired",
+        "-5,293,-8,6,-11,-5",
+        "--json",
+    ]);
+    let joined = losloc_ok(&[
+        "trial",
+        &format!("--start={start}"),
+        "--desired=-5,293,-8,6,-11,-5",
+        "--json",
+    ]);
+    assert_eq!(spaced, joined);
+    let v = parse_json(&spaced);
+    assert_eq!(
+        six_numbers(&v["desired_pose"], "desired_pose"),
+        [-5.0, 293.0, -8.0, 6.0, -11.0, -5.0]
+    );
+    assert_eq!(
+        six_numbers(&v["start_pose"], "start_pose"),
+        [1.0, 308.0, -5.0, 10.0, -38.0, -24.0]
+    );
+    // A negative first start component too.
+    let v = parse_json(&losloc_ok(&[
+        "trial",
+        "--start",
+        "-1,300,0,0,0,0",
+        "--desired",
+        TABLE1_DESIRED,
+        "--json",
+    ]));
+    assert_eq!(v["start_pose"][0].as_f64(), Some(-1.0));
+}
+
+#[test]
+fn same_seed_reproduces_and_different_seeds_differ() {
+    let args = |seed: &'static str| {
+        [
+            "trial",
+            "--start",
+            HOME,
+            "--desired",
+            TABLE1_DESIRED,
+            "--seed",
+            seed,
+            "--iterations",
+            "3",
+            "--json",
+        ]
+    };
+    let a = losloc_ok(&args("7"));
+    let b = losloc_ok(&args("7"));
+    assert_eq!(a, b, "same seed, different output");
+    let c = losloc_ok(&args("8"));
+    let (oa, oc) = (offsets(&parse_json(&a)), offsets(&parse_json(&c)));
+    assert_eq!(oa.len(), 3);
+    assert_eq!(oc.len(), 3);
+    for k in 0..3 {
+        assert_ne!(oa[k], oc[k], "iteration {}: seeds 7 and 8 agree", k + 1);
+    }
+    // Without noise the seed does not matter.
+    let quiet = |seed: &str| {
+        losloc_ok(&[
+            "trial",
+            "--desired",
+            TABLE1_DESIRED,
+            "--sigma-um",
+            "0",
+            "--seed",
+            seed,
+            "--json",
+        ])
+    };
+    assert_eq!(quiet("7"), quiet("8"));
+}
+
+#[test]
+fn bad_input_exits_2_names_flag_and_value_and_writes_nothing() {
+    let good = ["--desired", TABLE1_DESIRED];
+    let cases: Vec<(Vec<&str>, &str, &str)> = vec![
+        (vec!["--desired", "1,2,3,4,5"], "--desired", "1,2,3,4,5"),
+        (
+            vec!["--desired", "1,2,3,4,5,6,7"],
+            "--desired",
+            "1,2,3,4,5,6,7",
+        ),
+        (vec!["--desired", "9,306,NaN,-5,7,-2"], "--desired", "NaN"),
+        (vec!["--desired", "9,306,inf,-5,7,-2"], "--desired", "inf"),
+        (vec!["--desired", "9,306,abc,-5,7,-2"], "--desired", "abc"),
+        (
+            vec!["--desired", "9,306,,-5,7,-2"],
+            "--desired",
+            "9,306,,-5,7,-2",
+        ),
+        (
+            vec!["--desired", "50,300,0,0,0,0"],
+            "--desired",
+            "50,300,0,0,0,0",
+        ),
+        (
+            [&good[..], &["--start", "0,300,x,0,0,0"]].concat(),
+            "--start",
+            "0,300,x,0,0,0",
+        ),
+        (
+            [&good[..], &["--sigma-um", "-1"]].concat(),
+            "--sigma-um",
+            "-1",
+        ),
+        ([&good[..], &["--eta", "-1"]].concat(), "--eta", "-1"),
+        ([&good[..], &["--eta", "-2.5"]].concat(), "--eta", "-2.5"),
+        (
+            [&good[..], &["--tolerance-mm", "0"]].concat(),
+            "--tolerance-mm",
+            "0",
+        ),
+        (
+            [&good[..], &["--tolerance-deg", "-0.1"]].concat(),
+            "--tolerance-deg",
+            "-0.1",
+        ),
+        (
+            [&good[..], &["--max-iterations", "0"]].concat(),
+            "--max-iterations",
+            "0",
+        ),
+        (
+            [&good[..], &["--iterations", "0"]].concat(),
+            "--iterations",
+            "0",
+        ),
+    ];
+    for (args, flag, value) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("out.txt");
+        let file_s = file.to_str().unwrap();
+        let mut all = vec!["trial"];
+        all.extend(&args);
+        all.extend(["-o", file_s]);
+        let out = losloc_output(&all);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{all:?}: exit {:?}, stderr:\n{stderr}",
+            out.status.code()
+        );
+        assert!(
+            stderr.contains(flag) && stderr.contains(value),
+            "{all:?}: stderr does not name {flag} and {value}:\n{stderr}"
+        );
+        assert!(out.stdout.is_empty(), "{all:?}: printed to stdout");
+        assert!(!file.exists(), "{all:?}: created {}", file.display());
+        assert!(
+            dir_entries(dir.path()).is_empty(),
+            "{all:?}: left {:?}",
+            dir_entries(dir.path())
+        );
+    }
+}
+
+#[test]
+fn output_file_holds_what_is_printed() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("t1.json");
+    let printed = losloc_ok(&[
+        "trial",
+        "--desired",
+        TABLE1_DESIRED,
+        "--sigma-um",
+        "0",
+        "--json",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), printed);
+    assert_eq!(dir_entries(dir.path()), vec!["t1.json".to_string()]);
+    // The default start is home: the same as the explicit Table 1 run (minus its 5-run flag).
+    assert_eq!(parse_json(&printed)["converged_at"].as_u64(), Some(3));
+}
+
+#[test]
+fn from_home_start_mode_equals_exact_when_starting_at_home() {
+    let run = |mode: &str, start: &str| {
+        parse_json(&losloc_ok(&[
+            "trial",
+            "--start",
+            start,
+            "--desired",
+            TABLE1_DESIRED,
+            "--start-mode",
+            mode,
+            "--iterations",
+            "4",
+            "--json",
+        ]))
+    };
+    let (exact, home) = (run("exact", HOME), run("from-home", HOME));
+    let (oe, oh) = (offsets(&exact), offsets(&home));
+    assert_eq!(oe.len(), 4);
+    assert_eq!(oh.len(), 4);
+    for k in 0..4 {
+        for c in 0..6 {
+            assert!(
+                (oe[k][c] - oh[k][c]).abs() < 1e-9,
+                "iteration {} column {c}: exact {} from-home {}",
+                k + 1,
+                oe[k][c],
+                oh[k][c]
+            );
+        }
+    }
+    assert_eq!(exact["converged_at"], home["converged_at"]);
+    // Away from home the two modes differ (the flag is honoured).
+    let start = "1,308,-5,10,-38,-24";
+    let (a, b) = (
+        offsets(&run("exact", start))[0],
+        offsets(&run("from-home", start))[0],
+    );
+    assert!(
+        a.iter().zip(&b).any(|(x, y)| (x - y).abs() > 1e-3),
+        "exact {a:?} and from-home {b:?} agree away from home"
+    );
+}
+
+#[test]
+fn from_experiment_replays_a_trial_reproducibly() {
+    let exp = repo_path("experiments/default.toml");
+    let exp_s = exp.to_str().unwrap();
+    let args = [
+        "trial",
+        "--from-experiment",
+        exp_s,
+        "--index",
+        "3",
+        "--json",
+    ];
+    let a = losloc_ok(&args);
+    assert_eq!(a, losloc_ok(&args), "replay is not reproducible");
+    let v = parse_json(&a);
+    // Its poses are trial 3's (not trial 4's, not the defaults).
+    let spec = ExperimentSpec::from_file(&exp).unwrap();
+    let ctx = TrialContext::new(&spec);
+    let p3 = ctx.poses(3).unwrap();
+    // See same_f64 for why numbers read back from JSON may be 1 ulp off.
+    let (js, jd) = (
+        six_numbers(&v["start_pose"], "start_pose"),
+        six_numbers(&v["desired_pose"], "desired_pose"),
+    );
+    assert!(same_six(&js, &p3.start.0), "{js:?} vs {:?}", p3.start.0);
+    assert!(same_six(&jd, &p3.desired.0), "{jd:?} vs {:?}", p3.desired.0);
+    assert_ne!(ctx.poses(4).unwrap().start.0, p3.start.0);
+    assert!(!offsets(&v).is_empty());
+    // A relative path from the crate root works too.
+    let rel = losloc_ok(&[
+        "trial",
+        "--from-experiment",
+        "experiments/default.toml",
+        "--index",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(rel, a);
+}
+
+#[test]
+fn from_experiment_index_beyond_the_trials_is_an_error() {
+    for (file, index) in [
+        ("experiments/default.toml", "99999999"),
+        ("experiments/default.toml", "10000"),
+        ("experiments/paper-table1.toml", "1"),
+    ] {
+        let out = losloc_output(&["trial", "--from-experiment", file, "--index", index]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{file} {index}: {stderr}");
+        assert!(
+            stderr.contains("--index") && stderr.contains(index),
+            "{file} {index}: {stderr}"
+        );
+        assert!(out.stdout.is_empty());
+    }
+    // The last trial exists.
+    losloc_ok(&[
+        "trial",
+        "--from-experiment",
+        "experiments/paper-table1.toml",
+        "--index",
+        "0",
+    ]);
+}
+
+#[test]
+fn iteration_limit_reports_null_converged_at() {
+    let v = parse_json(&losloc_ok(&[
+        "trial",
+        "--desired",
+        TABLE1_DESIRED,
+        "--max-iterations",
+        "2",
+        "--json",
+    ]));
+    assert_eq!(v["outcome"], "iteration_limit");
+    assert!(v["converged_at"].is_null(), "{}", v["converged_at"]);
+    let its = v["iterations"].as_array().unwrap();
+    assert_eq!(its.len(), 2);
+    assert!(its.iter().all(|it| it["within_tolerance"] == false));
+    // The same run, stopping at convergence, converges at 3 (the limit above is what stopped it).
+    let v = parse_json(&losloc_ok(&[
+        "trial",
+        "--desired",
+        TABLE1_DESIRED,
+        "--max-iterations",
+        "3",
+        "--json",
+    ]));
+    assert_eq!(v["converged_at"].as_u64(), Some(3));
+    assert_eq!(v["iterations"].as_array().unwrap().len(), 3);
+    assert_eq!(v["iterations"][2]["within_tolerance"], true);
+}
