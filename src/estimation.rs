@@ -175,13 +175,24 @@ impl Triangle {
 
     /// Newton from `start`; a root with every length positive.
     fn solve(&self, system: System, start: [f64; 3]) -> Result<[f64; 3], EstimationError> {
+        self.solve_cached(system, start, &mut None)
+    }
+
+    /// [`Triangle::solve`] reusing (and updating) the Jacobian factors of an earlier solve.
+    fn solve_cached(
+        &self,
+        system: System,
+        start: [f64; 3],
+        lu: &mut Option<linalg::Lu3>,
+    ) -> Result<[f64; 3], EstimationError> {
         let eval = |d: &[f64; 3]| self.eval(d);
-        match linalg::newton3(
+        match linalg::newton3_cached(
             start,
             eval,
             self.residual_floor(),
             NEWTON_STEP_TOL_MM,
             NEWTON_MAX_ITERATIONS,
+            lu,
         ) {
             Ok(root) => admissible(system, root.x),
             Err(linalg::NewtonFailure::Singular { .. }) => {
@@ -212,6 +223,14 @@ impl Triangle {
     }
 }
 
+/// Jacobian factors of the two cosine-law systems, carried from one estimate to the next of the
+/// same trial (the readings change little between measurements), so Newton usually needs no
+/// new factorization. Results do not depend on it beyond rounding.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EstimatorCache {
+    triangles: [Option<linalg::Lu3>; 2],
+}
+
 /// Estimates the platform pose from the readings of rays aimed by `aim` (Eq. 2-11).
 pub fn estimate(
     aim: &Aim,
@@ -219,12 +238,29 @@ pub fn estimate(
     platform_from_psd: &Isometry,
     cfg: &EstimatorConfig,
 ) -> Result<Estimate, EstimationError> {
+    estimate_cached(
+        aim,
+        readings,
+        platform_from_psd,
+        cfg,
+        &mut EstimatorCache::default(),
+    )
+}
+
+/// [`estimate`] with a cache of Jacobian factors carried across the measurements of a trial.
+pub fn estimate_cached(
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+    cache: &mut EstimatorCache,
+) -> Result<Estimate, EstimationError> {
     if !readings.iter().flatten().all(|v| v.is_finite())
         || !aim.directions.iter().all(|u| u.is_finite())
     {
         return Err(EstimationError::NonFinite);
     }
-    let (lengths_mm, mismatch_mm) = ray_lengths(aim, readings, cfg)?;
+    let (lengths_mm, mismatch_mm) = ray_lengths(aim, readings, cfg, cache)?;
     let hits = [0, 1, 2, 3].map(|i| aim.directions[i] * lengths_mm[i]); // Eq. 4
     let world_from_psd_raw = solve_eq9(&hits, readings, cfg.eq9)?;
     // Eq. 11, then W_T_Da rebuilt from the Euler angles, then Eq. 2.
@@ -252,11 +288,12 @@ fn ray_lengths(
     aim: &Aim,
     r: &Readings,
     cfg: &EstimatorConfig,
+    cache: &mut EstimatorCache,
 ) -> Result<([f64; RAYS], f64), EstimationError> {
     let tri = TRIANGLES.map(|(_, rays)| Triangle::new(rays, aim, r));
     let start = |t: &Triangle| t.rays.map(|k| aim.lengths_mm[k]);
-    let a = tri[0].solve(System::Eq6, start(&tri[0]));
-    let b = tri[1].solve(System::Eq7, start(&tri[1]));
+    let a = tri[0].solve_cached(System::Eq6, start(&tri[0]), &mut cache.triangles[0]);
+    let b = tri[1].solve_cached(System::Eq7, start(&tri[1]), &mut cache.triangles[1]);
     let combine = |a: &[f64; 3], b: &[f64; 3]| [a[0], a[1], a[2], b[2]];
     // In both triangles d_1 is the first unknown and d_3 is rays[2] of Eq. 6, rays[1] of Eq. 7.
     let mismatch = |a: &[f64; 3], b: &[f64; 3]| (a[0] - b[0]).abs().max((a[2] - b[1]).abs());

@@ -324,10 +324,20 @@ impl Mechanism {
     /// Forward kinematics (Eq. A10-A15) by Newton from `phi_start` (warm start; cold start:
     /// [`Mechanism::home_phi`]). Accepts only the working assembly mode connected to home.
     pub fn forward(&self, q: &JointsMm, phi_start: &[f64; 3]) -> Result<FkSolution, FkError> {
+        self.forward_cached(q, phi_start, &mut None)
+    }
+
+    /// [`Mechanism::forward`] reusing (and updating) the Jacobian factors of an earlier solve.
+    pub fn forward_cached(
+        &self,
+        q: &JointsMm,
+        phi_start: &[f64; 3],
+        lu: &mut Option<linalg::Lu3>,
+    ) -> Result<FkSolution, FkError> {
         // Residuals are differences of squared lengths near l^2: their rounding level.
         let floor = 8.0 * f64::EPSILON * self.geometry.edge_mm().powi(2);
         let eval = |phi: &[f64; 3]| self.constraints(q, phi);
-        match linalg::newton3(*phi_start, eval, floor, FK_STEP_TOL, FK_MAX_ITERATIONS) {
+        match linalg::newton3_cached(*phi_start, eval, floor, FK_STEP_TOL, FK_MAX_ITERATIONS, lu) {
             Ok(root) => self.finish_forward(q, &root),
             Err(linalg::NewtonFailure::Singular { iteration }) => {
                 Err(FkError::Singular { iteration })
@@ -373,7 +383,17 @@ impl Mechanism {
         q: &JointsMm,
         phi_start: &[f64; 3],
     ) -> Result<(Pose, FkSolution), FkError> {
-        let sol = self.forward(q, phi_start)?;
+        self.forward_pose_cached(q, phi_start, &mut None)
+    }
+
+    /// [`Mechanism::forward_pose`] reusing (and updating) the Jacobian factors of an earlier solve.
+    pub fn forward_pose_cached(
+        &self,
+        q: &JointsMm,
+        phi_start: &[f64; 3],
+        lu: &mut Option<linalg::Lu3>,
+    ) -> Result<(Pose, FkSolution), FkError> {
+        let sol = self.forward_cached(q, phi_start, lu)?;
         Ok((
             Pose::from_isometry(&self.world_from_platform(&sol.root_from_centroid)),
             sol,

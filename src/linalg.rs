@@ -243,13 +243,33 @@ pub struct NewtonRoot {
 /// step is at most `step_tol`.
 pub fn newton3(
     x0: [f64; 3],
-    mut eval: impl FnMut(&[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]),
+    eval: impl FnMut(&[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]),
     residual_floor: f64,
     step_tol: f64,
     max_iterations: usize,
 ) -> Result<NewtonRoot, NewtonFailure> {
+    newton3_cached(
+        x0,
+        eval,
+        residual_floor,
+        step_tol,
+        max_iterations,
+        &mut None,
+    )
+}
+
+/// [`newton3`] starting from the factors in `lu` (those of a nearby earlier solve, e.g. the
+/// previous iteration of the correction loop) and leaving the last factors there. A stale
+/// factorization costs at most one extra residual evaluation before a fresh one is made.
+pub fn newton3_cached(
+    x0: [f64; 3],
+    mut eval: impl FnMut(&[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]),
+    residual_floor: f64,
+    step_tol: f64,
+    max_iterations: usize,
+    lu: &mut Option<Lu3>,
+) -> Result<NewtonRoot, NewtonFailure> {
     let mut x = x0;
-    let mut lu: Option<Lu3> = None;
     let mut factorizations = 0;
     let mut last_residual = f64::INFINITY;
     let mut residual = f64::INFINITY;
@@ -269,14 +289,14 @@ pub fn newton3(
             });
         }
         // Keep the old factors only while they shrink the residual fast (else Newton is better).
-        let current = match lu {
+        let current = match *lu {
             Some(l) if residual <= CHORD_CONTRACTION * last_residual => l,
             _ => {
                 factorizations += 1;
                 Lu3::factor(&jac).map_err(|_| NewtonFailure::Singular { iteration: it })?
             }
         };
-        lu = Some(current);
+        *lu = Some(current);
         let step = current.solve(f);
         let size = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for k in 0..3 {

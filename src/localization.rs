@@ -227,6 +227,8 @@ pub struct TrialResult {
     pub first_offset: Option<[f64; 6]>,
     /// Offset at the last measurement.
     pub final_offset: Option<[f64; 6]>,
+    /// Estimated minus true pose at the last measurement.
+    pub final_estimation_error: Option<[f64; 6]>,
     /// `IK(P_d)` (mm).
     pub desired_joints_mm: JointsMm,
     /// `IK(P_start)` (mm).
@@ -340,6 +342,7 @@ impl Localizer {
             iterations: 0,
             first_offset: None,
             final_offset: None,
+            final_estimation_error: None,
             desired_joints_mm: ik_desired.joints,
             start_joints_mm: ik_start.joints,
             start_flags,
@@ -373,6 +376,9 @@ impl Localizer {
         }
         let aim = self.sensing.aim(&m.world_from_psd(&desired.to_isometry()));
         let mut phi = ik_desired.phi;
+        // Jacobian factors carried across measurements (FK and the two cosine-law systems).
+        let mut fk_lu = None;
+        let mut est_cache = estimation::EstimatorCache::default();
         let mut believed = *q_start_ik;
         for k in 1..=cfg.max_iterations.max(1) {
             let dq: JointsMm = std::array::from_fn(|i| q_d[i] - believed[i]);
@@ -383,7 +389,7 @@ impl Localizer {
                     error,
                 };
             }
-            let (true_pose, fk) = match m.forward_pose(&q, &phi) {
+            let (true_pose, fk) = match m.forward_pose_cached(&q, &phi, &mut fk_lu) {
                 Ok(v) => v,
                 Err(error) => {
                     return Outcome::FkFailed {
@@ -398,11 +404,12 @@ impl Localizer {
                 Ok(r) => r,
                 Err(miss) => return Outcome::PsdMiss { iteration: k, miss },
             };
-            let est = match estimation::estimate(
+            let est = match estimation::estimate_cached(
                 &aim,
                 &readings,
                 &m.platform_from_psd,
                 &self.estimator,
+                &mut est_cache,
             ) {
                 Ok(e) => e,
                 Err(error) => {
@@ -416,12 +423,14 @@ impl Localizer {
             result.iterations = k;
             result.first_offset.get_or_insert(offset);
             result.final_offset = Some(offset);
+            let estimation_error = est.pose.offset_from(&true_pose);
+            result.final_estimation_error = Some(estimation_error);
             observer.iteration(&IterationRecord {
                 iteration: k,
                 offset,
                 estimated_pose: est.pose,
                 true_pose,
-                estimation_error: est.pose.offset_from(&true_pose),
+                estimation_error,
                 joints_mm: q,
             });
             if cfg.within_tolerance(&offset) && result.converged_at.is_none() {

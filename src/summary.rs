@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::estimation::EstimationError;
 use crate::kinematics::FkError;
-use crate::localization::{IterationRecord, Observer, Outcome, TrialResult, OUTCOME_NAMES};
+use crate::localization::{Outcome, TrialResult, OUTCOME_NAMES};
 use crate::stats::{Histogram, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
 
 /// Version of the summary's JSON layout.
@@ -147,7 +147,7 @@ pub struct Accumulator {
     pub final_offset: OffsetStats,
     /// Offset at the first measurement (after the long-range move), all trials that made one.
     pub first_offset: OffsetStats,
-    /// Estimated minus true pose, every measurement of every trial.
+    /// Estimated minus true pose at the last measurement of every trial that made one.
     pub estimation_error: OffsetStats,
     /// Trials whose start pose needs joints beyond their stroke.
     pub start_beyond_joint_limits: u64,
@@ -160,7 +160,7 @@ pub struct Accumulator {
 }
 
 impl Accumulator {
-    /// Records a finished trial (its measurements were recorded through [`Accumulator::observer`]).
+    /// Records a finished trial.
     pub fn record(&mut self, r: &TrialResult) {
         self.trials += 1;
         self.outcomes[r.outcome.index()] += 1;
@@ -177,13 +177,11 @@ impl Accumulator {
         if let Some(o) = &r.first_offset {
             self.first_offset.add(o);
         }
+        if let Some(e) = &r.final_estimation_error {
+            self.estimation_error.add(e);
+        }
         self.start_beyond_joint_limits += u64::from(r.start_flags.beyond_joint_limits);
         self.start_beyond_singularity += u64::from(r.start_flags.beyond_singularity);
-    }
-
-    /// An observer that records each measurement's estimation error.
-    pub fn observer(&mut self) -> MeasurementObserver<'_> {
-        MeasurementObserver { acc: self }
     }
 
     /// Merges another accumulator into this one (exact: order and grouping do not matter).
@@ -204,17 +202,6 @@ impl Accumulator {
         self.start_beyond_singularity += o.start_beyond_singularity;
         self.start_rejections += o.start_rejections;
         self.desired_rejections += o.desired_rejections;
-    }
-}
-
-/// Records the estimation error of every measurement.
-pub struct MeasurementObserver<'a> {
-    acc: &'a mut Accumulator,
-}
-
-impl Observer for MeasurementObserver<'_> {
-    fn iteration(&mut self, r: &IterationRecord) {
-        self.acc.estimation_error.add(&r.estimation_error);
     }
 }
 
@@ -344,7 +331,7 @@ pub struct Summary<E> {
     pub final_offset: OffsetSummary,
     /// Offset after the first (long-range) move.
     pub first_offset: OffsetSummary,
-    /// Estimated minus true pose over every measurement.
+    /// Estimated minus true pose at each trial's last measurement.
     pub estimation_error: OffsetSummary,
     /// Start-pose flags.
     pub start_flags: StartFlagCounts,
@@ -368,6 +355,13 @@ pub fn fnv1a_hex(bytes: &[u8]) -> String {
     format!("{h:016x}")
 }
 
+/// The `experiment_hash` of a summary: [`fnv1a_hex`] of `name@version:` followed by the
+/// experiment's compact JSON.
+pub fn experiment_hash<E: Serialize>(engine: &Engine, experiment: &E) -> String {
+    let canonical = serde_json::to_string(experiment).unwrap_or_default();
+    fnv1a_hex(format!("{}@{}:{}", engine.name, engine.version, canonical).as_bytes())
+}
+
 impl<E: Serialize> Summary<E> {
     /// Derives a summary from an accumulator.
     pub fn build(
@@ -377,9 +371,7 @@ impl<E: Serialize> Summary<E> {
         random_poses: bool,
     ) -> Summary<E> {
         let engine = Engine::current();
-        let canonical = serde_json::to_string(&experiment).unwrap_or_default();
-        let experiment_hash =
-            fnv1a_hex(format!("{}@{}:{}", engine.name, engine.version, canonical).as_bytes());
+        let experiment_hash = experiment_hash(&engine, &experiment);
         let outcomes = OUTCOME_NAMES
             .iter()
             .map(|n| (*n).to_string())
@@ -520,6 +512,7 @@ mod tests {
                 iterations: 3,
                 first_offset: Some(off),
                 final_offset: Some(off),
+                final_estimation_error: Some(off),
                 desired_joints_mm: [0.0; 6],
                 start_joints_mm: [0.0; 6],
                 start_flags: Default::default(),
