@@ -12,8 +12,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::estimation::EstimationError;
 use crate::kinematics::FkError;
-use crate::localization::{Outcome, TrialResult, OUTCOME_NAMES};
-use crate::stats::{Histogram, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
+use crate::localization::{IterationRecord, Observer, Outcome, TrialResult, OUTCOME_NAMES};
+use crate::stats::{Histogram, LogSketch, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
 
 /// Version of the summary's JSON layout.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -157,6 +157,10 @@ pub struct Accumulator {
     pub start_rejections: u64,
     /// Rejected draws of desired poses.
     pub desired_rejections: u64,
+    /// Per measurement k (index k - 1), per axis: the absolute offset of every trial that made
+    /// measurement k.
+    #[serde(default)]
+    pub per_iteration: Vec<[LogSketch; 6]>,
 }
 
 impl Accumulator {
@@ -184,6 +188,11 @@ impl Accumulator {
         self.start_beyond_singularity += u64::from(r.start_flags.beyond_singularity);
     }
 
+    /// An observer that records each measurement's absolute offsets per iteration.
+    pub fn observer(&mut self) -> IterationObserver<'_> {
+        IterationObserver { acc: self }
+    }
+
     /// Merges another accumulator into this one (exact: order and grouping do not matter).
     pub fn merge(&mut self, o: &Accumulator) {
         self.trials += o.trials;
@@ -202,7 +211,79 @@ impl Accumulator {
         self.start_beyond_singularity += o.start_beyond_singularity;
         self.start_rejections += o.start_rejections;
         self.desired_rejections += o.desired_rejections;
+        if self.per_iteration.len() < o.per_iteration.len() {
+            self.per_iteration
+                .resize_with(o.per_iteration.len(), Default::default);
+        }
+        for (a, b) in self.per_iteration.iter_mut().zip(&o.per_iteration) {
+            for (x, y) in a.iter_mut().zip(b) {
+                x.merge(y);
+            }
+        }
     }
+}
+
+/// Records the absolute offsets of every measurement, per iteration (allocates only the first time
+/// a worker's accumulator sees iteration k).
+pub struct IterationObserver<'a> {
+    acc: &'a mut Accumulator,
+}
+
+impl Observer for IterationObserver<'_> {
+    fn iteration(&mut self, r: &IterationRecord) {
+        let k = r.iteration.max(1);
+        let per = &mut self.acc.per_iteration;
+        if per.len() < k {
+            per.resize_with(k, Default::default);
+        }
+        for (sketch, v) in per[k - 1].iter_mut().zip(&r.offset) {
+            sketch.add(v.abs());
+        }
+    }
+}
+
+/// Absolute offset of one axis at one iteration: median and 5-95% band (sketch quantiles).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AbsOffsetBand {
+    /// 5th percentile.
+    pub p05: Option<f64>,
+    /// Median.
+    pub p50: Option<f64>,
+    /// 95th percentile.
+    pub p95: Option<f64>,
+}
+
+/// Offsets at one measurement index across trials.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IterationProfile {
+    /// 1-based measurement index.
+    pub iteration: usize,
+    /// Trials that made this measurement.
+    pub count: u64,
+    /// Per axis (keys of [`AXES`]): absolute offset band.
+    pub abs_offset: BTreeMap<String, AbsOffsetBand>,
+}
+
+fn profile(per: &[[LogSketch; 6]]) -> Vec<IterationProfile> {
+    per.iter()
+        .enumerate()
+        .map(|(k, axes)| IterationProfile {
+            iteration: k + 1,
+            count: axes[0].count(),
+            abs_offset: AXES
+                .iter()
+                .zip(axes)
+                .map(|(name, s)| {
+                    let band = AbsOffsetBand {
+                        p05: s.quantile(0.05),
+                        p50: s.quantile(0.5),
+                        p95: s.quantile(0.95),
+                    };
+                    ((*name).to_string(), band)
+                })
+                .collect(),
+        })
+        .collect()
 }
 
 /// The engine that wrote a summary.
@@ -333,6 +414,8 @@ pub struct Summary<E> {
     pub first_offset: OffsetSummary,
     /// Estimated minus true pose at each trial's last measurement.
     pub estimation_error: OffsetSummary,
+    /// Per measurement index: how many trials made it and their absolute offsets (median, 5-95%).
+    pub per_iteration: Vec<IterationProfile>,
     /// Start-pose flags.
     pub start_flags: StartFlagCounts,
     /// Rejection sampling.
@@ -411,6 +494,7 @@ impl<E: Serialize> Summary<E> {
             final_offset: acc.final_offset.summary(),
             first_offset: acc.first_offset.summary(),
             estimation_error: acc.estimation_error.summary(),
+            per_iteration: profile(&acc.per_iteration),
             start_flags: StartFlagCounts {
                 beyond_joint_limits: acc.start_beyond_joint_limits,
                 beyond_singularity: acc.start_beyond_singularity,

@@ -222,7 +222,7 @@ impl<'a> TrialContext<'a> {
                 &poses.desired,
                 self.start_flags(index),
                 &mut rng,
-                &mut (),
+                &mut acc.observer(),
             )
             .map_err(|error| RunError::Pose {
                 trial: index,
