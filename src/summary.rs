@@ -329,7 +329,7 @@ impl TrialRange {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IterationsSummary {
     /// Measurement at convergence -> number of trials that converged there.
-    pub histogram: BTreeMap<String, u64>,
+    pub histogram: BTreeMap<u32, u64>,
     /// Converged trials.
     pub converged: u64,
     /// Share of all trials that converged.
@@ -469,7 +469,7 @@ impl<E: Serialize> Summary<E> {
         let h = &acc.converged_at;
         let converged = h.count();
         let iterations = IterationsSummary {
-            histogram: h.iter().map(|(k, c)| (k.to_string(), c)).collect(),
+            histogram: h.iter().collect(),
             converged,
             convergence_rate: (acc.trials > 0).then(|| converged as f64 / acc.trials as f64),
             mean: h.mean(),

@@ -8,5 +8,6 @@
 pub mod runner;
 pub mod sampling;
 pub mod spec;
+pub mod sweep;
 
 pub use spec::{ExperimentSpec, PoseSource, SpecError};

@@ -67,6 +67,9 @@ pub struct ExperimentSpec {
     pub r#loop: LoopSpec,
     /// Where the (start, desired) pose pairs come from.
     pub poses: PoseSource,
+    /// Parameters to sweep (absent: a single run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<super::sweep::SweepSpec>,
 }
 
 /// `[mechanism]`: dimensions (mm) and joint stroke.
@@ -331,7 +334,11 @@ impl ExperimentSpec {
 
     /// [`ExperimentSpec::validate`] with errors naming `origin`.
     pub fn validate_as(&self, origin: &str) -> Result<(), SpecError> {
-        validate::spec(self, origin)
+        validate::spec(self, origin)?;
+        match &self.sweep {
+            Some(sweep) => super::sweep::validate(self, sweep, origin),
+            None => Ok(()),
+        }
     }
 
     /// The mechanism of `[mechanism]`.

@@ -30,6 +30,7 @@ pub(super) struct RawSpec {
     r#loop: LoopSpec,
     #[serde(default)]
     poses: RawPoses,
+    sweep: Option<crate::experiment::sweep::SweepSpec>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Eq, Default)]
@@ -138,5 +139,6 @@ pub(super) fn resolve(raw: RawSpec, origin: &str) -> Result<ExperimentSpec, Spec
         estimator: raw.estimator,
         r#loop: raw.r#loop,
         poses,
+        sweep: raw.sweep,
     })
 }

@@ -75,11 +75,13 @@ fn every_shipped_experiment_parses() {
     }
     names.sort();
     let expected = [
+        "ci-small",
         "default",
         "monte-carlo-1m",
         "paper-b1",
         "paper-table1",
         "paper-table1-noise",
+        "sweep-eta-sigma",
     ];
     assert_eq!(names, expected);
 }
