@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use losloc::shard::Shard;
 
 /// Monte Carlo studies of line-of-sight localization of a 3xPPRS parallel kinematic mechanism.
 #[derive(Debug, Parser)]
@@ -18,6 +19,14 @@ pub enum Command {
     Trial(TrialArgs),
     /// Run an experiment (a batch of trials) and write its JSON summary.
     Run(RunArgs),
+    /// Merge summaries of shards of one experiment into the summary of the whole.
+    Merge(MergeArgs),
+    /// Check a summary against a golden one (exit 0: agree, 1: regression, 2: bad input).
+    Check(CheckArgs),
+    /// Draw a summary (or a sweep) as SVG: convergence profile, iterations, residuals.
+    Plot(crate::commands_extra::PlotArgs),
+    /// Run the paper's experiments and write DIR/REPRODUCTION.md with its figures.
+    Reproduce(crate::commands_extra::ReproduceArgs),
 }
 
 #[derive(Debug, Args)]
@@ -42,6 +51,60 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Run shard K of N (K from 0): the K-th of N contiguous, chunk-aligned trial ranges
+    /// [default: from a Slurm job array's SLURM_ARRAY_TASK_* variables, else every trial].
+    #[arg(long, value_name = "K/N", allow_hyphen_values = true, value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// In a Kubernetes Indexed Job: run shard JOB_COMPLETION_INDEX of N (the Job's completions).
+    #[arg(long, value_name = "N", conflicts_with = "shard",
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub shard_count: Option<u64>,
+    /// Write `"timing": null` (for committed golden files, which then change only with results).
+    #[arg(long)]
+    pub no_timing: bool,
+    /// On Ctrl-C, write a summary of the trials completed so far (its `trial_range` says which;
+    /// `merge --allow-partial` accepts it) instead of nothing.
+    #[arg(long)]
+    pub partial_on_interrupt: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Summaries of shards of one experiment, in any order.
+    #[arg(required = true, value_name = "SUMMARY.json")]
+    pub inputs: Vec<PathBuf>,
+    /// Write the merged summary here (atomically) instead of stdout.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Merge even if some trials are covered by no summary; the result lists them under
+    /// `missing_ranges`.
+    #[arg(long)]
+    pub allow_partial: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// The summary to check.
+    #[arg(value_name = "SUMMARY.json")]
+    pub summary: PathBuf,
+    /// The golden summary to check it against.
+    #[arg(long, value_name = "GOLDEN.json")]
+    pub against: PathBuf,
+    /// Critical |z| of rate tests and of quantiles' rank allowance.
+    #[arg(long, default_value_t = 4.0, value_parser = parse_positive)]
+    pub z: f64,
+    /// Standard errors allowed between means.
+    #[arg(long, default_value_t = 4.0, value_parser = parse_positive)]
+    pub sigmas: f64,
+    /// Extra relative slack of quantiles, beyond twice the sketch accuracy and the rank allowance.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_non_negative)]
+    pub quantile_rtol: f64,
+    /// Compare statistically even when the engine and experiment are the same.
+    #[arg(long)]
+    pub statistical: bool,
+    /// List every statistic, not only those that moved.
+    #[arg(long)]
+    pub all: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -97,6 +160,9 @@ pub struct TrialArgs {
     /// Also write the output to this file (atomically).
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Also draw the offsets per iteration (log scale, with the tolerance) to this SVG file.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
 }
 
 fn parse_f64(s: &str) -> Result<f64, String> {
@@ -125,6 +191,13 @@ pub fn parse_pose(s: &str) -> Result<[f64; 6], String> {
         *v = parse_f64(part)?;
     }
     Ok(p)
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    s.parse::<Shard>().map_err(|e| match e {
+        losloc::shard::ShardError::BadSpec { reason, .. } => reason,
+        other => other.to_string(),
+    })
 }
 
 fn parse_eta(s: &str) -> Result<f64, String> {

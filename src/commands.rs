@@ -2,6 +2,7 @@
 
 use std::fmt;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use losloc::actuation::Actuation;
 use losloc::io::write_atomic;
@@ -16,8 +17,9 @@ use std::time::Instant;
 use losloc::experiment::runner::{self, RunError, RunOptions, TrialContext};
 use losloc::experiment::{ExperimentSpec, PoseSource};
 use losloc::summary::{Summary, Timing, TrialRange};
+use losloc::{check as checks, merge as merging, shard};
 
-use crate::cli::{Cli, Command, RunArgs, StartModeArg, TrialArgs};
+use crate::cli::{CheckArgs, Cli, Command, MergeArgs, RunArgs, StartModeArg, TrialArgs};
 use crate::progress;
 
 /// A failure of a command: bad input (exit 2) or a failure while running (exit 1).
@@ -50,6 +52,10 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
     match cli.command {
         Command::Trial(args) => trial(args),
         Command::Run(args) => run_experiment(args),
+        Command::Merge(args) => merge(args),
+        Command::Check(args) => check(args),
+        Command::Plot(args) => crate::commands_extra::plot(args),
+        Command::Reproduce(args) => crate::commands_extra::reproduce(args),
     }
 }
 
@@ -135,6 +141,9 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
     let report = TrialReport::new(&start, &desired, &result, &records, |o| {
         loc.config.within_tolerance(o)
     });
+    if let Some(path) = &args.plot {
+        crate::commands_extra::write_trial_plot(path, &report, &loc.config)?;
+    }
     let text = if args.json {
         let mut s =
             serde_json::to_string_pretty(&report).map_err(|e| Failure::Runtime(e.to_string()))?;
@@ -191,11 +200,28 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
         }
         spec.trials = trials;
     }
-    spec.validate().map_err(|e| Failure::Usage(e.to_string()))?;
-    let range = TrialRange {
-        start: 0,
-        end: spec.trials(),
-    };
+    spec.validate_as(&origin).map_err(|e| {
+        // An override that breaks a rule is the flag's fault, not the file's.
+        match (e.path(), args.seed, args.trials) {
+            (Some("seed"), Some(v), _) => Failure::Usage(format!("--seed {v}: {e}")),
+            (Some("trials"), _, Some(v)) => Failure::Usage(format!("--trials {v}: {e}")),
+            _ => Failure::Usage(e.to_string()),
+        }
+    })?;
+    check_outputs(&args)?;
+    if spec.sweep.is_some() {
+        return run_sweep(&args, &origin, &spec);
+    }
+    let env = |name: &str| std::env::var(name).ok();
+    let shard = shard::choose(args.shard, args.shard_count, &env)
+        .map_err(|e| Failure::Usage(e.to_string()))?;
+    let range = shard.as_ref().map_or(
+        TrialRange {
+            start: 0,
+            end: spec.trials(),
+        },
+        |c| c.shard.range(spec.trials()),
+    );
     let summary_tmp = args
         .output
         .as_ref()
@@ -215,26 +241,47 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
         .as_ref()
         .map(|t| BufWriter::with_capacity(1 << 20, t.as_file()));
     let started = Instant::now();
-    let acc = runner::run(
+    let cancel = interrupt_flag();
+    let outcome = runner::run(
         &spec,
         range,
         RunOptions {
             threads,
             progress: Some(&tick),
             trials_out: csv_writer.as_mut().map(|w| w as &mut dyn Write),
-            cancel: None,
+            cancel: Some(cancel),
         },
-    )
-    .map_err(|e| match e {
-        RunError::Io(_) | RunError::Threads(_) => Failure::Runtime(e.to_string()),
-        _ => Failure::Usage(format!("{origin}: {e}")),
-    })?;
-    let wall_s = started.elapsed().as_secs_f64();
+    );
     bar.finish_and_clear();
     drop(csv_writer);
+    let (acc, range, interrupted) = match outcome {
+        Ok(acc) => (acc, range, false),
+        Err(RunError::Cancelled {
+            completed,
+            accumulator,
+        }) if args.partial_on_interrupt => {
+            eprintln!(
+                "interrupted: writing a partial summary of trials {}..{}",
+                completed.start, completed.end
+            );
+            (*accumulator, completed, true)
+        }
+        Err(RunError::Cancelled { completed, .. }) => {
+            eprintln!(
+                "interrupted after trials {}..{}: nothing written (--partial-on-interrupt keeps them)",
+                completed.start, completed.end
+            );
+            return Ok(ExitCode::from(130));
+        }
+        Err(e @ (RunError::Io(_) | RunError::Threads(_))) => {
+            return Err(Failure::Runtime(e.to_string()))
+        }
+        Err(e) => return Err(Failure::Usage(format!("{origin}: {e}"))),
+    };
+    let wall_s = started.elapsed().as_secs_f64();
     let random = matches!(spec.poses, PoseSource::Random(_));
     let mut summary = Summary::build(spec, range, acc, random);
-    summary.timing = Some(Timing {
+    summary.timing = (!args.no_timing).then(|| Timing {
         wall_s,
         trials_per_s: if wall_s > 0.0 {
             range.len() as f64 / wall_s
@@ -243,7 +290,7 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
         },
         threads,
         host: host_name(),
-        facts: Default::default(),
+        facts: shard.map(|c| c.facts).unwrap_or_default(),
     });
     let json = summary.to_json();
     if let (Some(tmp), Some(path)) = (csv_tmp, &args.trials_out) {
@@ -257,5 +304,146 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
         }
         _ => print!("{json}"),
     }
+    Ok(if interrupted {
+        ExitCode::from(130)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// A flag set by Ctrl-C (SIGINT/SIGTERM): the runner stops at its next wave of chunks.
+fn interrupt_flag() -> &'static AtomicBool {
+    static FLAG: AtomicBool = AtomicBool::new(false);
+    // A second handler cannot be installed; one per process is all `run` needs.
+    let _ = ctrlc::set_handler(|| FLAG.store(true, Ordering::Relaxed));
+    &FLAG
+}
+
+/// Output paths that cannot work, caught before the batch starts.
+fn check_outputs(args: &RunArgs) -> Result<(), Failure> {
+    for (flag, path) in [("-o", &args.output), ("--trials-out", &args.trials_out)] {
+        if let Some(p) = path {
+            if p.is_dir() {
+                return Err(Failure::Usage(format!(
+                    "{flag} {}: is a directory",
+                    p.display()
+                )));
+            }
+        }
+    }
+    if let (Some(a), Some(b)) = (&args.output, &args.trials_out) {
+        let same =
+            a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y);
+        if same {
+            return Err(Failure::Usage(format!(
+                "-o {} and --trials-out {}: the summary and the trial rows need two different files",
+                a.display(),
+                b.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// `losloc run` of an experiment with a `[sweep]`: one summary per point, in one file.
+fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<ExitCode, Failure> {
+    if args.shard.is_some() || args.shard_count.is_some() || args.trials_out.is_some() {
+        return Err(Failure::Usage(format!(
+            "{origin}: has a [sweep]; --shard, --shard-count and --trials-out apply to single experiments"
+        )));
+    }
+    let summary_tmp = args
+        .output
+        .as_ref()
+        .map(|p| temp_beside(p, "-o"))
+        .transpose()?;
+    let threads = args
+        .threads
+        .map_or_else(rayon::current_num_threads, |t| t as usize);
+    let points = losloc::experiment::sweep::points(spec);
+    let total: u64 = points.iter().map(|p| p.spec.trials()).sum();
+    let bar = progress::bar(total, args.quiet);
+    let tick = |n: u64| bar.inc(n);
+    let started = Instant::now();
+    let mut out = losloc::experiment::sweep::run_sweep(spec, threads, Some(&tick))
+        .map_err(|e| Failure::Usage(format!("{origin}: {e}")))?;
+    bar.finish_and_clear();
+    let wall_s = started.elapsed().as_secs_f64();
+    out.timing = (!args.no_timing).then(|| Timing {
+        wall_s,
+        trials_per_s: if wall_s > 0.0 {
+            total as f64 / wall_s
+        } else {
+            0.0
+        },
+        threads,
+        host: host_name(),
+        facts: Default::default(),
+    });
+    let json = out.to_json();
+    match (summary_tmp, &args.output) {
+        (Some(mut tmp), Some(path)) => {
+            tmp.write_all(json.as_bytes())
+                .map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))?;
+            persist(tmp, path)?;
+        }
+        _ => print!("{json}"),
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+fn read_input(path: &Path) -> Result<String, Failure> {
+    std::fs::read_to_string(path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))
+}
+
+fn merge(args: MergeArgs) -> Result<ExitCode, Failure> {
+    let tmp = args
+        .output
+        .as_ref()
+        .map(|p| temp_beside(p, "-o"))
+        .transpose()?;
+    let mut merger = merging::Merger::new();
+    for p in &args.inputs {
+        let part = merging::read_part(&p.display().to_string(), &read_input(p)?).map_err(usage)?;
+        merger.add(&part).map_err(usage)?;
+    }
+    let summary = merger.finish(args.allow_partial).map_err(usage)?;
+    if !summary.missing_ranges.is_empty() {
+        eprintln!(
+            "warning: partial merge: no summary covers trials {} (listed under missing_ranges)",
+            merging::describe_ranges(&summary.missing_ranges)
+        );
+    }
+    let json = summary.to_json();
+    match (tmp, &args.output) {
+        (Some(mut tmp), Some(path)) => {
+            tmp.write_all(json.as_bytes())
+                .map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))?;
+            persist(tmp, path)?;
+        }
+        _ => print!("{json}"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn usage(e: impl fmt::Display) -> Failure {
+    Failure::Usage(e.to_string())
+}
+
+fn check(args: CheckArgs) -> Result<ExitCode, Failure> {
+    let load = |p: &Path| checks::read(&p.display().to_string(), &read_input(p)?).map_err(usage);
+    let summary = load(&args.summary)?;
+    let golden = load(&args.against)?;
+    let tol = checks::Tolerances {
+        z: args.z,
+        sigmas: args.sigmas,
+        quantile_rtol: args.quantile_rtol,
+    };
+    let report = checks::check(&summary, &golden, tol, args.statistical).map_err(usage)?;
+    print!("{}", report.render(args.all));
+    Ok(if report.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod actuation;
+pub mod check;
 pub mod estimation;
 pub mod experiment;
 pub mod geometry;
@@ -13,8 +14,12 @@ pub mod io;
 pub mod kinematics;
 pub mod linalg;
 pub mod localization;
+pub mod merge;
+pub mod plot;
 pub mod report;
+pub mod reproduce;
 pub mod sensing;
+pub mod shard;
 pub mod stats;
 pub mod streams;
 pub mod summary;

@@ -2,6 +2,7 @@
 
 mod cli;
 mod commands;
+mod commands_extra;
 mod progress;
 
 use std::process::ExitCode;

@@ -52,6 +52,11 @@ fn as_u64(v: &Value, what: &str) -> u64 {
 
 /// Checks what every summary promises; returns the outcome counts.
 fn check_summary(v: &Value, trials: u64) -> BTreeMap<String, u64> {
+    check_summary_with(v, trials, true)
+}
+
+/// [`check_summary`]; `has_state`: false for sweep points, which leave out the mergeable state.
+fn check_summary_with(v: &Value, trials: u64, has_state: bool) -> BTreeMap<String, u64> {
     assert_eq!(
         as_u64(&v["schema_version"], "schema_version"),
         u64::from(SCHEMA_VERSION)
@@ -101,7 +106,8 @@ fn check_summary(v: &Value, trials: u64) -> BTreeMap<String, u64> {
     let converged = as_u64(&it["converged"], "iterations.converged");
     assert_eq!(hist, converged);
     assert_eq!(converged, outcomes["converged"]);
-    assert_eq!(as_u64(&v["state"]["trials"], "state.trials"), trials);
+    let state_trials = if has_state { trials } else { 0 };
+    assert_eq!(as_u64(&v["state"]["trials"], "state.trials"), state_trials);
     outcomes
 }
 
@@ -320,12 +326,29 @@ fn every_shipped_experiment_runs_scaled_down() {
         all.extend(args);
         let text = run_to_file(dir.path(), &format!("{name}.json"), &all);
         let v = parse_json(&text);
-        check_summary(&v, trials);
         assert_eq!(
             v["experiment"]["name"].as_str(),
             Some(spec.name.as_str()),
             "{name}"
         );
+        match &spec.sweep {
+            // A sweep writes one summary per point of the product, in order.
+            Some(_) => {
+                let points = v["points"].as_array().expect("a sweep summary has points");
+                assert_eq!(
+                    points.len(),
+                    losloc::experiment::sweep::points(&spec).len(),
+                    "{name}"
+                );
+                for p in points {
+                    check_summary_with(&p["summary"], trials, false);
+                    assert!(!p["values"].as_object().unwrap().is_empty(), "{name}");
+                }
+            }
+            None => {
+                check_summary(&v, trials);
+            }
+        }
     }
     assert!(random >= 2 && cases >= 3, "random {random}, cases {cases}");
 }

@@ -50,6 +50,23 @@ proptest! {
     }
 
     #[test]
+    fn estimator_never_panics_or_returns_non_finite_on_arbitrary_readings(
+        desired in admissible_pose(),
+        readings in prop::array::uniform4(prop::array::uniform2(-1e3f64..1e3)),
+        scale in prop::sample::select(vec![1e-9, 1e-3, 1.0, 1e3]),
+        exhaustive in any::<bool>(),
+    ) {
+        let m = Mechanism::paper();
+        let aim = Sensing::default().aim(&m.world_from_psd(&desired.to_isometry()));
+        let r = readings.map(|[x, z]| [x * scale, z * scale]);
+        let cfg = EstimatorConfig { exhaustive, ..EstimatorConfig::default() };
+        if let Ok(e) = estimate(&aim, &r, &m.platform_from_psd, &cfg) {
+            prop_assert!(e.pose.is_finite(), "{:?}", e);
+            prop_assert!(e.lengths_mm.iter().all(|d| d.is_finite() && *d > 0.0));
+        }
+    }
+
+    #[test]
     fn euler_angles_round_trip(g in -179.0f64..179.0, b in -89.0f64..89.0, a in -179.0f64..179.0) {
         let r = Rot3::from_euler_xyz(g.to_radians(), b.to_radians(), a.to_radians());
         let (g2, b2, a2) = r.to_euler_xyz();

@@ -177,7 +177,8 @@ pub fn points(spec: &ExperimentSpec) -> Vec<SweepPoint> {
 pub struct SweepPointSummary {
     /// Parameter name -> value at this point.
     pub values: BTreeMap<String, f64>,
-    /// The summary of the experiment at this point.
+    /// The summary of the experiment at this point (its `state` is left empty: sweep points are
+    /// not merged).
     pub summary: Summary<ExperimentSpec>,
 }
 
@@ -226,9 +227,13 @@ pub fn run_sweep(
         };
         let acc = runner::run(&p.spec, range, opts)?;
         let random = matches!(p.spec.poses, PoseSource::Random(_));
+        let mut summary = Summary::build(p.spec, range, acc, random);
+        // Sweep points are not merged, so they leave out the mergeable state (most of a
+        // summary's size); every derived statistic is there.
+        summary.state = Default::default();
         out.push(SweepPointSummary {
             values: p.values,
-            summary: Summary::build(p.spec, range, acc, random),
+            summary,
         });
     }
     Ok(SweepSummary {

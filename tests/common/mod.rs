@@ -51,6 +51,16 @@ pub fn repo_path(rel: &str) -> std::path::PathBuf {
 pub fn losloc() -> assert_cmd::Command {
     let mut c = assert_cmd::Command::cargo_bin("losloc").expect("the losloc binary is built");
     c.current_dir(crate_root()).timeout(CMD_TIMEOUT);
+    // Inside a Slurm array or an Indexed Job these would turn every run into a shard.
+    for var in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_COUNT",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_MAX",
+        "JOB_COMPLETION_INDEX",
+    ] {
+        c.env_remove(var);
+    }
     c
 }
 

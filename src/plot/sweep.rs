@@ -1,0 +1,279 @@
+//! A sweep: the mean convergence iteration and the convergence rate against a swept parameter,
+//! one line per combination of the other swept parameters.
+//!
+//! Samples come from a sweep summary's `points` (each with its `values` and `summary`, read from
+//! JSON by [`sweep_samples_from_json`]) or from separate summaries, whose parameter is read from
+//! each resolved experiment by a dotted key path such as `actuation.sigma_um`
+//! ([`SweepSample::from_summary`]).
+
+use std::collections::BTreeMap;
+
+use plotters::prelude::*;
+
+use super::{drawing, render, Area, PlotError, AXIS_COLORS, PANEL_H, PANEL_W};
+use crate::experiment::ExperimentSpec;
+use crate::summary::Summary;
+
+/// One point of a sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepSample {
+    /// Swept parameter -> value at this point.
+    pub values: BTreeMap<String, f64>,
+    /// Mean measurement index at convergence (none when no trial converged).
+    pub mean_iterations: Option<f64>,
+    /// Share of trials that converged.
+    pub convergence_rate: Option<f64>,
+}
+
+fn lookup<'a>(json: &'a serde_json::Value, path: &str) -> Result<&'a serde_json::Value, String> {
+    let mut at = json;
+    for key in path.split('.') {
+        at = at.get(key).ok_or_else(|| {
+            let keys = match at.as_object() {
+                Some(o) => o.keys().cloned().collect::<Vec<_>>().join(", "),
+                None => "none (not a table)".into(),
+            };
+            format!("no key '{key}' (keys here: {keys})")
+        })?;
+    }
+    Ok(at)
+}
+
+impl SweepSample {
+    /// The sample of one summary, its parameter read at dotted `path` (e.g. `actuation.eta`,
+    /// `loop.tolerance_mm`) from the summary's experiment.
+    pub fn from_summary(path: &str, summary: &Summary<ExperimentSpec>) -> Result<Self, PlotError> {
+        let err = |reason: String| PlotError::SweepParameter {
+            path: path.to_string(),
+            reason,
+        };
+        let json = serde_json::to_value(&summary.experiment).map_err(|e| err(e.to_string()))?;
+        let at = lookup(&json, path).map_err(err)?;
+        let value = at
+            .as_f64()
+            .ok_or_else(|| err(format!("{at} is not a number")))?;
+        Ok(SweepSample {
+            values: BTreeMap::from([(path.to_string(), value)]),
+            mean_iterations: summary.iterations.mean,
+            convergence_rate: summary.iterations.convergence_rate,
+        })
+    }
+}
+
+/// The samples of a sweep summary: a JSON object with `points`, each holding `values` (parameter
+/// -> number) and a `summary` with `iterations.mean` and `iterations.convergence_rate`. None when
+/// `json` is not shaped so.
+pub fn sweep_samples_from_json(json: &serde_json::Value) -> Option<Vec<SweepSample>> {
+    let points = json.get("points")?.as_array()?;
+    points
+        .iter()
+        .map(|p| {
+            let values = p
+                .get("values")?
+                .as_object()?
+                .iter()
+                .map(|(k, v)| Some((k.clone(), v.as_f64()?)))
+                .collect::<Option<BTreeMap<_, _>>>()?;
+            let it = p.get("summary")?.get("iterations")?;
+            Some(SweepSample {
+                values,
+                mean_iterations: it.get("mean").and_then(|v| v.as_f64()),
+                convergence_rate: it.get("convergence_rate").and_then(|v| v.as_f64()),
+            })
+        })
+        .collect()
+}
+
+/// `(x, mean iterations, convergence rate)`.
+type Row = (f64, Option<f64>, Option<f64>);
+
+/// One line: the other parameters' values, and its rows sorted by x.
+type Series = (String, Vec<Row>);
+
+fn series(x: &str, samples: &[SweepSample]) -> Result<Vec<Series>, PlotError> {
+    let mut out: Vec<Series> = Vec::new();
+    for s in samples {
+        let v = *s.values.get(x).ok_or_else(|| PlotError::SweepParameter {
+            path: x.to_string(),
+            reason: format!(
+                "not a swept parameter (swept: {})",
+                s.values.keys().cloned().collect::<Vec<_>>().join(", ")
+            ),
+        })?;
+        let label = s
+            .values
+            .iter()
+            .filter(|(k, _)| k.as_str() != x)
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let point = (v, s.mean_iterations, s.convergence_rate);
+        match out.iter_mut().find(|(l, _)| *l == label) {
+            Some((_, pts)) => pts.push(point),
+            None => out.push((label, vec![point])),
+        }
+    }
+    for (_, pts) in &mut out {
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    Ok(out)
+}
+
+fn x_range(all: &[Series]) -> std::ops::Range<f64> {
+    let xs = all.iter().flat_map(|(_, p)| p.iter().map(|p| p.0));
+    let lo = xs.clone().fold(f64::INFINITY, f64::min);
+    let hi = xs.fold(f64::NEG_INFINITY, f64::max);
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        lo.abs().max(1.0) * 0.5
+    };
+    (lo - pad)..(hi + pad)
+}
+
+struct Panel<'a> {
+    x_desc: &'a str,
+    title: &'a str,
+    y_desc: &'a str,
+    y: std::ops::Range<f64>,
+    pick: fn(&Row) -> Option<f64>,
+}
+
+fn draw_panel(
+    area: &Area<'_>,
+    p: &Panel<'_>,
+    all: &[Series],
+    x: std::ops::Range<f64>,
+) -> Result<(), PlotError> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(p.title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x, p.y.clone())
+        .map_err(drawing)?;
+    chart
+        .configure_mesh()
+        .light_line_style(TRANSPARENT)
+        .x_desc(p.x_desc)
+        .y_desc(p.y_desc)
+        .draw()
+        .map_err(drawing)?;
+    for (i, (label, pts)) in all.iter().enumerate() {
+        let color = AXIS_COLORS[i % AXIS_COLORS.len()];
+        let xy: Vec<(f64, f64)> = pts
+            .iter()
+            .filter_map(|q| Some((q.0, (p.pick)(q)?)))
+            .collect();
+        let anno = chart
+            .draw_series(LineSeries::new(xy.iter().copied(), color.stroke_width(2)))
+            .map_err(drawing)?;
+        if !label.is_empty() {
+            anno.label(label.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+        }
+        chart
+            .draw_series(xy.iter().map(|q| Circle::new(*q, 4, color.filled())))
+            .map_err(drawing)?;
+    }
+    if all.iter().any(|(l, _)| !l.is_empty()) {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(drawing)?;
+    }
+    Ok(())
+}
+
+/// Mean convergence iteration and convergence rate against the swept parameter `x`, one line per
+/// combination of the other swept parameters (samples in any order).
+pub fn sweep_svg(x: &str, samples: &[SweepSample]) -> Result<String, PlotError> {
+    if samples.is_empty() {
+        return Err(PlotError::NoData {
+            what: "sweep points",
+        });
+    }
+    let all = series(x, samples)?;
+    let top = all
+        .iter()
+        .flat_map(|(_, p)| p.iter().filter_map(|q| q.1))
+        .fold(1.0f64, f64::max)
+        .ceil()
+        + 1.0;
+    let title = format!("Sweep over {x} ({} points)", samples.len());
+    let xr = x_range(&all);
+    let mean = Panel {
+        x_desc: x,
+        title: "Mean convergence iteration",
+        y_desc: "measurement at convergence",
+        y: 0.0..top,
+        pick: |q| q.1,
+    };
+    let rate = Panel {
+        x_desc: x,
+        title: "Convergence rate",
+        y_desc: "converged [%]",
+        y: 0.0..105.0,
+        pick: |q| q.2.map(|r| 100.0 * r),
+    };
+    render((2 * PANEL_W, PANEL_H + 40), &title, |root| {
+        let root = root.titled(&title, ("sans-serif", 22)).map_err(drawing)?;
+        let (left, right) = root.split_horizontally(PANEL_W);
+        draw_panel(&left, &mean, &all, xr.clone())?;
+        draw_panel(&right, &rate, &all, xr)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(eta: f64, sigma: f64, mean: f64) -> SweepSample {
+        SweepSample {
+            values: BTreeMap::from([("eta".into(), eta), ("sigma_um".into(), sigma)]),
+            mean_iterations: Some(mean),
+            convergence_rate: Some(1.0),
+        }
+    }
+
+    #[test]
+    fn series_group_by_the_other_parameters_and_sort_by_x() {
+        let s = [
+            sample(0.02, 0.1, 4.0),
+            sample(0.01, 0.1, 3.0),
+            sample(0.01, 1.0, 5.0),
+        ];
+        let all = series("eta", &s).unwrap();
+        assert_eq!(all.len(), 2);
+        assert_eq!(all[0].0, "sigma_um = 0.1");
+        assert_eq!(
+            all[0].1.iter().map(|p| p.0).collect::<Vec<_>>(),
+            [0.01, 0.02]
+        );
+        assert_eq!(all[1].0, "sigma_um = 1");
+        let e = series("tolerance_mm", &s).unwrap_err().to_string();
+        assert!(
+            e.contains("tolerance_mm") && e.contains("eta, sigma_um"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn samples_from_a_sweep_summary() {
+        let json = serde_json::json!({"points": [
+            {"values": {"eta": 0.01}, "summary": {"iterations": {"mean": 3.5, "convergence_rate": 0.99}}},
+            {"values": {"eta": 0.02}, "summary": {"iterations": {"mean": null, "convergence_rate": 0.0}}}
+        ]});
+        let s = sweep_samples_from_json(&json).unwrap();
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].mean_iterations, Some(3.5));
+        assert_eq!(s[1].mean_iterations, None);
+        assert_eq!(s[1].values["eta"], 0.02);
+        assert!(sweep_samples_from_json(&serde_json::json!({"trials": 3})).is_none());
+    }
+}

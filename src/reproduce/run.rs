@@ -1,0 +1,97 @@
+//! Running an experiment trial by trial, keeping each trial's result and offsets (the batch runner
+//! keeps only aggregates): the trials run in parallel chunks and come back in index order, and the
+//! accumulator is the one [`crate::experiment::runner::run`] builds (same trials, same streams,
+//! exact merge).
+
+use rayon::prelude::*;
+
+use crate::experiment::runner::{RunError, TrialContext};
+use crate::experiment::{ExperimentSpec, PoseSource};
+use crate::localization::{IterationRecord, Observer, TrialResult};
+use crate::streams;
+use crate::summary::{Accumulator, IterationObserver, Summary, TrialRange};
+
+/// Trials per parallel chunk.
+const CHUNK: u64 = 250;
+
+/// One trial: its result and the offset `P_est,k - P_d` of every measurement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialDigest {
+    /// The trial's result.
+    pub result: TrialResult,
+    /// Offsets of measurements 1, 2, ... (mm, deg).
+    pub offsets: Vec<[f64; 6]>,
+}
+
+/// Every trial of an experiment and its summary.
+#[derive(Clone, Debug)]
+pub struct RunDigest {
+    /// The summary of all trials (as `losloc run` writes it, without `timing`).
+    pub summary: Summary<ExperimentSpec>,
+    /// The trials, in index order.
+    pub trials: Vec<TrialDigest>,
+}
+
+/// Feeds a measurement both to the accumulator's per-iteration profile and to the trial's list.
+struct Tee<'a> {
+    profile: IterationObserver<'a>,
+    offsets: Vec<[f64; 6]>,
+}
+
+impl Observer for Tee<'_> {
+    fn iteration(&mut self, r: &IterationRecord) {
+        self.profile.iteration(r);
+        self.offsets.push(r.offset);
+    }
+}
+
+fn run_chunk(
+    spec: &ExperimentSpec,
+    ctx: &TrialContext<'_>,
+    range: std::ops::Range<u64>,
+) -> Result<(Accumulator, Vec<TrialDigest>), RunError> {
+    let mut acc = Accumulator::default();
+    let mut out = Vec::with_capacity((range.end - range.start) as usize);
+    for i in range {
+        let poses = ctx.poses(i)?;
+        let mut rng = streams::noise_rng(spec.seed, i);
+        let mut tee = Tee {
+            profile: acc.observer(),
+            offsets: Vec::new(),
+        };
+        let result = ctx
+            .localizer
+            .run(&poses.start, &poses.desired, &mut rng, &mut tee)
+            .map_err(|error| RunError::Pose { trial: i, error })?;
+        let offsets = tee.offsets;
+        acc.record(&result);
+        acc.start_rejections += poses.start_rejections;
+        acc.desired_rejections += poses.desired_rejections;
+        out.push(TrialDigest { result, offsets });
+    }
+    Ok((acc, out))
+}
+
+/// Runs every trial of `spec` (all cores), keeping each trial.
+pub fn run_all(spec: &ExperimentSpec) -> Result<RunDigest, RunError> {
+    let ctx = TrialContext::new(spec);
+    let n = spec.trials();
+    let starts: Vec<u64> = (0..n.div_ceil(CHUNK)).map(|c| c * CHUNK).collect();
+    let parts: Vec<Result<(Accumulator, Vec<TrialDigest>), RunError>> = starts
+        .par_iter()
+        .map(|&s| run_chunk(spec, &ctx, s..(s + CHUNK).min(n)))
+        .collect();
+    let mut acc = Accumulator::default();
+    let mut trials = Vec::with_capacity(n as usize);
+    for part in parts {
+        let (a, t) = part?;
+        acc.merge(&a);
+        trials.extend(t);
+    }
+    let random = matches!(spec.poses, PoseSource::Random(_));
+    let range = TrialRange { start: 0, end: n };
+    Ok(RunDigest {
+        summary: Summary::build(spec.clone(), range, acc, random),
+        trials,
+    })
+}

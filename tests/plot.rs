@@ -1,0 +1,465 @@
+//! The SVG figures (`losloc::plot`): parsed as XML, they hold the expected series, axes, labels
+//! and titles, their geometry follows the data (log scale, tolerance lines, bar heights), and the
+//! same input gives the same bytes.
+
+use std::collections::BTreeMap;
+
+use losloc::experiment::runner::{self, RunOptions, TrialContext};
+use losloc::experiment::{ExperimentSpec, PoseSource};
+use losloc::localization::IterationRecord;
+use losloc::plot::{self, CaseShares, PlotError, SweepSample, Tolerance, AXIS_COLORS};
+use losloc::report::TrialReport;
+use losloc::summary::{Summary, TrialRange};
+use losloc::{streams, Localizer};
+use quick_xml::events::Event;
+
+/// One element of an SVG: its name, attributes and text.
+#[derive(Debug, Clone)]
+struct Element {
+    name: String,
+    attrs: BTreeMap<String, String>,
+    text: String,
+}
+
+impl Element {
+    fn attr(&self, k: &str) -> &str {
+        self.attrs.get(k).map_or("", |s| s.as_str())
+    }
+    /// The `points` of a polyline or polygon.
+    fn points(&self) -> Vec<(i32, i32)> {
+        self.attr("points")
+            .split_whitespace()
+            .map(|p| {
+                let (x, y) = p.split_once(',').expect("x,y");
+                (x.parse().expect("x"), y.parse().expect("y"))
+            })
+            .collect()
+    }
+    fn num(&self, k: &str) -> i32 {
+        self.attr(k)
+            .parse()
+            .unwrap_or_else(|_| panic!("{k} of {self:?}"))
+    }
+}
+
+/// Parses an SVG as XML (failing on malformed XML) into its elements, in document order.
+fn parse(svg: &str) -> Vec<Element> {
+    let mut reader = quick_xml::Reader::from_str(svg);
+    let mut out: Vec<Element> = Vec::new();
+    let mut open: Vec<usize> = Vec::new();
+    loop {
+        match reader.read_event().expect("well-formed XML") {
+            Event::Start(e) => {
+                out.push(element(&e));
+                open.push(out.len() - 1);
+            }
+            Event::Empty(e) => out.push(element(&e)),
+            Event::End(_) => {
+                open.pop();
+            }
+            Event::Text(t) => {
+                if let Some(&i) = open.last() {
+                    out[i].text.push_str(&t.xml_content().expect("utf-8"));
+                }
+            }
+            Event::GeneralRef(r) => {
+                if let Some(&i) = open.last() {
+                    let name = r.decode().expect("utf-8");
+                    out[i].text.push_str(match name.as_ref() {
+                        "lt" => "<",
+                        "gt" => ">",
+                        "amp" => "&",
+                        "quot" => "\"",
+                        "apos" => "'",
+                        other => panic!("unknown entity {other}"),
+                    });
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    assert!(open.is_empty(), "unclosed elements");
+    for e in &mut out {
+        e.text = e.text.trim().to_string();
+    }
+    out
+}
+
+fn element(e: &quick_xml::events::BytesStart<'_>) -> Element {
+    let name = String::from_utf8(e.name().as_ref().to_vec()).expect("utf-8");
+    let attrs = e
+        .attributes()
+        .map(|a| {
+            let a = a.expect("attribute");
+            let k = String::from_utf8(a.key.as_ref().to_vec()).expect("utf-8");
+            (k, a.unescape_value().expect("value").into_owned())
+        })
+        .collect();
+    Element {
+        name,
+        attrs,
+        text: String::new(),
+    }
+}
+
+fn hex(c: &plotters::style::RGBColor) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+}
+
+fn texts(els: &[Element]) -> Vec<&str> {
+    els.iter()
+        .filter(|e| e.name == "text")
+        .map(|e| e.text.as_str())
+        .collect()
+}
+
+fn title(els: &[Element]) -> &str {
+    let t: Vec<&Element> = els.iter().filter(|e| e.name == "title").collect();
+    assert_eq!(t.len(), 1, "one <title>");
+    &t[0].text
+}
+
+/// Polylines of a colour with more than two points (legend swatches have two).
+fn series<'a>(els: &'a [Element], color: &str) -> Vec<&'a Element> {
+    els.iter()
+        .filter(|e| e.name == "polyline" && e.attr("stroke") == color && e.points().len() > 2)
+        .collect()
+}
+
+/// The y pixel of the dashed (tolerance) lines with x in `xs`: black horizontal polylines of a
+/// few pixels, repeated at one y.
+fn dashed_rows_in(els: &[Element], xs: std::ops::Range<i32>) -> Vec<i32> {
+    let mut rows = BTreeMap::new();
+    for e in els
+        .iter()
+        .filter(|e| e.name == "polyline" && e.attr("stroke") == "#000000")
+    {
+        let p = e.points();
+        if p.len() == 2 && p[0].1 == p[1].1 && p[1].0 - p[0].0 <= 8 && xs.contains(&p[0].0) {
+            *rows.entry(p[0].1).or_insert(0) += 1;
+        }
+    }
+    rows.into_iter()
+        .filter(|(_, n)| *n >= 5)
+        .map(|(y, _)| y)
+        .collect()
+}
+
+fn dashed_rows(els: &[Element]) -> Vec<i32> {
+    dashed_rows_in(els, 0..i32::MAX)
+}
+
+fn spec(file: &str) -> ExperimentSpec {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("experiments")
+        .join(file);
+    ExperimentSpec::from_file(&path).expect("shipped experiment")
+}
+
+/// The Table 1 noise experiment with `repeats` seeds, optionally measured `run_all` times.
+fn noise_summary(repeats: u64, run_all: Option<usize>) -> Summary<ExperimentSpec> {
+    let mut s = spec("paper-table1-noise.toml");
+    if let PoseSource::Cases(c) = &mut s.poses {
+        c.repeats = repeats;
+    }
+    s.trials = repeats;
+    if let Some(n) = run_all {
+        s.r#loop.run_all = true;
+        s.r#loop.max_iterations = n;
+    }
+    let range = TrialRange {
+        start: 0,
+        end: s.trials(),
+    };
+    let opts = RunOptions {
+        threads: 1,
+        progress: None,
+        trials_out: None,
+        cancel: None,
+    };
+    let acc = runner::run(&s, range, opts).expect("runs");
+    Summary::build(s, range, acc, false)
+}
+
+fn table1_report() -> (TrialReport, Localizer) {
+    let s = spec("paper-table1.toml");
+    let ctx = TrialContext::new(&s);
+    let p = ctx.poses(0).unwrap();
+    let mut records: Vec<IterationRecord> = Vec::new();
+    let mut rng = streams::noise_rng(s.seed, 0);
+    let r = ctx
+        .localizer
+        .run(&p.start, &p.desired, &mut rng, &mut records)
+        .unwrap();
+    let cfg = ctx.localizer.config;
+    let report = TrialReport::new(&p.start, &p.desired, &r, &records, |o| {
+        cfg.within_tolerance(o)
+    });
+    (report, ctx.localizer)
+}
+
+#[test]
+fn summary_figure_has_six_median_series_axes_tolerances_and_titles() {
+    let s = noise_summary(60, Some(5));
+    let svg = plot::summary_svg(&s).unwrap();
+    let els = parse(&svg);
+    assert_eq!(els[0].name, "svg");
+    assert_eq!(title(&els), "paper-table1-noise (60 trials)");
+    let t = texts(&els);
+    for label in [
+        "paper-table1-noise (60 trials)",
+        "Translation: median |offset| (n: trials measured)",
+        "Rotation: median |offset| (n: trials measured)",
+        "|offset| [mm]",
+        "|offset| [deg]",
+        "measurement k",
+        "x",
+        "y",
+        "z",
+        "gamma",
+        "beta",
+        "alpha",
+        "5-95% of trials",
+        "tolerance 0.00012 mm",
+        "tolerance 0.00035 deg",
+        "measurement at convergence",
+        "trials",
+        "offset / tolerance",
+    ] {
+        assert!(t.contains(&label), "missing text {label:?} in {t:?}");
+    }
+    assert!(t
+        .iter()
+        .any(|x| x.starts_with("Convergence iteration (60 of 60 converged")));
+    assert!(t.contains(&"n=60"), "trial counts per measurement");
+    // Log-axis ticks.
+    assert!(t.contains(&"1e-3") && t.contains(&"1e-1"), "{t:?}");
+    // One median polyline per axis, one point per measurement, and a 5-95% band polygon each.
+    for c in AXIS_COLORS {
+        let lines = series(&els, &hex(&c));
+        assert_eq!(lines.len(), 1, "one median series of colour {}", hex(&c));
+        assert_eq!(lines[0].points().len(), 5);
+        let bands = els
+            .iter()
+            .filter(|e| e.name == "polygon" && e.attr("fill") == hex(&c))
+            .count();
+        assert_eq!(bands, 1, "one band of colour {}", hex(&c));
+    }
+    // Two tolerance lines in the profile panels, and +-1 in the residual panel.
+    assert_eq!(dashed_rows(&els).len(), 4, "{:?}", dashed_rows(&els));
+}
+
+#[test]
+fn profile_is_on_a_log_scale_and_crosses_the_tolerance_where_the_data_do() {
+    let (report, loc) = table1_report();
+    let tol = Tolerance {
+        mm: loc.config.tolerance_mm,
+        deg: loc.config.tolerance_deg,
+    };
+    let svg = plot::trial_svg_with_tolerance(&report, tol).unwrap();
+    let els = parse(&svg);
+    assert!(title(&els).starts_with("Trial (0, 300, 0, 0, 0, 0) -> (9, 306, -10, -5, 7, -2)"));
+    // Panels: translation left of x = 520, rotation right of it; one tolerance line each.
+    let left = dashed_rows_in(&els, 0..520);
+    let right = dashed_rows_in(&els, 520..1040);
+    assert_eq!((left.len(), right.len()), (1, 1), "{left:?} {right:?}");
+    for (axis, c) in AXIS_COLORS.iter().enumerate() {
+        let line = series(&els, &hex(c));
+        assert_eq!(line.len(), 1);
+        let pts = line[0].points();
+        assert_eq!(pts.len(), 5);
+        // Each row is about -0.02 times the previous one: equal steps on a log axis (+-2 px),
+        // which a linear axis would not give.
+        let steps: Vec<i32> = pts.windows(2).map(|w| w[1].1 - w[0].1).collect();
+        assert!(steps.iter().all(|d| *d > 20), "falling offsets: {steps:?}");
+        assert!(
+            steps.iter().all(|d| (d - steps[0]).abs() <= 2),
+            "log scale: {steps:?}"
+        );
+        // Above the tolerance line (smaller pixel y) exactly where the offset exceeds it.
+        let (t, y_tol) = if axis < 3 {
+            (tol.mm, left[0])
+        } else {
+            (tol.deg, right[0])
+        };
+        for (it, p) in report.iterations.iter().zip(&pts) {
+            assert_eq!(
+                it.offset[axis].abs() > t,
+                p.1 < y_tol,
+                "axis {axis} k {}",
+                it.iteration
+            );
+        }
+    }
+    // Filled markers for measurements within tolerance (3, 4, 5), open ones before.
+    let circles: Vec<&Element> = els.iter().filter(|e| e.name == "circle").collect();
+    let filled = circles.iter().filter(|e| e.attr("fill") != "none").count();
+    assert_eq!(circles.len(), 30);
+    assert_eq!(filled, 18);
+    // Without the tolerance there is no dashed line.
+    let plain = parse(&plot::trial_svg(&report).unwrap());
+    assert!(dashed_rows(&plain).is_empty());
+}
+
+#[test]
+fn histogram_bars_follow_the_counts() {
+    let s = noise_summary(200, None);
+    let els = parse(&plot::iterations_svg(&s).unwrap());
+    let hist = &s.state.converged_at;
+    let bars: Vec<&Element> = els
+        .iter()
+        .filter(|e| e.name == "rect" && e.attr("fill") == "#1F77B4")
+        .collect();
+    // Iterations 1 ..= max; then a grey bar for the trials that did not converge.
+    let max = hist.max().unwrap();
+    assert_eq!(bars.len(), max as usize);
+    let h3 = bars[2].num("height");
+    let h4 = bars[3].num("height");
+    let (c3, c4) = (hist.get(3), hist.get(4));
+    assert!(c3 > 0 && c4 > 0, "{c3} {c4}");
+    let expect = h3 as f64 * c4 as f64 / c3 as f64;
+    assert!((h4 as f64 - expect).abs() <= 1.5, "{h4} vs {expect}");
+    assert_eq!(bars[0].num("height"), 0);
+    let t = texts(&els);
+    let share3 = format!("{c3} ({:.1}%)", 100.0 * c3 as f64 / 200.0);
+    assert!(t.contains(&share3.as_str()), "{share3} in {t:?}");
+    assert!(t.contains(&"not converged"));
+}
+
+#[test]
+fn residual_boxes_are_within_the_tolerance() {
+    let s = noise_summary(100, None);
+    let els = parse(&plot::residuals_svg(&s).unwrap());
+    let rows = dashed_rows(&els);
+    assert_eq!(rows.len(), 2, "+-1 tolerance lines");
+    for c in AXIS_COLORS {
+        let whiskers: Vec<&Element> = els
+            .iter()
+            .filter(|e| e.name == "polyline" && e.attr("stroke") == hex(&c))
+            .collect();
+        assert_eq!(whiskers.len(), 1, "one whisker per axis");
+        let p = whiskers[0].points();
+        assert_eq!(p[0].0, p[1].0, "vertical");
+        for (_, y) in p {
+            assert!(y > rows[0] && y < rows[1], "5-95% inside +-1: {y} {rows:?}");
+        }
+        let boxes = els
+            .iter()
+            .filter(|e| e.name == "rect" && e.attr("fill") == hex(&c))
+            .count();
+        assert_eq!(boxes, 1, "one box per axis");
+    }
+    assert!(texts(&els).contains(&"gamma"));
+}
+
+#[test]
+fn same_summary_same_bytes_and_different_summaries_differ() {
+    let a = noise_summary(40, None);
+    let b = noise_summary(40, None);
+    assert_eq!(
+        plot::summary_svg(&a).unwrap(),
+        plot::summary_svg(&b).unwrap()
+    );
+    let c = noise_summary(41, None);
+    assert_ne!(
+        plot::summary_svg(&a).unwrap(),
+        plot::summary_svg(&c).unwrap()
+    );
+}
+
+#[test]
+fn sweep_draws_one_line_per_other_parameter() {
+    let sample = |eta: f64, sigma: f64| SweepSample {
+        values: BTreeMap::from([("eta".into(), eta), ("sigma_um".into(), sigma)]),
+        mean_iterations: Some(3.0 + 10.0 * eta + sigma),
+        convergence_rate: Some(1.0 - sigma),
+    };
+    let samples: Vec<SweepSample> = [0.01, 0.02, 0.03]
+        .iter()
+        .flat_map(|e| [0.1, 0.5].map(|s| sample(*e, s)))
+        .collect();
+    let els = parse(&plot::sweep_svg("eta", &samples).unwrap());
+    assert_eq!(title(&els), "Sweep over eta (6 points)");
+    let t = texts(&els);
+    assert!(
+        t.contains(&"sigma_um = 0.1") && t.contains(&"sigma_um = 0.5"),
+        "{t:?}"
+    );
+    assert!(t.contains(&"Mean convergence iteration") && t.contains(&"Convergence rate"));
+    for c in &AXIS_COLORS[..2] {
+        // One line in each of the two panels, three points each.
+        let lines = series(&els, &hex(c));
+        assert_eq!(lines.len(), 2, "{}", hex(c));
+        assert!(lines.iter().all(|l| l.points().len() == 3));
+    }
+    // Separate summaries, the parameter read from their experiments.
+    let s = noise_summary(20, None);
+    let p = SweepSample::from_summary("actuation.sigma_um", &s).unwrap();
+    assert_eq!(p.values["actuation.sigma_um"], 0.0333);
+    let e = SweepSample::from_summary("actuation.sigma", &s).unwrap_err();
+    assert!(e.to_string().contains("no key 'sigma'"), "{e}");
+    let e = plot::sweep_svg("eta", &[]).unwrap_err();
+    assert_eq!(
+        e,
+        PlotError::NoData {
+            what: "sweep points"
+        }
+    );
+}
+
+#[test]
+fn case_shares_stack_to_the_full_height() {
+    let cases: Vec<CaseShares> = (1..=4)
+        .map(|i| CaseShares {
+            label: i.to_string(),
+            shares: [0.25 * (i - 1) as f64, 1.0 - 0.25 * (i - 1) as f64, 0.0, 0.0],
+            note: if i == 2 { "4".into() } else { "3".into() },
+        })
+        .collect();
+    let els = parse(&plot::case_shares_svg("B1 test", &cases).unwrap());
+    assert_eq!(title(&els), "B1 test");
+    // Bars left of the legend column (which starts at x = 870), one per case and share.
+    let bars = |color: &str| -> Vec<&Element> {
+        els.iter()
+            .filter(|e| e.name == "rect" && e.attr("fill") == color && e.num("x") < 870)
+            .collect()
+    };
+    let (green, orange) = (bars("#2CA02C"), bars("#FF7F0E"));
+    assert_eq!(green.len(), 4);
+    assert_eq!(orange.len(), 4);
+    for i in 0..4 {
+        let total = green[i].num("height") + orange[i].num("height");
+        assert!(
+            (total - orange[0].num("height")).abs() <= 1,
+            "case {i}: {total}"
+        );
+    }
+    assert!(green[3].num("height") > green[1].num("height"));
+    let t = texts(&els);
+    assert!(t.contains(&"converged at <= 3") && t.contains(&"not converged"));
+    assert_eq!(
+        t.iter().filter(|x| **x == "4").count(),
+        2,
+        "note and tick label"
+    );
+}
+
+#[test]
+fn nothing_to_draw_is_an_error() {
+    let mut s = noise_summary(5, None);
+    s.per_iteration.clear();
+    assert_eq!(
+        plot::profile_svg(&s).unwrap_err(),
+        PlotError::NoData {
+            what: "per_iteration"
+        }
+    );
+    let (mut report, _) = table1_report();
+    report.iterations.clear();
+    assert!(matches!(
+        plot::trial_svg(&report),
+        Err(PlotError::NoData { .. })
+    ));
+    assert!(plot::case_shares_svg("t", &[]).is_err());
+}
