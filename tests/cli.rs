@@ -459,3 +459,40 @@ fn iteration_limit_reports_null_converged_at() {
     assert_eq!(v["iterations"].as_array().unwrap().len(), 3);
     assert_eq!(v["iterations"][2]["within_tolerance"], true);
 }
+
+#[test]
+fn plot_commands_write_svg_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    // One trial's offsets.
+    losloc_ok(&[
+        "trial",
+        "--desired",
+        "9,306,-10,-5,7,-2",
+        "--plot",
+        &d("trial.svg"),
+    ]);
+    let trial = std::fs::read_to_string(d("trial.svg")).unwrap();
+    assert!(
+        trial.starts_with("<svg") || trial.contains("<svg"),
+        "{}",
+        &trial[..trial.len().min(200)]
+    );
+    assert!(
+        trial.contains("<polyline") || trial.contains("<path"),
+        "a series is drawn"
+    );
+    // A summary's panels.
+    losloc_ok(&["run", "--trials", "300", "-q", "-o", &d("s.json")]);
+    losloc_ok(&["plot", &d("s.json"), "-o", &d("s.svg")]);
+    let svg = std::fs::read_to_string(d("s.svg")).unwrap();
+    assert!(
+        svg.contains("<svg") && svg.contains("<text"),
+        "labels are drawn"
+    );
+    // Not a summary: exit 2, nothing written.
+    std::fs::write(d("bad.json"), "{\"a\": 1}").unwrap();
+    let out = losloc_output(&["plot", &d("bad.json"), "-o", &d("bad.svg")]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!dir.path().join("bad.svg").exists());
+}
