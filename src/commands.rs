@@ -296,14 +296,7 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
     if let (Some(tmp), Some(path)) = (csv_tmp, &args.trials_out) {
         persist(tmp, path)?;
     }
-    match (summary_tmp, &args.output) {
-        (Some(mut tmp), Some(path)) => {
-            tmp.write_all(json.as_bytes())
-                .map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))?;
-            persist(tmp, path)?;
-        }
-        _ => print!("{json}"),
-    }
+    emit(&json, summary_tmp, args.output.as_deref())?;
     Ok(if interrupted {
         ExitCode::from(130)
     } else {
@@ -381,15 +374,27 @@ fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<Exit
         facts: Default::default(),
     });
     let json = out.to_json();
-    match (summary_tmp, &args.output) {
-        (Some(mut tmp), Some(path)) => {
-            tmp.write_all(json.as_bytes())
-                .map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))?;
-            persist(tmp, path)?;
-        }
-        _ => print!("{json}"),
-    }
+    emit(&json, summary_tmp, args.output.as_deref())?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes `text` through the temporary file prepared for `path` (then renamed), or to stdout.
+fn emit(
+    text: &str,
+    tmp: Option<tempfile::NamedTempFile>,
+    path: Option<&Path>,
+) -> Result<(), Failure> {
+    match (tmp, path) {
+        (Some(mut tmp), Some(path)) => {
+            tmp.write_all(text.as_bytes())
+                .map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))?;
+            persist(tmp, path)
+        }
+        _ => {
+            print!("{text}");
+            Ok(())
+        }
+    }
 }
 
 fn read_input(path: &Path) -> Result<String, Failure> {
@@ -415,14 +420,7 @@ fn merge(args: MergeArgs) -> Result<ExitCode, Failure> {
         );
     }
     let json = summary.to_json();
-    match (tmp, &args.output) {
-        (Some(mut tmp), Some(path)) => {
-            tmp.write_all(json.as_bytes())
-                .map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))?;
-            persist(tmp, path)?;
-        }
-        _ => print!("{json}"),
-    }
+    emit(&json, tmp, args.output.as_deref())?;
     Ok(ExitCode::SUCCESS)
 }
 

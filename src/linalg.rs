@@ -13,6 +13,7 @@ use core::mem::MaybeUninit;
 
 use faer::dyn_stack::MemStack;
 use faer::linalg::lu::partial_pivoting::{factor, solve};
+use faer::perm::PermRef;
 use faer::{Conj, MatMut, MatRef, Par};
 
 /// Largest system order [`solve_in_place`] accepts.
@@ -44,40 +45,12 @@ pub fn solve_in_place(
     nrhs: usize,
 ) -> Result<(), SingularPivot> {
     assert!(n > 0 && n <= MAX_ORDER && a.len() == n * n && b.len() == n * nrhs);
-    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if !(scale.is_finite() && scale > 0.0) {
-        return Err(SingularPivot {
-            index: 0,
-            pivot: 0.0,
-            scale,
-        });
-    }
-    let mut perm = [0usize; MAX_ORDER];
-    let mut perm_inv = [0usize; MAX_ORDER];
-    // Scratch for the transpositions and the row permutation of B: a few hundred bytes suffice
-    // for MAX_ORDER rows; faer aligns inside the buffer.
+    let (perm, perm_inv) = factor_checked(a, n)?;
+    let p = PermRef::new_checked(&perm[..n], &perm_inv[..n], n);
+    // Scratch for the row permutation of B: n * nrhs values at most 8 x 8.
     let mut buf = [MaybeUninit::<u8>::uninit(); 1024];
     let stack = MemStack::new(&mut buf);
-    let mut lu = MatMut::from_column_major_slice_mut(a, n, n);
-    let (_, p) = factor::lu_in_place(
-        lu.as_mut(),
-        &mut perm[..n],
-        &mut perm_inv[..n],
-        Par::Seq,
-        stack,
-        Default::default(),
-    );
-    for i in 0..n {
-        let pivot = lu[(i, i)].abs();
-        if !(pivot > PIVOT_RTOL * scale) {
-            return Err(SingularPivot {
-                index: i,
-                pivot,
-                scale,
-            });
-        }
-    }
-    let lu = lu.as_ref();
+    let lu = MatRef::from_column_major_slice(a, n, n);
     let rhs = MatMut::from_column_major_slice_mut(b, n, nrhs);
     solve::solve_in_place_with_conj(lu, lu, p, Conj::No, rhs, Par::Seq, stack);
     if b.iter().all(|v| v.is_finite()) {
@@ -86,14 +59,17 @@ pub fn solve_in_place(
         Err(SingularPivot {
             index: n - 1,
             pivot: f64::NAN,
-            scale,
+            scale: f64::NAN,
         })
     }
 }
 
 /// Factors `a` (column-major `n x n`) in place with faer's partial-pivoting LU and checks the
-/// pivots; returns the row permutation (`perm[i]` = original row of row i).
-fn factor_checked(a: &mut [f64], n: usize) -> Result<[usize; MAX_ORDER], SingularPivot> {
+/// pivots; returns the row permutation (`perm[i]` = original row of row i) and its inverse.
+fn factor_checked(
+    a: &mut [f64],
+    n: usize,
+) -> Result<([usize; MAX_ORDER], [usize; MAX_ORDER]), SingularPivot> {
     let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     if !(scale.is_finite() && scale > 0.0) {
         return Err(SingularPivot {
@@ -125,39 +101,7 @@ fn factor_checked(a: &mut [f64], n: usize) -> Result<[usize; MAX_ORDER], Singula
             });
         }
     }
-    Ok(perm)
-}
-
-/// Solves `A x = b` for one right-hand side: faer's LU ([`factor_checked`]), then forward and
-/// back substitution over the factors (for n <= 8 a plain loop beats faer's general triangular
-/// solves, whose set-up dominates at this size).
-pub fn solve_vec_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> Result<(), SingularPivot> {
-    assert!(n > 0 && n <= MAX_ORDER && a.len() == n * n && b.len() == n);
-    let perm = factor_checked(a, n)?;
-    let mut y = [0.0; MAX_ORDER];
-    for i in 0..n {
-        let mut v = b[perm[i]];
-        for j in 0..i {
-            v -= a[j * n + i] * y[j];
-        }
-        y[i] = v;
-    }
-    for i in (0..n).rev() {
-        let mut v = y[i];
-        for j in i + 1..n {
-            v -= a[j * n + i] * b[j];
-        }
-        b[i] = v / a[i * n + i];
-    }
-    if b.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(SingularPivot {
-            index: n - 1,
-            pivot: f64::NAN,
-            scale: f64::NAN,
-        })
-    }
+    Ok((perm, perm_inv))
 }
 
 /// [`solve3`] through faer's LU and faer's triangular solves (the general path, for the bench).
@@ -183,7 +127,7 @@ impl Lu3 {
         let mut lu = [
             a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
         ];
-        let perm = factor_checked(&mut lu, 3)?;
+        let (perm, _) = factor_checked(&mut lu, 3)?;
         Ok(Lu3 { lu, perm })
     }
 
@@ -324,14 +268,19 @@ pub fn newton3_cached(
     })
 }
 
-/// Solves the 3x3 system `A x = b` (row-major `a`) with faer; returns `x`.
+/// Solves the 3x3 system `A x = b` (row-major `a`): faer's LU, then substitution over the
+/// factors (for n = 3 a plain substitution beats faer's general triangular solves); returns `x`.
 pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
-    let mut m = [
-        a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
-    ];
-    let mut x = b;
-    solve_in_place(&mut m, 3, &mut x, 1)?;
-    Ok(x)
+    let x = Lu3::factor(a)?.solve(b);
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(x)
+    } else {
+        Err(SingularPivot {
+            index: 2,
+            pivot: f64::NAN,
+            scale: f64::NAN,
+        })
+    }
 }
 
 /// Hand-written 3x3 Gaussian elimination with partial pivoting and the same pivot test as
