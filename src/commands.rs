@@ -281,16 +281,13 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
     let wall_s = started.elapsed().as_secs_f64();
     let random = matches!(spec.poses, PoseSource::Random(_));
     let mut summary = Summary::build(spec, range, acc, random);
-    summary.timing = (!args.no_timing).then(|| Timing {
-        wall_s,
-        trials_per_s: if wall_s > 0.0 {
-            range.len() as f64 / wall_s
-        } else {
-            0.0
-        },
-        threads,
-        host: host_name(),
-        facts: shard.map(|c| c.facts).unwrap_or_default(),
+    summary.timing = (!args.no_timing).then(|| {
+        run_timing(
+            wall_s,
+            range.len(),
+            threads,
+            shard.map(|c| c.facts).unwrap_or_default(),
+        )
     });
     let json = summary.to_json();
     if let (Some(tmp), Some(path)) = (csv_tmp, &args.trials_out) {
@@ -362,20 +359,31 @@ fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<Exit
         .map_err(|e| Failure::Usage(format!("{origin}: {e}")))?;
     bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
-    out.timing = (!args.no_timing).then(|| Timing {
-        wall_s,
-        trials_per_s: if wall_s > 0.0 {
-            total as f64 / wall_s
-        } else {
-            0.0
-        },
-        threads,
-        host: host_name(),
-        facts: Default::default(),
-    });
+    out.timing = (!args.no_timing).then(|| run_timing(wall_s, total, threads, Default::default()));
     let json = out.to_json();
     emit(&json, summary_tmp, args.output.as_deref())?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The `timing` block of a run of `trials` trials that took `wall_s` seconds.
+fn run_timing(
+    wall_s: f64,
+    trials: u64,
+    threads: usize,
+    facts: std::collections::BTreeMap<String, String>,
+) -> Timing {
+    let trials_per_s = if wall_s > 0.0 {
+        trials as f64 / wall_s
+    } else {
+        0.0
+    };
+    Timing {
+        wall_s,
+        trials_per_s,
+        threads,
+        host: host_name(),
+        facts,
+    }
 }
 
 /// Writes `text` through the temporary file prepared for `path` (then renamed), or to stdout.
