@@ -15,6 +15,41 @@ use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
 use crate::sensing::{Aim, Readings, RAYS};
 
+mod hypotheses;
+pub mod ml;
+
+/// Which estimator turns readings into a pose.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Method {
+    /// The paper's: two cosine-law systems on four rays, Eq. 9 as configured ([`Eq9Mode`]).
+    #[default]
+    Paper,
+    /// The paper's ray lengths, then Eq. 9 by least squares over every hit.
+    PaperLsq,
+    /// Maximum likelihood: Levenberg-Marquardt on the PSD-plane residuals of every ray, weighted
+    /// by the sensor model, from the paper's estimate and both planar-pose hypotheses ([`ml`]).
+    Ml,
+}
+
+impl Method {
+    /// Every method, in the order summaries list them.
+    pub const ALL: [Method; 3] = [Method::Paper, Method::PaperLsq, Method::Ml];
+
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Paper => "paper",
+            Method::PaperLsq => "paper-lsq",
+            Method::Ml => "ml",
+        }
+    }
+
+    /// The method of a name.
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
 /// How Eq. 9 uses the hits.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Eq9Mode {
@@ -36,6 +71,29 @@ pub struct EstimatorConfig {
     /// Also search each system's mirror root when the primary roots agree, and report an
     /// ambiguity when a second shared pair exists (twice the cost; off in the paper's set-up).
     pub exhaustive: bool,
+    /// Standard deviation of the reading noise per PSD coordinate (mm) the readings carry: 0 for
+    /// exact readings. With noise the tests above widen to gross-error checks (see
+    /// [`EstimatorConfig::share_tol_mm`]) and ambiguities are not reported (the closest shared
+    /// pair wins).
+    pub noise_mm: f64,
+}
+
+/// Shared lengths of the two systems may differ by this many `noise_mm` (the lengths along the
+/// narrow bundle are about 40 times less certain than the readings).
+pub const SHARE_NOISE_FACTOR: f64 = 400.0;
+
+/// An estimate may miss a reading by this many `noise_mm` before it counts as inconsistent.
+pub const CONSISTENCY_NOISE_FACTOR: f64 = 40.0;
+
+impl EstimatorConfig {
+    /// Largest disagreement of the shared lengths `(d_1, d_3)` of Eq. 6 and Eq. 7 (mm).
+    pub fn share_tol_mm(&self) -> f64 {
+        self.agreement_tol_mm + SHARE_NOISE_FACTOR * self.noise_mm
+    }
+    /// Largest difference between a reading and its prediction from the estimate (mm).
+    pub fn consistency_tol_mm(&self) -> f64 {
+        self.agreement_tol_mm + CONSISTENCY_NOISE_FACTOR * self.noise_mm
+    }
 }
 
 impl Default for EstimatorConfig {
@@ -44,6 +102,7 @@ impl Default for EstimatorConfig {
             eq9: Eq9Mode::ThreeHits,
             agreement_tol_mm: 1e-6,
             exhaustive: false,
+            noise_mm: 0.0,
         }
     }
 }
@@ -144,7 +203,7 @@ struct Triangle {
 const PAIRS: [(usize, usize); 3] = [(0, 1), (1, 2), (0, 2)];
 
 impl Triangle {
-    fn new(rays: [usize; 3], aim: &Aim, r: &Readings) -> Triangle {
+    fn new(rays: [usize; 3], aim: &Quad, r: &QuadReadings) -> Triangle {
         let mut chord_sq = [0.0; 3];
         let mut e_sq = [0.0; 3];
         for (k, &(i, j)) in PAIRS.iter().enumerate() {
@@ -211,7 +270,7 @@ impl Triangle {
 
     /// A start for the other (mirror) root: the plane through the root's hits, reflected about
     /// the triangle's mean ray, intersected with the rays.
-    fn mirror_start(&self, aim: &Aim, root: &[f64; 3]) -> [f64; 3] {
+    fn mirror_start(&self, aim: &Quad, root: &[f64; 3]) -> [f64; 3] {
         let u = self.rays.map(|r| aim.directions[r]);
         let p = [0, 1, 2].map(|k| u[k] * root[k]);
         let n = (p[1] - p[0]).cross(p[2] - p[0]).normalized();
@@ -229,6 +288,29 @@ impl Triangle {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct EstimatorCache {
     triangles: [Option<linalg::Lu3>; 2],
+}
+
+/// The four rays of the paper's estimator (rays 1-4 of Eq. 6-7): their directions, their
+/// lengths at the desired pose, and their readings.
+#[derive(Clone, Copy, Debug)]
+struct Quad {
+    directions: [Vec3; RAYS],
+    lengths_mm: [f64; RAYS],
+}
+
+type QuadReadings = [[f64; 2]; RAYS];
+
+impl Quad {
+    fn of(aim: &Aim, readings: &Readings) -> (Quad, QuadReadings) {
+        let k = aim.paper_rays;
+        (
+            Quad {
+                directions: k.map(|i| aim.directions[i]),
+                lengths_mm: k.map(|i| aim.lengths_mm[i]),
+            },
+            k.map(|i| readings[i]),
+        )
+    }
 }
 
 /// Estimates the platform pose from the readings of rays aimed by `aim` (Eq. 2-11).
@@ -255,19 +337,20 @@ pub fn estimate_cached(
     cfg: &EstimatorConfig,
     cache: &mut EstimatorCache,
 ) -> Result<Estimate, EstimationError> {
-    if !readings.iter().flatten().all(|v| v.is_finite())
-        || !aim.directions.iter().all(|u| u.is_finite())
+    if readings.len() != aim.len()
+        || !readings.iter().flatten().all(|v| v.is_finite())
+        || !aim.directions().iter().all(|u| u.is_finite())
     {
         return Err(EstimationError::NonFinite);
     }
-    let (lengths_mm, mismatch_mm) = ray_lengths(aim, readings, cfg, cache)?;
-    let hits = [0, 1, 2, 3].map(|i| aim.directions[i] * lengths_mm[i]); // Eq. 4
-    let world_from_psd_raw = solve_eq9(&hits, readings, cfg.eq9)?;
+    let (quad, quad_readings) = Quad::of(aim, readings);
+    let (lengths_mm, mismatch_mm) = ray_lengths(&quad, &quad_readings, cfg, cache)?;
+    let world_from_psd_raw = solve_eq9(aim, &quad, &lengths_mm, readings, cfg.eq9)?;
     // Eq. 11, then W_T_Da rebuilt from the Euler angles, then Eq. 2.
     let psd_pose = Pose::from_isometry(&world_from_psd_raw);
     let world_from_psd = psd_pose.to_isometry();
     let residual_mm = reading_residual(aim, readings, &world_from_psd);
-    if !(residual_mm <= cfg.agreement_tol_mm) {
+    if !(residual_mm <= cfg.consistency_tol_mm()) {
         return Err(EstimationError::Inconsistent { residual_mm });
     }
     let platform = world_from_psd.compose(&platform_from_psd.inverse());
@@ -285,8 +368,8 @@ pub fn estimate_cached(
 
 /// Ray lengths from Eq. 6 and Eq. 7, disambiguated by the shared `(d_1, d_3)`.
 fn ray_lengths(
-    aim: &Aim,
-    r: &Readings,
+    aim: &Quad,
+    r: &QuadReadings,
     cfg: &EstimatorConfig,
     cache: &mut EstimatorCache,
 ) -> Result<([f64; RAYS], f64), EstimationError> {
@@ -299,7 +382,7 @@ fn ray_lengths(
     let mismatch = |a: &[f64; 3], b: &[f64; 3]| (a[0] - b[0]).abs().max((a[2] - b[1]).abs());
     if let (Ok(a), Ok(b)) = (&a, &b) {
         let m = mismatch(a, b);
-        if m <= cfg.agreement_tol_mm && !cfg.exhaustive {
+        if m <= cfg.share_tol_mm() && !cfg.exhaustive {
             return Ok((combine(a, b), m));
         }
     }
@@ -361,18 +444,20 @@ fn ray_lengths(
     match best {
         None => {
             // Neither system gave a usable pair: the joint system from the desired lengths.
-            joint_solve(aim, r, aim.lengths_mm, cfg.agreement_tol_mm)
+            joint_solve(aim, r, aim.lengths_mm, cfg.share_tol_mm())
                 .map(|d| (d, 0.0))
                 .ok_or(first_err.unwrap_or(EstimationError::NonFinite))
         }
-        Some((start, m)) if m > cfg.agreement_tol_mm => [start, aim.lengths_mm]
+        Some((start, m)) if m > cfg.share_tol_mm() => [start, aim.lengths_mm]
             .iter()
-            .find_map(|s| joint_solve(aim, r, *s, cfg.agreement_tol_mm))
+            .find_map(|s| joint_solve(aim, r, *s, cfg.share_tol_mm()))
             .map(|d| (d, 0.0))
             .ok_or(EstimationError::SystemsDisagree { mismatch_mm: m }),
-        Some(_) if runner_up <= cfg.agreement_tol_mm => Err(EstimationError::Ambiguous {
-            mismatch_mm: runner_up,
-        }),
+        Some(_) if cfg.noise_mm == 0.0 && runner_up <= cfg.agreement_tol_mm => {
+            Err(EstimationError::Ambiguous {
+                mismatch_mm: runner_up,
+            })
+        }
         Some(found) => Ok(found),
     }
 }
@@ -382,7 +467,7 @@ fn reading_residual(aim: &Aim, readings: &Readings, world_from_psd: &Isometry) -
     let n = world_from_psd.rot.column(1);
     let along = n.dot(world_from_psd.trans);
     let mut worst = 0.0f64;
-    for (u, r) in aim.directions.iter().zip(readings) {
+    for (u, r) in aim.directions().iter().zip(readings.iter()) {
         let local = world_from_psd.inverse_transform_point(*u * (along / n.dot(*u)));
         worst = worst
             .max((local.0[0] - r[0]).abs())
@@ -402,7 +487,12 @@ const JOINT_PAIRS: [(usize, usize); 6] = [(0, 1), (1, 2), (0, 2), (2, 3), (0, 3)
 /// and the separate roots can disagree by more than the tolerance although the readings are
 /// exact; the joint system is not degenerate there. Accepted only when every pair's implied
 /// hit distance matches its reading within `tol_mm`.
-fn joint_solve(aim: &Aim, r: &Readings, start: [f64; RAYS], tol_mm: f64) -> Option<[f64; RAYS]> {
+fn joint_solve(
+    aim: &Quad,
+    r: &QuadReadings,
+    start: [f64; RAYS],
+    tol_mm: f64,
+) -> Option<[f64; RAYS]> {
     let mut chord_sq = [0.0; 6];
     let mut e = [0.0; 6];
     for (k, &(i, j)) in JOINT_PAIRS.iter().enumerate() {
@@ -472,7 +562,7 @@ fn admissible(system: System, d: [f64; 3]) -> Result<[f64; 3], EstimationError> 
 }
 
 /// Lengths along `want` rays to the plane through the hits `root` of rays `rays`.
-fn plane_lengths(aim: &Aim, rays: [usize; 3], root: &[f64; 3], want: [usize; 3]) -> [f64; 3] {
+fn plane_lengths(aim: &Quad, rays: [usize; 3], root: &[f64; 3], want: [usize; 3]) -> [f64; 3] {
     let p = [0, 1, 2].map(|k| aim.directions[rays[k]] * root[k]);
     let n = (p[1] - p[0]).cross(p[2] - p[0]);
     let along = n.dot(p[0]);
@@ -484,19 +574,50 @@ fn same_root(a: &[f64; RAYS], b: &[f64; RAYS]) -> bool {
     a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-7)
 }
 
-/// Eq. 9: `r_k1 x_Li + r_k3 z_Li + t_k = w_ik` for each world axis k, from three hits or by least
-/// squares over four; then Eq. 10 for the second column.
+/// Eq. 9: `r_k1 x_Li + r_k3 z_Li + t_k = w_ik` for each world axis k, from three hits (rays 1-3
+/// of the paper's four) or by least squares over every hit; then Eq. 10 for the second column.
+/// With more than four rays the hits of the others lie where they meet the plane of the
+/// least-squares fit to the four.
 fn solve_eq9(
-    hits: &[Vec3; RAYS],
+    aim: &Aim,
+    quad: &Quad,
+    lengths_mm: &[f64; RAYS],
     r: &Readings,
     mode: Eq9Mode,
 ) -> Result<Isometry, EstimationError> {
-    let rows = r.map(|[x, z]| [x, z, 1.0]);
-    let rhs = hits.map(|h| h.0);
+    let quad_hits = [0, 1, 2, 3].map(|i| quad.directions[i] * lengths_mm[i]); // Eq. 4
+    let quad_rows = aim.paper_rays.map(|i| [r[i][0], r[i][1], 1.0]);
     let (a, b) = match mode {
-        Eq9Mode::ThreeHits => ([rows[0], rows[1], rows[2]], [rhs[0], rhs[1], rhs[2]]),
-        Eq9Mode::LeastSquares => linalg::normal_equations3(&rows, &rhs),
+        Eq9Mode::ThreeHits => (
+            [quad_rows[0], quad_rows[1], quad_rows[2]],
+            [quad_hits[0].0, quad_hits[1].0, quad_hits[2].0],
+        ),
+        Eq9Mode::LeastSquares if aim.len() == RAYS => {
+            linalg::normal_equations3(&quad_rows, &quad_hits.map(|h| h.0))
+        }
+        Eq9Mode::LeastSquares => {
+            let (a4, b4) = linalg::normal_equations3(&quad_rows, &quad_hits.map(|h| h.0));
+            let plane = eq9_solve(&a4, &b4)?;
+            let n = plane.rot.column(1);
+            let along = n.dot(plane.trans);
+            let mut rows = [[0.0; 3]; crate::sensing::MAX_RAYS];
+            let mut rhs = [[0.0; 3]; crate::sensing::MAX_RAYS];
+            for (i, u) in aim.directions().iter().enumerate() {
+                rows[i] = [r[i][0], r[i][1], 1.0];
+                let q = aim.paper_rays.iter().position(|&k| k == i);
+                rhs[i] = match q {
+                    Some(q) => quad_hits[q].0,
+                    None => (*u * (along / n.dot(*u))).0,
+                };
+            }
+            linalg::normal_equations3(&rows[..aim.len()], &rhs[..aim.len()])
+        }
     };
+    eq9_solve(&a, &b)
+}
+
+/// Solves Eq. 9's 3x3 system `A X = B` (one column of `B` per world axis) and applies Eq. 10.
+fn eq9_solve(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> Result<Isometry, EstimationError> {
     // Column-major A and B for faer: A[i][j] at j*3+i.
     let mut am = [0.0; 9];
     let mut bm = [0.0; 9];
@@ -558,7 +679,8 @@ mod tests {
         let desired = Pose::new(0.0, 300.0, 0.0, 8.0, 0.0, 6.0);
         let actual = Pose::new(0.1, 300.1, -0.1, 8.1, 0.1, 6.1);
         let (aim, r) = setup(actual, desired);
-        let tri = Triangle::new([0, 1, 2], &aim, &r);
+        let (quad, qr) = Quad::of(&aim, &r);
+        let tri = Triangle::new([0, 1, 2], &quad, &qr);
         let truth = tri
             .solve(
                 System::Eq6,
@@ -566,7 +688,7 @@ mod tests {
             )
             .unwrap();
         let mirror = tri
-            .solve(System::Eq6, tri.mirror_start(&aim, &truth))
+            .solve(System::Eq6, tri.mirror_start(&quad, &truth))
             .unwrap();
         assert!(
             (mirror[0] - truth[0]).abs() > 1e-3,
@@ -606,7 +728,8 @@ mod tests {
         ];
         let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
         let (aim, r) = setup(actual, desired);
-        let tri = Triangle::new([0, 1, 2], &aim, &r);
+        let (quad, qr) = Quad::of(&aim, &r);
+        let tri = Triangle::new([0, 1, 2], &quad, &qr);
         let primary = tri
             .solve(
                 System::Eq6,
@@ -629,7 +752,13 @@ mod tests {
     fn collinear_hits_are_singular() {
         let desired = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0);
         let s = Sensing {
-            targets_mm: [[-4.0, 0.0], [0.0, 0.0], [4.0, 0.0], [0.0, 4.0]],
+            targets: crate::sensing::Targets::new(&[
+                [-4.0, 0.0],
+                [0.0, 0.0],
+                [4.0, 0.0],
+                [0.0, 4.0],
+            ])
+            .unwrap(),
             ..Sensing::default()
         };
         let aim = s.aim(&desired.to_isometry());

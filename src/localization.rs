@@ -86,6 +86,8 @@ pub struct Localizer {
     pub sensing: Sensing,
     /// The estimator's settings.
     pub estimator: EstimatorConfig,
+    /// Which estimator the loop uses.
+    pub method: estimation::Method,
     /// The actuation error model.
     pub actuation: Actuation,
     /// The loop's settings.
@@ -107,6 +109,9 @@ pub struct IterationRecord {
     pub estimation_error: [f64; 6],
     /// The actual joints (mm) at this measurement.
     pub joints_mm: JointsMm,
+    /// Cramer-Rao bound on the standard deviation of each pose component (mm, deg) for the
+    /// true pose and the sensor model; `None` when readings are exact.
+    pub crlb_std: Option<[f64; 6]>,
 }
 
 /// Receives each measurement of a trial.
@@ -287,6 +292,7 @@ impl Localizer {
             mechanism: Mechanism::paper(),
             sensing: Sensing::default(),
             estimator: EstimatorConfig::default(),
+            method: estimation::Method::Paper,
             actuation: Actuation::PAPER,
             config: LoopConfig::default(),
         }
@@ -432,6 +438,7 @@ impl Localizer {
                 true_pose,
                 estimation_error,
                 joints_mm: q,
+                crlb_std: None,
             });
             if cfg.within_tolerance(&offset) && result.converged_at.is_none() {
                 result.converged_at = Some(k);

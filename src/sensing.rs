@@ -1,13 +1,33 @@
-//! Line-of-sight aiming and PSD readings (the paper's Section III.B, Figure 2).
+//! Line-of-sight aiming and PSD readings (the paper's Section III.B, Figure 2), with optional
+//! sensor models.
 //!
 //! The source sits at the world origin. At the desired pose it aims ray `i` at target point
 //! `(x_Li, 0, z_Li)` of the PSD frame, giving the unit direction `u_i` (Eq. 4). A reading
 //! intersects the ray `t u_i`, `t > 0`, with the actual PSD plane (the x-z plane of the PSD frame)
 //! and expresses the hit in the PSD frame: `(x_L, z_L)`.
+//!
+//! The paper aims four rays; the galvanometer can aim any number `n` in
+//! `MIN_RAYS..=MAX_RAYS` ([`Targets`]: the paper's square, a larger square, a ring, or a list).
+//! The paper's readings are exact. [`SensorNoise`] adds, each off by default: Gaussian reading
+//! noise per PSD coordinate, quantization of each coordinate to the PSD's resolution, Gaussian
+//! galvanometer pointing error per ray (two independent angles perpendicular to the ray), and the
+//! average of `M` repeated readings per ray. For a reading the order is: perturb the direction,
+//! intersect, check the active area (a miss is an outcome), add the PSD noise, quantize; then
+//! average the `M` readings. Draws come from the caller's stream, per ray in order, per repeat:
+//! two normals for pointing (if on), then two for the PSD (if on), and none when a model is off.
+
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 use crate::geometry::{Isometry, Vec3};
 
-/// Number of rays of the paper's estimator.
+/// Fewest rays: the paper's estimator needs four.
+pub const MIN_RAYS: usize = 4;
+
+/// Most rays (readings live on the stack, so a trial allocates nothing).
+pub const MAX_RAYS: usize = 64;
+
+/// The paper's number of rays.
 pub const RAYS: usize = 4;
 
 /// The default target points `(x_L, z_L)` in mm: a square of side 8 mm, in the order of Eq. 6-7
@@ -18,20 +38,223 @@ pub const DEFAULT_TARGETS_MM: [[f64; 2]; RAYS] =
 /// Default half-size of the PSD's square active area (mm).
 pub const DEFAULT_PSD_HALF_SIZE_MM: f64 = 10.0;
 
-/// The sensing set-up: target points and the PSD's active area.
+/// A list of `n` target points `(x_L, z_L)` (mm), `MIN_RAYS <= n <= MAX_RAYS`, stored inline.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Targets {
+    len: usize,
+    points: [[f64; 2]; MAX_RAYS],
+}
+
+/// Why a target list or pattern is not usable.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TargetsError {
+    /// Fewer than [`MIN_RAYS`] or more than [`MAX_RAYS`] points.
+    Count(usize),
+    /// A pattern string that does not parse.
+    Pattern(String),
+}
+
+impl std::fmt::Display for TargetsError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TargetsError::Count(n) => {
+                write!(f, "{n} target points; need {MIN_RAYS} to {MAX_RAYS}")
+            }
+            TargetsError::Pattern(why) => f.write_str(why),
+        }
+    }
+}
+
+impl std::error::Error for TargetsError {}
+
+impl Targets {
+    /// The paper's square `(+-4, +-4)` mm.
+    pub const PAPER: Targets = {
+        let mut points = [[0.0; 2]; MAX_RAYS];
+        let mut i = 0;
+        while i < RAYS {
+            points[i] = DEFAULT_TARGETS_MM[i];
+            i += 1;
+        }
+        Targets { len: RAYS, points }
+    };
+
+    /// A list of points (not checked against the PSD: see [`Sensing::check`]).
+    pub fn new(points: &[[f64; 2]]) -> Result<Targets, TargetsError> {
+        if !(MIN_RAYS..=MAX_RAYS).contains(&points.len()) {
+            return Err(TargetsError::Count(points.len()));
+        }
+        let mut t = Targets {
+            len: points.len(),
+            points: [[0.0; 2]; MAX_RAYS],
+        };
+        t.points[..points.len()].copy_from_slice(points);
+        Ok(t)
+    }
+
+    /// The square `(+-h, +-h)` in the paper's order: `(-h,-h), (h,-h), (h,h), (-h,h)`.
+    pub fn square(half_mm: f64) -> Targets {
+        let h = half_mm;
+        Targets::new(&[[-h, -h], [h, -h], [h, h], [-h, h]]).expect("4 points")
+    }
+
+    /// `n` points evenly on a circle of radius `r` mm, the first at angle 225 deg (the paper
+    /// square's first corner), counter-clockwise like the square.
+    pub fn ring(n: usize, radius_mm: f64) -> Result<Targets, TargetsError> {
+        let mut pts = [[0.0; 2]; MAX_RAYS];
+        if !(MIN_RAYS..=MAX_RAYS).contains(&n) {
+            return Err(TargetsError::Count(n));
+        }
+        for (k, p) in pts.iter_mut().take(n).enumerate() {
+            let a = (225.0f64).to_radians() + std::f64::consts::TAU * k as f64 / n as f64;
+            *p = [radius_mm * a.cos(), radius_mm * a.sin()];
+        }
+        Targets::new(&pts[..n])
+    }
+
+    /// Parses a pattern: `square:H` (corners at `+-H` mm), `ring:N:R` (N points on radius R mm)
+    /// or `list:x1,z1;x2,z2;...` (mm).
+    pub fn parse(text: &str) -> Result<Targets, TargetsError> {
+        let bad = |why: &str| TargetsError::Pattern(format!("targets '{text}': {why}"));
+        let num = |s: &str, what: &str| -> Result<f64, TargetsError> {
+            match s.trim().parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(bad(&format!("{what} '{s}' is not a finite number"))),
+            }
+        };
+        let (kind, rest) = text
+            .split_once(':')
+            .ok_or_else(|| bad("expected square:H, ring:N:R or list:x1,z1;x2,z2;... (mm)"))?;
+        match kind.trim() {
+            "square" => {
+                let h = num(rest, "half-size")?;
+                if !(h > 0.0) {
+                    return Err(bad("the half-size must be > 0"));
+                }
+                Ok(Targets::square(h))
+            }
+            "ring" => {
+                let (n, r) = rest
+                    .split_once(':')
+                    .ok_or_else(|| bad("expected ring:N:R"))?;
+                let n: usize = n
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad(&format!("point count '{n}' is not an integer")))?;
+                let r = num(r, "radius")?;
+                if !(r > 0.0) {
+                    return Err(bad("the radius must be > 0"));
+                }
+                Targets::ring(n, r).map_err(|e| bad(&e.to_string()))
+            }
+            "list" => {
+                let mut pts = [[0.0; 2]; MAX_RAYS];
+                let mut n = 0;
+                for item in rest.split(';').filter(|s| !s.trim().is_empty()) {
+                    let (x, z) = item
+                        .split_once(',')
+                        .ok_or_else(|| bad(&format!("point '{item}' is not x,z")))?;
+                    if n == MAX_RAYS {
+                        return Err(bad(&format!("more than {MAX_RAYS} points")));
+                    }
+                    pts[n] = [num(x, "coordinate")?, num(z, "coordinate")?];
+                    n += 1;
+                }
+                Targets::new(&pts[..n]).map_err(|e| bad(&e.to_string()))
+            }
+            other => Err(bad(&format!(
+                "unknown pattern '{other}' (square, ring or list)"
+            ))),
+        }
+    }
+
+    /// The points.
+    pub fn as_slice(&self) -> &[[f64; 2]] {
+        &self.points[..self.len]
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Never true (at least [`MIN_RAYS`] points).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The four rays the paper's estimator uses, `round(k n / 4)` for `k = 0..4`: rays 1-4 for the
+    /// paper's square, an inscribed quadrilateral for a ring.
+    pub fn paper_rays(&self) -> [usize; RAYS] {
+        let n = self.len;
+        [0, 1, 2, 3].map(|k| (k * n + 2) / 4 % n)
+    }
+}
+
+impl Default for Targets {
+    fn default() -> Self {
+        Targets::PAPER
+    }
+}
+
+/// Sensor models (all off by default: the paper's exact readings).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorNoise {
+    /// Standard deviation of the Gaussian reading noise per PSD coordinate (mm).
+    pub psd_sigma_mm: f64,
+    /// Quantization step of each PSD coordinate (mm; 0 for none).
+    pub resolution_mm: f64,
+    /// Standard deviation of the galvanometer pointing error per ray, per perpendicular axis (rad).
+    pub pointing_sigma_rad: f64,
+    /// Readings averaged per ray (at least 1).
+    pub readings_per_ray: u32,
+}
+
+impl SensorNoise {
+    /// Exact readings.
+    pub const EXACT: SensorNoise = SensorNoise {
+        psd_sigma_mm: 0.0,
+        resolution_mm: 0.0,
+        pointing_sigma_rad: 0.0,
+        readings_per_ray: 1,
+    };
+
+    /// True when readings are exact (no model on; repeats of exact readings change nothing).
+    pub fn is_exact(&self) -> bool {
+        self.psd_sigma_mm == 0.0 && self.resolution_mm == 0.0 && self.pointing_sigma_rad == 0.0
+    }
+
+    /// Variance (mm^2) per coordinate of one averaged reading from PSD noise and quantization
+    /// (quantization as uniform error, `res^2 / 12`: the Gaussian approximation the bound uses).
+    pub fn coordinate_variance_mm2(&self) -> f64 {
+        let m = f64::from(self.readings_per_ray.max(1));
+        (self.psd_sigma_mm.powi(2) + self.resolution_mm.powi(2) / 12.0) / m
+    }
+}
+
+impl Default for SensorNoise {
+    fn default() -> Self {
+        SensorNoise::EXACT
+    }
+}
+
+/// The sensing set-up: target points, the PSD's active area and the sensor models.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sensing {
     /// Target points `(x_L, z_L)` on the PSD (mm).
-    pub targets_mm: [[f64; 2]; RAYS],
+    pub targets: Targets,
     /// Half-size of the square active area (mm); a hit outside it is a miss.
     pub psd_half_size_mm: f64,
+    /// Sensor models.
+    pub noise: SensorNoise,
 }
 
 impl Default for Sensing {
     fn default() -> Self {
         Sensing {
-            targets_mm: DEFAULT_TARGETS_MM,
+            targets: Targets::PAPER,
             psd_half_size_mm: DEFAULT_PSD_HALF_SIZE_MM,
+            noise: SensorNoise::EXACT,
         }
     }
 }
@@ -39,14 +262,71 @@ impl Default for Sensing {
 /// The rays aimed at the desired pose: unit directions and their lengths to the targets there.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aim {
-    /// Unit direction of each ray in the world frame.
-    pub directions: [Vec3; RAYS],
+    len: usize,
+    /// Unit direction of each ray in the world frame (the first `len()` entries).
+    pub directions: [Vec3; MAX_RAYS],
     /// Distance from the source to each target at the desired pose (mm): Newton's start.
-    pub lengths_mm: [f64; RAYS],
+    pub lengths_mm: [f64; MAX_RAYS],
+    /// The four rays of the paper's estimator.
+    pub paper_rays: [usize; RAYS],
 }
 
-/// One PSD reading per ray: `(x_L, z_L)` in mm.
-pub type Readings = [[f64; 2]; RAYS];
+impl Aim {
+    /// Number of rays.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// Never true.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// The unit directions.
+    pub fn directions(&self) -> &[Vec3] {
+        &self.directions[..self.len]
+    }
+    /// The lengths at the desired pose (mm).
+    pub fn lengths(&self) -> &[f64] {
+        &self.lengths_mm[..self.len]
+    }
+    /// The normalized mean of the ray directions.
+    pub fn mean_direction(&self) -> Vec3 {
+        self.directions()
+            .iter()
+            .fold(Vec3::ZERO, |s, u| s + *u)
+            .normalized()
+    }
+}
+
+/// One PSD reading per ray: `(x_L, z_L)` in mm, stored inline.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Readings {
+    len: usize,
+    xz: [[f64; 2]; MAX_RAYS],
+}
+
+impl Readings {
+    /// Readings from a list (`MIN_RAYS..=MAX_RAYS` entries).
+    pub fn from_slice(v: &[[f64; 2]]) -> Result<Readings, TargetsError> {
+        let t = Targets::new(v)?;
+        Ok(Readings {
+            len: t.len,
+            xz: t.points,
+        })
+    }
+}
+
+impl std::ops::Deref for Readings {
+    type Target = [[f64; 2]];
+    fn deref(&self) -> &[[f64; 2]] {
+        &self.xz[..self.len]
+    }
+}
+
+impl std::ops::DerefMut for Readings {
+    fn deref_mut(&mut self) -> &mut [[f64; 2]] {
+        &mut self.xz[..self.len]
+    }
+}
 
 /// A ray that does not produce a reading.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,41 +335,125 @@ pub struct PsdMiss {
     pub ray: usize,
 }
 
+/// Where ray `u` (from the origin) meets the PSD at `world_from_psd`, in PSD coordinates.
+fn hit(world_from_psd: &Isometry, u: Vec3) -> Option<[f64; 2]> {
+    let normal = world_from_psd.rot.column(1);
+    let t = normal.dot(world_from_psd.trans) / normal.dot(u);
+    if !(t > 0.0 && t.is_finite()) {
+        return None;
+    }
+    let local = world_from_psd.inverse_transform_point(u * t);
+    Some([local.0[0], local.0[2]])
+}
+
+/// Two unit vectors perpendicular to `u` and to each other (`e1 x e2 = u`).
+pub fn perpendicular_basis(u: Vec3) -> (Vec3, Vec3) {
+    let a = if u.0[2].abs() < 0.9 {
+        Vec3::new(0.0, 0.0, 1.0)
+    } else {
+        Vec3::new(1.0, 0.0, 0.0)
+    };
+    let e1 = a.cross(u).normalized();
+    (e1, u.cross(e1))
+}
+
 impl Sensing {
+    /// The paper's sensing with other targets.
+    pub fn with_targets(targets: Targets) -> Sensing {
+        Sensing {
+            targets,
+            ..Sensing::default()
+        }
+    }
+
     /// Aims the rays at the targets of the PSD at `world_from_psd` (the desired pose).
     pub fn aim(&self, world_from_psd: &Isometry) -> Aim {
-        let mut directions = [Vec3::ZERO; RAYS];
-        let mut lengths_mm = [0.0; RAYS];
-        for (i, t) in self.targets_mm.iter().enumerate() {
+        let mut directions = [Vec3::ZERO; MAX_RAYS];
+        let mut lengths_mm = [0.0; MAX_RAYS];
+        for (i, t) in self.targets.as_slice().iter().enumerate() {
             let w = world_from_psd.transform_point(Vec3::new(t[0], 0.0, t[1]));
             lengths_mm[i] = w.norm();
             directions[i] = w * (1.0 / lengths_mm[i]);
         }
         Aim {
+            len: self.targets.len(),
             directions,
             lengths_mm,
+            paper_rays: self.targets.paper_rays(),
         }
     }
 
-    /// Reads the PSD at `world_from_psd` (the actual pose): the hit of each ray in the PSD frame.
-    /// A ray parallel to the plane, hitting behind the source, or landing outside the active area
-    /// is a miss.
+    /// Reads the PSD at `world_from_psd` (the actual pose) exactly: the hit of each ray in the
+    /// PSD frame. A ray parallel to the plane, hitting behind the source, or landing outside the
+    /// active area is a miss.
     pub fn read(&self, aim: &Aim, world_from_psd: &Isometry) -> Result<Readings, PsdMiss> {
-        let normal = world_from_psd.rot.column(1);
-        let origin = world_from_psd.trans;
-        let along = normal.dot(origin);
-        let mut out = [[0.0; 2]; RAYS];
-        for (ray, u) in aim.directions.iter().enumerate() {
-            let t = along / normal.dot(*u);
-            if !(t > 0.0 && t.is_finite()) {
-                return Err(PsdMiss { ray });
+        let mut out = Readings {
+            len: aim.len(),
+            xz: [[0.0; 2]; MAX_RAYS],
+        };
+        for (ray, u) in aim.directions().iter().enumerate() {
+            out.xz[ray] = self.on_psd(world_from_psd, *u, ray)?;
+        }
+        Ok(out)
+    }
+
+    fn on_psd(&self, world_from_psd: &Isometry, u: Vec3, ray: usize) -> Result<[f64; 2], PsdMiss> {
+        match hit(world_from_psd, u) {
+            Some([x, z])
+                if x.abs() <= self.psd_half_size_mm && z.abs() <= self.psd_half_size_mm =>
+            {
+                Ok([x, z])
             }
-            let local = world_from_psd.inverse_transform_point(*u * t);
-            let (x, z) = (local.0[0], local.0[2]);
-            if !(x.abs() <= self.psd_half_size_mm && z.abs() <= self.psd_half_size_mm) {
-                return Err(PsdMiss { ray });
+            _ => Err(PsdMiss { ray }),
+        }
+    }
+
+    /// Reads the PSD through the sensor models, drawing from `rng` (no draws when readings are
+    /// exact, where it equals [`Sensing::read`]).
+    pub fn read_noisy<R: Rng + ?Sized>(
+        &self,
+        aim: &Aim,
+        world_from_psd: &Isometry,
+        rng: &mut R,
+    ) -> Result<Readings, PsdMiss> {
+        let n = &self.noise;
+        if n.is_exact() {
+            return self.read(aim, world_from_psd);
+        }
+        let repeats = n.readings_per_ray.max(1);
+        let mut out = Readings {
+            len: aim.len(),
+            xz: [[0.0; 2]; MAX_RAYS],
+        };
+        for (ray, u) in aim.directions().iter().enumerate() {
+            let basis = perpendicular_basis(*u);
+            let mut sum = [0.0; 2];
+            for _ in 0..repeats {
+                let dir = if n.pointing_sigma_rad > 0.0 {
+                    let a: f64 = StandardNormal.sample(rng);
+                    let b: f64 = StandardNormal.sample(rng);
+                    let s = n.pointing_sigma_rad;
+                    (*u + basis.0 * (s * a) + basis.1 * (s * b)).normalized()
+                } else {
+                    *u
+                };
+                let mut r = self.on_psd(world_from_psd, dir, ray)?;
+                if n.psd_sigma_mm > 0.0 {
+                    for v in &mut r {
+                        let z: f64 = StandardNormal.sample(rng);
+                        *v += n.psd_sigma_mm * z;
+                    }
+                }
+                if n.resolution_mm > 0.0 {
+                    for v in &mut r {
+                        *v = (*v / n.resolution_mm).round() * n.resolution_mm;
+                    }
+                }
+                sum[0] += r[0];
+                sum[1] += r[1];
             }
-            out[ray] = [x, z];
+            let m = f64::from(repeats);
+            out.xz[ray] = [sum[0] / m, sum[1] / m];
         }
         Ok(out)
     }
@@ -99,17 +463,24 @@ impl Sensing {
 mod tests {
     use super::*;
     use crate::geometry::Pose;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
 
     #[test]
     fn reading_at_the_desired_pose_returns_the_targets() {
-        let s = Sensing::default();
-        let psd = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0).to_isometry();
-        let aim = s.aim(&psd);
-        let r = s.read(&aim, &psd).unwrap();
-        for i in 0..RAYS {
-            assert!((r[i][0] - s.targets_mm[i][0]).abs() < 1e-12);
-            assert!((r[i][1] - s.targets_mm[i][1]).abs() < 1e-12);
-            assert!((aim.directions[i].norm() - 1.0).abs() < 1e-15);
+        for s in [
+            Sensing::default(),
+            Sensing::with_targets(Targets::ring(12, 6.0).unwrap()),
+        ] {
+            let psd = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0).to_isometry();
+            let aim = s.aim(&psd);
+            let r = s.read(&aim, &psd).unwrap();
+            assert_eq!(r.len(), s.targets.len());
+            for (i, t) in s.targets.as_slice().iter().enumerate() {
+                assert!((r[i][0] - t[0]).abs() < 1e-12);
+                assert!((r[i][1] - t[1]).abs() < 1e-12);
+                assert!((aim.directions[i].norm() - 1.0).abs() < 1e-15);
+            }
         }
     }
 
@@ -129,5 +500,107 @@ mod tests {
         // Edge-on: the plane contains the source's rays' direction.
         let edge = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 90.0).to_isometry();
         assert!(s.read(&aim, &edge).is_err());
+    }
+
+    #[test]
+    fn patterns_parse_and_bad_patterns_say_why() {
+        assert_eq!(Targets::parse("square:4").unwrap(), Targets::PAPER);
+        let r = Targets::parse("ring:12:6").unwrap();
+        assert_eq!(r.len(), 12);
+        assert!(r
+            .as_slice()
+            .iter()
+            .all(|p| (p[0].hypot(p[1]) - 6.0).abs() < 1e-12));
+        assert_eq!(r.paper_rays(), [0, 3, 6, 9]);
+        assert_eq!(Targets::PAPER.paper_rays(), [0, 1, 2, 3]);
+        let l = Targets::parse("list:-4,-4;4,-4;4,4;-4,4;0,5").unwrap();
+        assert_eq!(l.len(), 5);
+        assert_eq!(l.as_slice()[4], [0.0, 5.0]);
+        for (bad, what) in [
+            ("square:-1", "> 0"),
+            ("square:x", "'x'"),
+            ("ring:3:6", "3 target points"),
+            ("ring:100:6", "100 target points"),
+            ("ring:12", "ring:N:R"),
+            ("list:1,2;3", "'3'"),
+            ("hexagon:4", "unknown pattern 'hexagon'"),
+            ("square", "expected"),
+            ("square:nan", "finite"),
+        ] {
+            let e = Targets::parse(bad).unwrap_err().to_string();
+            assert!(e.contains(what) && e.contains(bad), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn exact_model_draws_nothing_and_equals_read() {
+        let s = Sensing::default();
+        let psd = Pose::new(1.0, 301.0, -2.0, 3.0, 1.0, -2.0).to_isometry();
+        let aim = s.aim(&Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry());
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let before = rng.clone();
+        assert_eq!(s.read_noisy(&aim, &psd, &mut rng), s.read(&aim, &psd));
+        assert_eq!(rng, before);
+    }
+
+    #[test]
+    fn noise_has_the_requested_spread_and_averaging_shrinks_it() {
+        let psd = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
+        let spread = |noise: SensorNoise| {
+            let s = Sensing {
+                noise,
+                ..Sensing::default()
+            };
+            let aim = s.aim(&psd);
+            let mut rng = ChaCha8Rng::seed_from_u64(9);
+            let n = 4000;
+            let mut sq = 0.0;
+            for _ in 0..n {
+                let r = s.read_noisy(&aim, &psd, &mut rng).unwrap();
+                sq += (r[0][0] + 4.0).powi(2);
+            }
+            (sq / n as f64).sqrt()
+        };
+        let one = SensorNoise {
+            psd_sigma_mm: 1e-3,
+            ..SensorNoise::EXACT
+        };
+        let s1 = spread(one);
+        assert!((s1 / 1e-3 - 1.0).abs() < 0.05, "{s1}");
+        let s4 = spread(SensorNoise {
+            readings_per_ray: 4,
+            ..one
+        });
+        assert!((s4 / 0.5e-3 - 1.0).abs() < 0.05, "{s4}");
+        // Pointing error: 10 urad at ~300 mm is ~3 um on the PSD.
+        let sp = spread(SensorNoise {
+            pointing_sigma_rad: 10e-6,
+            ..SensorNoise::EXACT
+        });
+        assert!((sp / 3.0e-3 - 1.0).abs() < 0.06, "{sp}");
+    }
+
+    #[test]
+    fn quantization_rounds_to_the_resolution() {
+        let s = Sensing {
+            noise: SensorNoise {
+                resolution_mm: 0.01,
+                ..SensorNoise::EXACT
+            },
+            ..Sensing::default()
+        };
+        let aim = s.aim(&Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry());
+        let psd = Pose::new(0.0123, 300.0, 0.0047, 0.0, 0.0, 0.0).to_isometry();
+        let exact = s.read(&aim, &psd).unwrap();
+        let q = s
+            .read_noisy(&aim, &psd, &mut ChaCha8Rng::seed_from_u64(1))
+            .unwrap();
+        for (e, q) in exact.iter().zip(q.iter()) {
+            for k in 0..2 {
+                assert!((e[k] - q[k]).abs() <= 0.005 + 1e-12);
+                let steps = q[k] / 0.01;
+                assert!((steps - steps.round()).abs() < 1e-9, "{}", q[k]);
+            }
+        }
     }
 }

@@ -7,7 +7,7 @@ use losloc::estimation::{estimate, Eq9Mode, EstimatorConfig};
 use losloc::geometry::Rot3;
 use losloc::kinematics::Mechanism;
 use losloc::localization::Localizer;
-use losloc::sensing::Sensing;
+use losloc::sensing::{Readings, Sensing};
 use losloc::{streams, Pose};
 use proptest::prelude::*;
 
@@ -58,7 +58,7 @@ proptest! {
     ) {
         let m = Mechanism::paper();
         let aim = Sensing::default().aim(&m.world_from_psd(&desired.to_isometry()));
-        let r = readings.map(|[x, z]| [x * scale, z * scale]);
+        let r = Readings::from_slice(&readings.map(|[x, z]| [x * scale, z * scale])).unwrap();
         let cfg = EstimatorConfig { exhaustive, ..EstimatorConfig::default() };
         if let Ok(e) = estimate(&aim, &r, &m.platform_from_psd, &cfg) {
             prop_assert!(e.pose.is_finite(), "{:?}", e);

@@ -18,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
     let m = Mechanism::paper();
     let desired = Pose::new(f[0] % 40.0, 300.0 + f[1] % 40.0, f[2] % 40.0, f[3] % 40.0, f[4] % 40.0, f[5] % 40.0);
     let aim = Sensing::default().aim(&m.world_from_psd(&desired.to_isometry()));
-    let readings = [[f[6], f[7]], [f[8], f[9]], [f[10], f[11]], [f[12], f[13]]];
+    let readings = losloc::sensing::Readings::from_slice(&[[f[6], f[7]], [f[8], f[9]], [f[10], f[11]], [f[12], f[13]]]).unwrap();
     let cfg = EstimatorConfig { exhaustive: data[8 * 14] & 1 == 1, ..EstimatorConfig::default() };
     if let Ok(e) = estimate(&aim, &readings, &m.platform_from_psd, &cfg) {
         assert!(e.pose.is_finite());

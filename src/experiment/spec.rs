@@ -27,7 +27,7 @@ use crate::estimation::{Eq9Mode, EstimatorConfig};
 use crate::geometry::Pose;
 use crate::kinematics::{Geometry, Mechanism};
 use crate::localization::{Localizer, LoopConfig, StartMode};
-use crate::sensing::{Sensing, DEFAULT_PSD_HALF_SIZE_MM, DEFAULT_TARGETS_MM, RAYS};
+use crate::sensing::{Sensing, SensorNoise, Targets, DEFAULT_PSD_HALF_SIZE_MM, DEFAULT_TARGETS_MM};
 
 /// The shipped default experiment (`experiments/default.toml`).
 pub const DEFAULT_EXPERIMENT_TOML: &str = include_str!("../../experiments/default.toml");
@@ -125,7 +125,7 @@ impl Default for ActuationSpec {
 #[serde(default, deny_unknown_fields)]
 pub struct SensingSpec {
     /// Target points `(x_L, z_L)` on the PSD (mm), in the order of Eq. 6-7.
-    pub targets_mm: [[f64; 2]; RAYS],
+    pub targets_mm: Vec<[f64; 2]>,
     /// Half-size of the square active area (mm).
     pub psd_half_size_mm: f64,
 }
@@ -133,7 +133,7 @@ pub struct SensingSpec {
 impl Default for SensingSpec {
     fn default() -> Self {
         SensingSpec {
-            targets_mm: DEFAULT_TARGETS_MM,
+            targets_mm: DEFAULT_TARGETS_MM.to_vec(),
             psd_half_size_mm: DEFAULT_PSD_HALF_SIZE_MM,
         }
     }
@@ -359,14 +359,17 @@ impl ExperimentSpec {
         Localizer {
             mechanism: self.mechanism(),
             sensing: Sensing {
-                targets_mm: self.sensing.targets_mm,
+                targets: Targets::new(&self.sensing.targets_mm).unwrap_or_default(),
                 psd_half_size_mm: self.sensing.psd_half_size_mm,
+                noise: SensorNoise::EXACT,
             },
             estimator: EstimatorConfig {
                 eq9: e.eq9,
                 agreement_tol_mm: e.agreement_tol_mm,
                 exhaustive: e.exhaustive,
+                noise_mm: 0.0,
             },
+            method: crate::estimation::Method::Paper,
             actuation: Actuation {
                 eta: self.actuation.eta,
                 sigma_mm: self.actuation.sigma_um / 1000.0,

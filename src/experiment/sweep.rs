@@ -70,7 +70,7 @@ impl SweepSpec {
             (
                 "target_half_spacing_mm",
                 &self.target_half_spacing_mm,
-                |s, h| s.sensing.targets_mm = [[-h, -h], [h, -h], [h, h], [-h, h]],
+                |s, h| s.sensing.targets_mm = vec![[-h, -h], [h, -h], [h, h], [-h, h]],
             ),
             ("start_half_width_mm", &self.start_half_width_mm, |s, v| {
                 if let PoseSource::Random(r) = &mut s.poses {

@@ -2,6 +2,7 @@
 //! after command-line overrides. The first violation is reported with its key path and value.
 
 use super::{CasesSpec, ExperimentSpec, PoseSource, RandomPoses, SpecError, MAX_TOML_INTEGER};
+use crate::sensing::{Targets, MAX_RAYS, MIN_RAYS};
 
 /// A float as TOML writes it: `-1`, `0.0333`, `1e-20`, `nan`, `inf`.
 pub(crate) fn fmt_f64(v: f64) -> String {
@@ -171,6 +172,13 @@ fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
     let s = &spec.sensing;
     c.positive("sensing.psd_half_size_mm", s.psd_half_size_mm)?;
     let t = &s.targets_mm;
+    if !(MIN_RAYS..=MAX_RAYS).contains(&t.len()) {
+        return Err(c.invalid(
+            "sensing.targets_mm",
+            format!("[{} points]", t.len()),
+            format!("need {MIN_RAYS} to {MAX_RAYS} target points"),
+        ));
+    }
     for (i, p) in t.iter().enumerate() {
         let path = format!("sensing.targets_mm[{i}]");
         if p.iter().any(|v| !v.is_finite()) {
@@ -188,7 +196,16 @@ fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
             ));
         }
     }
-    for (i, j, k) in [(0, 1, 2), (0, 2, 3)] {
+    let q = Targets::new(t)
+        .map_err(|e| {
+            c.invalid(
+                "sensing.targets_mm",
+                format!("[{} points]", t.len()),
+                e.to_string(),
+            )
+        })?
+        .paper_rays();
+    for (i, j, k) in [(q[0], q[1], q[2]), (q[0], q[2], q[3])] {
         if collinear(t[i], t[j], t[k]) {
             return Err(c.invalid(
                 "sensing.targets_mm",
@@ -199,7 +216,7 @@ fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
                     fmt_array(&t[k])
                 ),
                 format!(
-                    "targets {}, {}, {} are collinear (Eq. 6-7 need two triangles: 1-2-3 and 1-3-4)",
+                    "targets {}, {}, {} are collinear (Eq. 6-7 need two triangles: 1-2-3 and 1-3-4 of the estimator's four rays)",
                     i + 1,
                     j + 1,
                     k + 1
