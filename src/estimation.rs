@@ -13,7 +13,7 @@
 
 use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
-use crate::sensing::{Aim, Readings, RAYS};
+use crate::sensing::{Aim, Readings, SensorNoise, RAYS};
 
 mod hypotheses;
 pub mod ml;
@@ -156,6 +156,9 @@ pub enum EstimationError {
     },
     /// The readings or directions are not finite.
     NonFinite,
+    /// The maximum-likelihood fit had no usable start (the paper's estimate failed and the
+    /// planar-pose hypotheses did not exist).
+    NoStart,
 }
 
 impl EstimationError {
@@ -170,6 +173,7 @@ impl EstimationError {
             EstimationError::SingularEq9 => "estimation_singular_eq9",
             EstimationError::Inconsistent { .. } => "estimation_inconsistent",
             EstimationError::NonFinite => "estimation_non_finite",
+            EstimationError::NoStart => "estimation_no_start",
         }
     }
 }
@@ -366,6 +370,54 @@ pub fn estimate_cached(
     })
 }
 
+/// Estimates with `method` ([`Method`]); `noise` weights the maximum-likelihood fit.
+pub fn estimate_with(
+    method: Method,
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+    noise: &SensorNoise,
+    cache: &mut EstimatorCache,
+) -> Result<Estimate, EstimationError> {
+    match method {
+        Method::Paper => estimate_cached(aim, readings, platform_from_psd, cfg, cache),
+        Method::PaperLsq => {
+            let lsq = EstimatorConfig {
+                eq9: Eq9Mode::LeastSquares,
+                ..*cfg
+            };
+            estimate_cached(aim, readings, platform_from_psd, &lsq, cache)
+        }
+        Method::Ml => {
+            let paper = estimate_cached(aim, readings, platform_from_psd, cfg, cache);
+            let start = paper.as_ref().ok().map(|e| &e.world_from_psd);
+            ml::estimate(aim, readings, platform_from_psd, cfg, noise, start)
+        }
+    }
+}
+
+/// Every method on the same readings, in the order of [`Method::ALL`] (the maximum-likelihood
+/// fit reuses the paper's estimate).
+pub fn estimate_all(
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+    noise: &SensorNoise,
+    cache: &mut EstimatorCache,
+) -> [Result<Estimate, EstimationError>; 3] {
+    let paper = estimate_cached(aim, readings, platform_from_psd, cfg, cache);
+    let lsq_cfg = EstimatorConfig {
+        eq9: Eq9Mode::LeastSquares,
+        ..*cfg
+    };
+    let lsq = estimate_cached(aim, readings, platform_from_psd, &lsq_cfg, cache);
+    let start = paper.as_ref().ok().map(|e| &e.world_from_psd);
+    let ml = ml::estimate(aim, readings, platform_from_psd, cfg, noise, start);
+    [paper, lsq, ml]
+}
+
 /// Ray lengths from Eq. 6 and Eq. 7, disambiguated by the shared `(d_1, d_3)`.
 fn ray_lengths(
     aim: &Quad,
@@ -463,7 +515,7 @@ fn ray_lengths(
 }
 
 /// Largest difference (mm) between a reading and the hit predicted by `world_from_psd`.
-fn reading_residual(aim: &Aim, readings: &Readings, world_from_psd: &Isometry) -> f64 {
+pub(crate) fn reading_residual(aim: &Aim, readings: &Readings, world_from_psd: &Isometry) -> f64 {
     let n = world_from_psd.rot.column(1);
     let along = n.dot(world_from_psd.trans);
     let mut worst = 0.0f64;

@@ -9,6 +9,7 @@ pub mod actuation;
 pub mod check;
 pub mod estimation;
 pub mod experiment;
+pub mod fisher;
 pub mod geometry;
 pub mod io;
 pub mod kinematics;

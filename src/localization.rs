@@ -10,7 +10,8 @@
 use rand::Rng;
 
 use crate::actuation::Actuation;
-use crate::estimation::{self, EstimationError, EstimatorConfig};
+use crate::estimation::{self, EstimationError, EstimatorConfig, Method};
+use crate::fisher;
 use crate::geometry::Pose;
 use crate::kinematics::{FkError, IkError, JointLimitError, JointsMm, Mechanism};
 use crate::sensing::{PsdMiss, Sensing};
@@ -112,6 +113,18 @@ pub struct IterationRecord {
     /// Cramer-Rao bound on the standard deviation of each pose component (mm, deg) for the
     /// true pose and the sensor model; `None` when readings are exact.
     pub crlb_std: Option<[f64; 6]>,
+    /// Every estimator on this measurement's readings (only with a sensor model on).
+    pub comparison: Option<Comparison>,
+}
+
+/// Every estimator on the same readings, in the order of [`Method::ALL`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Comparison {
+    /// Estimated minus true pose (mm, deg), or the failure.
+    pub errors: [Result<[f64; 6], EstimationError>; 3],
+    /// Whether the estimated PSD normal is closer to the true normal reflected about the mean
+    /// ray than to the true normal (the planar mirror solution).
+    pub mirror: [bool; 3],
 }
 
 /// Receives each measurement of a trial.
@@ -240,6 +253,11 @@ pub struct TrialResult {
     pub start_joints_mm: JointsMm,
     /// Flags of the start pose.
     pub start_flags: StartFlags,
+    /// With a sensor model on: the Cramér-Rao bound at the desired pose (mm, deg).
+    pub desired_crlb_std: Option<[f64; 6]>,
+    /// With a sensor model on: per axis, whether that bound exceeds the tolerance (an estimate
+    /// within tolerance is then luck, not accuracy).
+    pub bound_above_tolerance: Option<[bool; 6]>,
 }
 
 /// A start or desired pose that cannot define a trial.
@@ -311,8 +329,9 @@ impl Localizer {
         }
     }
 
-    /// Runs one trial from `start` to `desired`, drawing actuation noise from `rng` and reporting
-    /// each measurement to `observer`.
+    /// Runs one trial from `start` to `desired`, drawing actuation noise (and sensing noise, when a
+    /// sensor model is on) from `rng` and reporting each measurement to `observer`. Batches use
+    /// [`Localizer::run_streams`], with a separate sensing stream.
     pub fn run<R: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
         start: &Pose,
@@ -331,6 +350,45 @@ impl Localizer {
         desired: &Pose,
         start_flags: Option<StartFlags>,
         rng: &mut R,
+        observer: &mut O,
+    ) -> Result<TrialResult, PoseError> {
+        let mut rng = rng;
+        self.run_streams(
+            start,
+            desired,
+            start_flags,
+            &mut Streams::Shared(&mut rng),
+            observer,
+        )
+    }
+
+    /// [`Localizer::run_with_flags`] drawing actuation noise from `actuation` and sensing noise
+    /// from `sensing` (the batch's streams, `crate::streams`).
+    pub fn run_streams_split<R: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        start: &Pose,
+        desired: &Pose,
+        start_flags: Option<StartFlags>,
+        actuation: &mut R,
+        sensing: &mut S,
+        observer: &mut O,
+    ) -> Result<TrialResult, PoseError> {
+        let (mut actuation, mut sensing) = (actuation, sensing);
+        self.run_streams(
+            start,
+            desired,
+            start_flags,
+            &mut Streams::Split(&mut actuation, &mut sensing),
+            observer,
+        )
+    }
+
+    fn run_streams<O: Observer + ?Sized>(
+        &self,
+        start: &Pose,
+        desired: &Pose,
+        start_flags: Option<StartFlags>,
+        rng: &mut Streams<'_>,
         observer: &mut O,
     ) -> Result<TrialResult, PoseError> {
         let m = &self.mechanism;
@@ -352,6 +410,8 @@ impl Localizer {
             desired_joints_mm: ik_desired.joints,
             start_joints_mm: ik_start.joints,
             start_flags,
+            desired_crlb_std: None,
+            bound_above_tolerance: None,
         };
         result.outcome = self.correct(
             &ik_start.joints,
@@ -364,12 +424,12 @@ impl Localizer {
         Ok(result)
     }
 
-    fn correct<R: Rng + ?Sized, O: Observer + ?Sized>(
+    fn correct<O: Observer + ?Sized>(
         &self,
         q_start_ik: &JointsMm,
         ik_desired: &crate::kinematics::IkSolution,
         desired: &Pose,
-        rng: &mut R,
+        rng: &mut Streams<'_>,
         observer: &mut O,
         result: &mut TrialResult,
     ) -> Outcome {
@@ -380,7 +440,36 @@ impl Localizer {
         if cfg.start_mode == StartMode::FromHome {
             q.iter_mut().for_each(|v| *v *= 1.0 + self.actuation.eta);
         }
-        let aim = self.sensing.aim(&m.world_from_psd(&desired.to_isometry()));
+        let desired_psd = m.world_from_psd(&desired.to_isometry());
+        let aim = self.sensing.aim(&desired_psd);
+        let noise = &self.sensing.noise;
+        let noisy = !noise.is_exact();
+        let est_cfg = EstimatorConfig {
+            noise_mm: if noisy {
+                noise.reading_sigma_mm(aim.lengths_mm[0])
+            } else {
+                self.estimator.noise_mm
+            },
+            ..self.estimator
+        };
+        if noisy {
+            result.desired_crlb_std =
+                fisher::crlb(&aim, noise, desired, &desired_psd).map(|b| b.std);
+            result.bound_above_tolerance = result.desired_crlb_std.map(|b| {
+                std::array::from_fn(|k| {
+                    let tol = if k < 3 {
+                        cfg.tolerance_mm
+                    } else {
+                        cfg.tolerance_deg
+                    };
+                    !(b[k] <= tol)
+                })
+            });
+        }
+        let method_index = Method::ALL
+            .iter()
+            .position(|x| *x == self.method)
+            .unwrap_or(0);
         let mut phi = ik_desired.phi;
         // Jacobian factors carried across measurements (FK and the two cosine-law systems).
         let mut fk_lu = None;
@@ -388,7 +477,7 @@ impl Localizer {
         let mut believed = *q_start_ik;
         for k in 1..=cfg.max_iterations.max(1) {
             let dq: JointsMm = std::array::from_fn(|i| q_d[i] - believed[i]);
-            self.actuation.execute(&mut q, &dq, rng);
+            self.actuation.execute(&mut q, &dq, rng.actuation());
             if let Err(error) = m.check_limits(&q) {
                 return Outcome::JointLimitExceeded {
                     iteration: k,
@@ -406,17 +495,35 @@ impl Localizer {
             };
             phi = fk.phi;
             let psd = m.world_from_psd(&true_pose.to_isometry());
-            let readings = match self.sensing.read(&aim, &psd) {
+            let readings = match self.sensing.read_noisy(&aim, &psd, rng.sensing()) {
                 Ok(r) => r,
                 Err(miss) => return Outcome::PsdMiss { iteration: k, miss },
             };
-            let est = match estimation::estimate_cached(
-                &aim,
-                &readings,
-                &m.platform_from_psd,
-                &self.estimator,
-                &mut est_cache,
-            ) {
+            let (estimated, comparison, crlb_std) = if noisy {
+                let all = estimation::estimate_all(
+                    &aim,
+                    &readings,
+                    &m.platform_from_psd,
+                    &est_cfg,
+                    noise,
+                    &mut est_cache,
+                );
+                let comparison = compare(&aim, &psd, &true_pose, &all);
+                let crlb = fisher::crlb(&aim, noise, &true_pose, &psd).map(|b| b.std);
+                (all[method_index], Some(comparison), crlb)
+            } else {
+                let e = estimation::estimate_with(
+                    self.method,
+                    &aim,
+                    &readings,
+                    &m.platform_from_psd,
+                    &est_cfg,
+                    noise,
+                    &mut est_cache,
+                );
+                (e, None, None)
+            };
+            let est = match estimated {
                 Ok(e) => e,
                 Err(error) => {
                     return Outcome::EstimationFailed {
@@ -438,7 +545,8 @@ impl Localizer {
                 true_pose,
                 estimation_error,
                 joints_mm: q,
-                crlb_std: None,
+                crlb_std,
+                comparison,
             });
             if cfg.within_tolerance(&offset) && result.converged_at.is_none() {
                 result.converged_at = Some(k);
@@ -459,6 +567,49 @@ impl Localizer {
             None => Outcome::IterationLimit,
         }
     }
+}
+
+/// The random streams of a trial: one for everything, or actuation and sensing apart.
+enum Streams<'a> {
+    Shared(&'a mut dyn Rng),
+    Split(&'a mut dyn Rng, &'a mut dyn Rng),
+}
+
+impl Streams<'_> {
+    fn actuation(&mut self) -> &mut dyn Rng {
+        match self {
+            Streams::Shared(r) | Streams::Split(r, _) => &mut **r,
+        }
+    }
+    fn sensing(&mut self) -> &mut dyn Rng {
+        match self {
+            Streams::Shared(r) | Streams::Split(_, r) => &mut **r,
+        }
+    }
+}
+
+/// Estimation errors and mirror picks of every estimator.
+fn compare(
+    aim: &crate::sensing::Aim,
+    true_psd: &crate::geometry::Isometry,
+    true_pose: &Pose,
+    all: &[Result<estimation::Estimate, EstimationError>; 3],
+) -> Comparison {
+    let m = aim.mean_direction();
+    let n = true_psd.rot.column(1);
+    let reflected = m * (2.0 * n.dot(m)) - n;
+    let mut out = Comparison {
+        errors: [Err(EstimationError::NonFinite); 3],
+        mirror: [false; 3],
+    };
+    for (k, e) in all.iter().enumerate() {
+        out.errors[k] = e.map(|e| e.pose.offset_from(true_pose));
+        if let Ok(e) = e {
+            let est = e.world_from_psd.rot.column(1);
+            out.mirror[k] = est.dot(reflected) > est.dot(n);
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -232,6 +232,16 @@ impl SensorNoise {
     }
 }
 
+impl SensorNoise {
+    /// Standard deviation (mm) per coordinate of one averaged reading `range_mm` from the source,
+    /// pointing error included (as if the ray met the PSD square on): the scale of the
+    /// estimator's gross-error checks.
+    pub fn reading_sigma_mm(&self, range_mm: f64) -> f64 {
+        let m = f64::from(self.readings_per_ray.max(1));
+        (self.coordinate_variance_mm2() + (self.pointing_sigma_rad * range_mm).powi(2) / m).sqrt()
+    }
+}
+
 impl Default for SensorNoise {
     fn default() -> Self {
         SensorNoise::EXACT

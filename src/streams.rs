@@ -8,8 +8,14 @@
 //!    noise stream is stream id `2 i + 1`. (`rand_chacha::ChaCha8Rng::from_seed(key)` then
 //!    `set_stream(id)`.)
 //!
-//! Pose and noise streams are separate, so changing eta or sigma keeps every trial's pose pair
-//! (common random numbers across variants of an experiment).
+//! 3. Its sensing stream (PSD noise and pointing error, drawn only when a
+//!    sensor model is on) is the noise stream's key and stream id started at word position
+//!    `2^66` (`set_word_pos(1 << 66)`): disjoint from the actuation draws, which would need 2^66
+//!    words to reach it.
+//!
+//! Pose, actuation and sensing streams are separate, so changing eta, sigma or a sensor model
+//! keeps every trial's pose pair and its other noise (common random numbers across variants of an
+//! experiment).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -44,6 +50,16 @@ pub fn noise_rng(seed: u64, index: u64) -> TrialRng {
     stream(seed, index.wrapping_mul(2).wrapping_add(1))
 }
 
+/// Word position where trial `index`'s sensing stream starts inside its noise stream.
+pub const SENSING_WORD_POS: u128 = 1 << 66;
+
+/// Trial `index`'s sensing-noise stream.
+pub fn sensing_rng(seed: u64, index: u64) -> TrialRng {
+    let mut rng = noise_rng(seed, index);
+    rng.set_word_pos(SENSING_WORD_POS);
+    rng
+}
+
 fn stream(seed: u64, id: u64) -> TrialRng {
     let mut rng = ChaCha8Rng::from_seed(key(seed));
     rng.set_stream(id);
@@ -60,6 +76,8 @@ mod tests {
         let a: u64 = pose_rng(1, 0).next_u64();
         assert_eq!(a, pose_rng(1, 0).next_u64());
         assert_ne!(a, noise_rng(1, 0).next_u64());
+        assert_ne!(noise_rng(1, 0).next_u64(), sensing_rng(1, 0).next_u64());
+        assert_eq!(sensing_rng(1, 3).next_u64(), sensing_rng(1, 3).next_u64());
         assert_ne!(a, pose_rng(1, 1).next_u64());
         assert_ne!(a, pose_rng(2, 0).next_u64());
     }

@@ -15,6 +15,10 @@ use crate::kinematics::FkError;
 use crate::localization::{IterationRecord, Observer, Outcome, TrialResult, OUTCOME_NAMES};
 use crate::stats::{Histogram, LogSketch, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
 
+pub mod sensing;
+
+pub use sensing::{EstimatorSummary, SensingStats, SensingSummary};
+
 /// Version of the summary's JSON layout.
 pub const SCHEMA_VERSION: u32 = 1;
 
@@ -55,9 +59,18 @@ fn detail_index(o: &Outcome) -> Option<usize> {
         }),
         Outcome::EstimationFailed { error, .. } => estimation_detail(error),
         Outcome::JointLimitExceeded { error, .. } => Some(11 + error.joint.min(5)),
-        Outcome::PsdMiss { miss, .. } => Some(17 + miss.ray.min(3)),
+        Outcome::PsdMiss { miss, .. } if miss.ray < 4 => Some(17 + miss.ray),
         _ => None,
     }
+}
+
+fn extra_detail_index(o: &Outcome) -> Option<usize> {
+    let name = match o {
+        Outcome::EstimationFailed { error, .. } => error.name(),
+        Outcome::PsdMiss { .. } => "psd_miss_ray5_or_later",
+        _ => return None,
+    };
+    EXTRA_DETAIL_NAMES.iter().position(|n| *n == name)
 }
 
 fn estimation_detail(e: &EstimationError) -> Option<usize> {
@@ -161,6 +174,20 @@ pub struct Accumulator {
     /// measurement k.
     #[serde(default)]
     pub per_iteration: Vec<[LogSketch; 6]>,
+    /// Sensing statistics (only with a sensor model on).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensing: Option<Box<SensingStats>>,
+    /// Counts per failure detail beyond [`DETAIL_NAMES`], in the order of [`EXTRA_DETAIL_NAMES`]
+    /// (left out while all zero, so summaries without them keep their layout).
+    #[serde(default, skip_serializing_if = "all_zero")]
+    pub extra_details: [u64; 2],
+}
+
+/// Failure details added after the first layout, counted in [`Accumulator::extra_details`].
+pub const EXTRA_DETAIL_NAMES: [&str; 2] = ["estimation_no_start", "psd_miss_ray5_or_later"];
+
+fn all_zero(v: &[u64; 2]) -> bool {
+    v.iter().all(|c| *c == 0)
 }
 
 impl Accumulator {
@@ -170,6 +197,11 @@ impl Accumulator {
         self.outcomes[r.outcome.index()] += 1;
         if let Some(d) = detail_index(&r.outcome) {
             self.details[d] += 1;
+        } else if let Some(d) = extra_detail_index(&r.outcome) {
+            self.extra_details[d] += 1;
+        }
+        if r.bound_above_tolerance.is_some() {
+            self.sensing.get_or_insert_with(Default::default).trial(r);
         }
         self.measurements.add(r.iterations as u32);
         if let Outcome::Converged { at } = r.outcome {
@@ -211,6 +243,12 @@ impl Accumulator {
         self.start_beyond_singularity += o.start_beyond_singularity;
         self.start_rejections += o.start_rejections;
         self.desired_rejections += o.desired_rejections;
+        for (a, b) in self.extra_details.iter_mut().zip(&o.extra_details) {
+            *a += b;
+        }
+        if let Some(os) = &o.sensing {
+            self.sensing.get_or_insert_with(Default::default).merge(os);
+        }
         if self.per_iteration.len() < o.per_iteration.len() {
             self.per_iteration
                 .resize_with(o.per_iteration.len(), Default::default);
@@ -238,6 +276,12 @@ impl Observer for IterationObserver<'_> {
         }
         for (sketch, v) in per[k - 1].iter_mut().zip(&r.offset) {
             sketch.add(v.abs());
+        }
+        if r.comparison.is_some() {
+            self.acc
+                .sensing
+                .get_or_insert_with(Default::default)
+                .measurement(r);
         }
     }
 }
@@ -422,6 +466,10 @@ pub struct Summary<E> {
     pub sampler: SamplerSummary,
     /// Relative accuracy of every quantile of a continuous statistic (sketch).
     pub quantile_relative_accuracy: f64,
+    /// Sensing statistics: the Cramér-Rao bound and every estimator on the same readings (only
+    /// with a sensor model on).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensing: Option<SensingSummary>,
     /// The exact mergeable state everything above is derived from.
     pub state: Accumulator,
     /// Non-deterministic facts of the run.
@@ -463,6 +511,7 @@ impl<E: Serialize> Summary<E> {
         let outcome_details = DETAIL_NAMES
             .iter()
             .zip(acc.details)
+            .chain(EXTRA_DETAIL_NAMES.iter().zip(acc.extra_details))
             .filter(|(_, c)| *c > 0)
             .map(|(n, c)| ((*n).to_string(), c))
             .collect();
@@ -506,6 +555,7 @@ impl<E: Serialize> Summary<E> {
                     .then(|| (2 * acc.trials) as f64 / pose_draws as f64),
             },
             quantile_relative_accuracy: SKETCH_RELATIVE_ACCURACY,
+            sensing: acc.sensing.as_ref().map(|s| s.summary()),
             state: acc,
             timing: None,
         }
@@ -600,6 +650,8 @@ mod tests {
                 desired_joints_mm: [0.0; 6],
                 start_joints_mm: [0.0; 6],
                 start_flags: Default::default(),
+                desired_crlb_std: None,
+                bound_above_tolerance: None,
             };
             all.record(&r);
             if k < 20 {

@@ -215,19 +215,26 @@ impl<'a> TrialContext<'a> {
     ) -> Result<(TrialPoses, TrialResult), RunError> {
         let poses = self.poses(index)?;
         let mut rng = streams::noise_rng(self.spec.seed, index);
-        let result = self
-            .localizer
-            .run_with_flags(
-                &poses.start,
-                &poses.desired,
-                self.start_flags(index),
+        let loc = &self.localizer;
+        let flags = self.start_flags(index);
+        let (start, desired) = (&poses.start, &poses.desired);
+        let result = if loc.sensing.noise.is_exact() {
+            loc.run_with_flags(start, desired, flags, &mut rng, &mut acc.observer())
+        } else {
+            let mut sensing = streams::sensing_rng(self.spec.seed, index);
+            loc.run_streams_split(
+                start,
+                desired,
+                flags,
                 &mut rng,
+                &mut sensing,
                 &mut acc.observer(),
             )
-            .map_err(|error| RunError::Pose {
-                trial: index,
-                error,
-            })?;
+        }
+        .map_err(|error| RunError::Pose {
+            trial: index,
+            error,
+        })?;
         acc.record(&result);
         acc.start_rejections += poses.start_rejections;
         acc.desired_rejections += poses.desired_rejections;

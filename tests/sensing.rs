@@ -1,0 +1,199 @@
+//! Realistic sensing: the estimators against the Cramér-Rao bound under reading noise.
+//!
+//! Each test draws noisy readings of a fixed pose from a seeded stream, runs the estimators on
+//! them and compares the estimation errors with the bound of `losloc::fisher`.
+#![allow(clippy::needless_range_loop)] // per-axis arithmetic reads best indexed
+
+mod common;
+
+use losloc::estimation::{estimate_all, EstimatorCache, EstimatorConfig, Method};
+use losloc::fisher;
+use losloc::geometry::Isometry;
+use losloc::kinematics::Mechanism;
+use losloc::sensing::{Aim, Sensing, SensorNoise, Targets};
+use losloc::{streams, Pose};
+use rand::RngExt;
+
+const TABLE1_DESIRED: Pose = Pose([9.0, 306.0, -10.0, -5.0, 7.0, -2.0]);
+
+fn noise_um(sigma_um: f64) -> SensorNoise {
+    SensorNoise {
+        psd_sigma_mm: sigma_um * 1e-3,
+        ..SensorNoise::EXACT
+    }
+}
+
+/// Per method: squared errors per axis, mirror picks and failures over `draws` noisy readings of
+/// `pose` (the rays aimed at `pose` itself).
+struct Draws {
+    sq: [[f64; 6]; 3],
+    ok: [u64; 3],
+    mirror: [u64; 3],
+    draws: u64,
+}
+
+fn mirror_pick(aim: &Aim, truth: &Isometry, est: &Isometry) -> bool {
+    let m = aim.mean_direction();
+    let n = truth.rot.column(1);
+    let reflected = m * (2.0 * n.dot(m)) - n;
+    let e = est.rot.column(1);
+    e.dot(reflected) > e.dot(n)
+}
+
+fn draw(pose: &Pose, sensing: &Sensing, draws: u64, seed: u64) -> Draws {
+    let m = Mechanism::paper();
+    let psd = m.world_from_psd(&pose.to_isometry());
+    let aim = sensing.aim(&psd);
+    let cfg = EstimatorConfig {
+        noise_mm: sensing.noise.psd_sigma_mm,
+        ..EstimatorConfig::default()
+    };
+    let mut out = Draws {
+        sq: [[0.0; 6]; 3],
+        ok: [0; 3],
+        mirror: [0; 3],
+        draws,
+    };
+    let mut rng = streams::sensing_rng(seed, 0);
+    let mut cache = EstimatorCache::default();
+    for _ in 0..draws {
+        let r = sensing
+            .read_noisy(&aim, &psd, &mut rng)
+            .expect("on the PSD");
+        let all = estimate_all(
+            &aim,
+            &r,
+            &m.platform_from_psd,
+            &cfg,
+            &sensing.noise,
+            &mut cache,
+        );
+        for (k, e) in all.iter().enumerate() {
+            if let Ok(e) = e {
+                out.ok[k] += 1;
+                let err = e.pose.offset_from(pose);
+                for a in 0..6 {
+                    out.sq[k][a] += err[a] * err[a];
+                }
+                out.mirror[k] += u64::from(mirror_pick(&aim, &psd, &e.world_from_psd));
+            }
+        }
+    }
+    out
+}
+
+fn bound(pose: &Pose, sensing: &Sensing) -> [f64; 6] {
+    let m = Mechanism::paper();
+    let psd = m.world_from_psd(&pose.to_isometry());
+    let aim = sensing.aim(&psd);
+    fisher::crlb(&aim, &sensing.noise, pose, &psd).unwrap().std
+}
+
+#[test]
+fn exact_readings_every_estimator_is_exact() {
+    let m = Mechanism::paper();
+    let desired = TABLE1_DESIRED;
+    let actual = Pose::new(9.19, 306.12, -10.23, -5.12, 7.15, -2.05);
+    for targets in [
+        Targets::PAPER,
+        Targets::square(8.0),
+        Targets::ring(12, 6.0).unwrap(),
+    ] {
+        let s = Sensing::with_targets(targets);
+        let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
+        let r = s
+            .read(&aim, &m.world_from_psd(&actual.to_isometry()))
+            .unwrap();
+        let all = estimate_all(
+            &aim,
+            &r,
+            &m.platform_from_psd,
+            &EstimatorConfig::default(),
+            &SensorNoise::EXACT,
+            &mut EstimatorCache::default(),
+        );
+        for (k, e) in all.iter().enumerate() {
+            let e = e
+                .as_ref()
+                .unwrap_or_else(|e| panic!("{:?}: {e:?}", Method::ALL[k]));
+            for a in 0..6 {
+                assert!(
+                    (e.pose.0[a] - actual.0[a]).abs() < 1e-8,
+                    "{:?} {} rays axis {a}: {:?}",
+                    Method::ALL[k],
+                    targets.len(),
+                    e.pose
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn ml_reaches_the_bound_and_the_paper_estimator_does_not() {
+    let s = Sensing {
+        noise: noise_um(0.1),
+        ..Sensing::default()
+    };
+    let n = 2000;
+    let d = draw(&TABLE1_DESIRED, &s, n, 20261214);
+    let b = bound(&TABLE1_DESIRED, &s);
+    let ml = Method::ALL.iter().position(|m| *m == Method::Ml).unwrap();
+    assert_eq!(d.ok[ml], n, "every ml estimate succeeds at 0.1 um");
+    let mut eff = [[0.0; 6]; 3];
+    for k in 0..3 {
+        for a in 0..6 {
+            eff[k][a] = b[a] * b[a] / (d.sq[k][a] / d.ok[k] as f64);
+        }
+    }
+    eprintln!("efficiency (paper, paper-lsq, ml) per axis: {eff:.3?}");
+    for a in 0..6 {
+        // Variance within 15% of the bound: the sample MSE of 2000 draws has a relative standard
+        // error of about 3%.
+        let ratio = (d.sq[ml][a] / n as f64) / (b[a] * b[a]);
+        assert!(
+            (0.85..1.15).contains(&ratio),
+            "ml axis {a}: MSE / CRLB = {ratio}"
+        );
+    }
+    let paper = 0;
+    assert!(
+        eff[paper][3] < 0.5,
+        "paper gamma efficiency {}",
+        eff[paper][3]
+    );
+}
+
+#[test]
+fn ml_rarely_picks_the_mirror_over_random_cases() {
+    let m = Mechanism::paper();
+    let mut rng = streams::pose_rng(7, 0);
+    let s = Sensing {
+        noise: noise_um(1.0),
+        ..Sensing::default()
+    };
+    let (mut cases, mut picks, mut paper_picks, mut draws) = (0, 0, 0, 0);
+    while cases < 100 {
+        let p = Pose::new(
+            rng.random_range(-15.0..15.0),
+            300.0 + rng.random_range(-15.0..15.0),
+            rng.random_range(-15.0..15.0),
+            rng.random_range(-10.0..10.0),
+            rng.random_range(-10.0..10.0),
+            rng.random_range(-10.0..10.0),
+        );
+        if !common::admissible(&m, &p) {
+            continue;
+        }
+        let d = draw(&p, &s, 100, 1000 + cases);
+        picks += d.mirror[2];
+        paper_picks += d.mirror[0];
+        draws += d.draws;
+        cases += 1;
+    }
+    eprintln!("mirror picks over {draws} draws: ml {picks}, paper {paper_picks}");
+    assert!(
+        picks as f64 <= 0.001 * draws as f64,
+        "ml picked the mirror in {picks} of {draws} draws"
+    );
+}
