@@ -131,6 +131,10 @@ pub struct Comparison {
 pub trait Observer {
     /// Called once per measurement, in order.
     fn iteration(&mut self, record: &IterationRecord);
+    /// With a sensor model on, called at every measurement (also the one where the loop's own
+    /// estimator fails, which ends the trial before [`Observer::iteration`]) with every
+    /// estimator's result and the bound at the true pose.
+    fn comparison(&mut self, _comparison: &Comparison, _crlb_std: Option<&[f64; 6]>) {}
 }
 
 impl Observer for () {
@@ -510,6 +514,7 @@ impl Localizer {
                 );
                 let comparison = compare(&aim, &psd, &true_pose, &all);
                 let crlb = fisher::crlb(&aim, noise, &true_pose, &psd).map(|b| b.std);
+                observer.comparison(&comparison, crlb.as_ref());
                 (all[method_index], Some(comparison), crlb)
             } else {
                 let e = estimation::estimate_with(

@@ -277,12 +277,12 @@ impl Observer for IterationObserver<'_> {
         for (sketch, v) in per[k - 1].iter_mut().zip(&r.offset) {
             sketch.add(v.abs());
         }
-        if r.comparison.is_some() {
-            self.acc
-                .sensing
-                .get_or_insert_with(Default::default)
-                .measurement(r);
-        }
+    }
+    fn comparison(&mut self, c: &crate::localization::Comparison, crlb_std: Option<&[f64; 6]>) {
+        self.acc
+            .sensing
+            .get_or_insert_with(Default::default)
+            .measurement(c, crlb_std);
     }
 }
 

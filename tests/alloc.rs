@@ -67,3 +67,39 @@ fn one_trial_allocates_nothing() {
     });
     assert_eq!(n, 0, "heap allocations in 10 trials");
 }
+
+#[test]
+fn a_trial_with_sensor_models_and_every_estimator_allocates_nothing() {
+    use losloc::estimation::Method;
+    use losloc::sensing::{SensorNoise, Targets};
+    let mut loc = Localizer::paper();
+    loc.sensing.targets = Targets::ring(12, 6.0).unwrap();
+    loc.sensing.noise = SensorNoise {
+        psd_sigma_mm: 1e-4,
+        resolution_mm: 1e-5,
+        pointing_sigma_rad: 1e-7,
+        readings_per_ray: 2,
+    };
+    loc.method = Method::Ml;
+    let start = loc.mechanism.home_pose();
+    let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+    let mut rng = streams::noise_rng(42, 7);
+    let mut sensing = streams::sensing_rng(42, 7);
+    let mut records = Vec::with_capacity(64);
+    loc.run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut ())
+        .unwrap();
+    let n = allocations_during(|| {
+        for _ in 0..5 {
+            let r = loc
+                .run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut ())
+                .unwrap();
+            std::hint::black_box(r);
+        }
+    });
+    assert_eq!(n, 0, "heap allocations in 5 noisy trials");
+    // The trial really compared the estimators and bounded them.
+    loc.run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut records)
+        .unwrap();
+    let first = &records[0];
+    assert!(first.crlb_std.is_some() && first.comparison.is_some());
+}

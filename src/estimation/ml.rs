@@ -21,7 +21,14 @@ use crate::sensing::{Aim, Readings, SensorNoise, MAX_RAYS};
 pub const MAX_ITERATIONS: usize = 60;
 
 /// Stop when a step moves the origin less than this (mm) and the frame less than this (rad) / 100.
-const STEP_TOL_MM: f64 = 1e-12;
+const STEP_TOL_MM: f64 = 1e-10;
+
+/// Stop when an accepted step lowers the cost by less than this share of it.
+const COST_RTOL: f64 = 1e-12;
+
+/// Stop when every whitened residual is below this many reading standard deviations (or mm for
+/// exact readings): the rounding level of the readings.
+const RESIDUAL_FLOOR: f64 = 1e-12;
 
 /// Whitening of each ray's residual: upper-triangular `U_i` with `U_i^T U_i = S_i^-1`.
 #[derive(Clone, Copy)]
@@ -121,8 +128,12 @@ fn apply(at: &Isometry, delta: &[f64; 6]) -> Isometry {
 fn fit(aim: &Aim, readings: &Readings, w: &Whitening, start: &Isometry) -> Option<(Isometry, f64)> {
     let mut at = *start;
     let mut cur = normal_equations(aim, readings, w, &at, true)?;
+    let floor = 2.0 * aim.len() as f64 * RESIDUAL_FLOOR * RESIDUAL_FLOOR;
     let mut lambda = 1e-3;
     for _ in 0..MAX_ITERATIONS {
+        if cur.cost <= floor {
+            break;
+        }
         let mut a = [0.0; 36];
         let mut b = [0.0; 6];
         for p in 0..6 {
@@ -146,7 +157,7 @@ fn fit(aim: &Aim, readings: &Readings, w: &Whitening, start: &Isometry) -> Optio
             Some(next) => {
                 let small = b[..3].iter().all(|v| v.abs() <= STEP_TOL_MM)
                     && b[3..].iter().all(|v| v.abs() <= STEP_TOL_MM * 1e-2);
-                let stalled = cur.cost - next.cost <= 1e-15 * cur.cost;
+                let stalled = cur.cost - next.cost <= COST_RTOL * cur.cost;
                 at = cand;
                 cur = next;
                 lambda = (lambda / 3.0).max(1e-12);

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{OffsetStats, OffsetSummary, AXES};
 use crate::estimation::Method;
-use crate::localization::{IterationRecord, TrialResult};
+use crate::localization::{Comparison, TrialResult};
 use crate::stats::ExactSum;
 
 /// One estimator's record over the measurements it was run on.
@@ -60,11 +60,9 @@ pub struct SensingStats {
 }
 
 impl SensingStats {
-    /// Records one measurement.
-    pub fn measurement(&mut self, r: &IterationRecord) {
-        let Some(c) = &r.comparison else { return };
-        let bound = r.crlb_std;
-        if let Some(b) = &bound {
+    /// Records one measurement: every estimator's result and the bound there.
+    pub fn measurement(&mut self, c: &Comparison, bound: Option<&[f64; 6]>) {
+        if let Some(b) = bound {
             self.measurements += 1;
             self.crlb_std.add(b);
         }
@@ -74,7 +72,7 @@ impl SensingStats {
                 Ok(e) => {
                     s.mirror_picks += u64::from(c.mirror[k]);
                     s.error.add(e);
-                    if let Some(b) = &bound {
+                    if let Some(b) = bound {
                         for (sum, v) in s.crlb_variance_sum.iter_mut().zip(b) {
                             sum.add(v * v);
                         }
