@@ -91,5 +91,51 @@ fn trial(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kinematics, estimator, solve3, trial);
+/// The sensing extensions: the maximum-likelihood estimator and the Cramér-Rao bound on noisy
+/// readings (0.1 um), with the paper's four rays and a ring of 12.
+fn sensing(c: &mut Criterion) {
+    use losloc::estimation::{estimate_with, EstimatorCache, Method};
+    use losloc::fisher;
+    use losloc::sensing::{SensorNoise, Targets};
+    let mut g = c.benchmark_group("sensing");
+    for (label, targets) in [("4", Targets::PAPER), ("ring12", Targets::ring(12, 6.0).unwrap())] {
+        let mut loc = Localizer::paper();
+        loc.sensing.targets = targets;
+        loc.sensing.noise = SensorNoise {
+            psd_sigma_mm: 1e-4,
+            ..SensorNoise::EXACT
+        };
+        let m = loc.mechanism;
+        let aim = loc.sensing.aim(&m.world_from_psd(&DESIRED.to_isometry()));
+        let psd = m.world_from_psd(&DESIRED.to_isometry());
+        let r = loc
+            .sensing
+            .read_noisy(&aim, &psd, &mut streams::sensing_rng(1, 0))
+            .unwrap();
+        let cfg = EstimatorConfig {
+            noise_mm: 1e-4,
+            ..EstimatorConfig::default()
+        };
+        let noise = loc.sensing.noise;
+        g.bench_function(format!("ml_{label}"), |b| {
+            b.iter(|| {
+                estimate_with(
+                    Method::Ml,
+                    black_box(&aim),
+                    black_box(&r),
+                    &m.platform_from_psd,
+                    &cfg,
+                    &noise,
+                    &mut EstimatorCache::default(),
+                )
+            })
+        });
+        g.bench_function(format!("crlb_{label}"), |b| {
+            b.iter(|| fisher::crlb(black_box(&aim), &noise, black_box(&DESIRED), &psd))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, kinematics, estimator, solve3, trial, sensing);
 criterion_main!(benches);

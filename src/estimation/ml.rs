@@ -124,15 +124,33 @@ fn apply(at: &Isometry, delta: &[f64; 6]) -> Isometry {
     Isometry::new(rotation_from_vector(omega).compose(&at.rot), at.trans + d)
 }
 
-/// One Levenberg-Marquardt fit from `start`: the final pose and its cost.
-fn fit(aim: &Aim, readings: &Readings, w: &Whitening, start: &Isometry) -> Option<(Isometry, f64)> {
+/// After this many iterations a start whose cost is still above [`ABANDON_FACTOR`] times the best
+/// cost found from an earlier start (plus [`ABANDON_MARGIN`]) is given up: it is in another basin.
+const ABANDON_AFTER: usize = 6;
+const ABANDON_FACTOR: f64 = 2.0;
+const ABANDON_MARGIN: f64 = 50.0;
+
+/// One Levenberg-Marquardt fit from `start`: the final pose and its cost (`None` when a ray
+/// misses the start's plane or the start is abandoned against `best`, the lowest cost so far).
+fn fit(
+    aim: &Aim,
+    readings: &Readings,
+    w: &Whitening,
+    start: &Isometry,
+    best: Option<f64>,
+) -> Option<(Isometry, f64)> {
     let mut at = *start;
     let mut cur = normal_equations(aim, readings, w, &at, true)?;
     let floor = 2.0 * aim.len() as f64 * RESIDUAL_FLOOR * RESIDUAL_FLOOR;
     let mut lambda = 1e-3;
-    for _ in 0..MAX_ITERATIONS {
+    for it in 0..MAX_ITERATIONS {
         if cur.cost <= floor {
             break;
+        }
+        if let Some(b) = best {
+            if it >= ABANDON_AFTER && cur.cost > ABANDON_FACTOR * b + ABANDON_MARGIN {
+                return None;
+            }
         }
         let mut a = [0.0; 36];
         let mut b = [0.0; 6];
@@ -150,13 +168,13 @@ fn fit(aim: &Aim, readings: &Readings, w: &Whitening, start: &Isometry) -> Optio
             }
             continue;
         }
+        let small = b[..3].iter().all(|v| v.abs() <= STEP_TOL_MM)
+            && b[3..].iter().all(|v| v.abs() <= STEP_TOL_MM * 1e-2);
         let cand = apply(&at, &b);
         let improved =
             normal_equations(aim, readings, w, &cand, true).filter(|n| n.cost <= cur.cost);
         match improved {
             Some(next) => {
-                let small = b[..3].iter().all(|v| v.abs() <= STEP_TOL_MM)
-                    && b[3..].iter().all(|v| v.abs() <= STEP_TOL_MM * 1e-2);
                 let stalled = cur.cost - next.cost <= COST_RTOL * cur.cost;
                 at = cand;
                 cur = next;
@@ -165,6 +183,8 @@ fn fit(aim: &Aim, readings: &Readings, w: &Whitening, start: &Isometry) -> Optio
                     break;
                 }
             }
+            // A step this small that does not lower the cost: the minimum to rounding.
+            None if small => break,
             None => {
                 lambda *= 4.0;
                 if lambda > 1e12 {
@@ -227,7 +247,7 @@ pub fn estimate(
     let w = Whitening::new(aim, noise, first).ok_or(EstimationError::NoStart)?;
     let mut best: Option<(Isometry, f64)> = None;
     for s in starts.iter().flatten() {
-        if let Some((pose, cost)) = fit(aim, readings, &w, s) {
+        if let Some((pose, cost)) = fit(aim, readings, &w, s, best.map(|b| b.1)) {
             if best.is_none_or(|(_, c)| cost < c) {
                 best = Some((pose, cost));
             }
@@ -252,3 +272,4 @@ pub fn estimate(
         mismatch_mm: 0.0,
     })
 }
+
