@@ -98,7 +98,10 @@ fn sensing(c: &mut Criterion) {
     use losloc::fisher;
     use losloc::sensing::{SensorNoise, Targets};
     let mut g = c.benchmark_group("sensing");
-    for (label, targets) in [("4", Targets::PAPER), ("ring12", Targets::ring(12, 6.0).unwrap())] {
+    for (label, targets) in [
+        ("4", Targets::PAPER),
+        ("ring12", Targets::ring(12, 6.0).unwrap()),
+    ] {
         let mut loc = Localizer::paper();
         loc.sensing.targets = targets;
         loc.sensing.noise = SensorNoise {

@@ -78,17 +78,26 @@ pub struct EstimatorConfig {
     pub noise_mm: f64,
 }
 
-/// Shared lengths of the two systems may differ by this many `noise_mm` (the lengths along the
-/// narrow bundle are about 40 times less certain than the readings).
-pub const SHARE_NOISE_FACTOR: f64 = 400.0;
+/// Shared lengths of the two systems may differ by this many `noise_mm`. Under noise the
+/// mismatch of the right pair is heavy-tailed (measured over 20,000 random poses at 0.01 and
+/// 1 um: median 55, 99th percentile 350-480, largest 900-3400 times the noise), so this is only a
+/// gross-error test.
+pub const SHARE_NOISE_FACTOR: f64 = 10_000.0;
 
-/// An estimate may miss a reading by this many `noise_mm` before it counts as inconsistent.
-pub const CONSISTENCY_NOISE_FACTOR: f64 = 40.0;
+/// An estimate may miss a reading by this many `noise_mm` before it counts as inconsistent
+/// (measured as above: median 2.3, 99th percentile 7-12, largest 17-111 times the noise).
+pub const CONSISTENCY_NOISE_FACTOR: f64 = 200.0;
 
 impl EstimatorConfig {
     /// Largest disagreement of the shared lengths `(d_1, d_3)` of Eq. 6 and Eq. 7 (mm).
     pub fn share_tol_mm(&self) -> f64 {
         self.agreement_tol_mm + SHARE_NOISE_FACTOR * self.noise_mm
+    }
+    /// Whether the mirror roots are searched (exhaustive mode). Not by default under noise
+    /// either: the closest of all candidate pairs is more often the mirror than the roots Newton
+    /// finds from the desired lengths (5.7% against 0.9% of 20,000 draws at 1 um, random poses).
+    pub fn searches_mirrors(&self) -> bool {
+        self.exhaustive
     }
     /// Largest difference between a reading and its prediction from the estimate (mm).
     pub fn consistency_tol_mm(&self) -> f64 {
@@ -434,7 +443,7 @@ fn ray_lengths(
     let mismatch = |a: &[f64; 3], b: &[f64; 3]| (a[0] - b[0]).abs().max((a[2] - b[1]).abs());
     if let (Ok(a), Ok(b)) = (&a, &b) {
         let m = mismatch(a, b);
-        if m <= cfg.share_tol_mm() && !cfg.exhaustive {
+        if m <= cfg.share_tol_mm() && !cfg.searches_mirrors() {
             return Ok((combine(a, b), m));
         }
     }
@@ -450,7 +459,7 @@ fn ray_lengths(
         }
     };
     let mirrored = |t: &Triangle, sys: System, own: &Result<[f64; 3], EstimationError>| match own {
-        Ok(p) if cfg.exhaustive => t.solve(sys, t.mirror_start(aim, p)),
+        Ok(p) if cfg.searches_mirrors() => t.solve(sys, t.mirror_start(aim, p)),
         Ok(_) => Err(EstimationError::NonFinite),
         Err(e) => Err(*e),
     };

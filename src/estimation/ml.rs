@@ -272,4 +272,3 @@ pub fn estimate(
         mismatch_mm: 0.0,
     })
 }
-
