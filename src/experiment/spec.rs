@@ -8,9 +8,12 @@
 //! unknown keys, with the key path from `serde_path_to_error`), then [`ExperimentSpec::validate`]
 //! (ranges and consistency), which can be re-run after command-line overrides.
 //!
-//! Serialization emits the fully resolved spec (all defaults, `trials` filled in) in field order;
-//! its [`Deserialize`] reads that resolved form back (every key present). Read experiment files
-//! with [`ExperimentSpec::from_toml_str`] or [`ExperimentSpec::from_file`].
+//! Serialization emits the fully resolved spec (all defaults, `trials` filled in) in field order,
+//! except keys added after the format's first release (the sensor models, `estimator.method`), which
+//! are left out at their defaults so that older experiments serialize and hash as they did; a
+//! pattern `sensing.targets` is stored expanded, as `targets_mm`. Its [`Deserialize`] reads that
+//! resolved form back. Read experiment files with [`ExperimentSpec::from_toml_str`] or
+//! [`ExperimentSpec::from_file`].
 
 mod error;
 mod raw;
@@ -23,7 +26,7 @@ use serde::{Deserialize, Serialize};
 pub use error::{Location, SpecError};
 
 use crate::actuation::Actuation;
-use crate::estimation::{Eq9Mode, EstimatorConfig};
+use crate::estimation::{Eq9Mode, EstimatorConfig, Method};
 use crate::geometry::Pose;
 use crate::kinematics::{Geometry, Mechanism};
 use crate::localization::{Localizer, LoopConfig, StartMode};
@@ -120,23 +123,91 @@ impl Default for ActuationSpec {
     }
 }
 
-/// `[sensing]`: the four LOS target points and the PSD's active area.
+/// `[sensing]`: the LOS target points, the PSD's active area and the sensor models.
+///
+/// The sensor keys are left out of the serialized spec at their defaults (models off), so that
+/// experiments without them serialize (and hash) as before they existed. A file's
+/// `targets = "PATTERN"` is expanded into `targets_mm` when the file is read (it is not a field of
+/// the resolved spec).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SensingSpec {
-    /// Target points `(x_L, z_L)` on the PSD (mm), in the order of Eq. 6-7.
+    /// Target points `(x_L, z_L)` on the PSD (mm); the estimator's four rays are
+    /// [`Targets::paper_rays`] of them (1-4 for four points, in the order of Eq. 6-7).
     pub targets_mm: Vec<[f64; 2]>,
     /// Half-size of the square active area (mm).
     pub psd_half_size_mm: f64,
+    /// Standard deviation of the Gaussian reading noise per PSD coordinate (micrometres).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub psd_noise_um: f64,
+    /// Quantization step of each PSD coordinate (micrometres; 0 for none).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub psd_resolution_um: f64,
+    /// Standard deviation of the galvanometer pointing error per ray and perpendicular axis
+    /// (microradians).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub pointing_noise_urad: f64,
+    /// Readings averaged per ray (`1..=1000`).
+    #[serde(skip_serializing_if = "is_one")]
+    pub readings_per_ray: u32,
 }
+
+/// Largest `sensing.readings_per_ray`.
+pub const MAX_READINGS_PER_RAY: u32 = 1000;
 
 impl Default for SensingSpec {
     fn default() -> Self {
+        // The models off: `SensingSpec::default().noise() == SensorNoise::EXACT` (tested).
         SensingSpec {
             targets_mm: DEFAULT_TARGETS_MM.to_vec(),
             psd_half_size_mm: DEFAULT_PSD_HALF_SIZE_MM,
+            psd_noise_um: 0.0,
+            psd_resolution_um: 0.0,
+            pointing_noise_urad: 0.0,
+            readings_per_ray: 1,
         }
     }
+}
+
+impl SensingSpec {
+    /// The sensor models of these keys: micrometres to mm (/ 1000), microradians to rad (/ 1e6).
+    pub fn noise(&self) -> SensorNoise {
+        SensorNoise {
+            psd_sigma_mm: self.psd_noise_um / 1000.0,
+            resolution_mm: self.psd_resolution_um / 1000.0,
+            pointing_sigma_rad: self.pointing_noise_urad / 1e6,
+            readings_per_ray: self.readings_per_ray,
+        }
+    }
+
+    /// The sensing set-up: targets (the paper's when `targets_mm` is not a valid list, which
+    /// [`ExperimentSpec::validate`] rules out), active area and sensor models.
+    pub fn sensing(&self) -> Sensing {
+        Sensing {
+            targets: Targets::new(&self.targets_mm).unwrap_or_default(),
+            psd_half_size_mm: self.psd_half_size_mm,
+            noise: self.noise(),
+        }
+    }
+}
+
+/// The reading noise per PSD coordinate (mm) that the estimator's thresholds allow for
+/// ([`EstimatorConfig::noise_mm`]): the standard deviation of one averaged reading from PSD noise
+/// and quantization, with the pointing error as the displacement it causes at the source's
+/// distance, `pointing_sigma_rad * source_distance_mm` per coordinate. Exactly 0 for exact
+/// readings.
+pub fn reading_noise_mm(noise: &SensorNoise, source_distance_mm: f64) -> f64 {
+    let m = f64::from(noise.readings_per_ray.max(1));
+    let pointing_mm = noise.pointing_sigma_rad * source_distance_mm;
+    (noise.coordinate_variance_mm2() + pointing_mm * pointing_mm / m).sqrt()
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_one(v: &u32) -> bool {
+    *v == 1
 }
 
 #[derive(Serialize, Deserialize)]
@@ -144,6 +215,19 @@ impl Default for SensingSpec {
 enum Eq9ModeDef {
     ThreeHits,
     LeastSquares,
+}
+
+/// The names of [`Method`] in files (the same as [`Method::name`], tested).
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "Method", rename_all = "kebab-case")]
+enum MethodDef {
+    Paper,
+    PaperLsq,
+    Ml,
+}
+
+fn is_paper(m: &Method) -> bool {
+    *m == Method::Paper
 }
 
 #[derive(Serialize, Deserialize)]
@@ -164,6 +248,9 @@ pub struct EstimatorSpec {
     pub agreement_tol_mm: f64,
     /// Also search the mirror roots and report ambiguities.
     pub exhaustive: bool,
+    /// `"paper"` (the default, left out of the serialized spec), `"paper-lsq"` or `"ml"`.
+    #[serde(with = "MethodDef", skip_serializing_if = "is_paper")]
+    pub method: Method,
 }
 
 impl Default for EstimatorSpec {
@@ -173,6 +260,7 @@ impl Default for EstimatorSpec {
             eq9: e.eq9,
             agreement_tol_mm: e.agreement_tol_mm,
             exhaustive: e.exhaustive,
+            method: Method::default(),
         }
     }
 }
@@ -305,8 +393,25 @@ impl ExperimentSpec {
             let path = if path == "." { String::new() } else { path };
             error::from_serde(origin, text, &path, e.inner())
         })?;
-        let spec = raw::resolve(raw, origin)?;
-        spec.validate_as(origin)?;
+        let (spec, pattern) = raw::resolve(raw, origin)?;
+        spec.validate_as(origin).map_err(|e| match (pattern, e) {
+            // A rule broken by the points a pattern expanded to is the pattern's fault.
+            (
+                Some(pattern),
+                SpecError::Invalid {
+                    origin,
+                    path,
+                    value,
+                    reason,
+                },
+            ) if path.starts_with("sensing.targets_mm") => SpecError::Invalid {
+                origin,
+                path: "sensing.targets".to_string(),
+                value: format!("{pattern:?}"),
+                reason: format!("expands to {path} = {value}: {reason}"),
+            },
+            (_, e) => e,
+        })?;
         Ok(spec)
     }
 
@@ -356,20 +461,17 @@ impl ExperimentSpec {
     /// Everything a trial needs besides its poses and its random stream.
     pub fn localizer(&self) -> Localizer {
         let (e, l) = (&self.estimator, &self.r#loop);
+        let sensing = self.sensing.sensing();
         Localizer {
             mechanism: self.mechanism(),
-            sensing: Sensing {
-                targets: Targets::new(&self.sensing.targets_mm).unwrap_or_default(),
-                psd_half_size_mm: self.sensing.psd_half_size_mm,
-                noise: SensorNoise::EXACT,
-            },
+            sensing,
             estimator: EstimatorConfig {
                 eq9: e.eq9,
                 agreement_tol_mm: e.agreement_tol_mm,
                 exhaustive: e.exhaustive,
-                noise_mm: 0.0,
+                noise_mm: reading_noise_mm(&sensing.noise, self.mechanism.source_distance_mm),
             },
-            method: crate::estimation::Method::Paper,
+            method: e.method,
             actuation: Actuation {
                 eta: self.actuation.eta,
                 sigma_mm: self.actuation.sigma_um / 1000.0,

@@ -1,6 +1,7 @@
-//! The experiment file as written, before defaults: top-level counts optional and `[poses]` one
-//! flat table whose keys are checked against its `source` here, so that serde keeps the key path
-//! of every error inside it (its internally tagged enums do not).
+//! The experiment file as written, before defaults: top-level counts optional, `[sensing]` with
+//! its `targets` pattern (expanded here into `targets_mm`), and `[poses]` one flat table whose
+//! keys are checked against its `source` here, so that serde keeps the key path of every error
+//! inside it (its internally tagged enums do not).
 
 use serde::Deserialize;
 
@@ -9,6 +10,7 @@ use super::{
     MechanismSpec, PoseSource, RandomPoses, SensingSpec, SpecError, DEFAULT_REPEATS, DEFAULT_SEED,
     DEFAULT_TRIALS,
 };
+use crate::sensing::Targets;
 
 /// The file as written: top-level counts optional, `[poses]` flat so that every error inside it
 /// keeps its key path (serde's internally tagged enums lose it).
@@ -23,7 +25,7 @@ pub(super) struct RawSpec {
     #[serde(default)]
     actuation: ActuationSpec,
     #[serde(default)]
-    sensing: SensingSpec,
+    sensing: RawSensing,
     #[serde(default)]
     estimator: EstimatorSpec,
     #[serde(default, rename = "loop")]
@@ -31,6 +33,64 @@ pub(super) struct RawSpec {
     #[serde(default)]
     poses: RawPoses,
     sweep: Option<crate::experiment::sweep::SweepSpec>,
+}
+
+/// `[sensing]` as written: the keys of [`SensingSpec`] (in its order), and `targets`, a pattern
+/// for `targets_mm` (`serde(flatten)` would lose `deny_unknown_fields` and the key paths).
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSensing {
+    targets: Option<String>,
+    targets_mm: Option<Vec<[f64; 2]>>,
+    psd_half_size_mm: Option<f64>,
+    psd_noise_um: Option<f64>,
+    psd_resolution_um: Option<f64>,
+    pointing_noise_urad: Option<f64>,
+    readings_per_ray: Option<u32>,
+}
+
+impl RawSensing {
+    /// The resolved `[sensing]`, and the pattern its targets came from (if any).
+    fn resolve(self, origin: &str) -> Result<(SensingSpec, Option<String>), SpecError> {
+        let d = SensingSpec::default();
+        let spec = SensingSpec {
+            targets_mm: self.targets_mm.unwrap_or(d.targets_mm),
+            psd_half_size_mm: self.psd_half_size_mm.unwrap_or(d.psd_half_size_mm),
+            psd_noise_um: self.psd_noise_um.unwrap_or(d.psd_noise_um),
+            psd_resolution_um: self.psd_resolution_um.unwrap_or(d.psd_resolution_um),
+            pointing_noise_urad: self.pointing_noise_urad.unwrap_or(d.pointing_noise_urad),
+            readings_per_ray: self.readings_per_ray.unwrap_or(d.readings_per_ray),
+        };
+        let Some(pattern) = self.targets else {
+            return Ok((spec, None));
+        };
+        let invalid = |reason: String| SpecError::Invalid {
+            origin: origin.to_string(),
+            path: "sensing.targets".to_string(),
+            value: format!("{pattern:?}"),
+            reason,
+        };
+        if spec.targets_mm != SensingSpec::default().targets_mm {
+            return Err(invalid(
+                "conflicts with sensing.targets_mm: give the targets either as a pattern \
+                 (sensing.targets) or as a list of points (sensing.targets_mm), not both"
+                    .to_string(),
+            ));
+        }
+        let targets = Targets::parse(&pattern).map_err(|e| {
+            let why = e.to_string();
+            let prefix = format!("targets '{pattern}': ");
+            let why = why.strip_prefix(&prefix).unwrap_or(&why).to_string();
+            invalid(format!(
+                "{why} (patterns: square:H, ring:N:R, list:x1,z1;x2,z2;... in mm)"
+            ))
+        })?;
+        let spec = SensingSpec {
+            targets_mm: targets.as_slice().to_vec(),
+            ..spec
+        };
+        Ok((spec, Some(pattern)))
+    }
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Eq, Default)]
@@ -117,28 +177,34 @@ impl RawPoses {
     }
 }
 
-/// Fills in the defaults of `raw`: the resolved spec (not yet validated).
-pub(super) fn resolve(raw: RawSpec, origin: &str) -> Result<ExperimentSpec, SpecError> {
+/// Fills in the defaults of `raw`: the resolved spec (not yet validated), and the
+/// `sensing.targets` pattern its `targets_mm` were expanded from, if any.
+pub(super) fn resolve(
+    raw: RawSpec,
+    origin: &str,
+) -> Result<(ExperimentSpec, Option<String>), SpecError> {
     let name = raw.name.ok_or_else(|| SpecError::Missing {
         origin: origin.to_string(),
         path: "name".to_string(),
     })?;
+    let (sensing, pattern) = raw.sensing.resolve(origin)?;
     let poses = raw.poses.resolve(origin)?;
     let trials = match (&poses, raw.trials) {
         (_, Some(t)) => t,
         (PoseSource::Random(_), None) => DEFAULT_TRIALS,
         (PoseSource::Cases(c), None) => (c.cases.len() as u64).saturating_mul(c.repeats),
     };
-    Ok(ExperimentSpec {
+    let spec = ExperimentSpec {
         name,
         seed: raw.seed.unwrap_or(DEFAULT_SEED),
         trials,
         mechanism: raw.mechanism,
         actuation: raw.actuation,
-        sensing: raw.sensing,
+        sensing,
         estimator: raw.estimator,
         r#loop: raw.r#loop,
         poses,
         sweep: raw.sweep,
-    })
+    };
+    Ok((spec, pattern))
 }

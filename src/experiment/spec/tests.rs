@@ -513,3 +513,287 @@ fn validate_rechecks_after_overrides() {
     let e = b1.validate().unwrap_err().to_string();
     assert!(e.contains("trials = 100"), "{e}");
 }
+
+// ---- Sensor models, target patterns and the estimator method ----
+
+#[test]
+fn sensor_keys_are_left_out_at_their_defaults() {
+    // Experiments without the sensor keys serialize (and hash) as before the keys existed.
+    let spec = ExperimentSpec::default_experiment();
+    let v = serde_json::to_value(&spec).unwrap();
+    let sensing: Vec<&String> = v["sensing"].as_object().unwrap().keys().collect();
+    assert_eq!(sensing, ["psd_half_size_mm", "targets_mm"]);
+    let estimator: Vec<&String> = v["estimator"].as_object().unwrap().keys().collect();
+    assert_eq!(estimator, ["agreement_tol_mm", "eq9", "exhaustive"]);
+    assert_eq!(SensingSpec::default().noise(), SensorNoise::EXACT);
+    assert_eq!(spec.localizer().estimator.noise_mm, 0.0);
+    // Given at their defaults, they are the same experiment.
+    let explicit = ExperimentSpec::from_toml_str(
+        "name = \"default\"\n[sensing]\npsd_noise_um = 0\npsd_resolution_um = 0.0\n\
+         pointing_noise_urad = 0\nreadings_per_ray = 1\n[estimator]\nmethod = \"paper\"",
+        ORIGIN,
+    )
+    .unwrap();
+    assert_eq!(explicit, spec);
+}
+
+fn noisy() -> ExperimentSpec {
+    ExperimentSpec::from_toml_str(
+        &with(
+            "[sensing]\ntargets = \"ring:12:6\"\npsd_noise_um = 0.1\npsd_resolution_um = 0.5\n\
+             pointing_noise_urad = 2\nreadings_per_ray = 4\n[estimator]\nmethod = \"ml\"",
+        ),
+        ORIGIN,
+    )
+    .unwrap()
+}
+
+#[test]
+fn sensor_keys_map_to_the_localizer_in_mm_and_rad() {
+    let spec = noisy();
+    let loc = spec.localizer();
+    assert_eq!(loc.method, Method::Ml);
+    let n = loc.sensing.noise;
+    assert_eq!(n.psd_sigma_mm, 0.1 / 1000.0);
+    assert_eq!(n.resolution_mm, 0.5 / 1000.0);
+    assert_eq!(n.pointing_sigma_rad, 2.0 / 1e6);
+    assert_eq!(n.readings_per_ray, 4);
+    assert_eq!(loc.sensing.targets, Targets::ring(12, 6.0).unwrap());
+    // The estimator's thresholds allow for the reading noise: PSD, quantization and the
+    // pointing error at the source's distance, averaged over the 4 readings.
+    let per_reading = (1e-4f64.powi(2) + 5e-4f64.powi(2) / 12.0 + (2e-6 * 300.0f64).powi(2)) / 4.0;
+    let want = per_reading.sqrt();
+    assert!(
+        (loc.estimator.noise_mm - want).abs() < 1e-15,
+        "{} vs {want}",
+        loc.estimator.noise_mm
+    );
+    for m in ["paper", "paper-lsq", "ml"] {
+        let s =
+            ExperimentSpec::from_toml_str(&with(&format!("[estimator]\nmethod = \"{m}\"")), ORIGIN)
+                .unwrap();
+        assert_eq!(s.localizer().method.name(), m);
+    }
+}
+
+#[test]
+fn method_names_in_files_are_the_librarys() {
+    for m in Method::ALL {
+        let mut spec = ExperimentSpec::default_experiment();
+        spec.estimator.method = m;
+        let v = serde_json::to_value(&spec).unwrap();
+        let name = v["estimator"].get("method").and_then(|v| v.as_str());
+        let want = (m != Method::Paper).then_some(m.name());
+        assert_eq!(name, want, "{m:?}");
+    }
+}
+
+#[test]
+fn a_target_pattern_is_expanded_and_left_out() {
+    let spec = noisy();
+    assert_eq!(spec.sensing.targets_mm.len(), 12);
+    assert_eq!(
+        spec.sensing.targets_mm,
+        Targets::ring(12, 6.0).unwrap().as_slice()
+    );
+    let v = serde_json::to_value(&spec).unwrap();
+    assert!(v["sensing"].get("targets").is_none(), "{}", v["sensing"]);
+    assert_eq!(v["sensing"]["targets_mm"].as_array().unwrap().len(), 12);
+    assert_eq!(v["sensing"]["psd_noise_um"], 0.1);
+    assert_eq!(v["sensing"]["readings_per_ray"], 4);
+    assert_eq!(v["estimator"]["method"], "ml");
+    // The resolved form reads back, through JSON and TOML.
+    let json = serde_json::to_string_pretty(&spec).unwrap();
+    let back: ExperimentSpec = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, spec);
+    let toml_text = toml::to_string(&spec).unwrap();
+    let back = ExperimentSpec::from_toml_str(&toml_text, "<serialized>").unwrap();
+    assert_eq!(back, spec, "{toml_text}");
+    // Every pattern kind.
+    let sq =
+        ExperimentSpec::from_toml_str(&with("[sensing]\ntargets = \"square:8\""), ORIGIN).unwrap();
+    assert_eq!(sq.sensing.targets_mm, Targets::square(8.0).as_slice());
+    let list = ExperimentSpec::from_toml_str(
+        &with("[sensing]\ntargets = \"list:-4,-4;4,-4;4,4;-4,4;0,5\""),
+        ORIGIN,
+    )
+    .unwrap();
+    assert_eq!(list.sensing.targets_mm.len(), 5);
+    assert_eq!(list.sensing.targets_mm[4], [0.0, 5.0]);
+}
+
+#[test]
+fn targets_and_targets_mm_may_not_both_be_given() {
+    error_of(
+        &with(
+            "[sensing]\ntargets = \"ring:12:6\"\n\
+             targets_mm = [[-5, -5], [5, -5], [5, 5], [-5, 5]]",
+        ),
+        &[
+            "sensing.targets = \"ring:12:6\"",
+            "conflicts with sensing.targets_mm",
+        ],
+    );
+    // targets_mm at its default (as default.toml spells it out) gives way to the pattern.
+    let spec = ExperimentSpec::from_toml_str(
+        &with(
+            "[sensing]\ntargets = \"ring:12:6\"\n\
+             targets_mm = [[-4.0, -4.0], [4.0, -4.0], [4.0, 4.0], [-4.0, 4.0]]",
+        ),
+        ORIGIN,
+    )
+    .unwrap();
+    assert_eq!(spec.sensing.targets_mm.len(), 12);
+}
+
+#[test]
+fn bad_target_patterns_name_the_key_and_the_pattern() {
+    error_of(
+        &with("[sensing]\ntargets = \"ring:3:6\""),
+        &[
+            "sensing.targets = \"ring:3:6\"",
+            "3 target points; need 4 to 64",
+        ],
+    );
+    error_of(
+        &with("[sensing]\ntargets = \"hexagon:6\""),
+        &[
+            "sensing.targets = \"hexagon:6\"",
+            "unknown pattern 'hexagon'",
+        ],
+    );
+    error_of(
+        &with("[sensing]\ntargets = \"square:x\""),
+        &[
+            "sensing.targets = \"square:x\"",
+            "'x' is not a finite number",
+        ],
+    );
+    error_of(
+        &with("[sensing]\ntargets = \"ring:65:6\""),
+        &["sensing.targets = \"ring:65:6\"", "65 target points"],
+    );
+    // Points of a valid pattern that break the PSD's rules: the pattern is named, then the point.
+    error_of(
+        &with("[sensing]\ntargets = \"ring:12:12\""),
+        &[
+            "sensing.targets = \"ring:12:12\"",
+            "expands to sensing.targets_mm[1] = [",
+            "off the PSD",
+        ],
+    );
+    error_of(
+        &with("[sensing]\ntargets = \"list:-4,-4;0,0;4,4;-4,4\""),
+        &["sensing.targets = \"list:-4,-4;0,0;4,4;-4,4\"", "collinear"],
+    );
+    error_of(
+        &with("[sensing]\ntargets = 8"),
+        &["sensing.targets", "invalid type: integer `8`"],
+    );
+}
+
+#[test]
+fn targets_mm_takes_4_to_64_points() {
+    let five = ExperimentSpec::from_toml_str(
+        &with("[sensing]\ntargets_mm = [[-4, -4], [4, -4], [4, 4], [-4, 4], [0, 5]]"),
+        ORIGIN,
+    )
+    .unwrap();
+    assert_eq!(five.localizer().sensing.targets.len(), 5);
+    let ring64 = Targets::ring(64, 6.0).unwrap();
+    let pts: Vec<String> = ring64
+        .as_slice()
+        .iter()
+        .map(|p| format!("[{:?}, {:?}]", p[0], p[1]))
+        .collect();
+    let spec = ExperimentSpec::from_toml_str(
+        &with(&format!("[sensing]\ntargets_mm = [{}]", pts.join(", "))),
+        ORIGIN,
+    )
+    .unwrap();
+    assert_eq!(spec.sensing.targets_mm.len(), 64);
+    let mut too_many = pts.clone();
+    too_many.push("[0, 1]".into());
+    error_of(
+        &with(&format!(
+            "[sensing]\ntargets_mm = [{}]",
+            too_many.join(", ")
+        )),
+        &["sensing.targets_mm = [65 points]", "need 4 to 64"],
+    );
+}
+
+#[test]
+fn sensor_rules_are_checked() {
+    error_of(
+        &with("[sensing]\npsd_noise_um = -0.1"),
+        &["experiments/x.toml: sensing.psd_noise_um = -0.1: must be >= 0"],
+    );
+    error_of(
+        &with("[sensing]\npsd_noise_um = nan"),
+        &["sensing.psd_noise_um = nan: must be a finite number"],
+    );
+    error_of(
+        &with("[sensing]\npsd_resolution_um = -1"),
+        &["sensing.psd_resolution_um = -1: must be >= 0"],
+    );
+    error_of(
+        &with("[sensing]\npsd_resolution_um = inf"),
+        &["sensing.psd_resolution_um = inf: must be a finite number"],
+    );
+    error_of(
+        &with("[sensing]\npointing_noise_urad = -3"),
+        &["sensing.pointing_noise_urad = -3: must be >= 0"],
+    );
+    error_of(
+        &with("[sensing]\nreadings_per_ray = 0"),
+        &["sensing.readings_per_ray = 0: must be >= 1"],
+    );
+    error_of(
+        &with("[sensing]\nreadings_per_ray = 1001"),
+        &["sensing.readings_per_ray = 1001: must be <= 1000"],
+    );
+    error_of(
+        &with("[sensing]\nreadings_per_ray = -2"),
+        &["sensing.readings_per_ray", "-2"],
+    );
+    error_of(
+        &with("[sensing]\nreadings_per_ray = 2.5"),
+        &["sensing.readings_per_ray", "2.5"],
+    );
+    error_of(
+        &with("[sensing]\npsd_noise = 0.1"),
+        &[
+            "unknown key 'sensing.psd_noise'",
+            "did you mean 'psd_noise_um'?",
+        ],
+    );
+    error_of(
+        &with("[sensing]\ntarget = \"ring:12:6\""),
+        &["unknown key 'sensing.target'", "did you mean 'targets'?"],
+    );
+}
+
+#[test]
+fn unknown_method_suggests_the_closest() {
+    let e = error_of(
+        &with("[estimator]\nmethod = \"mle\""),
+        &[
+            "estimator.method = \"mle\"",
+            "\"paper\", \"paper-lsq\", \"ml\"",
+            "did you mean \"ml\"?",
+        ],
+    );
+    assert!(matches!(e, SpecError::UnknownVariant { .. }), "{e:?}");
+    error_of(
+        &with("[estimator]\nmethod = \"paper_lsq\""),
+        &[
+            "estimator.method = \"paper_lsq\"",
+            "did you mean \"paper-lsq\"?",
+        ],
+    );
+    error_of(
+        &with("[estimator]\nmethod = 3"),
+        &["estimator.method", "wanted string", "line 3"],
+    );
+}

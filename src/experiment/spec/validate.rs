@@ -1,7 +1,10 @@
 //! The range and consistency checks of an [`ExperimentSpec`], run after deserialization and again
 //! after command-line overrides. The first violation is reported with its key path and value.
 
-use super::{CasesSpec, ExperimentSpec, PoseSource, RandomPoses, SpecError, MAX_TOML_INTEGER};
+use super::{
+    CasesSpec, ExperimentSpec, PoseSource, RandomPoses, SpecError, MAX_READINGS_PER_RAY,
+    MAX_TOML_INTEGER,
+};
 use crate::sensing::{Targets, MAX_RAYS, MIN_RAYS};
 
 /// A float as TOML writes it: `-1`, `0.0333`, `1e-20`, `nan`, `inf`.
@@ -171,6 +174,14 @@ fn collinear(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> bool {
 fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
     let s = &spec.sensing;
     c.positive("sensing.psd_half_size_mm", s.psd_half_size_mm)?;
+    c.non_negative("sensing.psd_noise_um", s.psd_noise_um)?;
+    c.non_negative("sensing.psd_resolution_um", s.psd_resolution_um)?;
+    c.non_negative("sensing.pointing_noise_urad", s.pointing_noise_urad)?;
+    c.count(
+        "sensing.readings_per_ray",
+        u64::from(s.readings_per_ray),
+        u64::from(MAX_READINGS_PER_RAY),
+    )?;
     let t = &s.targets_mm;
     if !(MIN_RAYS..=MAX_RAYS).contains(&t.len()) {
         return Err(c.invalid(
