@@ -42,7 +42,7 @@ pub struct PlotArgs {
     /// Draw the mean iterations and the convergence rate of several summaries against this
     /// parameter, a dotted key of their experiment (e.g. actuation.sigma_um). A sweep summary
     /// (one input with `points`) is drawn so without it, against KEY if given (e.g. sigma_um),
-    /// else against its first swept parameter.
+    /// else against its first numeric swept parameter; named parameters (estimator) label lines.
     #[arg(long, value_name = "KEY")]
     pub sweep: Option<String>,
 }
@@ -75,7 +75,8 @@ fn plot_failure(e: plot::PlotError) -> Failure {
     Failure::Usage(e.to_string())
 }
 
-/// A sweep summary's figure, against `key` or its first swept parameter.
+/// A sweep summary's figure, against `key` or its first numeric swept parameter (a named one,
+/// such as `estimator`, labels lines).
 fn sweep_summary_figure(
     path: &Path,
     samples: &[SweepSample],
@@ -85,9 +86,17 @@ fn sweep_summary_figure(
         Some(k) => k.to_string(),
         None => samples
             .first()
-            .and_then(|s| s.values.keys().next().cloned())
+            .and_then(|s| {
+                s.values
+                    .iter()
+                    .find(|(_, v)| v.as_f64().is_some())
+                    .map(|(k, _)| k.clone())
+            })
             .ok_or_else(|| {
-                Failure::Usage(format!("{}: the sweep has no parameter", path.display()))
+                Failure::Usage(format!(
+                    "{}: the sweep has no numeric parameter to plot against",
+                    path.display()
+                ))
             })?,
     };
     plot::sweep_svg(&x, samples).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))

@@ -371,7 +371,10 @@ fn same_summary_same_bytes_and_different_summaries_differ() {
 #[test]
 fn sweep_draws_one_line_per_other_parameter() {
     let sample = |eta: f64, sigma: f64| SweepSample {
-        values: BTreeMap::from([("eta".into(), eta), ("sigma_um".into(), sigma)]),
+        values: BTreeMap::from([
+            ("eta".into(), eta.into()),
+            ("sigma_um".into(), sigma.into()),
+        ]),
         mean_iterations: Some(3.0 + 10.0 * eta + sigma),
         convergence_rate: Some(1.0 - sigma),
     };
@@ -406,6 +409,40 @@ fn sweep_draws_one_line_per_other_parameter() {
             what: "sweep points"
         }
     );
+}
+
+#[test]
+fn a_sweep_over_estimators_and_psd_noise_draws_a_line_per_estimator() {
+    let spec = ExperimentSpec::from_toml_str(
+        "name = \"s\"\ntrials = 20\n[sweep]\nestimator = [\"paper\", \"ml\"]\n\
+         psd_noise_um = [0.0, 0.1, 1.0]\n",
+        "s.toml",
+    )
+    .unwrap();
+    let out = losloc::experiment::sweep::run_sweep(&spec, 1, None).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&out.to_json()).unwrap();
+    assert_eq!(json["points"][3]["values"]["estimator"], "ml");
+    assert_eq!(json["points"][3]["values"]["psd_noise_um"], 0.0);
+    let samples = plot::sweep_samples_from_json(&json).expect("a sweep summary");
+    assert_eq!(samples.len(), 6);
+    let els = parse(&plot::sweep_svg("psd_noise_um", &samples).unwrap());
+    assert_eq!(title(&els), "Sweep over psd_noise_um (6 points)");
+    let t = texts(&els);
+    assert!(
+        t.contains(&"estimator = paper") && t.contains(&"estimator = ml"),
+        "{t:?}"
+    );
+    for c in &AXIS_COLORS[..2] {
+        let lines = series(&els, &hex(c));
+        assert_eq!(lines.len(), 2, "{}", hex(c));
+        assert!(lines.iter().all(|l| l.points().len() == 3));
+    }
+    let e = plot::sweep_svg("estimator", &samples).unwrap_err();
+    assert!(e.to_string().contains("not numbers"), "{e}");
+    // A named parameter read from a summary's experiment.
+    let s = &out.points[3].summary;
+    let p = SweepSample::from_summary("estimator.method", s).unwrap();
+    assert_eq!(p.values["estimator.method"], "ml");
 }
 
 #[test]

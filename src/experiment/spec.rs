@@ -23,6 +23,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+pub(crate) use error::closest;
 pub use error::{Location, SpecError};
 
 use crate::actuation::Actuation;

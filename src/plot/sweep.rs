@@ -4,21 +4,23 @@
 //! Samples come from a sweep summary's `points` (each with its `values` and `summary`, read from
 //! JSON by [`sweep_samples_from_json`]) or from separate summaries, whose parameter is read from
 //! each resolved experiment by a dotted key path such as `actuation.sigma_um`
-//! ([`SweepSample::from_summary`]).
+//! ([`SweepSample::from_summary`]). The x axis is a numeric parameter; a named one (such as
+//! `estimator`) labels the lines.
 
 use std::collections::BTreeMap;
 
 use plotters::prelude::*;
 
 use super::{drawing, render, Area, PlotError, AXIS_COLORS, PANEL_H, PANEL_W};
+use crate::experiment::sweep::SweepValue;
 use crate::experiment::ExperimentSpec;
 use crate::summary::Summary;
 
 /// One point of a sweep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepSample {
-    /// Swept parameter -> value at this point.
-    pub values: BTreeMap<String, f64>,
+    /// Swept parameter -> value at this point (a number, or a name such as an estimator's).
+    pub values: BTreeMap<String, SweepValue>,
     /// Mean measurement index at convergence (none when no trial converged).
     pub mean_iterations: Option<f64>,
     /// Share of trials that converged.
@@ -49,9 +51,8 @@ impl SweepSample {
         };
         let json = serde_json::to_value(&summary.experiment).map_err(|e| err(e.to_string()))?;
         let at = lookup(&json, path).map_err(err)?;
-        let value = at
-            .as_f64()
-            .ok_or_else(|| err(format!("{at} is not a number")))?;
+        let value =
+            sweep_value(at).ok_or_else(|| err(format!("{at} is not a number or a name")))?;
         Ok(SweepSample {
             values: BTreeMap::from([(path.to_string(), value)]),
             mean_iterations: summary.iterations.mean,
@@ -60,8 +61,17 @@ impl SweepSample {
     }
 }
 
+/// A JSON number or string as a swept value.
+fn sweep_value(v: &serde_json::Value) -> Option<SweepValue> {
+    match v {
+        serde_json::Value::Number(n) => n.as_f64().map(SweepValue::Number),
+        serde_json::Value::String(s) => Some(SweepValue::Text(s.clone())),
+        _ => None,
+    }
+}
+
 /// The samples of a sweep summary: a JSON object with `points`, each holding `values` (parameter
-/// -> number) and a `summary` with `iterations.mean` and `iterations.convergence_rate`. None when
+/// -> number or name) and a `summary` with `iterations.mean` and `iterations.convergence_rate`. None when
 /// `json` is not shaped so.
 pub fn sweep_samples_from_json(json: &serde_json::Value) -> Option<Vec<SweepSample>> {
     let points = json.get("points")?.as_array()?;
@@ -72,7 +82,7 @@ pub fn sweep_samples_from_json(json: &serde_json::Value) -> Option<Vec<SweepSamp
                 .get("values")?
                 .as_object()?
                 .iter()
-                .map(|(k, v)| Some((k.clone(), v.as_f64()?)))
+                .map(|(k, v)| Some((k.clone(), sweep_value(v)?)))
                 .collect::<Option<BTreeMap<_, _>>>()?;
             let it = p.get("summary")?.get("iterations")?;
             Some(SweepSample {
@@ -84,6 +94,21 @@ pub fn sweep_samples_from_json(json: &serde_json::Value) -> Option<Vec<SweepSamp
         .collect()
 }
 
+/// ` (numeric: a, b)`: the numeric parameters of a sample, for error messages.
+fn numeric_keys(s: &SweepSample) -> String {
+    let keys: Vec<&str> = s
+        .values
+        .iter()
+        .filter(|(_, v)| v.as_f64().is_some())
+        .map(|(k, _)| k.as_str())
+        .collect();
+    if keys.is_empty() {
+        String::new()
+    } else {
+        format!(" (numeric: {})", keys.join(", "))
+    }
+}
+
 /// `(x, mean iterations, convergence rate)`.
 type Row = (f64, Option<f64>, Option<f64>);
 
@@ -93,11 +118,18 @@ type Series = (String, Vec<Row>);
 fn series(x: &str, samples: &[SweepSample]) -> Result<Vec<Series>, PlotError> {
     let mut out: Vec<Series> = Vec::new();
     for s in samples {
-        let v = *s.values.get(x).ok_or_else(|| PlotError::SweepParameter {
+        let v = s.values.get(x).ok_or_else(|| PlotError::SweepParameter {
             path: x.to_string(),
             reason: format!(
                 "not a swept parameter (swept: {})",
                 s.values.keys().cloned().collect::<Vec<_>>().join(", ")
+            ),
+        })?;
+        let v = v.as_f64().ok_or_else(|| PlotError::SweepParameter {
+            path: x.to_string(),
+            reason: format!(
+                "its values are names ({v}, ...), not numbers: plot against a numeric parameter{}",
+                numeric_keys(s)
             ),
         })?;
         let label = s
@@ -235,7 +267,10 @@ mod tests {
 
     fn sample(eta: f64, sigma: f64, mean: f64) -> SweepSample {
         SweepSample {
-            values: BTreeMap::from([("eta".into(), eta), ("sigma_um".into(), sigma)]),
+            values: BTreeMap::from([
+                ("eta".into(), eta.into()),
+                ("sigma_um".into(), sigma.into()),
+            ]),
             mean_iterations: Some(mean),
             convergence_rate: Some(1.0),
         }
@@ -275,5 +310,55 @@ mod tests {
         assert_eq!(s[1].mean_iterations, None);
         assert_eq!(s[1].values["eta"], 0.02);
         assert!(sweep_samples_from_json(&serde_json::json!({"trials": 3})).is_none());
+    }
+
+    fn named(method: &str, psd: f64, mean: f64) -> SweepSample {
+        SweepSample {
+            values: BTreeMap::from([
+                ("estimator".into(), method.into()),
+                ("psd_noise_um".into(), psd.into()),
+            ]),
+            mean_iterations: Some(mean),
+            convergence_rate: Some(0.5),
+        }
+    }
+
+    #[test]
+    fn a_named_parameter_labels_the_lines() {
+        let s = [
+            named("ml", 0.1, 4.0),
+            named("paper", 0.1, 5.0),
+            named("paper", 0.0, 3.0),
+            named("ml", 0.0, 3.0),
+        ];
+        let all = series("psd_noise_um", &s).unwrap();
+        let labels: Vec<&str> = all.iter().map(|(l, _)| l.as_str()).collect();
+        assert_eq!(labels, ["estimator = ml", "estimator = paper"]);
+        assert_eq!(all[1].1.iter().map(|p| p.0).collect::<Vec<_>>(), [0.0, 0.1]);
+        let svg = sweep_svg("psd_noise_um", &s).unwrap();
+        assert!(
+            svg.contains("estimator = paper"),
+            "the legend names the lines"
+        );
+        // A named parameter is no x axis.
+        let e = series("estimator", &s).unwrap_err().to_string();
+        assert!(
+            e.contains("'estimator'") && e.contains("names") && e.contains("psd_noise_um"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn named_values_are_read_from_a_sweep_summary() {
+        let json = serde_json::json!({"points": [
+            {"values": {"estimator": "ml", "psd_noise_um": 0.1}, "summary": {"iterations": {"mean": 3.5, "convergence_rate": 0.99}}}
+        ]});
+        let s = sweep_samples_from_json(&json).unwrap();
+        assert_eq!(s[0].values["estimator"], "ml");
+        assert_eq!(s[0].values["psd_noise_um"], 0.1);
+        let bad = serde_json::json!({"points": [
+            {"values": {"estimator": [1]}, "summary": {"iterations": {}}}
+        ]});
+        assert!(sweep_samples_from_json(&bad).is_none());
     }
 }

@@ -82,6 +82,7 @@ fn every_shipped_experiment_parses() {
         "paper-table1",
         "paper-table1-noise",
         "sweep-eta-sigma",
+        "sweep-psd-noise",
     ];
     assert_eq!(names, expected);
 }
