@@ -6,8 +6,10 @@ use std::collections::BTreeMap;
 use serde_json::Value;
 
 use super::Tolerances;
+use crate::estimation::Method;
 use crate::stats::{Histogram, Moments};
-use crate::summary::{OffsetStats, Summary, AXES};
+use crate::summary::sensing::EstimatorStats;
+use crate::summary::{OffsetStats, SensingStats, Summary, AXES};
 
 /// What a row compares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -314,5 +316,56 @@ pub(super) fn compare(s: &Summary<Value>, g: &Summary<Value>, tol: Tolerances) -
         rel,
         &mut out,
     );
+    if let (Some(a), Some(b)) = (&ss.sensing, &gs.sensing) {
+        sensing_rows(a, b, tol, rel, &mut out);
+    }
     out
+}
+
+/// The sensing block: the bound at each measurement, whether the tolerance is within its reach,
+/// and per estimator its failure and mirror-pick rates and its errors.
+fn sensing_rows(s: &SensingStats, g: &SensingStats, tol: Tolerances, rel: f64, out: &mut Vec<Row>) {
+    offset_rows("sensing.crlb_std", &s.crlb_std, &g.crlb_std, tol, rel, out);
+    // Rates only where both summaries have a denominator.
+    let mut push_rate = |name: String, golden: (u64, u64), summary: (u64, u64)| {
+        if golden.1 > 0 && summary.1 > 0 {
+            out.push(rate(name, golden, summary, tol.z));
+        }
+    };
+    push_rate(
+        "sensing.tolerance.bound_above_tolerance_any".into(),
+        (g.bound_above_tolerance_any, g.trials),
+        (s.bound_above_tolerance_any, s.trials),
+    );
+    let ok = |e: &EstimatorStats| e.evaluated - e.failed;
+    for (m, (es, eg)) in Method::ALL
+        .iter()
+        .zip(s.estimators.iter().zip(&g.estimators))
+    {
+        let name = m.name();
+        push_rate(
+            format!("sensing.estimators.{name}.failure_rate"),
+            (eg.failed, eg.evaluated),
+            (es.failed, es.evaluated),
+        );
+        push_rate(
+            format!("sensing.estimators.{name}.mirror_pick_rate"),
+            (eg.mirror_picks, ok(eg)),
+            (es.mirror_picks, ok(es)),
+        );
+    }
+    for (m, (es, eg)) in Method::ALL
+        .iter()
+        .zip(s.estimators.iter().zip(&g.estimators))
+    {
+        let name = m.name();
+        offset_rows(
+            &format!("sensing.estimators.{name}.error"),
+            &es.error,
+            &eg.error,
+            tol,
+            rel,
+            out,
+        );
+    }
 }
