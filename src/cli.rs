@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use losloc::estimation::Method;
+use losloc::sensing::Targets;
 use losloc::shard::Shard;
 
 /// Monte Carlo studies of line-of-sight localization of a 3xPPRS parallel kinematic mechanism.
@@ -115,6 +117,34 @@ pub enum StartModeArg {
     FromHome,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum EstimatorArg {
+    /// The paper's: two cosine-law systems on four rays, Eq. 9 on three hits.
+    Paper,
+    /// The paper's ray lengths, then Eq. 9 by least squares over every hit.
+    PaperLsq,
+    /// Maximum likelihood over every ray, weighted by the sensor model.
+    Ml,
+}
+
+impl EstimatorArg {
+    pub fn method(self) -> Method {
+        match self {
+            EstimatorArg::Paper => Method::Paper,
+            EstimatorArg::PaperLsq => Method::PaperLsq,
+            EstimatorArg::Ml => Method::Ml,
+        }
+    }
+}
+
+/// `--targets PATTERN`: the pattern as given (for messages) and its points (boxed: `Targets`
+/// holds room for every ray inline).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetsArg {
+    pub pattern: String,
+    pub targets: Box<Targets>,
+}
+
 #[derive(Debug, Args)]
 pub struct TrialArgs {
     /// Start pose x,y,z,gamma,beta,alpha (mm, deg) [default: home, 0,300,0,0,0,0].
@@ -125,7 +155,7 @@ pub struct TrialArgs {
           required_unless_present = "from_experiment")]
     pub desired: Option<[f64; 6]>,
     /// Replay trial --index of this experiment exactly (its poses, noise stream and settings).
-    #[arg(long, value_name = "FILE", requires = "index", conflicts_with_all = ["start", "desired", "eta", "sigma_um", "seed", "start_mode", "tolerance_mm", "tolerance_deg", "max_iterations"])]
+    #[arg(long, value_name = "FILE", requires = "index", conflicts_with_all = ["start", "desired", "eta", "sigma_um", "seed", "start_mode", "tolerance_mm", "tolerance_deg", "max_iterations", "estimator", "psd_noise_um", "psd_resolution_um", "pointing_noise_urad", "readings_per_ray", "targets"])]
     pub from_experiment: Option<PathBuf>,
     /// Trial index to replay with --from-experiment.
     #[arg(long, requires = "from_experiment")]
@@ -154,6 +184,25 @@ pub struct TrialArgs {
     /// Rotation tolerance (deg, > 0).
     #[arg(long, default_value_t = 0.00035, allow_hyphen_values = true, value_parser = parse_positive)]
     pub tolerance_deg: f64,
+    /// The pose estimator.
+    #[arg(long, value_enum, default_value_t = EstimatorArg::Paper)]
+    pub estimator: EstimatorArg,
+    /// The LOS targets on the PSD: square:H (corners at +-H mm), ring:N:R (N points on a circle
+    /// of R mm) or list:x1,z1;x2,z2;... (mm), 4 to 64 points [default: the paper's square:4].
+    #[arg(long, value_name = "PATTERN", allow_hyphen_values = true, value_parser = parse_targets)]
+    pub targets: Option<TargetsArg>,
+    /// Standard deviation of the PSD reading noise per coordinate, in micrometres (0: exact).
+    #[arg(long, value_name = "UM", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    pub psd_noise_um: f64,
+    /// Quantization step of each PSD coordinate, in micrometres (0: none).
+    #[arg(long, value_name = "UM", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    pub psd_resolution_um: f64,
+    /// Standard deviation of the galvanometer pointing error per ray and axis, in microradians.
+    #[arg(long, value_name = "URAD", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    pub pointing_noise_urad: f64,
+    /// Readings averaged per ray.
+    #[arg(long, value_name = "M", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub readings_per_ray: u32,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -191,6 +240,20 @@ pub fn parse_pose(s: &str) -> Result<[f64; 6], String> {
         *v = parse_f64(part)?;
     }
     Ok(p)
+}
+
+/// A target pattern (the syntax of `Targets::parse`); its points are checked against the PSD
+/// later, with the rest of the sensing set-up.
+fn parse_targets(s: &str) -> Result<TargetsArg, String> {
+    let targets = Targets::parse(s).map_err(|e| {
+        let why = e.to_string();
+        let prefix = format!("targets '{s}': ");
+        why.strip_prefix(&prefix).unwrap_or(&why).to_string()
+    })?;
+    Ok(TargetsArg {
+        pattern: s.to_string(),
+        targets: Box::new(targets),
+    })
 }
 
 fn parse_shard(s: &str) -> Result<Shard, String> {

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use losloc::actuation::Actuation;
 use losloc::io::write_atomic;
 use losloc::localization::{LoopConfig, StartMode};
-use losloc::report::TrialReport;
+use losloc::report::{TrialReport, TrialSetup};
 use losloc::{streams, Localizer, Pose};
 
 use std::io::{BufWriter, Write};
@@ -15,7 +15,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use losloc::experiment::runner::{self, RunError, RunOptions, TrialContext};
-use losloc::experiment::{ExperimentSpec, PoseSource};
+use losloc::experiment::{ExperimentSpec, PoseSource, SpecError};
 use losloc::summary::{Summary, Timing, TrialRange};
 use losloc::{check as checks, merge as merging, shard};
 
@@ -59,8 +59,55 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
     }
 }
 
-fn trial_localizer(args: &TrialArgs) -> Localizer {
+/// The sensing set-up and estimator of `losloc trial`'s flags, as the keys of an experiment (so
+/// that the flags map to the library as `[sensing]` and `[estimator]` do), checked by the
+/// experiment's rules.
+fn trial_setup(args: &TrialArgs) -> Result<ExperimentSpec, Failure> {
+    let mut spec = ExperimentSpec::default_experiment();
+    if let Some(t) = &args.targets {
+        spec.sensing.targets_mm = t.targets.as_slice().to_vec();
+    }
+    spec.sensing.psd_noise_um = args.psd_noise_um;
+    spec.sensing.psd_resolution_um = args.psd_resolution_um;
+    spec.sensing.pointing_noise_urad = args.pointing_noise_urad;
+    spec.sensing.readings_per_ray = args.readings_per_ray;
+    spec.estimator.method = args.estimator.method();
+    spec.validate_as("losloc trial")
+        .map_err(|e| match (&e, &args.targets) {
+            (
+                SpecError::Invalid {
+                    path,
+                    value,
+                    reason,
+                    ..
+                },
+                Some(t),
+            ) if path.starts_with("sensing.targets_mm") => Failure::Usage(format!(
+                "--targets {}: expands to {path} = {value}: {reason}",
+                t.pattern
+            )),
+            _ => Failure::Usage(e.to_string()),
+        })?;
+    Ok(spec)
+}
+
+/// The `setup` of a trial's report: its sensing and estimator, when not the paper's.
+fn trial_report_setup(spec: &ExperimentSpec) -> Option<TrialSetup> {
+    let paper = ExperimentSpec::default_experiment();
+    (spec.sensing != paper.sensing || spec.estimator.method != paper.estimator.method).then(|| {
+        TrialSetup {
+            method: spec.estimator.method.name().to_string(),
+            sensing: spec.sensing.clone(),
+        }
+    })
+}
+
+fn trial_localizer(args: &TrialArgs, setup: &ExperimentSpec) -> Localizer {
     let mut loc = Localizer::paper();
+    let from_setup = setup.localizer();
+    loc.sensing = from_setup.sensing;
+    loc.estimator.noise_mm = from_setup.estimator.noise_mm;
+    loc.method = from_setup.method;
     loc.actuation = Actuation {
         eta: args.eta,
         sigma_mm: args.sigma_um * 1e-3,
@@ -93,7 +140,7 @@ fn load_spec(path: Option<&Path>) -> Result<ExperimentSpec, Failure> {
 }
 
 fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
-    let (loc, start, desired, mut rng) = match &args.from_experiment {
+    let (loc, start, desired, mut rng, setup) = match &args.from_experiment {
         Some(path) => {
             let spec = load_spec(Some(path))?;
             let index = args.index.unwrap_or(0);
@@ -114,16 +161,24 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
                 poses.start,
                 poses.desired,
                 streams::noise_rng(spec.seed, index),
+                trial_report_setup(&spec),
             )
         }
         None => {
-            let loc = trial_localizer(&args);
+            let spec = trial_setup(&args)?;
+            let loc = trial_localizer(&args, &spec);
             let start = args
                 .start
                 .map(Pose)
                 .unwrap_or_else(|| loc.mechanism.home_pose());
             let desired = Pose(args.desired.unwrap_or_default());
-            (loc, start, desired, streams::noise_rng(args.seed, 0))
+            (
+                loc,
+                start,
+                desired,
+                streams::noise_rng(args.seed, 0),
+                trial_report_setup(&spec),
+            )
         }
     };
     let mut records = Vec::new();
@@ -138,9 +193,10 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
             };
             Failure::Usage(format!("{flag}: {e}"))
         })?;
-    let report = TrialReport::new(&start, &desired, &result, &records, |o| {
+    let mut report = TrialReport::new(&start, &desired, &result, &records, |o| {
         loc.config.within_tolerance(o)
     });
+    report.setup = setup;
     if let Some(path) = &args.plot {
         crate::commands_extra::write_trial_plot(path, &report, &loc.config)?;
     }

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::experiment::spec::SensingSpec;
 use crate::localization::{IterationRecord, Outcome, TrialResult, JOINT_NAMES};
 
 /// One measurement, as serialized.
@@ -21,6 +22,19 @@ pub struct IterationReport {
     pub joints_mm: [f64; 6],
     /// Whether every offset component is within the tolerance.
     pub within_tolerance: bool,
+    /// Cramer-Rao bound on the standard deviation of each pose component (mm, deg) under the
+    /// sensor model; absent when readings are exact.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crlb_std: Option<[f64; 6]>,
+}
+
+/// The sensing set-up and estimator of a trial, reported when they are not the paper's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialSetup {
+    /// The estimator's name (`paper`, `paper-lsq`, `ml`).
+    pub method: String,
+    /// Targets, active area and sensor models, as the `[sensing]` keys of an experiment.
+    pub sensing: SensingSpec,
 }
 
 /// One trial, as serialized by `losloc trial --json`.
@@ -44,6 +58,9 @@ pub struct TrialReport {
     pub start_beyond_joint_limits: bool,
     /// The start pose lies beyond a direct-kinematic singularity from home.
     pub start_beyond_singularity: bool,
+    /// The sensing set-up and estimator, when not the paper's (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setup: Option<TrialSetup>,
     /// Every measurement.
     pub iterations: Vec<IterationReport>,
 }
@@ -91,6 +108,7 @@ impl TrialReport {
             desired_joints_mm: result.desired_joints_mm,
             start_beyond_joint_limits: result.start_flags.beyond_joint_limits,
             start_beyond_singularity: result.start_flags.beyond_singularity,
+            setup: None,
             iterations: records
                 .iter()
                 .map(|r| IterationReport {
@@ -101,18 +119,17 @@ impl TrialReport {
                     estimation_error: r.estimation_error,
                     joints_mm: r.joints_mm,
                     within_tolerance: within(&r.offset),
+                    crlb_std: r.crlb_std,
                 })
                 .collect(),
         }
     }
 
-    /// The table of offsets, like the paper's Table 1, and the outcome.
+    /// The table of offsets, like the paper's Table 1, and the outcome; with a sensor model, a
+    /// separate table of the Cramer-Rao bound per measurement after it.
     pub fn render_table(&self) -> String {
         let mut s = String::new();
-        s.push_str(&format!(
-            "{:>9} {:>12} {:>12} {:>12} {:>13} {:>13} {:>13}\n",
-            "iteration", "x [mm]", "y [mm]", "z [mm]", "gamma [deg]", "beta [deg]", "alpha [deg]"
-        ));
+        s.push_str(&table_header());
         for it in &self.iterations {
             s.push_str(&format!("{:>9}", it.iteration));
             for (c, &v) in it.offset.iter().enumerate() {
@@ -142,6 +159,89 @@ impl TrialReport {
                 "note: the start pose lies beyond a direct-kinematic singularity from home\n",
             );
         }
+        if self.iterations.iter().any(|it| it.crlb_std.is_some()) {
+            s.push_str("\nCramer-Rao bound on the standard deviation of the estimate:\n");
+            s.push_str(&table_header());
+            for it in &self.iterations {
+                s.push_str(&format!("{:>9}", it.iteration));
+                match &it.crlb_std {
+                    Some(c) => {
+                        for (k, v) in c.iter().enumerate() {
+                            let w = if k < 3 { 12 } else { 13 };
+                            s.push_str(&format!(" {:>w$.3e}", v, w = w));
+                        }
+                    }
+                    None => s.push_str("  -"),
+                }
+                s.push('\n');
+            }
+        }
         s
+    }
+}
+
+/// The column heads of the offset table (and of the bound's).
+fn table_header() -> String {
+    format!(
+        "{:>9} {:>12} {:>12} {:>12} {:>13} {:>13} {:>13}\n",
+        "iteration", "x [mm]", "y [mm]", "z [mm]", "gamma [deg]", "beta [deg]", "alpha [deg]"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(crlb: Option<[f64; 6]>) -> TrialReport {
+        let it = |k: usize| IterationReport {
+            iteration: k,
+            offset: [0.0; 6],
+            estimated_pose: [0.0; 6],
+            true_pose: [0.0; 6],
+            estimation_error: [0.0; 6],
+            joints_mm: [0.0; 6],
+            within_tolerance: k == 2,
+            crlb_std: crlb,
+        };
+        TrialReport {
+            outcome: "converged".into(),
+            outcome_detail: None,
+            converged_at: Some(2),
+            start_pose: [0.0; 6],
+            desired_pose: [0.0; 6],
+            start_joints_mm: [0.0; 6],
+            desired_joints_mm: [0.0; 6],
+            start_beyond_joint_limits: false,
+            start_beyond_singularity: false,
+            setup: None,
+            iterations: vec![it(1), it(2)],
+        }
+    }
+
+    #[test]
+    fn the_bound_is_a_separate_table_and_json_key_only_when_known() {
+        let exact = report(None);
+        let table = exact.render_table();
+        assert!(!table.contains("Cramer-Rao"), "{table}");
+        let json = serde_json::to_string(&exact).unwrap();
+        assert!(
+            !json.contains("crlb_std") && !json.contains("setup"),
+            "{json}"
+        );
+
+        let noisy = report(Some([1.5e-5, 2.0e-5, 3.0e-5, 1.0e-4, 2.0e-4, 3.0e-4]));
+        let table = noisy.render_table();
+        let (offsets, bound) = table
+            .split_once("\nCramer-Rao bound")
+            .expect("a bound block");
+        // The offset table and the outcome come first, as without a sensor model.
+        assert_eq!(offsets, exact.render_table());
+        let rows: Vec<&str> = bound.lines().skip(2).collect();
+        assert_eq!(rows.len(), 2, "{bound}");
+        assert!(rows[0].trim_start().starts_with("1 ") && rows[0].contains("1.500e-5"));
+        let v = serde_json::to_value(&noisy).unwrap();
+        assert_eq!(v["iterations"][1]["crlb_std"][5], 3.0e-4);
+        let back: TrialReport = serde_json::from_value(v).unwrap();
+        assert_eq!(back, noisy);
     }
 }

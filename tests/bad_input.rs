@@ -247,6 +247,74 @@ fn target_point_off_the_psd() {
 // ---- --shard ----
 
 #[test]
+fn negative_psd_noise() {
+    bad_experiment(
+        "psd-noise.toml",
+        "name = \"x\"\ntrials = 50\n[sensing]\npsd_noise_um = -0.1\n",
+        &["sensing.psd_noise_um", "-0.1", ">= 0"],
+    );
+}
+
+#[test]
+fn zero_readings_per_ray() {
+    bad_experiment(
+        "readings.toml",
+        "name = \"x\"\ntrials = 50\n[sensing]\nreadings_per_ray = 0\n",
+        &["sensing.readings_per_ray", "= 0", ">= 1"],
+    );
+}
+
+#[test]
+fn unknown_estimator_method_suggests_the_closest() {
+    bad_experiment(
+        "method.toml",
+        "name = \"x\"\ntrials = 50\n[estimator]\nmethod = \"paper_lsq\"\n",
+        &[
+            "estimator.method",
+            "\"paper_lsq\"",
+            "did you mean \"paper-lsq\"",
+        ],
+    );
+}
+
+#[test]
+fn target_pattern_and_list_together() {
+    bad_experiment(
+        "targets-both.toml",
+        "name = \"x\"\ntrials = 50\n[sensing]\ntargets = \"ring:12:6\"\n\
+         targets_mm = [[-5, -5], [5, -5], [5, 5], [-5, 5]]\n",
+        &["sensing.targets", "\"ring:12:6\"", "sensing.targets_mm"],
+    );
+}
+
+#[test]
+fn bad_target_pattern() {
+    bad_experiment(
+        "targets-pattern.toml",
+        "name = \"x\"\ntrials = 50\n[sensing]\ntargets = \"ring:12\"\n",
+        &["sensing.targets", "\"ring:12\"", "ring:N:R"],
+    );
+    bad_experiment(
+        "targets-off.toml",
+        "name = \"x\"\ntrials = 50\n[sensing]\ntargets = \"square:10\"\n",
+        &["sensing.targets", "\"square:10\"", "off the PSD"],
+    );
+}
+
+#[test]
+fn bad_sweep_estimator() {
+    bad_experiment(
+        "sweep-method.toml",
+        "name = \"x\"\ntrials = 50\n[sweep]\nestimator = [\"paper\", \"ML\"]\n",
+        &[
+            "sweep.estimator[1]",
+            "\"ML\"",
+            "\"paper\", \"paper-lsq\", \"ml\"",
+        ],
+    );
+}
+
+#[test]
 fn bad_shards() {
     let dir = tempfile::tempdir().unwrap();
     let exp = write(dir.path(), "small.toml", "name = \"small\"\ntrials = 50\n");
@@ -405,4 +473,31 @@ fn trial_pose_with_five_numbers() {
         ],
         &["--start", "1,2,3,4,5", "got 5"],
     );
+}
+
+#[test]
+fn trial_sensor_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let trial = |flag: &str, value: &str| {
+        ["trial", "--desired", "9,306,-10,-5,7,-2", flag, value]
+            .map(str::to_owned)
+            .to_vec()
+    };
+    for (flag, value, why) in [
+        (
+            "--estimator",
+            "least-squares",
+            "possible values: paper, paper-lsq, ml",
+        ),
+        ("--psd-noise-um", "-1", "must be >= 0"),
+        ("--psd-resolution-um", "inf", "not finite"),
+        ("--pointing-noise-urad", "x", "not a number"),
+        ("--readings-per-ray", "0", "1..=1000"),
+        ("--targets", "ring:12", "ring:N:R"),
+        ("--targets", "list:1,2;3", "'3' is not x,z"),
+        ("--targets", "square:10", "off the PSD"),
+        ("--targets", "list:-4,-4;0,0;4,4;-4,4", "collinear"),
+    ] {
+        refused_with_output(dir.path(), &trial(flag, value), &[flag, value, why]);
+    }
 }

@@ -271,6 +271,46 @@ fn bad_input_exits_2_names_flag_and_value_and_writes_nothing() {
             "--iterations",
             "0",
         ),
+        (
+            [&good[..], &["--estimator", "mle"]].concat(),
+            "--estimator",
+            "mle",
+        ),
+        (
+            [&good[..], &["--psd-noise-um", "-0.1"]].concat(),
+            "--psd-noise-um",
+            "-0.1",
+        ),
+        (
+            [&good[..], &["--psd-resolution-um", "nan"]].concat(),
+            "--psd-resolution-um",
+            "nan",
+        ),
+        (
+            [&good[..], &["--pointing-noise-urad", "-2"]].concat(),
+            "--pointing-noise-urad",
+            "-2",
+        ),
+        (
+            [&good[..], &["--readings-per-ray", "0"]].concat(),
+            "--readings-per-ray",
+            "0",
+        ),
+        (
+            [&good[..], &["--readings-per-ray", "1001"]].concat(),
+            "--readings-per-ray",
+            "1001",
+        ),
+        (
+            [&good[..], &["--targets", "ring:3:6"]].concat(),
+            "--targets",
+            "ring:3:6",
+        ),
+        (
+            [&good[..], &["--targets", "ring:12:12"]].concat(),
+            "--targets",
+            "ring:12:12",
+        ),
     ];
     for (args, flag, value) in cases {
         let dir = tempfile::tempdir().unwrap();
@@ -495,4 +535,104 @@ fn plot_commands_write_svg_files() {
     let out = losloc_output(&["plot", &d("bad.json"), "-o", &d("bad.svg")]);
     assert_eq!(out.status.code(), Some(2));
     assert!(!dir.path().join("bad.svg").exists());
+}
+
+/// `losloc trial` with a sensor model, the ML estimator and twelve targets on a ring.
+fn noisy_ring_trial() -> Value {
+    parse_json(&losloc_ok(&[
+        "trial",
+        "--desired",
+        TABLE1_DESIRED,
+        "--psd-noise-um",
+        "0.1",
+        "--estimator",
+        "ml",
+        "--targets",
+        "ring:12:6",
+        "--json",
+    ]))
+}
+
+#[test]
+fn sensor_flags_reach_the_trial_and_its_report() {
+    let v = noisy_ring_trial();
+    assert!(v["outcome"].is_string(), "{v}");
+    // The report says what was run: the estimator and the sensing keys of an experiment.
+    let setup = &v["setup"];
+    assert_eq!(setup["method"], "ml", "{setup}");
+    let targets = setup["sensing"]["targets_mm"]
+        .as_array()
+        .expect("targets_mm");
+    assert_eq!(targets.len(), 12, "{setup}");
+    let first: Vec<f64> = targets[0]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    // ring:12:6 starts at 225 deg on a 6 mm circle.
+    let c = 6.0 * std::f64::consts::FRAC_1_SQRT_2;
+    assert!(
+        (first[0] + c).abs() < 1e-12 && (first[1] + c).abs() < 1e-12,
+        "{first:?}"
+    );
+    assert_eq!(setup["sensing"]["psd_noise_um"], 0.1);
+    assert_eq!(setup["sensing"]["psd_half_size_mm"], 10.0);
+    assert!(
+        setup["sensing"].get("readings_per_ray").is_none(),
+        "{setup}"
+    );
+    let its = v["iterations"].as_array().expect("iterations");
+    assert!(!its.is_empty());
+    for it in its {
+        six_numbers(&it["offset"], "offset");
+        six_numbers(&it["estimation_error"], "estimation_error");
+    }
+    // Every flag at its default: the paper's trial, reported exactly as before the flags.
+    let plain = losloc_ok(&["trial", "--desired", TABLE1_DESIRED, "--json"]);
+    let explicit = losloc_ok(&[
+        "trial",
+        "--desired",
+        TABLE1_DESIRED,
+        "--json",
+        "--estimator",
+        "paper",
+        "--psd-noise-um",
+        "0",
+        "--psd-resolution-um",
+        "0",
+        "--pointing-noise-urad",
+        "0",
+        "--readings-per-ray",
+        "1",
+        "--targets",
+        "square:4",
+    ]);
+    assert_eq!(plain, explicit);
+    assert!(
+        !plain.contains("\"setup\"") && !plain.contains("crlb_std"),
+        "{plain}"
+    );
+}
+
+#[test]
+#[ignore = "needs the CRLB (lead)"]
+fn noisy_trial_reports_the_cramer_rao_bound() {
+    let v = noisy_ring_trial();
+    for it in v["iterations"].as_array().expect("iterations") {
+        let c = six_numbers(&it["crlb_std"], "crlb_std");
+        assert!(c.iter().all(|s| s.is_finite() && *s > 0.0), "{c:?}");
+    }
+    let table = losloc_ok(&[
+        "trial",
+        "--desired",
+        TABLE1_DESIRED,
+        "--psd-noise-um",
+        "0.1",
+        "--estimator",
+        "ml",
+        "--targets",
+        "ring:12:6",
+    ]);
+    assert!(table.contains("Cramer-Rao bound"), "{table}");
 }
