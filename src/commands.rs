@@ -140,7 +140,7 @@ fn load_spec(path: Option<&Path>) -> Result<ExperimentSpec, Failure> {
 }
 
 fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
-    let (loc, start, desired, mut rng, setup) = match &args.from_experiment {
+    let (loc, start, desired, (seed, stream_index), setup) = match &args.from_experiment {
         Some(path) => {
             let spec = load_spec(Some(path))?;
             let index = args.index.unwrap_or(0);
@@ -160,7 +160,7 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
                 ctx.localizer,
                 poses.start,
                 poses.desired,
-                streams::noise_rng(spec.seed, index),
+                (spec.seed, index),
                 trial_report_setup(&spec),
             )
         }
@@ -176,14 +176,17 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
                 loc,
                 start,
                 desired,
-                streams::noise_rng(args.seed, 0),
+                (args.seed, 0),
                 trial_report_setup(&spec),
             )
         }
     };
     let mut records = Vec::new();
+    // The batch's streams, so that a trial replays exactly as in `losloc run`.
+    let mut rng = streams::noise_rng(seed, stream_index);
+    let mut sensing = streams::sensing_rng(seed, stream_index);
     let result = loc
-        .run(&start, &desired, &mut rng, &mut records)
+        .run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut records)
         .map_err(|e| {
             let flag = match e {
                 losloc::localization::PoseError::StartUnreachable(_) => {

@@ -616,7 +616,6 @@ fn sensor_flags_reach_the_trial_and_its_report() {
 }
 
 #[test]
-#[ignore = "needs the CRLB (lead)"]
 fn noisy_trial_reports_the_cramer_rao_bound() {
     let v = noisy_ring_trial();
     for it in v["iterations"].as_array().expect("iterations") {

@@ -197,3 +197,83 @@ fn ml_rarely_picks_the_mirror_over_random_cases() {
         "ml picked the mirror in {picks} of {draws} draws"
     );
 }
+
+/// A small noisy experiment through the command line: byte-identical at 1 and 2 threads and when
+/// split into shards and merged, with the sensing block filled in for every estimator.
+#[test]
+fn a_noisy_experiment_is_deterministic_across_threads_and_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("noisy.toml");
+    std::fs::write(
+        &spec,
+        "name = \"noisy\"\nseed = 5\ntrials = 1200\n\
+         [sensing]\ntargets = \"ring:8:6\"\npsd_noise_um = 0.003\npointing_noise_urad = 0.002\nreadings_per_ray = 2\n\
+         [estimator]\nmethod = \"ml\"\n",
+    )
+    .unwrap();
+    let out = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let spec_s = spec.to_str().unwrap();
+    let det = |p: &str| {
+        let text = std::fs::read_to_string(p).unwrap();
+        let at = text.find("\n  \"timing\": ").expect("a timing key");
+        text[..at].to_string()
+    };
+    for threads in ["1", "2"] {
+        common::losloc_ok(&[
+            "run",
+            spec_s,
+            "-q",
+            "--threads",
+            threads,
+            "-o",
+            &out(&format!("t{threads}.json")),
+        ]);
+    }
+    assert_eq!(det(&out("t1.json")), det(&out("t2.json")));
+    for k in ["0", "1", "2"] {
+        common::losloc_ok(&[
+            "run",
+            spec_s,
+            "-q",
+            "--shard",
+            &format!("{k}/3"),
+            "-o",
+            &out(&format!("s{k}.json")),
+        ]);
+    }
+    common::losloc_ok(&[
+        "merge",
+        &out("s2.json"),
+        &out("s0.json"),
+        &out("s1.json"),
+        "-o",
+        &out("m.json"),
+    ]);
+    assert_eq!(det(&out("t1.json")), det(&out("m.json")));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out("t1.json")).unwrap()).unwrap();
+    let s = &v["sensing"];
+    assert!(s["measurements"].as_u64().unwrap() > 1200, "{s}");
+    for m in ["paper", "paper-lsq", "ml"] {
+        let e = &s["estimators"][m];
+        assert!(e["evaluated"].as_u64().unwrap() >= s["measurements"].as_u64().unwrap());
+        let eff = e["efficiency"]["gamma_deg"].as_f64().unwrap();
+        assert!(eff > 0.0 && eff < 1.3, "{m}: {eff}");
+    }
+    let ml = s["estimators"]["ml"]["efficiency"]["gamma_deg"]
+        .as_f64()
+        .unwrap();
+    assert!(ml > 0.8, "ml gamma efficiency {ml}");
+    // Identical-mode check against itself passes, and the sensing rows are part of it.
+    let report = common::losloc_ok(&[
+        "check",
+        &out("m.json"),
+        "--against",
+        &out("t1.json"),
+        "--all",
+    ]);
+    assert!(
+        report.contains("sensing.estimators.ml.mirror_pick_rate"),
+        "{report}"
+    );
+}
