@@ -413,9 +413,10 @@ fn sweep_draws_one_line_per_other_parameter() {
 
 #[test]
 fn a_sweep_over_estimators_and_psd_noise_draws_a_line_per_estimator() {
+    // Noise levels at which trials still converge, so that every point has a mean iteration.
     let spec = ExperimentSpec::from_toml_str(
         "name = \"s\"\ntrials = 20\n[sweep]\nestimator = [\"paper\", \"ml\"]\n\
-         psd_noise_um = [0.0, 0.1, 1.0]\n",
+         psd_noise_um = [0.0, 0.0003, 0.001]\n",
         "s.toml",
     )
     .unwrap();

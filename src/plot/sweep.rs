@@ -151,6 +151,31 @@ fn series(x: &str, samples: &[SweepSample]) -> Result<Vec<Series>, PlotError> {
     Ok(out)
 }
 
+/// Where the positive values of the swept parameter span two decades or more, the x axis is
+/// logarithmic: values are drawn at `log10(x)`, and 0 one decade left of the smallest positive
+/// value (labelled 0).
+fn log_axis(all: &mut [Series]) -> Option<f64> {
+    let xs = all.iter().flat_map(|(_, p)| p.iter().map(|p| p.0));
+    if xs.clone().any(|x| x < 0.0) {
+        return None;
+    }
+    let lo = xs
+        .clone()
+        .filter(|x| *x > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let hi = xs.fold(f64::NEG_INFINITY, f64::max);
+    if !(lo.is_finite() && hi / lo >= 100.0) {
+        return None;
+    }
+    let zero_at = lo.log10().floor() - 1.0;
+    for (_, pts) in all.iter_mut() {
+        for q in pts.iter_mut() {
+            q.0 = if q.0 > 0.0 { q.0.log10() } else { zero_at };
+        }
+    }
+    Some(zero_at)
+}
+
 fn x_range(all: &[Series]) -> std::ops::Range<f64> {
     let xs = all.iter().flat_map(|(_, p)| p.iter().map(|p| p.0));
     let lo = xs.clone().fold(f64::INFINITY, f64::min);
@@ -176,7 +201,18 @@ fn draw_panel(
     p: &Panel<'_>,
     all: &[Series],
     x: std::ops::Range<f64>,
+    log_zero: Option<f64>,
 ) -> Result<(), PlotError> {
+    let x_label = |v: &f64| match log_zero {
+        Some(z) if (*v - z).abs() < 1e-9 => "0".to_string(),
+        Some(z) if *v < z + 0.5 => String::new(),
+        Some(_) if (v - v.round()).abs() < 1e-9 => format!("{}", 10f64.powi(v.round() as i32)),
+        _ => String::new(),
+    };
+    let x_desc = match log_zero {
+        Some(_) => format!("{} (log scale)", p.x_desc),
+        None => p.x_desc.to_string(),
+    };
     let mut chart = ChartBuilder::on(area)
         .caption(p.title, ("sans-serif", 18))
         .margin(10)
@@ -184,10 +220,12 @@ fn draw_panel(
         .y_label_area_size(56)
         .build_cartesian_2d(x, p.y.clone())
         .map_err(drawing)?;
-    chart
-        .configure_mesh()
-        .light_line_style(TRANSPARENT)
-        .x_desc(p.x_desc)
+    let mut mesh = chart.configure_mesh();
+    mesh.light_line_style(TRANSPARENT);
+    if log_zero.is_some() {
+        mesh.x_label_formatter(&x_label);
+    }
+    mesh.x_desc(x_desc)
         .y_desc(p.y_desc)
         .draw()
         .map_err(drawing)?;
@@ -210,9 +248,22 @@ fn draw_panel(
             .map_err(drawing)?;
     }
     if all.iter().any(|(l, _)| !l.is_empty()) {
+        // The legend goes to a lower corner away from where the lines end (lower left when they
+        // end low: falling curves leave it empty).
+        let ends: Vec<f64> = all
+            .iter()
+            .filter_map(|(_, pts)| pts.iter().rev().find_map(|q| (p.pick)(q)))
+            .collect();
+        let mid = 0.5 * (p.y.start + p.y.end);
+        let high = !ends.is_empty() && ends.iter().sum::<f64>() / ends.len() as f64 > mid;
+        let corner = if high {
+            SeriesLabelPosition::LowerRight
+        } else {
+            SeriesLabelPosition::LowerLeft
+        };
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(corner)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.4))
             .label_font(("sans-serif", 12))
@@ -230,7 +281,8 @@ pub fn sweep_svg(x: &str, samples: &[SweepSample]) -> Result<String, PlotError> 
             what: "sweep points",
         });
     }
-    let all = series(x, samples)?;
+    let mut all = series(x, samples)?;
+    let log_zero = log_axis(&mut all);
     let top = all
         .iter()
         .flat_map(|(_, p)| p.iter().filter_map(|q| q.1))
@@ -256,8 +308,8 @@ pub fn sweep_svg(x: &str, samples: &[SweepSample]) -> Result<String, PlotError> 
     render((2 * PANEL_W, PANEL_H + 40), &title, |root| {
         let root = root.titled(&title, ("sans-serif", 22)).map_err(drawing)?;
         let (left, right) = root.split_horizontally(PANEL_W);
-        draw_panel(&left, &mean, &all, xr.clone())?;
-        draw_panel(&right, &rate, &all, xr)
+        draw_panel(&left, &mean, &all, xr.clone(), log_zero)?;
+        draw_panel(&right, &rate, &all, xr, log_zero)
     })
 }
 
