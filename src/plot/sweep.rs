@@ -329,6 +329,26 @@ mod tests {
     }
 
     #[test]
+    fn the_x_axis_is_logarithmic_over_two_decades_with_zero_a_decade_left() {
+        let mk = |xs: &[f64]| -> Vec<Series> {
+            vec![(
+                String::new(),
+                xs.iter().map(|x| (*x, Some(1.0), Some(1.0))).collect(),
+            )]
+        };
+        let mut wide = mk(&[0.0, 0.001, 0.01, 1.0]);
+        assert_eq!(log_axis(&mut wide), Some(-4.0));
+        let xs: Vec<f64> = wide[0].1.iter().map(|q| q.0).collect();
+        assert_eq!(xs, vec![-4.0, -3.0, -2.0, 0.0]);
+        // Less than two decades, or negative values: linear, untouched.
+        for v in [vec![0.01, 0.02, 0.05], vec![-1.0, 0.001, 1.0]] {
+            let mut narrow = mk(&v);
+            assert_eq!(log_axis(&mut narrow), None);
+            assert_eq!(narrow[0].1.iter().map(|q| q.0).collect::<Vec<_>>(), v);
+        }
+    }
+
+    #[test]
     fn series_group_by_the_other_parameters_and_sort_by_x() {
         let s = [
             sample(0.02, 0.1, 4.0),
