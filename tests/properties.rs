@@ -3,11 +3,13 @@
 mod common;
 
 use common::{admissible_pose, pose_in_box};
-use losloc::estimation::{estimate, Eq9Mode, EstimatorConfig};
+use losloc::estimation::{
+    estimate, estimate_all, Eq9Mode, EstimatorCache, EstimatorConfig, Method,
+};
 use losloc::geometry::Rot3;
 use losloc::kinematics::Mechanism;
 use losloc::localization::Localizer;
-use losloc::sensing::{Readings, Sensing};
+use losloc::sensing::{Readings, Sensing, SensorNoise, Targets};
 use losloc::{streams, Pose};
 use proptest::prelude::*;
 
@@ -47,6 +49,32 @@ proptest! {
         let e = estimate(&aim, &r, &m.platform_from_psd, &cfg).unwrap();
         let d = e.pose.offset_from(&actual);
         prop_assert!(d.iter().all(|v| v.abs() < 1e-8), "{:?}", d);
+    }
+
+    #[test]
+    fn every_estimator_is_exact_on_exact_readings_with_any_target_pattern(
+        desired in admissible_pose(),
+        dx in prop::array::uniform6(-0.5f64..0.5),
+        pattern in prop::sample::select(vec!["square:4", "square:8", "ring:5:7", "ring:12:6", "list:-4,-4;4,-4;4,4;-4,4;0,6;6,0"]),
+    ) {
+        let m = Mechanism::paper();
+        let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
+        let s = Sensing::with_targets(Targets::parse(pattern).unwrap());
+        let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
+        let r = s.read(&aim, &m.world_from_psd(&actual.to_isometry())).unwrap();
+        let all = estimate_all(
+            &aim,
+            &r,
+            &m.platform_from_psd,
+            &EstimatorConfig::default(),
+            &SensorNoise::EXACT,
+            &mut EstimatorCache::default(),
+        );
+        for (k, e) in all.iter().enumerate() {
+            let e = e.as_ref().map_err(|e| TestCaseError::fail(format!("{:?}: {e:?}", Method::ALL[k])))?;
+            let d = e.pose.offset_from(&actual);
+            prop_assert!(d.iter().all(|v| v.abs() < 1e-8), "{:?} {pattern}: {:?}", Method::ALL[k], d);
+        }
     }
 
     #[test]

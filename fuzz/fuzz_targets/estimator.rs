@@ -23,4 +23,21 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(e) = estimate(&aim, &readings, &m.platform_from_psd, &cfg) {
         assert!(e.pose.is_finite());
     }
+    // Every estimator, the maximum-likelihood fit included, with a noise model.
+    let noise = losloc::sensing::SensorNoise {
+        psd_sigma_mm: 1e-3 * f64::from(data[8 * 14] >> 1),
+        ..losloc::sensing::SensorNoise::EXACT
+    };
+    let cfg = EstimatorConfig { noise_mm: noise.psd_sigma_mm, ..cfg };
+    let all = losloc::estimation::estimate_all(
+        &aim,
+        &readings,
+        &m.platform_from_psd,
+        &cfg,
+        &noise,
+        &mut losloc::estimation::EstimatorCache::default(),
+    );
+    for e in all.iter().flatten() {
+        assert!(e.pose.is_finite());
+    }
 });

@@ -192,17 +192,6 @@ impl SensingSpec {
     }
 }
 
-/// The reading noise per PSD coordinate (mm) that the estimator's thresholds allow for
-/// ([`EstimatorConfig::noise_mm`]): the standard deviation of one averaged reading from PSD noise
-/// and quantization, with the pointing error as the displacement it causes at the source's
-/// distance, `pointing_sigma_rad * source_distance_mm` per coordinate. Exactly 0 for exact
-/// readings.
-pub fn reading_noise_mm(noise: &SensorNoise, source_distance_mm: f64) -> f64 {
-    let m = f64::from(noise.readings_per_ray.max(1));
-    let pointing_mm = noise.pointing_sigma_rad * source_distance_mm;
-    (noise.coordinate_variance_mm2() + pointing_mm * pointing_mm / m).sqrt()
-}
-
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
@@ -470,7 +459,10 @@ impl ExperimentSpec {
                 eq9: e.eq9,
                 agreement_tol_mm: e.agreement_tol_mm,
                 exhaustive: e.exhaustive,
-                noise_mm: reading_noise_mm(&sensing.noise, self.mechanism.source_distance_mm),
+                // The loop refines this with the aimed ray lengths (`Localizer::run`).
+                noise_mm: sensing
+                    .noise
+                    .reading_sigma_mm(self.mechanism.source_distance_mm),
             },
             method: e.method,
             actuation: Actuation {
