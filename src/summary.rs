@@ -618,6 +618,41 @@ mod tests {
             error: FkError::Singular { iteration: 0 },
         };
         assert_eq!(DETAIL_NAMES[detail_index(&fk).unwrap()], "fk_singular");
+        // Details added later go to `extra_details`, never to a wrong first-layout name.
+        let late_ray = Outcome::PsdMiss {
+            iteration: 1,
+            miss: PsdMiss { ray: 7 },
+        };
+        assert_eq!(detail_index(&late_ray), None);
+        assert_eq!(
+            EXTRA_DETAIL_NAMES[extra_detail_index(&late_ray).unwrap()],
+            "psd_miss_ray5_or_later"
+        );
+        let no_start = Outcome::EstimationFailed {
+            iteration: 1,
+            error: EstimationError::NoStart,
+        };
+        assert_eq!(detail_index(&no_start), None);
+        assert_eq!(
+            EXTRA_DETAIL_NAMES[extra_detail_index(&no_start).unwrap()],
+            EstimationError::NoStart.name()
+        );
+    }
+
+    #[test]
+    fn extra_details_stay_out_of_the_state_while_zero_and_count_when_set() {
+        let mut acc = Accumulator::default();
+        let json = serde_json::to_string(&acc).unwrap();
+        assert!(
+            !json.contains("extra_details") && !json.contains("\"sensing\""),
+            "{json}"
+        );
+        acc.extra_details[1] = 2;
+        let back: Accumulator =
+            serde_json::from_str(&serde_json::to_string(&acc).unwrap()).unwrap();
+        assert_eq!(back.extra_details, [0, 2]);
+        let s = Summary::build((), TrialRange { start: 0, end: 0 }, back, true);
+        assert_eq!(s.outcome_details["psd_miss_ray5_or_later"], 2);
     }
 
     #[test]
