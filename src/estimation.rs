@@ -99,6 +99,13 @@ impl EstimatorConfig {
     pub fn searches_mirrors(&self) -> bool {
         self.exhaustive
     }
+    /// The same settings with Eq. 9 by least squares over every hit (`paper-lsq`).
+    pub fn least_squares(&self) -> EstimatorConfig {
+        EstimatorConfig {
+            eq9: Eq9Mode::LeastSquares,
+            ..*self
+        }
+    }
     /// Largest difference between a reading and its prediction from the estimate (mm).
     pub fn consistency_tol_mm(&self) -> f64 {
         self.agreement_tol_mm + CONSISTENCY_NOISE_FACTOR * self.noise_mm
@@ -379,6 +386,16 @@ pub fn estimate_cached(
     })
 }
 
+/// Whether an estimate picked the planar mirror solution: its PSD normal is closer to the true
+/// normal reflected about the mean ray than to the true normal.
+pub fn picks_mirror(aim: &Aim, true_psd: &Isometry, estimated_psd: &Isometry) -> bool {
+    let m = aim.mean_direction();
+    let n = true_psd.rot.column(1);
+    let reflected = m * (2.0 * n.dot(m)) - n;
+    let e = estimated_psd.rot.column(1);
+    e.dot(reflected) > e.dot(n)
+}
+
 /// Estimates with `method` ([`Method`]); `noise` weights the maximum-likelihood fit.
 pub fn estimate_with(
     method: Method,
@@ -391,13 +408,13 @@ pub fn estimate_with(
 ) -> Result<Estimate, EstimationError> {
     match method {
         Method::Paper => estimate_cached(aim, readings, platform_from_psd, cfg, cache),
-        Method::PaperLsq => {
-            let lsq = EstimatorConfig {
-                eq9: Eq9Mode::LeastSquares,
-                ..*cfg
-            };
-            estimate_cached(aim, readings, platform_from_psd, &lsq, cache)
-        }
+        Method::PaperLsq => estimate_cached(
+            aim,
+            readings,
+            platform_from_psd,
+            &cfg.least_squares(),
+            cache,
+        ),
         Method::Ml => {
             let paper = estimate_cached(aim, readings, platform_from_psd, cfg, cache);
             let start = paper.as_ref().ok().map(|e| &e.world_from_psd);
@@ -417,11 +434,13 @@ pub fn estimate_all(
     cache: &mut EstimatorCache,
 ) -> [Result<Estimate, EstimationError>; 3] {
     let paper = estimate_cached(aim, readings, platform_from_psd, cfg, cache);
-    let lsq_cfg = EstimatorConfig {
-        eq9: Eq9Mode::LeastSquares,
-        ..*cfg
-    };
-    let lsq = estimate_cached(aim, readings, platform_from_psd, &lsq_cfg, cache);
+    let lsq = estimate_cached(
+        aim,
+        readings,
+        platform_from_psd,
+        &cfg.least_squares(),
+        cache,
+    );
     let start = paper.as_ref().ok().map(|e| &e.world_from_psd);
     let ml = ml::estimate(aim, readings, platform_from_psd, cfg, noise, start);
     [paper, lsq, ml]

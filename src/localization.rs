@@ -600,9 +600,6 @@ fn compare(
     true_pose: &Pose,
     all: &[Result<estimation::Estimate, EstimationError>; 3],
 ) -> Comparison {
-    let m = aim.mean_direction();
-    let n = true_psd.rot.column(1);
-    let reflected = m * (2.0 * n.dot(m)) - n;
     let mut out = Comparison {
         errors: [Err(EstimationError::NonFinite); 3],
         mirror: [false; 3],
@@ -610,8 +607,7 @@ fn compare(
     for (k, e) in all.iter().enumerate() {
         out.errors[k] = e.map(|e| e.pose.offset_from(true_pose));
         if let Ok(e) = e {
-            let est = e.world_from_psd.rot.column(1);
-            out.mirror[k] = est.dot(reflected) > est.dot(n);
+            out.mirror[k] = estimation::picks_mirror(aim, true_psd, &e.world_from_psd);
         }
     }
     out

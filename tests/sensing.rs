@@ -6,11 +6,10 @@
 
 mod common;
 
-use losloc::estimation::{estimate_all, EstimatorCache, EstimatorConfig, Method};
+use losloc::estimation::{estimate_all, picks_mirror, EstimatorCache, EstimatorConfig, Method};
 use losloc::fisher;
-use losloc::geometry::Isometry;
 use losloc::kinematics::Mechanism;
-use losloc::sensing::{Aim, Sensing, SensorNoise, Targets};
+use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::{streams, Pose};
 use rand::RngExt;
 
@@ -30,14 +29,6 @@ struct Draws {
     ok: [u64; 3],
     mirror: [u64; 3],
     draws: u64,
-}
-
-fn mirror_pick(aim: &Aim, truth: &Isometry, est: &Isometry) -> bool {
-    let m = aim.mean_direction();
-    let n = truth.rot.column(1);
-    let reflected = m * (2.0 * n.dot(m)) - n;
-    let e = est.rot.column(1);
-    e.dot(reflected) > e.dot(n)
 }
 
 fn draw(pose: &Pose, sensing: &Sensing, draws: u64, seed: u64) -> Draws {
@@ -75,7 +66,7 @@ fn draw(pose: &Pose, sensing: &Sensing, draws: u64, seed: u64) -> Draws {
                 for a in 0..6 {
                     out.sq[k][a] += err[a] * err[a];
                 }
-                out.mirror[k] += u64::from(mirror_pick(&aim, &psd, &e.world_from_psd));
+                out.mirror[k] += u64::from(picks_mirror(&aim, &psd, &e.world_from_psd));
             }
         }
     }
