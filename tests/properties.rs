@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{admissible_pose, pose_in_box};
+use common::{admissible_pose, pose_in_box, proptest_config};
 use losloc::estimation::{
     estimate, estimate_all, Eq9Mode, EstimatorCache, EstimatorConfig, Method,
 };
@@ -14,7 +14,7 @@ use losloc::{streams, Pose};
 use proptest::prelude::*;
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(proptest_config("proptest-regressions/properties.txt", 256))]
 
     #[test]
     fn ik_then_fk_returns_the_pose(p in admissible_pose()) {

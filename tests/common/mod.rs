@@ -4,6 +4,37 @@
 use losloc::kinematics::Mechanism;
 use losloc::Pose;
 use proptest::prelude::*;
+use proptest::test_runner::{FileFailurePersistence, RngSeed};
+
+/// The seed every ordinary run of the property tests draws its cases from, so that every run of a
+/// commit (CI's included) tests the same cases and gives the same verdict.
+pub const PROPTEST_SEED: u64 = 0x6c6f_736c_6f63_0016;
+
+/// Property-test configuration: `cases` cases from the fixed [`PROPTEST_SEED`], failures replayed
+/// first from the committed file `regressions` (a path under the crate root, by convention
+/// `proptest-regressions/<test file>.txt`).
+///
+/// A soak (fresh cases on every run, for hunting rare failures): `LOSLOC_PROPTEST_SOAK=1` draws a
+/// random seed, `PROPTEST_CASES=N` sets the number of cases (10,000 by default in a soak), and
+/// `PROPTEST_RNG_SEED=S` replays one seed; `scripts/soak-properties.sh` wraps it. A failure found
+/// by a soak is written to `proptest-regressions/` and belongs in the next commit.
+pub fn proptest_config(regressions: &'static str, cases: u32) -> ProptestConfig {
+    // `default()` reads PROPTEST_CASES, PROPTEST_RNG_SEED and proptest's other variables.
+    let mut c = ProptestConfig::default();
+    let soak = std::env::var_os("LOSLOC_PROPTEST_SOAK").is_some_and(|v| !v.is_empty() && v != "0");
+    if std::env::var_os("PROPTEST_CASES").is_none() {
+        c.cases = if soak { 10_000 } else { cases };
+    }
+    if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
+        c.rng_seed = if soak {
+            RngSeed::Random
+        } else {
+            RngSeed::Fixed(PROPTEST_SEED)
+        };
+    }
+    c.failure_persistence = Some(Box::new(FileFailurePersistence::Direct(regressions)));
+    c
+}
 
 /// A pose uniform in home +- (half_mm, half_deg).
 pub fn pose_in_box(half_mm: f64, half_deg: f64) -> impl Strategy<Value = Pose> {
