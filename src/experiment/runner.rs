@@ -278,16 +278,28 @@ fn csv_row(out: &mut String, index: u64, p: &TrialPoses, r: &TrialResult) {
     out.push('\n');
 }
 
-/// The chunks of a range: `[max(start, c*CHUNK), min(end, (c+1)*CHUNK))`.
-fn chunks(range: &Range<u64>) -> Vec<Range<u64>> {
+/// The chunk indices `[first, end)` that a range touches (chunk `c` holds trials
+/// `[c*CHUNK, (c+1)*CHUNK)`); `(0, 0)` for an empty range.
+fn chunk_span(range: &Range<u64>) -> (u64, u64) {
     if range.start >= range.end {
-        return Vec::new();
+        return (0, 0);
     }
-    let first = range.start / CHUNK_SIZE;
-    let last = (range.end - 1) / CHUNK_SIZE;
-    (first..=last)
-        .map(|c| (c * CHUNK_SIZE).max(range.start)..((c + 1) * CHUNK_SIZE).min(range.end))
-        .collect()
+    (range.start / CHUNK_SIZE, (range.end - 1) / CHUNK_SIZE + 1)
+}
+
+/// Chunk `c` of a range: `[max(start, c*CHUNK), min(end, (c+1)*CHUNK))`.
+fn chunk(range: &Range<u64>, c: u64) -> Range<u64> {
+    (c * CHUNK_SIZE).max(range.start)..(c + 1).saturating_mul(CHUNK_SIZE).min(range.end)
+}
+
+/// The next wave of a range into `out` (cleared first): up to `wave` chunks from chunk `*next`,
+/// which advances past them. Computed from the indices alone, so memory does not depend on the
+/// length of the range.
+fn next_wave(range: &Range<u64>, next: &mut u64, end: u64, wave: u64, out: &mut Vec<Range<u64>>) {
+    out.clear();
+    let stop = next.saturating_add(wave).min(end);
+    out.extend((*next..stop).map(|c| chunk(range, c)));
+    *next = stop;
 }
 
 /// Runs trials `range` of `spec`.
@@ -310,8 +322,10 @@ pub fn run(
         .build()
         .map_err(|e| RunError::Threads(e.to_string()))?;
     let ctx = TrialContext::new(spec);
-    let all = chunks(&(range.start..range.end));
+    let span = range.start..range.end;
+    let (mut next, end_chunk) = chunk_span(&span);
     let wave = 8 * pool.current_num_threads().max(1);
+    let mut batch: Vec<Range<u64>> = Vec::with_capacity(wave);
     // One accumulator per worker, reused across chunks: no allocation per trial once warm.
     let workers: Vec<Mutex<Accumulator>> = (0..pool.current_num_threads().max(1))
         .map(|_| Mutex::new(Accumulator::default()))
@@ -322,7 +336,8 @@ pub fn run(
     }
     let want_rows = trials_out.is_some();
     let mut done_until = range.start;
-    for batch in all.chunks(wave) {
+    while next < end_chunk {
+        next_wave(&span, &mut next, end_chunk, wave as u64, &mut batch);
         if opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return Err(RunError::Cancelled {
                 completed: TrialRange {
@@ -378,14 +393,55 @@ fn merge_workers(workers: Vec<Mutex<Accumulator>>) -> Accumulator {
 mod tests {
     use super::*;
 
+    /// Every wave of `range`, `wave` chunks at a time.
+    fn waves(range: Range<u64>, wave: u64) -> Vec<Vec<Range<u64>>> {
+        let (mut next, end) = chunk_span(&range);
+        let mut out = Vec::new();
+        let mut batch = Vec::new();
+        while next < end {
+            next_wave(&range, &mut next, end, wave, &mut batch);
+            out.push(batch.clone());
+        }
+        out
+    }
+
     #[test]
     fn chunks_are_aligned() {
-        assert_eq!(chunks(&(0..0)), Vec::<Range<u64>>::new());
-        assert_eq!(chunks(&(0..10)), vec![0..10]);
+        assert!(waves(0..0, 4).is_empty());
+        assert!(waves(5..5, 4).is_empty());
+        assert_eq!(waves(0..10, 4), vec![vec![0..10]]);
         assert_eq!(
-            chunks(&(1000..2100)),
-            vec![1000..1024, 1024..2048, 2048..2100]
+            waves(1000..2100, 8),
+            vec![vec![1000..1024, 1024..2048, 2048..2100]]
         );
-        assert_eq!(chunks(&(2048..3072)), vec![2048..3072]);
+        assert_eq!(
+            waves(1000..2100, 2),
+            vec![vec![1000..1024, 1024..2048], vec![2048..2100]]
+        );
+        assert_eq!(waves(2048..3072, 8), vec![vec![2048..3072]]);
+    }
+
+    #[test]
+    fn waves_of_a_huge_range_are_computed_not_collected() {
+        // 10^18 trials: the first and the last wave come out at once, each of `wave` chunks.
+        let range = 0..1_000_000_000_000_000_000u64;
+        let (mut next, end) = chunk_span(&range);
+        assert_eq!(end, 1_000_000_000_000_000_000u64.div_ceil(CHUNK_SIZE));
+        let mut batch = Vec::new();
+        next_wave(&range, &mut next, end, 16, &mut batch);
+        assert_eq!(batch.len(), 16);
+        assert_eq!(batch[0], 0..1024);
+        assert_eq!(next, 16);
+        next = end - 3;
+        next_wave(&range, &mut next, end, 16, &mut batch);
+        assert_eq!(batch.len(), 3);
+        assert_eq!(batch[2].end, range.end);
+        assert_eq!(next, end);
+        // The largest trial count a spec allows does not overflow.
+        let max = crate::experiment::spec::MAX_TOML_INTEGER;
+        let range = max - 5000..max;
+        let w = waves(range.clone(), 2);
+        assert_eq!(w.concat().first().map(|r| r.start), Some(range.start));
+        assert_eq!(w.concat().last().map(|r| r.end), Some(max));
     }
 }
