@@ -50,9 +50,14 @@ pub struct RunArgs {
     /// Stream one CSV row per trial to this file.
     #[arg(long, value_name = "FILE.csv")]
     pub trials_out: Option<PathBuf>,
-    /// No progress bar.
+    /// No progress bar, and no end-of-run lines.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Print a progress line on stderr (trials done, trials/s, elapsed, ETA) when the first
+    /// chunk completes and then every SECONDS seconds, on a terminal or not (for batch logs);
+    /// replaces the bar.
+    #[arg(long, value_name = "SECONDS", value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    pub log_every: Option<u64>,
     /// Run shard K of N (K from 0): the K-th of N contiguous, chunk-aligned trial ranges
     /// [default: from a Slurm job array's SLURM_ARRAY_TASK_* variables, else every trial].
     #[arg(long, value_name = "K/N", allow_hyphen_values = true, value_parser = parse_shard)]
@@ -64,8 +69,9 @@ pub struct RunArgs {
     /// Write `"timing": null` (for committed golden files, which then change only with results).
     #[arg(long)]
     pub no_timing: bool,
-    /// On Ctrl-C, write a summary of the trials completed so far (its `trial_range` says which;
-    /// `merge --allow-partial` accepts it) instead of nothing.
+    /// On SIGINT (Ctrl-C), SIGTERM (scancel, a time limit) or SIGHUP, write a summary of the
+    /// trials completed so far (its `trial_range` says which; `merge --allow-partial` accepts it)
+    /// instead of nothing. The exit status is 128 + the signal either way (130, 143, 129).
     #[arg(long)]
     pub partial_on_interrupt: bool,
 }

@@ -2,7 +2,6 @@
 
 use std::fmt;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use losloc::actuation::Actuation;
 use losloc::io::write_atomic;
@@ -12,7 +11,7 @@ use losloc::{streams, Localizer, Pose};
 
 use std::io::{BufWriter, Write};
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use losloc::experiment::runner::{self, RunError, RunOptions, TrialContext};
 use losloc::experiment::{ExperimentSpec, PoseSource, SpecError};
@@ -20,7 +19,9 @@ use losloc::summary::{Summary, Timing, TrialRange};
 use losloc::{check as checks, merge as merging, shard};
 
 use crate::cli::{CheckArgs, Cli, Command, MergeArgs, RunArgs, StartModeArg, TrialArgs};
-use crate::progress;
+use crate::progress::{self, Progress};
+use crate::signals;
+use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 
 /// A failure of a command: bad input (exit 2) or a failure while running (exit 1).
 #[derive(Debug)]
@@ -246,6 +247,8 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
         .map_or("<embedded default>".to_string(), |p| {
             p.display().to_string()
         });
+    // Before any temporary file exists: from here a stopping signal only sets a flag.
+    let cancel = signals::install().map_err(Failure::Runtime)?;
     let mut spec = load_spec(args.experiment.as_deref())?;
     if let Some(seed) = args.seed {
         spec.seed = seed;
@@ -274,6 +277,9 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
     let env = |name: &str| std::env::var(name).ok();
     let shard = shard::choose(args.shard, args.shard_count, &env)
         .map_err(|e| Failure::Usage(e.to_string()))?;
+    let facts = shard
+        .as_ref()
+        .map_or_else(|| shard::scheduler_facts(&env), |c| c.facts.clone());
     let range = shard.as_ref().map_or(
         TrialRange {
             start: 0,
@@ -294,13 +300,12 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
     let threads = args
         .threads
         .map_or_else(rayon::current_num_threads, |t| t as usize);
-    let bar = progress::bar(range.len(), args.quiet);
+    let bar = Progress::new(range.len(), args.quiet, log_every(&args));
     let tick = |n: u64| bar.inc(n);
     let mut csv_writer = csv_tmp
         .as_ref()
         .map(|t| BufWriter::with_capacity(1 << 20, t.as_file()));
     let started = Instant::now();
-    let cancel = interrupt_flag();
     let outcome = runner::run(
         &spec,
         range,
@@ -311,8 +316,9 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
             cancel: Some(cancel),
         },
     );
-    bar.finish_and_clear();
+    bar.finish();
     drop(csv_writer);
+    let stopped_by = || signals::exit_status(signals::received().unwrap_or(SIGINT));
     let (acc, range, interrupted) = match outcome {
         Ok(acc) => (acc, range, false),
         Err(RunError::Cancelled {
@@ -320,17 +326,22 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
             accumulator,
         }) if args.partial_on_interrupt => {
             eprintln!(
-                "interrupted: writing a partial summary of trials {}..{}",
-                completed.start, completed.end
+                "{}: writing a partial summary of trials {}..{}",
+                interruption(),
+                completed.start,
+                completed.end
             );
             (*accumulator, completed, true)
         }
         Err(RunError::Cancelled { completed, .. }) => {
+            // The temporary files are removed as they drop.
             eprintln!(
-                "interrupted after trials {}..{}: nothing written (--partial-on-interrupt keeps them)",
-                completed.start, completed.end
+                "{} after trials {}..{}: nothing written (--partial-on-interrupt keeps them)",
+                interruption(),
+                completed.start,
+                completed.end
             );
-            return Ok(ExitCode::from(130));
+            return Ok(ExitCode::from(stopped_by()));
         }
         Err(e @ (RunError::Io(_) | RunError::Threads(_))) => {
             return Err(Failure::Runtime(e.to_string()))
@@ -340,32 +351,49 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
     let wall_s = started.elapsed().as_secs_f64();
     let random = matches!(spec.poses, PoseSource::Random(_));
     let mut summary = Summary::build(spec, range, acc, random);
-    summary.timing = (!args.no_timing).then(|| {
-        run_timing(
-            wall_s,
-            range.len(),
-            threads,
-            shard.map(|c| c.facts).unwrap_or_default(),
-        )
-    });
+    summary.timing = (!args.no_timing).then(|| run_timing(wall_s, range.len(), threads, facts));
     let json = summary.to_json();
     if let (Some(tmp), Some(path)) = (csv_tmp, &args.trials_out) {
         persist(tmp, path)?;
     }
     emit(&json, summary_tmp, args.output.as_deref())?;
+    if let Some(out) = args
+        .output
+        .as_deref()
+        .filter(|_| progress::on_terminal(args.quiet))
+    {
+        let mut written = vec![out];
+        written.extend(args.trials_out.as_deref());
+        eprint!(
+            "{}",
+            progress::end_of_run(
+                &written,
+                summary.trials,
+                summary.iterations.converged,
+                summary.iterations.mean,
+                wall_s
+            )
+        );
+    }
     Ok(if interrupted {
-        ExitCode::from(130)
+        ExitCode::from(stopped_by())
     } else {
         ExitCode::SUCCESS
     })
 }
 
-/// A flag set by Ctrl-C (SIGINT/SIGTERM): the runner stops at its next wave of chunks.
-fn interrupt_flag() -> &'static AtomicBool {
-    static FLAG: AtomicBool = AtomicBool::new(false);
-    // A second handler cannot be installed; one per process is all `run` needs.
-    let _ = ctrlc::set_handler(|| FLAG.store(true, Ordering::Relaxed));
-    &FLAG
+/// "interrupted (SIGTERM)", naming the signal that stopped the run.
+fn interruption() -> String {
+    let name = match signals::received() {
+        Some(SIGTERM) => "SIGTERM",
+        Some(SIGHUP) => "SIGHUP",
+        _ => "SIGINT",
+    };
+    format!("interrupted ({name})")
+}
+
+fn log_every(args: &RunArgs) -> Option<Duration> {
+    args.log_every.map(Duration::from_secs)
 }
 
 /// Output paths that cannot work, caught before the batch starts.
@@ -409,14 +437,20 @@ fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<Exit
     let threads = args
         .threads
         .map_or_else(rayon::current_num_threads, |t| t as usize);
+    // A sweep cannot stop part-way: a stopping signal removes its temporary file and exits.
+    signals::remove_and_exit_on_signal(summary_tmp.iter().map(|t| t.path().to_owned()).collect())
+        .map_err(Failure::Runtime)?;
+    if let Some(sig) = signals::received() {
+        return Ok(ExitCode::from(signals::exit_status(sig)));
+    }
     let points = losloc::experiment::sweep::points(spec);
     let total: u64 = points.iter().map(|p| p.spec.trials()).sum();
-    let bar = progress::bar(total, args.quiet);
+    let bar = Progress::new(total, args.quiet, log_every(args));
     let tick = |n: u64| bar.inc(n);
     let started = Instant::now();
     let mut out = losloc::experiment::sweep::run_sweep(spec, threads, Some(&tick))
         .map_err(|e| Failure::Usage(format!("{origin}: {e}")))?;
-    bar.finish_and_clear();
+    bar.finish();
     let wall_s = started.elapsed().as_secs_f64();
     out.timing = (!args.no_timing).then(|| run_timing(wall_s, total, threads, Default::default()));
     let json = out.to_json();

@@ -4,6 +4,7 @@ mod cli;
 mod commands;
 mod commands_extra;
 mod progress;
+mod signals;
 
 use std::process::ExitCode;
 
