@@ -260,8 +260,30 @@ fn slurm(env: &dyn Fn(&str) -> Option<String>, id: u64) -> Result<Shard, ShardEr
     })
 }
 
-fn choice(shard: Shard, source: ShardSource) -> ShardChoice {
-    let mut facts = BTreeMap::new();
+/// The scheduler's ids found in the environment, under the names `timing.facts` records them:
+/// `SLURM_JOB_ID`, `SLURM_ARRAY_JOB_ID`, `SLURM_ARRAY_TASK_ID` and Kubernetes'
+/// `JOB_COMPLETION_INDEX`, each when set and not empty, whatever decided the shard (or that
+/// there is none).
+pub const SCHEDULER_VARIABLES: [(&str, &str); 4] = [
+    ("SLURM_JOB_ID", "slurm_job_id"),
+    ("SLURM_ARRAY_JOB_ID", "slurm_array_job_id"),
+    ("SLURM_ARRAY_TASK_ID", "slurm_array_task_id"),
+    ("JOB_COMPLETION_INDEX", "job_completion_index"),
+];
+
+/// The facts of [`SCHEDULER_VARIABLES`] that `env` sets.
+pub fn scheduler_facts(env: &dyn Fn(&str) -> Option<String>) -> BTreeMap<String, String> {
+    SCHEDULER_VARIABLES
+        .iter()
+        .filter_map(|(var, fact)| {
+            let v = env(var)?.trim().to_string();
+            (!v.is_empty()).then(|| (fact.to_string(), v))
+        })
+        .collect()
+}
+
+fn choice(shard: Shard, source: ShardSource, env: &dyn Fn(&str) -> Option<String>) -> ShardChoice {
+    let mut facts = scheduler_facts(env);
     facts.insert("shard".to_string(), shard.to_string());
     facts.insert("shard_source".to_string(), source.name().to_string());
     ShardChoice {
@@ -273,14 +295,15 @@ fn choice(shard: Shard, source: ShardSource) -> ShardChoice {
 
 /// The shard a run should take: `flag` (`--shard`) first; else `--shard-count` with
 /// `JOB_COMPLETION_INDEX`; else a Slurm array (`SLURM_ARRAY_TASK_ID` set); else none (`Ok(None)`:
-/// every trial). `env` looks variables up (`std::env::var(..).ok()` in the binary).
+/// every trial). `env` looks variables up (`std::env::var(..).ok()` in the binary). The choice's
+/// facts hold the shard, its source and the [`scheduler_facts`].
 pub fn choose(
     flag: Option<Shard>,
     shard_count: Option<u64>,
     env: &dyn Fn(&str) -> Option<String>,
 ) -> Result<Option<ShardChoice>, ShardError> {
     if let Some(shard) = flag {
-        return Ok(Some(choice(shard, ShardSource::Flag)));
+        return Ok(Some(choice(shard, ShardSource::Flag, env)));
     }
     if let Some(count) = shard_count {
         let index =
@@ -290,18 +313,10 @@ pub fn choose(
             value: index.to_string(),
             reason: format!("must be below --shard-count {count}"),
         })?;
-        let mut c = choice(shard, ShardSource::Kubernetes);
-        c.facts
-            .insert("job_completion_index".into(), index.to_string());
-        return Ok(Some(c));
+        return Ok(Some(choice(shard, ShardSource::Kubernetes, env)));
     }
     if let Some(id) = var_u64(env, "SLURM_ARRAY_TASK_ID")? {
-        let mut c = choice(slurm(env, id)?, ShardSource::Slurm);
-        c.facts.insert("slurm_array_task_id".into(), id.to_string());
-        if let Some(job) = env("SLURM_ARRAY_JOB_ID") {
-            c.facts.insert("slurm_array_job_id".into(), job);
-        }
-        return Ok(Some(c));
+        return Ok(Some(choice(slurm(env, id)?, ShardSource::Slurm, env)));
     }
     if let Some(index) = env("JOB_COMPLETION_INDEX") {
         return Err(ShardError::IndexWithoutCount { index });
@@ -405,6 +420,42 @@ mod tests {
         assert_eq!(c.facts["shard"], "1/4");
         assert_eq!(c.facts["shard_source"], "flag");
         assert_eq!(choose(None, None, &env_of(&[])).unwrap(), None);
+    }
+
+    #[test]
+    fn scheduler_ids_are_recorded_whatever_decided_the_shard() {
+        // submit.sh's path: the flag decides, inside a Slurm array task.
+        let slurm = env_of(&[
+            ("SLURM_JOB_ID", "1002"),
+            ("SLURM_ARRAY_JOB_ID", "1000"),
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "5"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+        ]);
+        let c = choose(Some(shard("2/5")), None, &slurm).unwrap().unwrap();
+        let want: BTreeMap<String, String> = [
+            ("shard", "2/5"),
+            ("shard_source", "flag"),
+            ("slurm_array_job_id", "1000"),
+            ("slurm_array_task_id", "2"),
+            ("slurm_job_id", "1002"),
+        ]
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+        assert_eq!(c.facts, want);
+        // A Slurm job that is not an array, running every trial: no shard, the job id still.
+        let job = env_of(&[("SLURM_JOB_ID", "77"), ("SLURM_ARRAY_JOB_ID", " ")]);
+        assert_eq!(choose(None, None, &job).unwrap(), None);
+        let facts = scheduler_facts(&job);
+        assert_eq!(facts.len(), 1, "{facts:?}");
+        assert_eq!(facts["slurm_job_id"], "77");
+        // The flag inside a Kubernetes Indexed Job records the index too.
+        let k8s = env_of(&[("JOB_COMPLETION_INDEX", "3")]);
+        let c = choose(Some(shard("0/1")), None, &k8s).unwrap().unwrap();
+        assert_eq!(c.facts["job_completion_index"], "3");
+        assert_eq!(c.facts["shard_source"], "flag");
+        assert!(scheduler_facts(&env_of(&[])).is_empty());
     }
 
     #[test]
