@@ -525,3 +525,127 @@ fn submit_sh_submits_the_array_then_the_merge_after_it() {
     assert!(stderr(&o).contains("sede"), "{}", stderr(&o));
     assert_eq!(read(&log).lines().count(), 2, "nothing more was submitted");
 }
+
+/// Writes an executable `name` into `bin` that runs `body` (bash).
+fn stand_in(bin: &Path, name: &str, body: &str) {
+    let p = bin.join(name);
+    std::fs::write(&p, format!("#!/usr/bin/env bash\n{body}\n")).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+}
+
+#[test]
+fn submit_sh_refuses_what_slurm_would_never_run_before_creating_anything() {
+    let st = Study::new(EXPERIMENT);
+    // Stand-ins: a cluster with MaxArraySize 8 and nodes of at most 4 CPUs.
+    let bin = st.path("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let log = st.path("sbatch.log");
+    stand_in(
+        &bin,
+        "sbatch",
+        &format!(
+            "echo \"$*\" >> '{}'; n=$(wc -l < '{}'); echo $((2000 + n))",
+            log.display(),
+            log.display()
+        ),
+    );
+    stand_in(
+        &bin,
+        "scontrol",
+        "printf 'MaxArraySize            = 8\\nMaxJobCount             = 10000\\n'",
+    );
+    stand_in(&bin, "sinfo", "printf '2\\n4+\\n'");
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let results = st.path("results");
+    let submit = |args: &[&str]| {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm/submit.sh");
+        std::process::Command::new("bash")
+            .arg(script)
+            .args(args)
+            .env("PATH", &path)
+            .env("LOSLOC", env!("CARGO_BIN_EXE_losloc"))
+            .output()
+            .expect("bash runs")
+    };
+    let (exp, out) = (s(&st.experiment), s(&results));
+    for (args, want) in [
+        (vec![exp, out, "0", "1"], "SHARDS 0: must be at least 1"),
+        (vec![exp, out, "x", "1"], "SHARDS 'x': not a whole number"),
+        (
+            vec![exp, out, "9", "1"],
+            "SHARDS 9: this cluster's MaxArraySize is 8",
+        ),
+        (
+            vec![exp, out, "8", "5"],
+            "CPUS_PER_TASK 5: the largest node has 4 CPUs",
+        ),
+        (
+            vec![exp, out, "8", "0"],
+            "CPUS_PER_TASK 0: must be at least 1",
+        ),
+    ] {
+        let o = submit(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+        assert!(!results.exists(), "{args:?} created {out}");
+    }
+    assert!(!log.exists(), "nothing was submitted");
+    // --force submits the larger request with a warning; the output names both jobs and how to
+    // watch them without accounting.
+    let o = submit(&["--force", exp, out, "8", "5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: CPUS_PER_TASK 5: the largest node has 4 CPUs"),
+        "{}",
+        stderr(&o)
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("submitted array job 2001 (8 tasks x 5 CPUs) and merge job 2002"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("squeue -j 2001,2002"), "{stdout}");
+    assert!(stdout.contains("scontrol show job 2002"), "{stdout}");
+    assert!(read(&log)
+        .lines()
+        .next()
+        .unwrap()
+        .contains("--array=0-7 --cpus-per-task=5"));
+    // At the limit: 8 shards of MaxArraySize 8, 4 CPUs.
+    let o = submit(&[exp, out, "8", "4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn slurm_ids_are_recorded_whatever_decided_the_shard() {
+    let st = Study::new(EXPERIMENT);
+    // submit.sh's path: --shard decides inside an array task.
+    let env = [
+        ("SLURM_JOB_ID", "5003"),
+        ("SLURM_ARRAY_JOB_ID", "5000"),
+        ("SLURM_ARRAY_TASK_ID", "2"),
+        ("SLURM_ARRAY_TASK_COUNT", "5"),
+        ("SLURM_ARRAY_TASK_MIN", "0"),
+    ];
+    let v = json(&st.run("flag.json", &["--shard", "2/5"], &env));
+    let facts = &v["timing"]["facts"];
+    assert_eq!(facts["shard"], "2/5");
+    assert_eq!(facts["shard_source"], "flag");
+    assert_eq!(facts["slurm_job_id"], "5003");
+    assert_eq!(facts["slurm_array_job_id"], "5000");
+    assert_eq!(facts["slurm_array_task_id"], "2");
+    // A plain Slurm job (no array) running every trial: no shard, the job id still.
+    let v = json(&st.run("job.json", &[], &[("SLURM_JOB_ID", "6001")]));
+    let facts = v["timing"]["facts"].as_object().expect("facts");
+    assert!(facts.get("shard").is_none(), "{facts:?}");
+    assert!(facts.get("shard_source").is_none(), "{facts:?}");
+    assert_eq!(facts["slurm_job_id"], "6001");
+}

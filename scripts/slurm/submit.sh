@@ -53,12 +53,14 @@ command -v sbatch >/dev/null || die "sbatch is not on PATH (not on a Slurm login
     die "$EXPERIMENT: the check above failed; nothing was submitted"
 
 # An array of SHARDS tasks has indices 0..SHARDS-1, which must be below MaxArraySize.
-max_array=$(scontrol show config 2>/dev/null | sed -n 's/^MaxArraySize[[:space:]]*=[[:space:]]*\([0-9]*\).*/\1/p' | head -n 1)
+# (Where scontrol or sinfo cannot answer, that check is left to sbatch.)
+max_array=$( (scontrol show config 2>/dev/null || true) |
+    sed -n 's/^MaxArraySize[[:space:]]*=[[:space:]]*\([0-9]*\).*/\1/p' | head -n 1)
 if [[ -n "$max_array" ]] && (( SHARDS > max_array )); then
     die "SHARDS $SHARDS: this cluster's MaxArraySize is $max_array (array indices 0..$((max_array - 1))); use at most $max_array shards"
 fi
 # The largest node's CPUs (sinfo prints e.g. "8" or "8+" per node group).
-max_cpus=$(sinfo -h -o %c 2>/dev/null | tr -d '+' | sort -n | tail -n 1)
+max_cpus=$( (sinfo -h -o %c 2>/dev/null || true) | tr -d '+' | sort -n | tail -n 1)
 if [[ "$max_cpus" =~ ^[0-9]+$ ]] && (( cpus > max_cpus )); then
     msg="CPUS_PER_TASK $cpus: the largest node has $max_cpus CPUs (sinfo -h -o %c), so the tasks would pend forever (Reason=PartitionConfig)"
     if (( force )); then
