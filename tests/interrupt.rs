@@ -408,3 +408,91 @@ fn a_trial_count_beyond_the_maximum_is_refused_by_name() {
     );
     assert_eq!(common::dir_entries(dir.path()), ["too-many.toml"]);
 }
+
+// What a run prints besides the summary: nothing off a terminal or with -q; on a terminal, the
+// bar and the end-of-run lines.
+
+#[test]
+fn off_a_terminal_a_run_prints_nothing_but_what_is_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.json");
+    let o = common::losloc()
+        .args(["run", "--trials", "3000", "--threads", "1", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr),
+        "",
+        "stderr off a terminal"
+    );
+    assert!(o.stdout.is_empty(), "the summary went to -o");
+    assert!(out.exists());
+    // --log-every asks for progress lines: the first at the first chunk, none more within an hour.
+    let o = common::losloc()
+        .args([
+            "run",
+            "--trials",
+            "3000",
+            "--threads",
+            "1",
+            "--log-every",
+            "3600",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = e.lines().collect();
+    assert_eq!(lines.len(), 1, "{e}");
+    assert!(
+        lines[0].starts_with("progress: 1,024/3,000 trials (34.1%), "),
+        "{e}"
+    );
+    assert!(lines[0].contains(" trials/s, elapsed "), "{e}");
+}
+
+/// Runs `losloc args` under a pseudo-terminal (util-linux `script`) and returns what it printed.
+fn on_a_terminal(args: &str) -> String {
+    let bin = assert_cmd::cargo::cargo_bin("losloc");
+    let o = Command::new("script")
+        .args(["-qec", &format!("{} {args}", bin.display()), "/dev/null"])
+        .current_dir(common::crate_root())
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX")
+        .stdin(Stdio::null())
+        .output()
+        .expect("util-linux `script` runs (it gives losloc a terminal)");
+    assert!(o.status.success(), "{o:?}");
+    String::from_utf8_lossy(&o.stdout).replace('\r', "")
+}
+
+#[test]
+fn on_a_terminal_a_run_with_output_ends_with_what_it_wrote_and_the_headline() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.json");
+    let text = on_a_terminal(&format!(
+        "run --trials 3000 --threads 1 -o {}",
+        out.display()
+    ));
+    let v = common::parse_json(&read(&out));
+    let converged = v["iterations"]["converged"].as_u64().unwrap();
+    let mean = v["iterations"]["mean"].as_f64().unwrap();
+    let wrote = format!("wrote {}\n", out.display());
+    assert!(text.contains(&wrote), "{text:?}");
+    let headline = format!(
+        "3,000 trials: {:.1}% converged, mean {mean:.2} measurements to converge, ",
+        100.0 * converged as f64 / 3000.0
+    );
+    assert!(text.contains(&headline), "{text:?}");
+    assert!(text.trim_end().ends_with(" s wall"), "{text:?}");
+    // -q: nothing at all.
+    let quiet = on_a_terminal(&format!(
+        "run --trials 3000 --threads 1 -q -o {}",
+        out.display()
+    ));
+    assert_eq!(quiet, "", "-q on a terminal");
+}
