@@ -496,3 +496,24 @@ fn on_a_terminal_a_run_with_output_ends_with_what_it_wrote_and_the_headline() {
     ));
     assert_eq!(quiet, "", "-q on a terminal");
 }
+
+#[test]
+fn a_sweep_stopped_by_sigterm_exits_143_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep.json");
+    let mut run = spawn(&[
+        "run",
+        "experiments/sweep-psd-noise.toml",
+        "--threads",
+        "1",
+        "--log-every",
+        "3600",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    run.started();
+    run.signal("TERM");
+    let (code, _, stderr) = run.exit();
+    assert_eq!(code, Some(143), "{stderr:?}");
+    assert_nothing_left(dir.path());
+}
