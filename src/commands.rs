@@ -452,7 +452,9 @@ fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<Exit
         .map_err(|e| Failure::Usage(format!("{origin}: {e}")))?;
     bar.finish();
     let wall_s = started.elapsed().as_secs_f64();
-    out.timing = (!args.no_timing).then(|| run_timing(wall_s, total, threads, Default::default()));
+    let env = |name: &str| std::env::var(name).ok();
+    let facts = shard::scheduler_facts(&env);
+    out.timing = (!args.no_timing).then(|| run_timing(wall_s, total, threads, facts));
     let json = out.to_json();
     emit(&json, summary_tmp, args.output.as_deref())?;
     Ok(ExitCode::SUCCESS)
@@ -508,6 +510,9 @@ fn merge(args: MergeArgs) -> Result<ExitCode, Failure> {
         .as_ref()
         .map(|p| temp_beside(p, "-o"))
         .transpose()?;
+    // A stopping signal while the inputs are read removes the temporary file and exits.
+    signals::remove_and_exit_on_signal(tmp.iter().map(|t| t.path().to_owned()).collect())
+        .map_err(Failure::Runtime)?;
     let mut merger = merging::Merger::new();
     for p in &args.inputs {
         let part = merging::read_part(&p.display().to_string(), &read_input(p)?).map_err(usage)?;

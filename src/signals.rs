@@ -51,7 +51,7 @@ pub fn exit_status(signal: i32) -> u8 {
     u8::try_from(128 + signal).unwrap_or(255)
 }
 
-/// For work that cannot stop part-way (a sweep): on the first stopping signal, removes `paths`
+/// For work that cannot stop part-way (a sweep, a merge): on the first stopping signal, removes `paths`
 /// (temporary files) and exits with `128 + signal`. Runs on its own thread.
 pub fn remove_and_exit_on_signal(paths: Vec<PathBuf>) -> Result<(), String> {
     let mut signals = signal_hook::iterator::Signals::new(STOPPING)
