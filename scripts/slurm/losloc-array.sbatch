@@ -24,6 +24,7 @@ if [[ -n "${SHARDS:-}" ]]; then
     shard=(--shard "$SLURM_ARRAY_TASK_ID/$SHARDS")
 fi
 mkdir -p "$OUT"
-# The summary is written atomically: a killed task leaves no shard file behind.
+# The summary is written atomically: a task stopped by SIGTERM (scancel, time limit) exits 143
+# and leaves no shard file and no temporary file behind; a SIGKILL at most a hidden .losloc-*.tmp.
 exec "${LOSLOC:-losloc}" run "$EXPERIMENT" -q "${shard[@]}" \
     --threads "${SLURM_CPUS_PER_TASK:-1}" -o "$OUT/shard-$SLURM_ARRAY_TASK_ID.json"
