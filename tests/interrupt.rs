@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 /// Trials per wave with `--threads 1`: 8 chunks of 1024.
 const WAVE: u64 = 8 * 1024;
 /// Waves of the small study: shard K of `WAVES` is exactly wave K.
-const WAVES: u64 = 16;
+const WAVES: u64 = 32;
 /// The small study: the default experiment with `WAVES` waves of trials.
 const TRIALS: u64 = WAVES * WAVE;
 /// How long a run may take to show its first progress line, or to stop after a signal.
