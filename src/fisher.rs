@@ -10,9 +10,15 @@
 //! `d = e_x` etc. for the translations and by `omega = e_z`, `Rz(alpha) e_y`,
 //! `Rz(alpha) Ry(beta) e_x` (times pi/180) with `d = omega x (o - p)` for the angles.
 //!
-//! With reading noise of covariance `S_i` per ray (PSD noise `sigma^2 I`, quantization
-//! `res^2 / 12 I` as a Gaussian approximation, pointing error `sigma_p^2 G_i (I - u u^T) G_i^T`
-//! with `G_i = dh_i/du_i = t_i (c - k n)^T`; all divided by the `M` readings averaged), the Fisher
+//! With reading noise of covariance `S_i` per ray (PSD noise `sigma^2 I` and pointing error
+//! `sigma_p^2 G_i (I - u u^T) G_i^T` with `G_i = dh_i/du_i = t_i (c - k n)^T`, both drawn per
+//! reading and divided by the `M` readings averaged; quantization to steps `res` after the
+//! Gaussian errors, as a Gaussian approximation with the variance of the average of `M` rounded
+//! readings, `res^2 / (12 M) + (M - 1) / M * C` per coordinate, where the rounding errors of two
+//! readings of the same position have covariance
+//! `C = sum_{k >= 1} res^2 / (2 pi^2 k^2) exp(-4 pi^2 k^2 s^2 / res^2)`, `s^2` that coordinate's
+//! Gaussian variance per reading: `C -> res^2 / 12` as `s / res -> 0`, where averaging removes no
+//! rounding error, see [`crate::sensing::quantizer_error_covariance_mm2`]), the Fisher
 //! information is `F = sum_i J_i^T S_i^-1 J_i` and the bound is `sqrt(diag(F^-1))` (Kay,
 //! *Fundamentals of Statistical Signal Processing: Estimation Theory*, 1993, Eq. 3.31). `F` is
 //! inverted after symmetric diagonal scaling (faer's LU, [`crate::linalg::solve_in_place`]):
@@ -107,29 +113,42 @@ pub fn pose_jacobian(
 }
 
 /// Covariance (mm^2) of ray `u`'s averaged reading at `world_from_psd` under `noise`, or `None`
-/// when the ray misses the plane.
+/// when the ray misses the plane: `(sigma^2 I + sigma_p^2 G (I - u u^T) G^T) / M` from the
+/// Gaussian errors, drawn anew for each of the `M` readings, plus per coordinate the quantization
+/// part [`SensorNoise::quantization_variance_mm2`] of that coordinate's per-reading Gaussian
+/// variance (position-averaged: the rounding errors of the two coordinates are uncorrelated, and
+/// uncorrelated with the Gaussian errors).
 pub fn reading_covariance(
     noise: &SensorNoise,
     world_from_psd: &Isometry,
     u: Vec3,
 ) -> Option<[[f64; 2]; 2]> {
-    let v = noise.coordinate_variance_mm2();
+    let g = noise.psd_sigma_mm.powi(2);
+    let m = f64::from(noise.readings_per_ray.max(1));
+    let v = g / m;
     let mut s = [[v, 0.0], [0.0, v]];
+    // Pointing variance of one reading, per coordinate.
+    let mut pointing = [0.0; 2];
     if noise.pointing_sigma_rad > 0.0 {
         let h = hit(world_from_psd, u)?;
         let r = &world_from_psd.rot;
         let n = r.column(1);
         let g = [r.column(0), r.column(2)].map(|c| (c - n * (c.dot(u) / h.nu)) * h.t);
         let (e1, e2) = perpendicular_basis(u);
-        let p = noise.pointing_sigma_rad.powi(2) / f64::from(noise.readings_per_ray.max(1));
+        let one = noise.pointing_sigma_rad.powi(2);
+        let p = one / m;
         for e in [e1, e2] {
             let ge = [g[0].dot(e), g[1].dot(e)];
             for i in 0..2 {
+                pointing[i] += one * ge[i] * ge[i];
                 for j in 0..2 {
                     s[i][j] += p * ge[i] * ge[j];
                 }
             }
         }
+    }
+    for (k, row) in s.iter_mut().enumerate() {
+        row[k] += noise.quantization_variance_mm2(g + pointing[k]);
     }
     Some(s)
 }

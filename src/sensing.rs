@@ -15,6 +15,18 @@
 //! intersect, check the active area (a miss is an outcome), add the PSD noise, quantize; then
 //! average the `M` readings. Draws come from the caller's stream, per ray in order, per repeat:
 //! two normals for pointing (if on), then two for the PSD (if on), and none when a model is off.
+//!
+//! The variance of an averaged reading ([`SensorNoise::coordinate_variance_mm2`],
+//! [`SensorNoise::reading_sigma_mm`], [`crate::fisher::reading_covariance`]): the Gaussian errors
+//! (PSD noise and pointing, both drawn per reading) average down as `1 / M`, the rounding errors
+//! do not: two readings of the same position round alike unless the Gaussian error spreads them
+//! over several steps. Per coordinate, with `s^2` the Gaussian variance of one reading,
+//! `Var = s^2 / M + res^2 / (12 M) + (M - 1) / M * C(s)`, where `C(s)` (the covariance of two
+//! readings' rounding errors, [`quantizer_error_covariance_mm2`]) runs from `res^2 / 12` at
+//! `s = 0` (averaging removes none of the rounding) to 0 for `s` above about `res / 2`. The
+//! rounding error depends on where the true hit lies within a step; the model averages over that
+//! position (uniform within a step, as random poses give), which also makes the rounding errors
+//! mean-zero and uncorrelated with the Gaussian errors and between the two coordinates.
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -225,20 +237,80 @@ impl SensorNoise {
     }
 
     /// Variance (mm^2) per coordinate of one averaged reading from PSD noise and quantization
-    /// (quantization as uniform error, `res^2 / 12`: the Gaussian approximation the bound uses).
+    /// (pointing error aside: see [`SensorNoise::reading_sigma_mm`] and
+    /// [`crate::fisher::reading_covariance`]): `sigma^2 / M` plus
+    /// [`SensorNoise::quantization_variance_mm2`] of `sigma^2`.
     pub fn coordinate_variance_mm2(&self) -> f64 {
         let m = f64::from(self.readings_per_ray.max(1));
-        (self.psd_sigma_mm.powi(2) + self.resolution_mm.powi(2) / 12.0) / m
+        let g = self.psd_sigma_mm.powi(2);
+        g / m + self.quantization_variance_mm2(g)
     }
+
+    /// The quantization part (mm^2) of the variance of one coordinate averaged over `M`
+    /// readings, when each reading's Gaussian error (PSD noise plus pointing, before rounding) has
+    /// variance `gauss_mm2`: `res^2 / (12 M) + (M - 1) / M * C`, with `C`
+    /// ([`quantizer_error_covariance_mm2`]) the covariance of the rounding errors of two readings
+    /// of the same position. Averaged over where the position lies within a quantization cell;
+    /// 0 without quantization.
+    pub fn quantization_variance_mm2(&self, gauss_mm2: f64) -> f64 {
+        let res = self.resolution_mm;
+        if !(res > 0.0) {
+            return 0.0;
+        }
+        let m = f64::from(self.readings_per_ray.max(1));
+        let single = res * res / 12.0;
+        if m == 1.0 {
+            return single;
+        }
+        single / m + (m - 1.0) / m * quantizer_error_covariance_mm2(res, gauss_mm2.max(0.0).sqrt())
+    }
+}
+
+/// Covariance (mm^2) of the rounding errors `q_j = Q(x + e_j) - (x + e_j)` of two readings of the
+/// same position `x`, with independent Gaussian errors `e_j` of standard deviation `sigma_mm`,
+/// rounded to steps of `res_mm`, averaged over `x` uniform within a step.
+///
+/// The rounding error is the sawtooth `q(v) = sum_{k != 0} c_k exp(2 pi i k v / res)`, `|c_k| =
+/// res / (2 pi k)`; averaging over `x` keeps the terms `k, -k`, each weighted by the Gaussian's
+/// characteristic function at `2 pi k / res` once per reading:
+/// `C = sum_{k >= 1} res^2 / (2 pi^2 k^2) exp(-4 pi^2 k^2 sigma^2 / res^2)` (Sripad and Snyder,
+/// *IEEE Trans. ASSP* 25(5), 1977; Widrow and Kollár, *Quantization Noise*, 2008, ch. 5).
+/// `C = res^2 / 12` at `sigma = 0` (the readings round alike) and falls to 0 as `sigma / res`
+/// grows. For `sigma <= res / 10` the sum converges slowly and its equivalent in position space is
+/// used: `C = E[R(e_1 - e_2)]` with the sawtooth's autocorrelation `R(t) = res^2 / 12 - |t| (res -
+/// |t|) / 2` for `|t| <= res`, i.e. `C = res^2 / 12 - res sigma / sqrt(pi) + sigma^2` (the part of
+/// `e_1 - e_2` beyond one step weighs less than `exp(-25)`).
+pub fn quantizer_error_covariance_mm2(res_mm: f64, sigma_mm: f64) -> f64 {
+    let (res, s) = (res_mm, sigma_mm);
+    if s <= 0.1 * res {
+        return res * res / 12.0 - res * s / std::f64::consts::PI.sqrt() + s * s;
+    }
+    let pi2 = std::f64::consts::PI.powi(2);
+    let a = 4.0 * pi2 * s * s / (res * res);
+    let mut sum = 0.0;
+    for k in 1..=40u32 {
+        let k2 = f64::from(k * k);
+        let term = (-a * k2).exp() / k2;
+        sum += term;
+        if term < 1e-18 * sum {
+            break;
+        }
+    }
+    res * res / (2.0 * pi2) * sum
 }
 
 impl SensorNoise {
     /// Standard deviation (mm) per coordinate of one averaged reading `range_mm` from the source,
     /// pointing error included (as if the ray met the PSD square on): the scale of the
-    /// estimator's gross-error checks.
+    /// estimator's gross-error checks. The pointing error is drawn per reading, so it adds to the
+    /// Gaussian error that each reading carries into the quantizer.
     pub fn reading_sigma_mm(&self, range_mm: f64) -> f64 {
         let m = f64::from(self.readings_per_ray.max(1));
-        (self.coordinate_variance_mm2() + (self.pointing_sigma_rad * range_mm).powi(2) / m).sqrt()
+        let (g, p) = (
+            self.psd_sigma_mm.powi(2),
+            (self.pointing_sigma_rad * range_mm).powi(2),
+        );
+        (g / m + p / m + self.quantization_variance_mm2(g + p)).sqrt()
     }
 }
 
@@ -588,6 +660,36 @@ mod tests {
             ..SensorNoise::EXACT
         });
         assert!((sp / 3.0e-3 - 1.0).abs() < 0.06, "{sp}");
+    }
+
+    #[test]
+    fn rounding_errors_of_repeated_readings_decorrelate_as_the_noise_grows() {
+        let res = 0.01;
+        // Without noise two readings round alike: averaging keeps the whole `res^2 / 12`.
+        assert_eq!(quantizer_error_covariance_mm2(res, 0.0), res * res / 12.0);
+        // The position-space form and the Fourier series agree where they meet.
+        let below = quantizer_error_covariance_mm2(res, 0.1 * res);
+        let above = quantizer_error_covariance_mm2(res, 0.1 * res * (1.0 + 1e-12));
+        assert!((below / above - 1.0).abs() < 1e-9, "{below} vs {above}");
+        // The first harmonic alone at sigma = res / 2: exp(-pi^2) res^2 / (2 pi^2).
+        let pi2 = std::f64::consts::PI.powi(2);
+        let half = quantizer_error_covariance_mm2(res, 0.5 * res);
+        let first = res * res / (2.0 * pi2) * (-pi2).exp();
+        assert!((half / first - 1.0).abs() < 1e-3, "{half} vs {first}");
+        // M readings of a noiseless coordinate: the single reading's variance, whatever M.
+        let n = SensorNoise {
+            resolution_mm: res,
+            readings_per_ray: 10,
+            ..SensorNoise::EXACT
+        };
+        assert!((n.coordinate_variance_mm2() / (res * res / 12.0) - 1.0).abs() < 1e-12);
+        // Much noise: the rounding averages away like the noise, `(sigma^2 + res^2 / 12) / M`.
+        let noisy = SensorNoise {
+            psd_sigma_mm: 2.0 * res,
+            ..n
+        };
+        let want = (4.0 * res * res + res * res / 12.0) / 10.0;
+        assert!((noisy.coordinate_variance_mm2() / want - 1.0).abs() < 1e-12);
     }
 
     #[test]

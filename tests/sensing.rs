@@ -268,3 +268,124 @@ fn a_noisy_experiment_is_deterministic_across_threads_and_shards() {
         "{report}"
     );
 }
+
+/// The model of an averaged reading's covariance (`fisher::reading_covariance`, used by the
+/// bound, the `ml` weights and the gross-error checks) against the measured covariance of 20,000
+/// `read_noisy` draws per set-up: a tilted PSD, PSD and pointing noise on, 3 and 10 readings per
+/// ray, and a resolution from 0.1x to 10x the PSD noise. The model averages over where the true
+/// hit lies within a quantization step, so each draw shifts the PSD within its own plane by a
+/// uniform fraction of a step along each axis (the rays, the plane and the Gaussian errors are
+/// unchanged; every hit moves by that fraction).
+#[test]
+fn averaged_quantized_readings_have_the_modelled_covariance() {
+    let m = Mechanism::paper();
+    let psd = m.world_from_psd(&TABLE1_DESIRED.to_isometry());
+    let n = 20_000;
+    let sigma_mm = 1e-3;
+    let mut worst = 0.0f64;
+    for repeats in [3u32, 10] {
+        for factor in [0.1, 0.3, 1.0, 3.0, 10.0] {
+            let noise = SensorNoise {
+                psd_sigma_mm: sigma_mm,
+                resolution_mm: factor * sigma_mm,
+                pointing_sigma_rad: 3e-6,
+                readings_per_ray: repeats,
+            };
+            let s = Sensing {
+                noise,
+                ..Sensing::default()
+            };
+            let aim = s.aim(&psd);
+            let mut rng = streams::sensing_rng(16, u64::from(repeats));
+            let mut shift = streams::pose_rng(16, u64::from(repeats));
+            let mut sum = [[0.0; 2]; 4];
+            let mut sq = [[[0.0; 2]; 2]; 4];
+            for _ in 0..n {
+                let (a, b) = (
+                    shift.random_range(0.0..noise.resolution_mm),
+                    shift.random_range(0.0..noise.resolution_mm),
+                );
+                let mut at = psd;
+                at.trans = psd.trans + psd.rot.column(0) * a + psd.rot.column(2) * b;
+                let exact = s.read(&aim, &at).unwrap();
+                let r = s.read_noisy(&aim, &at, &mut rng).unwrap();
+                for ray in 0..4 {
+                    let e = [r[ray][0] - exact[ray][0], r[ray][1] - exact[ray][1]];
+                    for i in 0..2 {
+                        sum[ray][i] += e[i];
+                        for j in 0..2 {
+                            sq[ray][i][j] += e[i] * e[j];
+                        }
+                    }
+                }
+            }
+            for (ray, u) in aim.directions().iter().enumerate() {
+                let model = fisher::reading_covariance(&noise, &psd, *u).unwrap();
+                let mean = sum[ray].map(|v| v / n as f64);
+                let cov: [[f64; 2]; 2] = std::array::from_fn(|i| {
+                    std::array::from_fn(|j| sq[ray][i][j] / n as f64 - mean[i] * mean[j])
+                });
+                let scale = (model[0][0] * model[1][1]).sqrt();
+                let what = format!(
+                    "M = {repeats}, res = {factor} sigma, ray {ray}: measured {cov:?}, model {model:?}"
+                );
+                for i in 0..2 {
+                    // The model's error is mean-zero: 5 standard errors.
+                    assert!(
+                        mean[i].abs() < 5.0 * (model[i][i] / n as f64).sqrt(),
+                        "{what}: mean {mean:?}"
+                    );
+                    let rel = cov[i][i] / model[i][i] - 1.0;
+                    worst = worst.max(rel.abs());
+                    assert!(rel.abs() < 0.04, "{what}: variance off by {rel:+.4}");
+                }
+                // The tilt and the pointing noise correlate the coordinates.
+                let off = (cov[0][1] - model[0][1]) / scale;
+                worst = worst.max(off.abs());
+                assert!(off.abs() < 0.03, "{what}: covariance off by {off:+.4}");
+            }
+        }
+    }
+    eprintln!("worst relative difference from the model: {worst:.4}");
+}
+
+/// The issue's experiment: a PSD whose noise is 1% of its resolution, ten readings averaged per
+/// ray. The readings round alike and averaging removes none of the rounding error; a bound that
+/// divided it by ten made every efficiency about 0.1. With the averaged-rounding model `ml` meets
+/// the bound on every axis and the paper's estimator stays below it.
+#[test]
+fn quantized_averaged_readings_ml_meets_the_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("q.toml");
+    std::fs::write(
+        &spec,
+        "name = \"q\"\nseed = 2\ntrials = 2000\n\
+         [sensing]\npsd_noise_um = 0.001\npsd_resolution_um = 0.1\nreadings_per_ray = 10\n\
+         [estimator]\nmethod = \"ml\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("q.json");
+    common::losloc_ok(&[
+        "run",
+        spec.to_str().unwrap(),
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let est = &v["sensing"]["estimators"];
+    for m in ["paper", "paper-lsq", "ml"] {
+        let eff = &est[m]["efficiency"];
+        eprintln!("{m} efficiency: {eff}");
+        for axis in ["x_mm", "y_mm", "z_mm", "gamma_deg", "beta_deg", "alpha_deg"] {
+            let e = eff[axis].as_f64().unwrap();
+            if m == "ml" {
+                assert!((0.85..=1.1).contains(&e), "ml {axis}: efficiency {e}");
+            } else {
+                assert!(e > 0.0 && e <= 1.1, "{m} {axis}: efficiency {e}");
+            }
+        }
+    }
+    assert_eq!(est["ml"]["failed"], 0, "{}", est["ml"]);
+}
