@@ -71,7 +71,45 @@ mod tests {
         };
         assert_eq!(run(7), run(7));
         assert_ne!(run(7), run(8));
-        let q = run(7);
-        assert!(q.iter().all(|v| v.abs() < 6.0 * a.sigma_mm && *v != 0.0));
+    }
+
+    #[test]
+    fn noise_has_the_paper_spread_per_joint() {
+        // 10,000 moves of 1 mm from a fresh q: per joint the executed move minus the systematic
+        // part is the noise; its sample mean is within 4 standard errors of 0 and its sample
+        // standard deviation within 4% of sigma (a relative standard error of 0.7%).
+        let a = Actuation::PAPER;
+        let n = 10_000;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut sum, mut sq) = ([0.0; 6], [0.0; 6]);
+        for _ in 0..n {
+            let mut q = [0.0; 6];
+            a.execute(&mut q, &[1.0; 6], &mut rng);
+            for j in 0..6 {
+                let noise = q[j] - (1.0 + a.eta);
+                sum[j] += noise;
+                sq[j] += noise * noise;
+            }
+        }
+        for j in 0..6 {
+            let mean = sum[j] / f64::from(n);
+            let sd = (sq[j] / f64::from(n) - mean * mean).sqrt();
+            assert!(
+                mean.abs() < 4.0 * a.sigma_mm / f64::from(n).sqrt(),
+                "joint {j}: mean {mean:e}"
+            );
+            assert!(
+                (sd / a.sigma_mm - 1.0).abs() < 0.04,
+                "joint {j}: sd {sd:e} vs sigma {:e}",
+                a.sigma_mm
+            );
+        }
+        // No noise at sigma = 0: the move is exact and nothing is drawn.
+        let exact = Actuation { sigma_mm: 0.0, ..a };
+        let before = rng.clone();
+        let mut q = [0.0; 6];
+        exact.execute(&mut q, &[1.0; 6], &mut rng);
+        assert_eq!(q, [1.0 + a.eta; 6]);
+        assert_eq!(rng, before);
     }
 }

@@ -844,7 +844,7 @@ mod tests {
         let aim = s.aim(&desired.to_isometry());
         let r = s.read(&aim, &desired.to_isometry()).unwrap();
         let e = estimate(&aim, &r, &Isometry::IDENTITY, &EstimatorConfig::default());
-        assert!(e.is_err(), "{e:?}");
+        assert_eq!(e, Err(EstimationError::SingularEq9));
     }
 
     #[test]

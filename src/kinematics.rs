@@ -459,9 +459,33 @@ mod tests {
         let e = m
             .check_limits(&[0.0, 30.5, 0.0, 0.0, 0.0, 0.0])
             .unwrap_err();
-        assert_eq!(e.joint, 1);
-        assert!(m
+        assert_eq!(
+            e,
+            JointLimitError {
+                joint: 1,
+                value_mm: 30.5,
+                limit_mm: m.joint_limit_mm
+            }
+        );
+        // The first joint beyond its stroke is named, whichever side it is on.
+        assert_eq!(
+            m.check_limits(&[0.0, 0.0, 0.0, 0.0, -30.5, 31.0])
+                .unwrap_err()
+                .joint,
+            4
+        );
+        let e = m
             .check_limits(&[0.0, 0.0, 0.0, f64::NAN, 0.0, 0.0])
-            .is_err());
+            .unwrap_err();
+        assert_eq!(e.joint, 3);
+        assert!(e.value_mm.is_nan());
+        // A margin narrows the stroke.
+        let e = m
+            .check_limits_with_margin(&[0.0, 0.0, 29.8, 0.0, 0.0, 0.0], 0.5)
+            .unwrap_err();
+        assert_eq!((e.joint, e.limit_mm), (2, m.joint_limit_mm - 0.5));
+        assert!(m
+            .check_limits_with_margin(&[0.0, 0.0, 29.4, 0.0, 0.0, 0.0], 0.5)
+            .is_ok());
     }
 }

@@ -576,12 +576,31 @@ mod tests {
         // Shifted by 2 mm: the (-4, -4) target lands at (-6, -4), off a 5 mm half-size PSD.
         let moved = Pose::new(2.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
         assert_eq!(s.read(&aim, &moved), Err(PsdMiss { ray: 0 }));
-        // Behind the source.
+        // Shifted the other way: the (4, -4) target, ray 1, lands at (6, -4).
+        let back = Pose::new(-2.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
+        assert_eq!(s.read(&aim, &back), Err(PsdMiss { ray: 1 }));
+        // Only the top two targets off the PSD: the first of them, ray 2, is named.
+        let up = Pose::new(0.0, 300.0, -2.0, 0.0, 0.0, 0.0).to_isometry();
+        assert_eq!(s.read(&aim, &up), Err(PsdMiss { ray: 2 }));
+        // Behind the source: the first ray already misses.
         let behind = Pose::new(0.0, -300.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
-        assert!(s.read(&aim, &behind).is_err());
+        assert_eq!(s.read(&aim, &behind), Err(PsdMiss { ray: 0 }));
         // Edge-on: the plane contains the source's rays' direction.
         let edge = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 90.0).to_isometry();
-        assert!(s.read(&aim, &edge).is_err());
+        assert_eq!(s.read(&aim, &edge), Err(PsdMiss { ray: 0 }));
+        // A noisy read misses the same way.
+        let noisy = Sensing {
+            noise: SensorNoise {
+                psd_sigma_mm: 1e-4,
+                ..SensorNoise::EXACT
+            },
+            ..s
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        assert_eq!(
+            noisy.read_noisy(&aim, &up, &mut rng),
+            Err(PsdMiss { ray: 2 })
+        );
     }
 
     #[test]

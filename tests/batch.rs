@@ -7,7 +7,6 @@ mod common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use common::{
     dir_entries, losloc, losloc_ok, losloc_output, parse_json, repo_path, same_six, six_numbers,
@@ -589,39 +588,60 @@ fn trials_override_on_a_cases_experiment_is_an_error() {
 
 #[test]
 fn output_in_a_missing_folder_fails_before_running_and_creates_nothing() {
-    let dir = tempfile::tempdir().unwrap();
-    let missing = dir.path().join("no-such-dir");
-    let bad = missing.join("s.json");
-    let good_csv = dir.path().join("t.csv");
-    let good_json = dir.path().join("s.json");
-    let bad_csv = missing.join("t.csv");
-    // A billion trials would take hours: failing within the timeout means failing before running.
-    for (o, t, flag) in [
-        (&bad, &good_csv, "-o"),
-        (&good_json, &bad_csv, "--trials-out"),
-    ] {
-        let out = losloc()
-            .timeout(Duration::from_secs(60))
+    let (dir, specs) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    // An experiment whose first trial fails at once, loudly: no pose within 0.001 mm of the
+    // joints' home positions, one draw allowed. A run that reached any trial would stop with
+    // "trial 0: no admissible start pose" instead of the output error.
+    let never = specs.path().join("never.toml");
+    std::fs::write(
+        &never,
+        "name = \"never\"\nseed = 1\ntrials = 1000000000\n\
+         [poses]\njoint_margin_mm = 29.999\nmax_draws = 1\n",
+    )
+    .unwrap();
+    let run = |o: &std::path::Path, t: &std::path::Path| {
+        losloc()
             .args([
                 "run",
+                never.to_str().unwrap(),
                 "-q",
-                "--trials",
-                "1000000000",
                 "-o",
                 o.to_str().unwrap(),
                 "--trials-out",
                 t.to_str().unwrap(),
             ])
             .output()
-            .unwrap();
+            .unwrap()
+    };
+    let trial_error = "trial 0: no admissible start pose";
+    // With writable outputs the first trial runs and fails.
+    let out = run(&dir.path().join("ok.json"), &dir.path().join("ok.csv"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(trial_error), "{stderr}");
+    assert!(
+        dir_entries(dir.path()).is_empty(),
+        "{:?}",
+        dir_entries(dir.path())
+    );
+    let missing = dir.path().join("no-such-dir");
+    let bad = missing.join("s.json");
+    let good_csv = dir.path().join("t.csv");
+    let good_json = dir.path().join("s.json");
+    let bad_csv = missing.join("t.csv");
+    for (o, t, flag) in [
+        (&bad, &good_csv, "-o"),
+        (&good_json, &bad_csv, "--trials-out"),
+    ] {
+        let out = run(o, t);
         let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            !out.status.success() && out.status.code().is_some(),
-            "{flag}: status {:?}: {stderr}",
-            out.status
-        );
+        assert_eq!(out.status.code(), Some(2), "{flag}: {stderr}");
         assert!(stderr.contains(flag), "{flag}: {stderr}");
         assert!(stderr.contains("no-such-dir"), "{flag}: {stderr}");
+        assert!(
+            !stderr.contains(trial_error),
+            "{flag}: a trial ran: {stderr}"
+        );
         assert!(!missing.exists(), "{flag}: created the folder");
         assert!(
             dir_entries(dir.path()).is_empty(),

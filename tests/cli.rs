@@ -7,6 +7,11 @@ mod common;
 use common::{dir_entries, losloc_ok, losloc_output, parse_json, repo_path, same_six, six_numbers};
 use losloc::experiment::runner::TrialContext;
 use losloc::experiment::ExperimentSpec;
+use losloc::fisher;
+use losloc::kinematics::Mechanism;
+use losloc::plot::AXIS_COLORS;
+use losloc::sensing::{Sensing, SensorNoise, Targets};
+use losloc::Pose;
 use serde_json::Value;
 
 const HOME: &str = "0,300,0,0,0,0";
@@ -512,29 +517,155 @@ fn plot_commands_write_svg_files() {
         "--plot",
         &d("trial.svg"),
     ]);
-    let trial = std::fs::read_to_string(d("trial.svg")).unwrap();
-    assert!(
-        trial.starts_with("<svg") || trial.contains("<svg"),
-        "{}",
-        &trial[..trial.len().min(200)]
-    );
-    assert!(
-        trial.contains("<polyline") || trial.contains("<path"),
-        "a series is drawn"
-    );
-    // A summary's panels.
+    // The same trial's report: one point per measurement in each axis's series.
+    let v = parse_json(&losloc_ok(&[
+        "trial",
+        "--desired",
+        "9,306,-10,-5,7,-2",
+        "--json",
+    ]));
+    let measurements = v["iterations"].as_array().unwrap().len();
+    assert!(measurements >= 2, "{v}");
+    let trial = svg_elements(&std::fs::read_to_string(d("trial.svg")).unwrap());
+    assert_eq!(trial[0].0, "svg");
+    for c in AXIS_COLORS {
+        let lines = series_points(&trial, &c);
+        assert_eq!(lines, [measurements], "series of colour {c:?}");
+    }
+    // A summary's panels: a median series per axis, and the labels.
     losloc_ok(&["run", "--trials", "300", "-q", "-o", &d("s.json")]);
     losloc_ok(&["plot", &d("s.json"), "-o", &d("s.svg")]);
-    let svg = std::fs::read_to_string(d("s.svg")).unwrap();
-    assert!(
-        svg.contains("<svg") && svg.contains("<text"),
-        "labels are drawn"
-    );
+    let svg = svg_elements(&std::fs::read_to_string(d("s.svg")).unwrap());
+    assert_eq!(svg[0].0, "svg");
+    for c in AXIS_COLORS {
+        let lines = series_points(&svg, &c);
+        assert_eq!(
+            lines.len(),
+            1,
+            "one median series of colour {c:?}: {lines:?}"
+        );
+        assert!(lines[0] > 2, "{lines:?}");
+    }
+    let texts: Vec<&str> = svg
+        .iter()
+        .filter(|e| e.0 == "text")
+        .map(|e| e.2.as_str())
+        .collect();
+    for label in ["x", "gamma", "|offset| [mm]", "measurement k"] {
+        assert!(
+            texts.contains(&label),
+            "missing text {label:?} in {texts:?}"
+        );
+    }
     // Not a summary: exit 2, nothing written.
     std::fs::write(d("bad.json"), "{\"a\": 1}").unwrap();
     let out = losloc_output(&["plot", &d("bad.json"), "-o", &d("bad.svg")]);
     assert_eq!(out.status.code(), Some(2));
     assert!(!dir.path().join("bad.svg").exists());
+}
+
+/// An SVG's elements in document order: name, attributes, text (failing on malformed XML).
+type SvgElement = (String, std::collections::BTreeMap<String, String>, String);
+
+fn svg_elements(svg: &str) -> Vec<SvgElement> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(svg);
+    let mut out: Vec<SvgElement> = Vec::new();
+    let mut open: Vec<usize> = Vec::new();
+    let element = |e: &quick_xml::events::BytesStart<'_>| -> SvgElement {
+        let name = String::from_utf8(e.name().as_ref().to_vec()).expect("utf-8");
+        let attrs = e
+            .attributes()
+            .map(|a| {
+                let a = a.expect("attribute");
+                let k = String::from_utf8(a.key.as_ref().to_vec()).expect("utf-8");
+                (k, a.unescape_value().expect("value").into_owned())
+            })
+            .collect();
+        (name, attrs, String::new())
+    };
+    loop {
+        match reader.read_event().expect("well-formed XML") {
+            Event::Start(e) => {
+                out.push(element(&e));
+                open.push(out.len() - 1);
+            }
+            Event::Empty(e) => out.push(element(&e)),
+            Event::End(_) => {
+                open.pop();
+            }
+            Event::Text(t) => {
+                if let Some(&i) = open.last() {
+                    out[i].2.push_str(t.xml_content().expect("utf-8").trim());
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    assert!(open.is_empty(), "unclosed elements");
+    out
+}
+
+/// The point counts of the polylines of colour `c` with more than two points (legend swatches
+/// and axes have two).
+fn series_points(els: &[SvgElement], c: &plotters::style::RGBColor) -> Vec<usize> {
+    let hex = format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+    els.iter()
+        .filter(|e| e.0 == "polyline" && e.1.get("stroke") == Some(&hex))
+        .map(|e| {
+            e.1.get("points")
+                .map_or(0, |p| p.split_whitespace().count())
+        })
+        .filter(|n| *n > 2)
+        .collect()
+}
+
+/// The bound each iteration of a noisy ring trial reports, against `fisher::crlb` at its true
+/// pose (rays aimed at the desired pose, PSD noise 0.1 um), and its estimation error: not zero
+/// (the noise reached the readings) and within 6 bound standard deviations on every axis.
+fn check_bound_and_noise(v: &Value) {
+    let m = Mechanism::paper();
+    let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+    let sensing = Sensing {
+        noise: SensorNoise {
+            psd_sigma_mm: 1e-4,
+            ..SensorNoise::EXACT
+        },
+        ..Sensing::with_targets(Targets::parse("ring:12:6").unwrap())
+    };
+    let aim = sensing.aim(&m.world_from_psd(&desired.to_isometry()));
+    let its = v["iterations"].as_array().expect("iterations");
+    assert!(!its.is_empty(), "{v}");
+    for it in its {
+        let truth = Pose(six_numbers(&it["true_pose"], "true_pose"));
+        let want = fisher::crlb(
+            &aim,
+            &sensing.noise,
+            &truth,
+            &m.world_from_psd(&truth.to_isometry()),
+        )
+        .unwrap()
+        .std;
+        let got = six_numbers(&it["crlb_std"], "crlb_std");
+        let err = six_numbers(&it["estimation_error"], "estimation_error");
+        let mut largest = 0.0f64;
+        for k in 0..6 {
+            assert!(
+                (got[k] / want[k] - 1.0).abs() < 1e-9,
+                "axis {k}: reported bound {} vs fisher::crlb {}",
+                got[k],
+                want[k]
+            );
+            let z = err[k] / want[k];
+            assert!(z.abs() < 6.0, "axis {k}: error {} is {z:.1} bounds", err[k]);
+            largest = largest.max(z.abs());
+        }
+        assert!(
+            largest > 0.05,
+            "estimation error {err:?} is far below the bound {want:?}: no noise applied?"
+        );
+    }
 }
 
 /// `losloc trial` with a sensor model, the ML estimator and twelve targets on a ring.
@@ -582,12 +713,7 @@ fn sensor_flags_reach_the_trial_and_its_report() {
         setup["sensing"].get("readings_per_ray").is_none(),
         "{setup}"
     );
-    let its = v["iterations"].as_array().expect("iterations");
-    assert!(!its.is_empty());
-    for it in its {
-        six_numbers(&it["offset"], "offset");
-        six_numbers(&it["estimation_error"], "estimation_error");
-    }
+    check_bound_and_noise(&v);
     // Every flag at its default: the paper's trial, reported exactly as before the flags.
     let plain = losloc_ok(&["trial", "--desired", TABLE1_DESIRED, "--json"]);
     let explicit = losloc_ok(&[
@@ -618,10 +744,7 @@ fn sensor_flags_reach_the_trial_and_its_report() {
 #[test]
 fn noisy_trial_reports_the_cramer_rao_bound() {
     let v = noisy_ring_trial();
-    for it in v["iterations"].as_array().expect("iterations") {
-        let c = six_numbers(&it["crlb_std"], "crlb_std");
-        assert!(c.iter().all(|s| s.is_finite() && *s > 0.0), "{c:?}");
-    }
+    check_bound_and_noise(&v);
     let table = losloc_ok(&[
         "trial",
         "--desired",

@@ -3,13 +3,14 @@
 mod common;
 
 use common::{admissible_pose, pose_in_box, proptest_config};
+use losloc::estimation::EstimationError;
 use losloc::estimation::{
     estimate, estimate_all, Eq9Mode, EstimatorCache, EstimatorConfig, Method,
 };
 use losloc::geometry::Rot3;
-use losloc::kinematics::Mechanism;
-use losloc::localization::Localizer;
-use losloc::sensing::{Readings, Sensing, SensorNoise, Targets};
+use losloc::kinematics::{IkError, Mechanism};
+use losloc::localization::{Localizer, PoseError};
+use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::{streams, Pose};
 use proptest::prelude::*;
 
@@ -78,23 +79,6 @@ proptest! {
     }
 
     #[test]
-    fn estimator_never_panics_or_returns_non_finite_on_arbitrary_readings(
-        desired in admissible_pose(),
-        readings in prop::array::uniform4(prop::array::uniform2(-1e3f64..1e3)),
-        scale in prop::sample::select(vec![1e-9, 1e-3, 1.0, 1e3]),
-        exhaustive in any::<bool>(),
-    ) {
-        let m = Mechanism::paper();
-        let aim = Sensing::default().aim(&m.world_from_psd(&desired.to_isometry()));
-        let r = Readings::from_slice(&readings.map(|[x, z]| [x * scale, z * scale])).unwrap();
-        let cfg = EstimatorConfig { exhaustive, ..EstimatorConfig::default() };
-        if let Ok(e) = estimate(&aim, &r, &m.platform_from_psd, &cfg) {
-            prop_assert!(e.pose.is_finite(), "{:?}", e);
-            prop_assert!(e.lengths_mm.iter().all(|d| d.is_finite() && *d > 0.0));
-        }
-    }
-
-    #[test]
     fn euler_angles_round_trip(g in -179.0f64..179.0, b in -89.0f64..89.0, a in -179.0f64..179.0) {
         let r = Rot3::from_euler_xyz(g.to_radians(), b.to_radians(), a.to_radians());
         let (g2, b2, a2) = r.to_euler_xyz();
@@ -136,11 +120,29 @@ proptest! {
     ) {
         let loc = Localizer::paper();
         let m = &loc.mechanism;
-        let _ = m.inverse(&start);
+        // What the run must say, from the kinematics checked one by one in the run's order.
+        let expected = match (m.inverse(&start), m.inverse(&desired)) {
+            (Err(e), _) => Some(PoseError::StartUnreachable(e)),
+            (Ok(_), Err(e)) => Some(PoseError::DesiredUnreachable(e)),
+            (Ok(_), Ok(ik)) => match m.check_limits(&ik.joints) {
+                Err(e) => Some(PoseError::DesiredBeyondLimits(e)),
+                Ok(()) => (!m.in_working_mode(&ik.joints, &ik.phi))
+                    .then_some(PoseError::DesiredBeyondSingularity),
+            },
+        };
         let mut rng = streams::noise_rng(seed, 0);
-        if let Ok(r) = loc.run(&start, &desired, &mut rng, &mut ()) {
-            if let Some(o) = r.final_offset {
-                prop_assert!(o.iter().all(|v| v.is_finite()));
+        match (loc.run(&start, &desired, &mut rng, &mut ()), expected) {
+            (Ok(r), None) => {
+                if let Some(o) = r.final_offset {
+                    prop_assert!(o.iter().all(|v| v.is_finite()), "{:?}", o);
+                }
+            }
+            (Err(e), Some(want)) => prop_assert_eq!(e, want),
+            (got, want) => {
+                return Err(TestCaseError::fail(format!(
+                    "run gave {:?}, expected {want:?}",
+                    got.err()
+                )))
             }
         }
     }
@@ -151,10 +153,116 @@ fn non_finite_poses_are_errors() {
     let m = Mechanism::paper();
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         let p = Pose::new(0.0, 300.0, bad, 0.0, 0.0, 0.0);
-        assert!(m.inverse(&p).is_err());
+        assert_eq!(m.inverse(&p).err(), Some(IkError::NonFinite));
         let loc = Localizer::paper();
         let mut rng = streams::noise_rng(1, 0);
-        assert!(loc.run(&m.home_pose(), &p, &mut rng, &mut ()).is_err());
-        assert!(loc.run(&p, &m.home_pose(), &mut rng, &mut ()).is_err());
+        assert_eq!(
+            loc.run(&m.home_pose(), &p, &mut rng, &mut ()).err(),
+            Some(PoseError::DesiredUnreachable(IkError::NonFinite))
+        );
+        assert_eq!(
+            loc.run(&p, &m.home_pose(), &mut rng, &mut ()).err(),
+            Some(PoseError::StartUnreachable(IkError::NonFinite))
+        );
     }
+}
+
+/// Whether an estimator may fail this way on finite noisy readings: every numerical outcome may
+/// happen, but never `NonFinite` (the readings are finite) and `NoStart` only for `ml`.
+fn expected_failure(method: Method, e: &EstimationError) -> bool {
+    match e {
+        EstimationError::NonFinite => false,
+        EstimationError::NoStart => method == Method::Ml,
+        _ => true,
+    }
+}
+
+/// Exact readings plus PSD noise from none to 10 mm (far beyond the 4 mm targets), read through
+/// the sensor model and estimated by every estimator with the model's weights and thresholds:
+/// each estimate is finite with positive ray lengths or fails in an expected way, and with noise
+/// up to 1 nm at least 98% of the estimates succeed.
+#[test]
+fn estimators_on_noisy_readings_succeed_or_fail_as_expected() {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let (small, small_ok) = (AtomicU64::new(0), AtomicU64::new(0));
+    let mut runner = proptest::test_runner::TestRunner::new(proptest_config(
+        "proptest-regressions/properties.txt",
+        256,
+    ));
+    let cases = (
+        admissible_pose(),
+        prop::array::uniform6(-0.5f64..0.5),
+        prop::sample::select(vec![0.0, 1e-9, 1e-6, 1e-4, 1e-2, 1.0, 10.0]),
+        any::<u64>(),
+        any::<bool>(),
+    );
+    let result = runner.run(&cases, |(desired, dx, sigma_mm, seed, exhaustive)| {
+        let m = Mechanism::paper();
+        let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
+        let s = Sensing {
+            noise: SensorNoise {
+                psd_sigma_mm: sigma_mm,
+                ..SensorNoise::EXACT
+            },
+            ..Sensing::default()
+        };
+        let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
+        let mut rng = streams::sensing_rng(seed, 0);
+        let Ok(r) = s.read_noisy(&aim, &m.world_from_psd(&actual.to_isometry()), &mut rng) else {
+            return Ok(()); // a miss is an outcome of the loop, not of the estimators
+        };
+        let cfg = EstimatorConfig {
+            exhaustive,
+            noise_mm: if sigma_mm > 0.0 {
+                s.noise.reading_sigma_mm(aim.lengths_mm[0])
+            } else {
+                EstimatorConfig::default().noise_mm
+            },
+            ..EstimatorConfig::default()
+        };
+        let all = estimate_all(
+            &aim,
+            &r,
+            &m.platform_from_psd,
+            &cfg,
+            &s.noise,
+            &mut EstimatorCache::default(),
+        );
+        for (k, e) in all.iter().enumerate() {
+            let method = Method::ALL[k];
+            match e {
+                Ok(e) => {
+                    prop_assert!(e.pose.is_finite(), "{:?}: {:?}", method, e);
+                    prop_assert!(
+                        e.lengths_mm.iter().all(|d| d.is_finite() && *d > 0.0),
+                        "{:?}: {:?}",
+                        method,
+                        e
+                    );
+                }
+                Err(e) => prop_assert!(
+                    expected_failure(method, e),
+                    "{:?} at sigma {} mm: {:?}",
+                    method,
+                    sigma_mm,
+                    e
+                ),
+            }
+            if sigma_mm <= 1e-6 {
+                small.fetch_add(1, Ordering::Relaxed);
+                small_ok.fetch_add(u64::from(e.is_ok()), Ordering::Relaxed);
+            }
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    let (n, ok) = (small.into_inner(), small_ok.into_inner());
+    eprintln!("{ok} of {n} estimates succeeded with noise up to 1 nm");
+    assert!(n >= 200, "only {n} estimates with noise up to 1 nm");
+    assert!(
+        ok as f64 >= 0.98 * n as f64,
+        "{ok} of {n} estimates succeeded"
+    );
 }

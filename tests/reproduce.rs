@@ -4,7 +4,8 @@
 //!
 //! After a change of the numerics, regenerate the committed report with
 //! `cargo run --release -- reproduce --out docs` (or `LOSLOC_BLESS=1 cargo test --release --test
-//! reproduce`), review the diff, and commit it.
+//! reproduce`, which writes the report and then fails: blessing is not a check), review the diff,
+//! and commit it, then run the test without `LOSLOC_BLESS`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -69,8 +70,13 @@ fn first_difference(a: &str, b: &str) -> String {
 fn committed_report_is_up_to_date() {
     let docs = root().join("docs");
     if std::env::var_os("LOSLOC_BLESS").is_some() {
+        // Blessing writes the report and fails, so that a run with LOSLOC_BLESS set never passes
+        // as a check.
         reproduce::write_report(&docs).expect("writing docs/");
-        return;
+        panic!(
+            "LOSLOC_BLESS is set: wrote docs/{REPORT_FILE} and docs/{FIGURES_DIR}/ without checking \
+             them; review the diff, commit it, and rerun without LOSLOC_BLESS"
+        );
     }
     let (_, fresh) = fresh();
     let committed = read_tree(&docs);

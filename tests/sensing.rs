@@ -163,7 +163,7 @@ fn ml_rarely_picks_the_mirror_over_random_cases() {
         noise: noise_um(1.0),
         ..Sensing::default()
     };
-    let (mut cases, mut picks, mut paper_picks, mut draws) = (0, 0, 0, 0);
+    let (mut cases, mut picks, mut paper_picks, mut draws, mut ml_ok) = (0, 0, 0, 0, 0);
     while cases < 100 {
         let p = Pose::new(
             rng.random_range(-15.0..15.0),
@@ -179,10 +179,20 @@ fn ml_rarely_picks_the_mirror_over_random_cases() {
         let d = draw(&p, &s, 100, 1000 + cases);
         picks += d.mirror[2];
         paper_picks += d.mirror[0];
+        ml_ok += d.ok[2];
         draws += d.draws;
         cases += 1;
     }
-    eprintln!("mirror picks over {draws} draws: ml {picks}, paper {paper_picks}");
+    eprintln!(
+        "mirror picks over {draws} draws: ml {picks} of {ml_ok} estimates, paper {paper_picks}"
+    );
+    // Picks count among successes: an `ml` that failed on the hard draws would pick nothing.
+    assert_eq!(
+        ml_ok,
+        draws,
+        "ml failed on {} of {draws} draws",
+        draws - ml_ok
+    );
     assert!(
         picks as f64 <= 0.001 * draws as f64,
         "ml picked the mirror in {picks} of {draws} draws"
@@ -248,8 +258,16 @@ fn a_noisy_experiment_is_deterministic_across_threads_and_shards() {
     for m in ["paper", "paper-lsq", "ml"] {
         let e = &s["estimators"][m];
         assert!(e["evaluated"].as_u64().unwrap() >= s["measurements"].as_u64().unwrap());
-        let eff = e["efficiency"]["gamma_deg"].as_f64().unwrap();
-        assert!(eff > 0.0 && eff < 1.3, "{m}: {eff}");
+        eprintln!("{m} efficiency: {}", e["efficiency"]);
+        for axis in ["x_mm", "y_mm", "z_mm", "gamma_deg", "beta_deg", "alpha_deg"] {
+            let eff = e["efficiency"][axis].as_f64().unwrap();
+            // No estimator beats the bound (1.1: the sampling error of the MSE); the paper's
+            // estimator is far from it.
+            assert!(eff > 0.0 && eff <= 1.1, "{m} {axis}: {eff}");
+            if m == "paper" {
+                assert!(eff < 0.5, "paper {axis}: {eff}");
+            }
+        }
     }
     let ml = s["estimators"]["ml"]["efficiency"]["gamma_deg"]
         .as_f64()

@@ -105,6 +105,24 @@ mod tests {
     use super::*;
     use crate::streams;
 
+    /// Which parts of admissibility `pose` passes, each checked on its own: IK on the working
+    /// branch, every joint within `limit - margin`, the working assembly mode, and the cold-start
+    /// FK round trip.
+    fn parts(m: &Mechanism, pose: &Pose, margin_mm: f64) -> [bool; 4] {
+        let Ok(ik) = m.inverse(pose) else {
+            return [false; 4];
+        };
+        let within = ik
+            .joints
+            .iter()
+            .all(|q| q.abs() <= m.joint_limit_mm - margin_mm);
+        let mode = m.in_working_mode(&ik.joints, &ik.phi);
+        let round_trip = m
+            .forward_pose(&ik.joints, &m.home_phi())
+            .is_ok_and(|(back, _)| back.offset_from(pose).iter().all(|d| d.abs() <= 1e-6));
+        [true, within, mode, round_trip]
+    }
+
     #[test]
     fn draws_are_admissible_and_reproducible() {
         let m = Mechanism::paper();
@@ -113,32 +131,59 @@ mod tests {
             half_width_mm: 20.0,
             half_width_deg: 15.0,
         };
-        let a = draw_admissible(
-            &mut streams::pose_rng(3, 5),
-            &m,
-            &home,
-            &bx,
-            0.5,
-            1000,
-            "start",
-        )
-        .unwrap();
-        let b = draw_admissible(
-            &mut streams::pose_rng(3, 5),
-            &m,
-            &home,
-            &bx,
-            0.5,
-            1000,
-            "start",
-        )
-        .unwrap();
-        assert_eq!(a, b);
-        assert!(admissible(&m, &a.0, 0.5));
-        for i in 0..3 {
-            assert!((a.0 .0[i] - home.0[i]).abs() <= 20.0);
-            assert!(a.0 .0[3 + i].abs() <= 15.0);
+        let margin = 0.5;
+        let mut rejected_total = 0;
+        let mut failed_parts = [0u64; 4];
+        for index in 0..20 {
+            let sample = || {
+                draw_admissible(
+                    &mut streams::pose_rng(3, index),
+                    &m,
+                    &home,
+                    &bx,
+                    margin,
+                    1000,
+                    "start",
+                )
+                .unwrap()
+            };
+            let (pose, rejected) = sample();
+            assert_eq!(
+                (pose, rejected),
+                sample(),
+                "index {index}: not reproducible"
+            );
+            assert_eq!(
+                parts(&m, &pose, margin),
+                [true; 4],
+                "index {index}: {pose:?}"
+            );
+            for i in 0..3 {
+                assert!((pose.0[i] - home.0[i]).abs() <= 20.0);
+                assert!(pose.0[3 + i].abs() <= 15.0);
+            }
+            // Replay the stream: exactly `rejected` inadmissible draws, then the pose.
+            let mut rng = streams::pose_rng(3, index);
+            for k in 0..rejected {
+                let p = draw(&mut rng, &home, &bx);
+                let ok = parts(&m, &p, margin);
+                assert!(
+                    ok.contains(&false),
+                    "index {index}: draw {k} was admissible: {p:?}"
+                );
+                for (n, part) in failed_parts.iter_mut().zip(ok) {
+                    *n += u64::from(!part);
+                }
+            }
+            assert_eq!(draw(&mut rng, &home, &bx), pose, "index {index}");
+            rejected_total += rejected;
         }
+        // The replay saw rejections, for the joint limits among them.
+        assert!(
+            rejected_total >= 5,
+            "{rejected_total} rejections in 20 draws"
+        );
+        assert!(failed_parts[1] > 0, "rejections by part: {failed_parts:?}");
     }
 
     #[test]
@@ -178,9 +223,18 @@ mod tests {
             half_width_deg: 15.0,
         };
         let mut rng = streams::pose_rng(9, 0);
-        let ok = (0..400)
+        let n = 4000;
+        let ok = (0..n)
             .filter(|_| admissible(&m, &draw(&mut rng, &home, &bx), 0.5))
             .count();
-        assert!(ok > 40 && ok < 400, "accepted {ok} of 400");
+        // Seed 9 accepts 2836 of 4000 (70.9%); a binomial standard error there is 29 draws. A
+        // change of the admissibility rules or of the box moves the rate by more than the band
+        // of 3 standard errors.
+        let (rate, se) = (2836.0, (4000.0f64 * 0.709 * 0.291).sqrt());
+        assert!(
+            (ok as f64 - rate).abs() <= 3.0 * se,
+            "accepted {ok} of {n}, expected {rate} +- {:.0}",
+            3.0 * se
+        );
     }
 }
