@@ -303,7 +303,9 @@ mod tests {
     #[test]
     fn fisher_matches_central_differences_with_pointing_noise() {
         // F from the analytic Jacobian against F from a finite-difference Jacobian, with a noise
-        // model whose covariance is not isotropic.
+        // model whose covariance is not isotropic. The weights themselves (`reading_covariance`)
+        // are checked against measured `read_noisy` covariances in `tests/sensing.rs`
+        // (`averaged_quantized_readings_have_the_modelled_covariance`).
         let m = Mechanism::paper();
         let s = Sensing::default();
         let pose = TABLE1_DESIRED;
