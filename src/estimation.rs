@@ -828,6 +828,46 @@ mod tests {
         }
     }
 
+    /// Issue 16: with exact readings Newton from the desired lengths, its repairs and the joint
+    /// solve all missed the shared root (`SystemsDisagree { mismatch_mm: 0.0240 }`).
+    #[test]
+    fn exact_readings_with_six_listed_targets_find_the_shared_root() {
+        use crate::kinematics::Mechanism;
+        use crate::sensing::Targets;
+        let m = Mechanism::paper();
+        let desired = Pose::new(
+            -3.214131625565444,
+            289.1516600395274,
+            -10.66396281786324,
+            -1.0817175195067543,
+            8.10995233224972,
+            0.9216499856265619,
+        );
+        let dx = [
+            0.0,
+            0.0,
+            0.0,
+            -0.29712159351541334,
+            0.0,
+            -0.16870907671387378,
+        ];
+        let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
+        let s = Sensing::with_targets(Targets::parse("list:-4,-4;4,-4;4,4;-4,4;0,6;6,0").unwrap());
+        let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
+        let r = s
+            .read(&aim, &m.world_from_psd(&actual.to_isometry()))
+            .unwrap();
+        for cfg in [
+            EstimatorConfig::default(),
+            EstimatorConfig::default().least_squares(),
+        ] {
+            let e = estimate(&aim, &r, &m.platform_from_psd, &cfg);
+            let e = e.unwrap_or_else(|err| panic!("{:?}: {err:?}", cfg.eq9));
+            let d = e.pose.offset_from(&actual);
+            assert!(d.iter().all(|v| v.abs() < 1e-8), "{:?}: {d:?}", cfg.eq9);
+        }
+    }
+
     #[test]
     fn collinear_hits_are_singular() {
         let desired = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0);
