@@ -15,6 +15,7 @@ use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
 use crate::sensing::{Aim, Readings, SensorNoise, RAYS};
 
+mod cosine_law;
 mod hypotheses;
 pub mod ml;
 
@@ -178,6 +179,19 @@ pub enum EstimationError {
 }
 
 impl EstimationError {
+    /// Whether the complete root set may repair it: a failure of the recipe's root finding or a
+    /// wrong root caught by the consistency check (not bad input, collinear hits or a verdict).
+    fn is_repairable(&self) -> bool {
+        matches!(
+            self,
+            EstimationError::NotConverged { .. }
+                | EstimationError::NoAdmissibleRoot { .. }
+                | EstimationError::SingularSystem { .. }
+                | EstimationError::SystemsDisagree { .. }
+                | EstimationError::Inconsistent { .. }
+        )
+    }
+
     /// A short stable name for statistics.
     pub fn name(&self) -> &'static str {
         match self {
@@ -241,15 +255,7 @@ impl Triangle {
 
     /// Residuals and row-major Jacobian of the cancellation-free cosine law at `d`.
     fn eval(&self, d: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
-        let mut g = [0.0; 3];
-        let mut jac = [[0.0; 3]; 3];
-        for (k, &(i, j)) in PAIRS.iter().enumerate() {
-            let diff = d[i] - d[j];
-            g[k] = diff * diff + d[i] * d[j] * self.chord_sq[k] - self.e_sq[k];
-            jac[k][i] = 2.0 * diff + d[j] * self.chord_sq[k];
-            jac[k][j] = -2.0 * diff + d[i] * self.chord_sq[k];
-        }
-        (g, jac)
+        cosine_law::eval(&self.chord_sq, &self.e_sq, d)
     }
 
     /// Newton from `start`; a root with every length positive.
@@ -364,8 +370,27 @@ pub fn estimate_cached(
         return Err(EstimationError::NonFinite);
     }
     let (quad, quad_readings) = Quad::of(aim, readings);
-    let (lengths_mm, mismatch_mm) = ray_lengths(&quad, &quad_readings, cfg, cache)?;
-    let world_from_psd_raw = solve_eq9(aim, &quad, &lengths_mm, readings, cfg.eq9)?;
+    let recipe = ray_lengths(&quad, &quad_readings, cfg, cache)
+        .and_then(|(d, m)| finish(aim, &quad, readings, platform_from_psd, cfg, d, m));
+    match recipe {
+        Err(e) if e.is_repairable() => {
+            repair(aim, &quad, &quad_readings, readings, platform_from_psd, cfg).unwrap_or(Err(e))
+        }
+        done => done,
+    }
+}
+
+/// Eq. 9-11 and Eq. 2 from the ray lengths, checked against every reading.
+fn finish(
+    aim: &Aim,
+    quad: &Quad,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+    lengths_mm: [f64; RAYS],
+    mismatch_mm: f64,
+) -> Result<Estimate, EstimationError> {
+    let world_from_psd_raw = solve_eq9(aim, quad, &lengths_mm, readings, cfg.eq9)?;
     // Eq. 11, then W_T_Da rebuilt from the Euler angles, then Eq. 2.
     let psd_pose = Pose::from_isometry(&world_from_psd_raw);
     let world_from_psd = psd_pose.to_isometry();
@@ -457,9 +482,6 @@ fn ray_lengths(
     let start = |t: &Triangle| t.rays.map(|k| aim.lengths_mm[k]);
     let a = tri[0].solve_cached(System::Eq6, start(&tri[0]), &mut cache.triangles[0]);
     let b = tri[1].solve_cached(System::Eq7, start(&tri[1]), &mut cache.triangles[1]);
-    let combine = |a: &[f64; 3], b: &[f64; 3]| [a[0], a[1], a[2], b[2]];
-    // In both triangles d_1 is the first unknown and d_3 is rays[2] of Eq. 6, rays[1] of Eq. 7.
-    let mismatch = |a: &[f64; 3], b: &[f64; 3]| (a[0] - b[0]).abs().max((a[2] - b[1]).abs());
     if let (Ok(a), Ok(b)) = (&a, &b) {
         let m = mismatch(a, b);
         if m <= cfg.share_tol_mm() && !cfg.searches_mirrors() {
@@ -540,6 +562,66 @@ fn ray_lengths(
         }
         Some(found) => Ok(found),
     }
+}
+
+/// Lengths of rays 1-4 from a root of Eq. 6 and one of Eq. 7.
+fn combine(a: &[f64; 3], b: &[f64; 3]) -> [f64; RAYS] {
+    [a[0], a[1], a[2], b[2]]
+}
+
+/// Disagreement of the shared `(d_1, d_3)`: in both triangles d_1 is the first unknown and d_3
+/// is rays[2] of Eq. 6, rays[1] of Eq. 7.
+fn mismatch(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (a[0] - b[0]).abs().max((a[2] - b[1]).abs())
+}
+
+/// The repair of a failed recipe (issue 16): every root of each system
+/// ([`cosine_law::roots`]); the pairs whose shared lengths agree within
+/// [`EstimatorConfig::share_tol_mm`] are tried from the closest, and the first whose estimate
+/// reproduces the readings wins. With exact readings a second, different pair that agrees within
+/// [`EstimatorConfig::agreement_tol_mm`] and reproduces them too is an ambiguity. None when no
+/// pair is left.
+fn repair(
+    aim: &Aim,
+    quad: &Quad,
+    qr: &QuadReadings,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+) -> Option<Result<Estimate, EstimationError>> {
+    let [ra, rb] = TRIANGLES.map(|(_, rays)| {
+        let t = Triangle::new(rays, quad, qr);
+        cosine_law::roots(&t.chord_sq, &t.e_sq)
+    });
+    const MOST: usize = cosine_law::MAX_ROOTS * cosine_law::MAX_ROOTS;
+    let mut pairs = [([0.0; RAYS], 0.0); MOST];
+    let mut n = 0;
+    for a in ra.as_slice() {
+        for b in rb.as_slice() {
+            let m = mismatch(a, b);
+            if m <= cfg.share_tol_mm() {
+                pairs[n] = (combine(a, b), m);
+                n += 1;
+            }
+        }
+    }
+    let pairs = &mut pairs[..n];
+    pairs.sort_unstable_by(|x, y| x.1.total_cmp(&y.1));
+    let mut found: Option<Estimate> = None;
+    for &(lengths, m) in pairs.iter() {
+        let Ok(e) = finish(aim, quad, readings, platform_from_psd, cfg, lengths, m) else {
+            continue;
+        };
+        match &found {
+            None if cfg.noise_mm != 0.0 => return Some(Ok(e)),
+            None => found = Some(e),
+            Some(f) if m <= cfg.agreement_tol_mm && !same_root(&f.lengths_mm, &lengths) => {
+                return Some(Err(EstimationError::Ambiguous { mismatch_mm: m }));
+            }
+            Some(_) => {}
+        }
+    }
+    found.map(Ok)
 }
 
 /// Largest difference (mm) between a reading and the hit predicted by `world_from_psd`.
