@@ -4,8 +4,9 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use losloc::estimation::{estimate, EstimatorConfig};
+use losloc::estimation::{estimate, estimate_without_repair, EstimatorConfig};
 use losloc::linalg;
+use losloc::sensing::{Sensing, Targets};
 use losloc::{streams, Localizer, Pose};
 
 const DESIRED: Pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
@@ -47,6 +48,45 @@ fn estimator(c: &mut Criterion) {
     };
     g.bench_function("paper_exhaustive", |b| {
         b.iter(|| estimate(black_box(&aim), black_box(&r), &m.platform_from_psd, &ex))
+    });
+    // Issue 16's case: the recipe finds no shared root (six listed targets, exact readings), so
+    // `estimate` repairs it from the complete root set; the recipe alone, for the ratio.
+    let s = Sensing::with_targets(Targets::parse("list:-4,-4;4,-4;4,4;-4,4;0,6;6,0").unwrap());
+    let desired = Pose::new(
+        -3.214131625565444,
+        289.1516600395274,
+        -10.66396281786324,
+        -1.0817175195067543,
+        8.10995233224972,
+        0.9216499856265619,
+    );
+    let mut actual = desired;
+    actual.0[3] -= 0.29712159351541334;
+    actual.0[5] -= 0.16870907671387378;
+    let aim_f = s.aim(&m.world_from_psd(&desired.to_isometry()));
+    let r_f = s
+        .read(&aim_f, &m.world_from_psd(&actual.to_isometry()))
+        .unwrap();
+    assert!(estimate_without_repair(&aim_f, &r_f, &m.platform_from_psd, &cfg).is_err());
+    g.bench_function("paper_repaired", |b| {
+        b.iter(|| {
+            estimate(
+                black_box(&aim_f),
+                black_box(&r_f),
+                &m.platform_from_psd,
+                &cfg,
+            )
+        })
+    });
+    g.bench_function("paper_recipe_only_failing", |b| {
+        b.iter(|| {
+            estimate_without_repair(
+                black_box(&aim_f),
+                black_box(&r_f),
+                &m.platform_from_psd,
+                &cfg,
+            )
+        })
     });
     g.bench_function("read_psd", |b| {
         b.iter(|| {

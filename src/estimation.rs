@@ -6,7 +6,10 @@
 //! bundle is narrow, so each equation is written without cancellation (`MODEL.md`):
 //! `(d_i - d_j)^2 + d_i d_j |u_i - u_j|^2 = e_ij^2`, and solved by Newton (on faer) from the ray
 //! lengths at the desired pose. Each triangle alone has two (rarely four) positive roots; the right
-//! one is the `(d_1, d_3)` pair both systems share. The hits `d_i u_i` and their PSD coordinates
+//! one is the `(d_1, d_3)` pair both systems share. When that recipe (with its own repairs)
+//! finds no shared pair, or its estimate does not reproduce the readings, every root of each
+//! system (`estimation/cosine_law.rs`: Grunert's quartic, polished by Newton) is paired and the
+//! closest pair that reproduces the readings is taken. The hits `d_i u_i` and their PSD coordinates
 //! then give the first and third columns of the PSD's rotation and its position (Eq. 9, three hits
 //! or least squares over all four), the second column by a cross product (Eq. 10), the Euler
 //! angles (Eq. 11) and the platform pose (Eq. 2).
@@ -179,8 +182,9 @@ pub enum EstimationError {
 }
 
 impl EstimationError {
-    /// Whether the complete root set may repair it: a failure of the recipe's root finding or a
-    /// wrong root caught by the consistency check (not bad input, collinear hits or a verdict).
+    /// Whether the complete root set may repair it: a failure of the recipe's root finding, two
+    /// shared pairs it cannot tell apart (near a merge of two roots they are microns apart), or a
+    /// wrong root caught by the consistency check (not bad input or collinear hits).
     fn is_repairable(&self) -> bool {
         matches!(
             self,
@@ -188,6 +192,7 @@ impl EstimationError {
                 | EstimationError::NoAdmissibleRoot { .. }
                 | EstimationError::SingularSystem { .. }
                 | EstimationError::SystemsDisagree { .. }
+                | EstimationError::Ambiguous { .. }
                 | EstimationError::Inconsistent { .. }
         )
     }
@@ -363,24 +368,56 @@ pub fn estimate_cached(
     cfg: &EstimatorConfig,
     cache: &mut EstimatorCache,
 ) -> Result<Estimate, EstimationError> {
-    if readings.len() != aim.len()
-        || !readings.iter().flatten().all(|v| v.is_finite())
-        || !aim.directions().iter().all(|u| u.is_finite())
-    {
+    if !usable(aim, readings) {
         return Err(EstimationError::NonFinite);
     }
     let (quad, quad_readings) = Quad::of(aim, readings);
     let recipe = ray_lengths(&quad, &quad_readings, cfg, cache)
         .and_then(|(d, m)| finish(aim, &quad, readings, platform_from_psd, cfg, d, m));
+    let repaired = || repair(aim, &quad, &quad_readings, readings, platform_from_psd, cfg);
     match recipe {
-        Err(e) if e.is_repairable() => {
-            repair(aim, &quad, &quad_readings, readings, platform_from_psd, cfg).unwrap_or(Err(e))
+        Err(e) if e.is_repairable() => repaired().map_or(Err(e), |(r, _)| Ok(r)),
+        // Exact readings reproduced only loosely: a root polished where two roots nearly merge.
+        Ok((e, loose)) if cfg.noise_mm == 0.0 && loose > LOOSE_EXACT_RESIDUAL_MM => {
+            match repaired() {
+                Some((r, tight)) if tight < loose => Ok(r),
+                _ => Ok(e),
+            }
         }
-        done => done,
+        done => done.map(|(e, _)| e),
     }
 }
 
-/// Eq. 9-11 and Eq. 2 from the ray lengths, checked against every reading.
+/// [`estimate`] by the paper's recipe alone, without the complete-root repair of a failure: kept
+/// for the bench that prices the repair (`benches/core.rs`); not part of the API.
+#[doc(hidden)]
+pub fn estimate_without_repair(
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+) -> Result<Estimate, EstimationError> {
+    if !usable(aim, readings) {
+        return Err(EstimationError::NonFinite);
+    }
+    let (quad, quad_readings) = Quad::of(aim, readings);
+    let (d, m) = ray_lengths(&quad, &quad_readings, cfg, &mut EstimatorCache::default())?;
+    finish(aim, &quad, readings, platform_from_psd, cfg, d, m).map(|(e, _)| e)
+}
+
+/// With exact readings an estimate that misses a reading by more than this (mm) is checked against
+/// the complete root set (a good root reproduces them to about 1e-12 mm).
+const LOOSE_EXACT_RESIDUAL_MM: f64 = 1e-10;
+
+/// One reading per ray, every reading and direction finite.
+fn usable(aim: &Aim, readings: &Readings) -> bool {
+    readings.len() == aim.len()
+        && readings.iter().flatten().all(|v| v.is_finite())
+        && aim.directions().iter().all(|u| u.is_finite())
+}
+
+/// Eq. 9-11 and Eq. 2 from the ray lengths, checked against every reading; with the largest
+/// difference between a reading and its prediction (mm).
 fn finish(
     aim: &Aim,
     quad: &Quad,
@@ -389,7 +426,7 @@ fn finish(
     cfg: &EstimatorConfig,
     lengths_mm: [f64; RAYS],
     mismatch_mm: f64,
-) -> Result<Estimate, EstimationError> {
+) -> Result<(Estimate, f64), EstimationError> {
     let world_from_psd_raw = solve_eq9(aim, quad, &lengths_mm, readings, cfg.eq9)?;
     // Eq. 11, then W_T_Da rebuilt from the Euler angles, then Eq. 2.
     let psd_pose = Pose::from_isometry(&world_from_psd_raw);
@@ -403,12 +440,13 @@ fn finish(
     if !pose.is_finite() {
         return Err(EstimationError::NonFinite);
     }
-    Ok(Estimate {
+    let estimate = Estimate {
         pose,
         world_from_psd,
         lengths_mm,
         mismatch_mm,
-    })
+    };
+    Ok((estimate, residual_mm))
 }
 
 /// Whether an estimate picked the planar mirror solution: its PSD normal is closer to the true
@@ -577,10 +615,11 @@ fn mismatch(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 
 /// The repair of a failed recipe (issue 16): every root of each system
 /// ([`cosine_law::roots`]); the pairs whose shared lengths agree within
-/// [`EstimatorConfig::share_tol_mm`] are tried from the closest, and the first whose estimate
-/// reproduces the readings wins. With exact readings a second, different pair that agrees within
-/// [`EstimatorConfig::agreement_tol_mm`] and reproduces them too is an ambiguity. None when no
-/// pair is left.
+/// [`EstimatorConfig::share_tol_mm`] are tried from the closest. Under noise the first whose
+/// estimate reproduces the readings wins (as in the recipe, the closest pair); with exact readings
+/// the one that reproduces them best (near a pose where two roots of a triangle merge, both can
+/// pass the consistency test, microns apart). No ambiguity is reported: a mirror does not
+/// reproduce every reading. The estimate and its reading residual (mm); None when no pair passes.
 fn repair(
     aim: &Aim,
     quad: &Quad,
@@ -588,7 +627,7 @@ fn repair(
     readings: &Readings,
     platform_from_psd: &Isometry,
     cfg: &EstimatorConfig,
-) -> Option<Result<Estimate, EstimationError>> {
+) -> Option<(Estimate, f64)> {
     let [ra, rb] = TRIANGLES.map(|(_, rays)| {
         let t = Triangle::new(rays, quad, qr);
         cosine_law::roots(&t.chord_sq, &t.e_sq)
@@ -607,21 +646,27 @@ fn repair(
     }
     let pairs = &mut pairs[..n];
     pairs.sort_unstable_by(|x, y| x.1.total_cmp(&y.1));
-    let mut found: Option<Estimate> = None;
+    let mut found: Option<(Estimate, f64)> = None;
     for &(lengths, m) in pairs.iter() {
-        let Ok(e) = finish(aim, quad, readings, platform_from_psd, cfg, lengths, m) else {
-            continue;
-        };
-        match &found {
-            None if cfg.noise_mm != 0.0 => return Some(Ok(e)),
-            None => found = Some(e),
-            Some(f) if m <= cfg.agreement_tol_mm && !same_root(&f.lengths_mm, &lengths) => {
-                return Some(Err(EstimationError::Ambiguous { mismatch_mm: m }));
+        if cfg.noise_mm != 0.0 {
+            match finish(aim, quad, readings, platform_from_psd, cfg, lengths, m) {
+                Ok(e) => return Some(e),
+                Err(_) => continue,
             }
-            Some(_) => {}
+        }
+        // Exact readings: also the pair polished on all six pairs of hits, which stay well
+        // conditioned where one triangle's two roots merge and its root is accurate to ~1e-8 mm.
+        let joint = joint_solve(quad, qr, lengths, cfg.share_tol_mm());
+        for lengths in [Some(lengths), joint].into_iter().flatten() {
+            let Ok(e) = finish(aim, quad, readings, platform_from_psd, cfg, lengths, m) else {
+                continue;
+            };
+            if found.is_none_or(|(_, best)| e.1 < best) {
+                found = Some(e);
+            }
         }
     }
-    found.map(Ok)
+    found
 }
 
 /// Largest difference (mm) between a reading and the hit predicted by `world_from_psd`.
