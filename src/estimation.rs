@@ -995,6 +995,37 @@ mod tests {
         }
     }
 
+    /// Under noise the recipe decides whenever it succeeds: the repair changes nothing there.
+    #[test]
+    fn under_noise_a_successful_recipe_is_the_answer() {
+        use crate::kinematics::Mechanism;
+        use crate::sensing::SensorNoise;
+        let m = Mechanism::paper();
+        let mut s = Sensing::default();
+        s.noise = SensorNoise {
+            psd_sigma_mm: 1e-3,
+            ..SensorNoise::EXACT
+        };
+        let cfg = EstimatorConfig {
+            noise_mm: 1e-3,
+            ..Default::default()
+        };
+        let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+        let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
+        let psd = m.world_from_psd(&desired.to_isometry());
+        let mut successes = 0;
+        for index in 0..200 {
+            let mut rng = crate::streams::sensing_rng(16, index);
+            let r = s.read_noisy(&aim, &psd, &mut rng).unwrap();
+            let recipe = estimate_without_repair(&aim, &r, &m.platform_from_psd, &cfg);
+            if let Ok(want) = recipe {
+                successes += 1;
+                assert_eq!(estimate(&aim, &r, &m.platform_from_psd, &cfg), Ok(want));
+            }
+        }
+        assert!(successes >= 190, "{successes} of 200");
+    }
+
     #[test]
     fn collinear_hits_are_singular() {
         let desired = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0);
