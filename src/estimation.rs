@@ -1001,10 +1001,12 @@ mod tests {
         use crate::kinematics::Mechanism;
         use crate::sensing::SensorNoise;
         let m = Mechanism::paper();
-        let mut s = Sensing::default();
-        s.noise = SensorNoise {
-            psd_sigma_mm: 1e-3,
-            ..SensorNoise::EXACT
+        let s = Sensing {
+            noise: SensorNoise {
+                psd_sigma_mm: 1e-3,
+                ..SensorNoise::EXACT
+            },
+            ..Sensing::default()
         };
         let cfg = EstimatorConfig {
             noise_mm: 1e-3,
