@@ -375,7 +375,7 @@ pub fn estimate_cached(
     let recipe = ray_lengths(&quad, &quad_readings, cfg, cache)
         .and_then(|(d, m)| finish(aim, &quad, readings, platform_from_psd, cfg, d, m));
     let repaired = || repair(aim, &quad, &quad_readings, readings, platform_from_psd, cfg);
-    match recipe {
+    let found = match recipe {
         Err(e) if e.is_repairable() => repaired().map_or(Err(e), |(r, _)| Ok(r)),
         // Exact readings reproduced only loosely: a root polished where two roots nearly merge.
         Ok((e, loose)) if cfg.noise_mm == 0.0 && loose > LOOSE_EXACT_RESIDUAL_MM => {
@@ -385,6 +385,62 @@ pub fn estimate_cached(
             }
         }
         done => done.map(|(e, _)| e),
+    };
+    found.map(|e| {
+        if cfg.noise_mm == 0.0
+            && (faces_the_source(aim, &e.world_from_psd)
+                || reading_residual(aim, readings, &e.world_from_psd) > POLISH_RESIDUAL_MM)
+        {
+            polished(aim, readings, platform_from_psd, e)
+        } else {
+            e
+        }
+    })
+}
+
+/// With exact readings, an estimate whose PSD normal lies within this angle (rad, 3 deg) of the
+/// mean ray is polished on the readings ([`polished`]).
+///
+/// Facing the source, the PSD's tilt hardly changes the ray lengths (a tilt `t` changes them by
+/// about `t` times the target spacing times the angle off face-on), and a triangle's true root and
+/// its mirror merge: the cosine-law roots carry the readings' rounding into the tilt amplified,
+/// up to 1.6e-8 deg about 1 deg from face-on (the committed `proptest-regressions/` cases) while
+/// the estimate still reproduces every reading to 4e-11 mm. Random poses face the source this
+/// closely in about 3% of the estimates (`tests/exact_readings.rs`, default targets), so the
+/// polish costs little on average. Under noise the recipe's estimate is returned unchanged.
+pub(crate) const FACE_ON_POLISH_RAD: f64 = 3.0 * std::f64::consts::PI / 180.0;
+
+/// With exact readings, an estimate that misses a reading by more than this (mm, about 30 times
+/// the rounding of a reading) is polished on the readings too: a target triangle nearly collinear
+/// makes Eq. 9 carry a root's rounding into the angles (1.4e-8 deg with a random four-point
+/// list). Fewer than 1 in 10^4 estimates with the default targets.
+const POLISH_RESIDUAL_MM: f64 = 1e-12;
+
+/// Whether the PSD normal of `world_from_psd` is within [`FACE_ON_POLISH_RAD`] of the mean ray.
+fn faces_the_source(aim: &Aim, world_from_psd: &Isometry) -> bool {
+    let n = world_from_psd.rot.column(1);
+    let m = aim.mean_direction();
+    n.dot(m).abs() >= FACE_ON_POLISH_RAD.cos() * n.norm() * m.norm()
+}
+
+/// An estimate from exact readings refined by Gauss-Newton on the readings themselves
+/// ([`ml::polish`]), kept when it reproduces them more closely (the pose the readings determine,
+/// to their rounding level); otherwise `e` unchanged. The ray lengths stay the cosine law's.
+fn polished(aim: &Aim, readings: &Readings, platform_from_psd: &Isometry, e: Estimate) -> Estimate {
+    let Some(p) = ml::polish(aim, readings, &e.world_from_psd) else {
+        return e;
+    };
+    if !(reading_residual(aim, readings, &p) < reading_residual(aim, readings, &e.world_from_psd)) {
+        return e;
+    }
+    let pose = Pose::from_isometry(&p.compose(&platform_from_psd.inverse()));
+    if !pose.is_finite() {
+        return e;
+    }
+    Estimate {
+        pose,
+        world_from_psd: p,
+        ..e
     }
 }
 

@@ -1,7 +1,6 @@
 //! With exact readings every estimator finds the pose (issue 16): random admissible poses, every
 //! shipped target pattern and a few random lists, every [`Method`], zero failures and every
-//! estimate within 1e-8 mm / deg of the truth (1e-7 for the random lists: see
-//! [`RANDOM_LIST_TOL`]).
+//! estimate within 1e-8 mm / deg of the truth.
 //!
 //! The poses come from a seeded ChaCha8, so every run draws the same ones: 10^5 for each pattern.
 
@@ -30,13 +29,10 @@ const RANDOM_LISTS: usize = 3;
 /// Largest error (mm, deg) of an estimate from exact readings with a shipped pattern.
 const EXACT_TOL: f64 = 1e-8;
 
-/// Largest error (mm, deg) with a random list. Not 1e-8: with one random four-point list
-/// `paper-lsq` is off by more than 1e-8 (1.4e-8 the first) in 2 of 10^5 draws. Near a pose
-/// where the two roots of one triangle merge, Newton stops at the residual's rounding level with
-/// that root accurate only to about 1e-8 mm, and the least-squares Eq. 9 carries ray 4's error
-/// into the angles. The root is found; the accuracy is the conditioning's. (Without the joint
-/// polish in the repair, the same list gave 2.7e-7.)
-const RANDOM_LIST_TOL: f64 = 1e-7;
+/// Largest error (mm, deg) with a random list: the same as for the shipped patterns. (Before the
+/// estimator polished loose estimates on the readings, one random four-point list with a nearly
+/// collinear triangle left `paper-lsq` 1.4e-8 off in 2 of 10^5 draws.)
+const RANDOM_LIST_TOL: f64 = 1e-8;
 
 /// A pose uniform in home +- (20 mm, 15 deg), as the property tests draw.
 fn pose_in_box(rng: &mut ChaCha8Rng) -> Pose {

@@ -196,6 +196,17 @@ fn fit(
     Some((at, cur.cost))
 }
 
+/// Gauss-Newton (Levenberg-Marquardt) on exact readings from `start`, unit weights: the PSD pose
+/// that reproduces the readings to their rounding level. The paper's estimator uses it on exact
+/// readings where the PSD nearly faces the source ([`super::FACE_ON_POLISH_RAD`]); `None` when a
+/// ray misses the start's plane.
+pub(super) fn polish(aim: &Aim, readings: &Readings, start: &Isometry) -> Option<Isometry> {
+    let unit = Whitening {
+        u: [[1.0, 0.0, 1.0]; MAX_RAYS],
+    };
+    fit(aim, readings, &unit, start, None).map(|(at, _)| at)
+}
+
 /// The PSD pose mirrored about the line of sight: the plane tilted by the smallest rotation that
 /// takes its normal to the normal reflected about the mean ray, about the point where the mean
 /// ray meets it (the in-plane axes follow, so the readings stay close).
