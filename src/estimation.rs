@@ -6,7 +6,10 @@
 //! bundle is narrow, so each equation is written without cancellation (`MODEL.md`):
 //! `(d_i - d_j)^2 + d_i d_j |u_i - u_j|^2 = e_ij^2`, and solved by Newton (on faer) from the ray
 //! lengths at the desired pose. Each triangle alone has two (rarely four) positive roots; the right
-//! one is the `(d_1, d_3)` pair both systems share. The hits `d_i u_i` and their PSD coordinates
+//! one is the `(d_1, d_3)` pair both systems share. When that recipe (with its own repairs)
+//! finds no shared pair, or its estimate does not reproduce the readings, every root of each
+//! system (`estimation/cosine_law.rs`: Grunert's quartic, polished by Newton) is paired and the
+//! closest pair that reproduces the readings is taken. The hits `d_i u_i` and their PSD coordinates
 //! then give the first and third columns of the PSD's rotation and its position (Eq. 9, three hits
 //! or least squares over all four), the second column by a cross product (Eq. 10), the Euler
 //! angles (Eq. 11) and the platform pose (Eq. 2).
@@ -15,6 +18,7 @@ use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
 use crate::sensing::{Aim, Readings, SensorNoise, RAYS};
 
+mod cosine_law;
 mod hypotheses;
 pub mod ml;
 
@@ -178,6 +182,21 @@ pub enum EstimationError {
 }
 
 impl EstimationError {
+    /// Whether the complete root set may repair it: a failure of the recipe's root finding, two
+    /// shared pairs it cannot tell apart (near a merge of two roots they are microns apart), or a
+    /// wrong root caught by the consistency check (not bad input or collinear hits).
+    fn is_repairable(&self) -> bool {
+        matches!(
+            self,
+            EstimationError::NotConverged { .. }
+                | EstimationError::NoAdmissibleRoot { .. }
+                | EstimationError::SingularSystem { .. }
+                | EstimationError::SystemsDisagree { .. }
+                | EstimationError::Ambiguous { .. }
+                | EstimationError::Inconsistent { .. }
+        )
+    }
+
     /// A short stable name for statistics.
     pub fn name(&self) -> &'static str {
         match self {
@@ -241,15 +260,7 @@ impl Triangle {
 
     /// Residuals and row-major Jacobian of the cancellation-free cosine law at `d`.
     fn eval(&self, d: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
-        let mut g = [0.0; 3];
-        let mut jac = [[0.0; 3]; 3];
-        for (k, &(i, j)) in PAIRS.iter().enumerate() {
-            let diff = d[i] - d[j];
-            g[k] = diff * diff + d[i] * d[j] * self.chord_sq[k] - self.e_sq[k];
-            jac[k][i] = 2.0 * diff + d[j] * self.chord_sq[k];
-            jac[k][j] = -2.0 * diff + d[i] * self.chord_sq[k];
-        }
-        (g, jac)
+        cosine_law::eval(&self.chord_sq, &self.e_sq, d)
     }
 
     /// Newton from `start`; a root with every length positive.
@@ -357,15 +368,122 @@ pub fn estimate_cached(
     cfg: &EstimatorConfig,
     cache: &mut EstimatorCache,
 ) -> Result<Estimate, EstimationError> {
-    if readings.len() != aim.len()
-        || !readings.iter().flatten().all(|v| v.is_finite())
-        || !aim.directions().iter().all(|u| u.is_finite())
-    {
+    if !usable(aim, readings) {
         return Err(EstimationError::NonFinite);
     }
     let (quad, quad_readings) = Quad::of(aim, readings);
-    let (lengths_mm, mismatch_mm) = ray_lengths(&quad, &quad_readings, cfg, cache)?;
-    let world_from_psd_raw = solve_eq9(aim, &quad, &lengths_mm, readings, cfg.eq9)?;
+    let recipe = ray_lengths(&quad, &quad_readings, cfg, cache)
+        .and_then(|(d, m)| finish(aim, &quad, readings, platform_from_psd, cfg, d, m));
+    let repaired = || repair(aim, &quad, &quad_readings, readings, platform_from_psd, cfg);
+    let found = match recipe {
+        Err(e) if e.is_repairable() => repaired().map_or(Err(e), |(r, _)| Ok(r)),
+        // Exact readings reproduced only loosely: a root polished where two roots nearly merge.
+        Ok((e, loose)) if cfg.noise_mm == 0.0 && loose > LOOSE_EXACT_RESIDUAL_MM => {
+            match repaired() {
+                Some((r, tight)) if tight < loose => Ok(r),
+                _ => Ok(e),
+            }
+        }
+        done => done.map(|(e, _)| e),
+    };
+    found.map(|e| {
+        if cfg.noise_mm == 0.0
+            && (faces_the_source(aim, &e.world_from_psd)
+                || reading_residual(aim, readings, &e.world_from_psd) > POLISH_RESIDUAL_MM)
+        {
+            polished(aim, readings, platform_from_psd, e)
+        } else {
+            e
+        }
+    })
+}
+
+/// With exact readings, an estimate whose PSD normal lies within this angle (rad, 3 deg) of the
+/// mean ray is polished on the readings ([`polished`]).
+///
+/// Facing the source, the PSD's tilt hardly changes the ray lengths (a tilt `t` changes them by
+/// about `t` times the target spacing times the angle off face-on), and a triangle's true root and
+/// its mirror merge: the cosine-law roots carry the readings' rounding into the tilt amplified,
+/// up to 1.6e-8 deg about 1 deg from face-on (the committed `proptest-regressions/` cases) while
+/// the estimate still reproduces every reading to 4e-11 mm. Random poses face the source this
+/// closely in about 3% of the estimates (`tests/exact_readings.rs`, default targets), so the
+/// polish costs little on average. Under noise the recipe's estimate is returned unchanged.
+pub(crate) const FACE_ON_POLISH_RAD: f64 = 3.0 * std::f64::consts::PI / 180.0;
+
+/// With exact readings, an estimate that misses a reading by more than this (mm, about 30 times
+/// the rounding of a reading) is polished on the readings too: a target triangle nearly collinear
+/// makes Eq. 9 carry a root's rounding into the angles (1.4e-8 deg with a random four-point
+/// list). Fewer than 1 in 10^4 estimates with the default targets.
+const POLISH_RESIDUAL_MM: f64 = 1e-12;
+
+/// Whether the PSD normal of `world_from_psd` is within [`FACE_ON_POLISH_RAD`] of the mean ray.
+fn faces_the_source(aim: &Aim, world_from_psd: &Isometry) -> bool {
+    let n = world_from_psd.rot.column(1);
+    let m = aim.mean_direction();
+    n.dot(m).abs() >= FACE_ON_POLISH_RAD.cos() * n.norm() * m.norm()
+}
+
+/// An estimate from exact readings refined by Gauss-Newton on the readings themselves
+/// ([`ml::polish`]), kept when it reproduces them more closely (the pose the readings determine,
+/// to their rounding level); otherwise `e` unchanged. The ray lengths stay the cosine law's.
+fn polished(aim: &Aim, readings: &Readings, platform_from_psd: &Isometry, e: Estimate) -> Estimate {
+    let Some(p) = ml::polish(aim, readings, &e.world_from_psd) else {
+        return e;
+    };
+    if !(reading_residual(aim, readings, &p) < reading_residual(aim, readings, &e.world_from_psd)) {
+        return e;
+    }
+    let pose = Pose::from_isometry(&p.compose(&platform_from_psd.inverse()));
+    if !pose.is_finite() {
+        return e;
+    }
+    Estimate {
+        pose,
+        world_from_psd: p,
+        ..e
+    }
+}
+
+/// [`estimate`] by the paper's recipe alone, without the complete-root repair of a failure: kept
+/// for the bench that prices the repair (`benches/core.rs`); not part of the API.
+#[doc(hidden)]
+pub fn estimate_without_repair(
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+) -> Result<Estimate, EstimationError> {
+    if !usable(aim, readings) {
+        return Err(EstimationError::NonFinite);
+    }
+    let (quad, quad_readings) = Quad::of(aim, readings);
+    let (d, m) = ray_lengths(&quad, &quad_readings, cfg, &mut EstimatorCache::default())?;
+    finish(aim, &quad, readings, platform_from_psd, cfg, d, m).map(|(e, _)| e)
+}
+
+/// With exact readings an estimate that misses a reading by more than this (mm) is checked against
+/// the complete root set (a good root reproduces them to about 1e-12 mm).
+const LOOSE_EXACT_RESIDUAL_MM: f64 = 1e-10;
+
+/// One reading per ray, every reading and direction finite.
+fn usable(aim: &Aim, readings: &Readings) -> bool {
+    readings.len() == aim.len()
+        && readings.iter().flatten().all(|v| v.is_finite())
+        && aim.directions().iter().all(|u| u.is_finite())
+}
+
+/// Eq. 9-11 and Eq. 2 from the ray lengths, checked against every reading; with the largest
+/// difference between a reading and its prediction (mm).
+fn finish(
+    aim: &Aim,
+    quad: &Quad,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+    lengths_mm: [f64; RAYS],
+    mismatch_mm: f64,
+) -> Result<(Estimate, f64), EstimationError> {
+    let world_from_psd_raw = solve_eq9(aim, quad, &lengths_mm, readings, cfg.eq9)?;
     // Eq. 11, then W_T_Da rebuilt from the Euler angles, then Eq. 2.
     let psd_pose = Pose::from_isometry(&world_from_psd_raw);
     let world_from_psd = psd_pose.to_isometry();
@@ -378,12 +496,13 @@ pub fn estimate_cached(
     if !pose.is_finite() {
         return Err(EstimationError::NonFinite);
     }
-    Ok(Estimate {
+    let estimate = Estimate {
         pose,
         world_from_psd,
         lengths_mm,
         mismatch_mm,
-    })
+    };
+    Ok((estimate, residual_mm))
 }
 
 /// Whether an estimate picked the planar mirror solution: its PSD normal is closer to the true
@@ -457,9 +576,6 @@ fn ray_lengths(
     let start = |t: &Triangle| t.rays.map(|k| aim.lengths_mm[k]);
     let a = tri[0].solve_cached(System::Eq6, start(&tri[0]), &mut cache.triangles[0]);
     let b = tri[1].solve_cached(System::Eq7, start(&tri[1]), &mut cache.triangles[1]);
-    let combine = |a: &[f64; 3], b: &[f64; 3]| [a[0], a[1], a[2], b[2]];
-    // In both triangles d_1 is the first unknown and d_3 is rays[2] of Eq. 6, rays[1] of Eq. 7.
-    let mismatch = |a: &[f64; 3], b: &[f64; 3]| (a[0] - b[0]).abs().max((a[2] - b[1]).abs());
     if let (Ok(a), Ok(b)) = (&a, &b) {
         let m = mismatch(a, b);
         if m <= cfg.share_tol_mm() && !cfg.searches_mirrors() {
@@ -540,6 +656,73 @@ fn ray_lengths(
         }
         Some(found) => Ok(found),
     }
+}
+
+/// Lengths of rays 1-4 from a root of Eq. 6 and one of Eq. 7.
+fn combine(a: &[f64; 3], b: &[f64; 3]) -> [f64; RAYS] {
+    [a[0], a[1], a[2], b[2]]
+}
+
+/// Disagreement of the shared `(d_1, d_3)`: in both triangles d_1 is the first unknown and d_3
+/// is rays[2] of Eq. 6, rays[1] of Eq. 7.
+fn mismatch(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (a[0] - b[0]).abs().max((a[2] - b[1]).abs())
+}
+
+/// The repair of a failed recipe (issue 16): every root of each system
+/// ([`cosine_law::roots`]); the pairs whose shared lengths agree within
+/// [`EstimatorConfig::share_tol_mm`] are tried from the closest. Under noise the first whose
+/// estimate reproduces the readings wins (as in the recipe, the closest pair); with exact readings
+/// the one that reproduces them best (near a pose where two roots of a triangle merge, both can
+/// pass the consistency test, microns apart). No ambiguity is reported: a mirror does not
+/// reproduce every reading. The estimate and its reading residual (mm); None when no pair passes.
+fn repair(
+    aim: &Aim,
+    quad: &Quad,
+    qr: &QuadReadings,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+) -> Option<(Estimate, f64)> {
+    let [ra, rb] = TRIANGLES.map(|(_, rays)| {
+        let t = Triangle::new(rays, quad, qr);
+        cosine_law::roots(&t.chord_sq, &t.e_sq)
+    });
+    const MOST: usize = cosine_law::MAX_ROOTS * cosine_law::MAX_ROOTS;
+    let mut pairs = [([0.0; RAYS], 0.0); MOST];
+    let mut n = 0;
+    for a in ra.as_slice() {
+        for b in rb.as_slice() {
+            let m = mismatch(a, b);
+            if m <= cfg.share_tol_mm() {
+                pairs[n] = (combine(a, b), m);
+                n += 1;
+            }
+        }
+    }
+    let pairs = &mut pairs[..n];
+    pairs.sort_unstable_by(|x, y| x.1.total_cmp(&y.1));
+    let mut found: Option<(Estimate, f64)> = None;
+    for &(lengths, m) in pairs.iter() {
+        if cfg.noise_mm != 0.0 {
+            match finish(aim, quad, readings, platform_from_psd, cfg, lengths, m) {
+                Ok(e) => return Some(e),
+                Err(_) => continue,
+            }
+        }
+        // Exact readings: also the pair polished on all six pairs of hits, which stay well
+        // conditioned where one triangle's two roots merge and its root is accurate to ~1e-8 mm.
+        let joint = joint_solve(quad, qr, lengths, cfg.share_tol_mm());
+        for lengths in [Some(lengths), joint].into_iter().flatten() {
+            let Ok(e) = finish(aim, quad, readings, platform_from_psd, cfg, lengths, m) else {
+                continue;
+            };
+            if found.is_none_or(|(_, best)| e.1 < best) {
+                found = Some(e);
+            }
+        }
+    }
+    found
 }
 
 /// Largest difference (mm) between a reading and the hit predicted by `world_from_psd`.
@@ -826,6 +1009,79 @@ mod tests {
         for i in 0..6 {
             assert!((e.pose.0[i] - actual.0[i]).abs() < 1e-9, "{:?}", e.pose);
         }
+    }
+
+    /// Issue 16: with exact readings Newton from the desired lengths, its repairs and the joint
+    /// solve all missed the shared root (`SystemsDisagree { mismatch_mm: 0.0240 }`).
+    #[test]
+    fn exact_readings_with_six_listed_targets_find_the_shared_root() {
+        use crate::kinematics::Mechanism;
+        use crate::sensing::Targets;
+        let m = Mechanism::paper();
+        let desired = Pose::new(
+            -3.214131625565444,
+            289.1516600395274,
+            -10.66396281786324,
+            -1.0817175195067543,
+            8.10995233224972,
+            0.9216499856265619,
+        );
+        let dx = [
+            0.0,
+            0.0,
+            0.0,
+            -0.29712159351541334,
+            0.0,
+            -0.16870907671387378,
+        ];
+        let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
+        let s = Sensing::with_targets(Targets::parse("list:-4,-4;4,-4;4,4;-4,4;0,6;6,0").unwrap());
+        let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
+        let r = s
+            .read(&aim, &m.world_from_psd(&actual.to_isometry()))
+            .unwrap();
+        for cfg in [
+            EstimatorConfig::default(),
+            EstimatorConfig::default().least_squares(),
+        ] {
+            let e = estimate(&aim, &r, &m.platform_from_psd, &cfg);
+            let e = e.unwrap_or_else(|err| panic!("{:?}: {err:?}", cfg.eq9));
+            let d = e.pose.offset_from(&actual);
+            assert!(d.iter().all(|v| v.abs() < 1e-8), "{:?}: {d:?}", cfg.eq9);
+        }
+    }
+
+    /// Under noise the recipe decides whenever it succeeds: the repair changes nothing there.
+    #[test]
+    fn under_noise_a_successful_recipe_is_the_answer() {
+        use crate::kinematics::Mechanism;
+        use crate::sensing::SensorNoise;
+        let m = Mechanism::paper();
+        let s = Sensing {
+            noise: SensorNoise {
+                psd_sigma_mm: 1e-3,
+                ..SensorNoise::EXACT
+            },
+            ..Sensing::default()
+        };
+        let cfg = EstimatorConfig {
+            noise_mm: 1e-3,
+            ..Default::default()
+        };
+        let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+        let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
+        let psd = m.world_from_psd(&desired.to_isometry());
+        let mut successes = 0;
+        for index in 0..200 {
+            let mut rng = crate::streams::sensing_rng(16, index);
+            let r = s.read_noisy(&aim, &psd, &mut rng).unwrap();
+            let recipe = estimate_without_repair(&aim, &r, &m.platform_from_psd, &cfg);
+            if let Ok(want) = recipe {
+                successes += 1;
+                assert_eq!(estimate(&aim, &r, &m.platform_from_psd, &cfg), Ok(want));
+            }
+        }
+        assert!(successes >= 190, "{successes} of 200");
     }
 
     #[test]
