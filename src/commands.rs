@@ -4,11 +4,10 @@ use std::fmt;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use losloc::actuation::Actuation;
 use losloc::io::write_atomic;
-use losloc::localization::{LoopConfig, StartMode};
-use losloc::report::{TrialReport, TrialSetup};
-use losloc::{streams, Localizer, Pose};
+use losloc::localization::StartMode;
+use losloc::trial::TrialOptions;
+use losloc::Pose;
 
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -59,70 +58,47 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
     }
 }
 
-/// The sensing set-up and estimator of `losloc trial`'s flags, as the keys of an experiment (so
-/// that the flags map to the library as `[sensing]` and `[estimator]` do), checked by the
-/// experiment's rules.
-fn trial_setup(args: &TrialArgs) -> Result<ExperimentSpec, Failure> {
-    let mut spec = ExperimentSpec::default_experiment();
-    if let Some(t) = &args.targets {
-        spec.sensing.targets_mm = t.targets.as_slice().to_vec();
-    }
-    spec.sensing.psd_noise_um = args.psd_noise_um;
-    spec.sensing.psd_resolution_um = args.psd_resolution_um;
-    spec.sensing.pointing_noise_urad = args.pointing_noise_urad;
-    spec.sensing.readings_per_ray = args.readings_per_ray;
-    spec.estimator.method = args.estimator.method();
-    spec.validate_as("losloc trial")
-        .map_err(|e| match (&e, &args.targets) {
-            (
-                SpecError::Invalid {
-                    path,
-                    value,
-                    reason,
-                    ..
-                },
-                Some(t),
-            ) if path.starts_with("sensing.targets_mm") => Failure::Usage(format!(
-                "--targets {}: expands to {path} = {value}: {reason}",
-                t.pattern
-            )),
-            _ => Failure::Usage(e.to_string()),
-        })?;
-    Ok(spec)
-}
-
-/// The `setup` of a trial's report: its sensing and estimator, when not the paper's.
-fn trial_report_setup(spec: &ExperimentSpec) -> Option<TrialSetup> {
-    let paper = ExperimentSpec::default_experiment();
-    (spec.sensing != paper.sensing || spec.estimator.method != paper.estimator.method).then(|| {
-        TrialSetup {
-            method: spec.estimator.method.name().to_string(),
-            sensing: spec.sensing.clone(),
-        }
-    })
-}
-
-fn trial_localizer(args: &TrialArgs, setup: &ExperimentSpec) -> Localizer {
-    let mut loc = Localizer::paper();
-    let from_setup = setup.localizer();
-    loc.sensing = from_setup.sensing;
-    loc.estimator.noise_mm = from_setup.estimator.noise_mm;
-    loc.method = from_setup.method;
-    loc.actuation = Actuation {
+/// The trial options of `losloc trial`'s flags.
+fn trial_options(args: &TrialArgs) -> TrialOptions {
+    TrialOptions {
         eta: args.eta,
-        sigma_mm: args.sigma_um * 1e-3,
-    };
-    loc.config = LoopConfig {
-        tolerance_mm: args.tolerance_mm,
-        tolerance_deg: args.tolerance_deg,
-        max_iterations: args.iterations.unwrap_or(args.max_iterations) as usize,
-        run_all: args.iterations.is_some(),
+        sigma_um: args.sigma_um,
+        max_iterations: args.max_iterations,
+        iterations: args.iterations,
         start_mode: match args.start_mode {
             StartModeArg::Exact => StartMode::Exact,
             StartModeArg::FromHome => StartMode::FromHome,
         },
-    };
-    loc
+        tolerance_mm: args.tolerance_mm,
+        tolerance_deg: args.tolerance_deg,
+        method: args.estimator.method(),
+        targets_mm: args.targets.as_ref().map(|t| t.targets.as_slice().to_vec()),
+        psd_noise_um: args.psd_noise_um,
+        psd_resolution_um: args.psd_resolution_um,
+        pointing_noise_urad: args.pointing_noise_urad,
+        readings_per_ray: args.readings_per_ray,
+    }
+}
+
+/// The sensing set-up and estimator of `losloc trial`'s flags, as the keys of an experiment (so
+/// that the flags map to the library as `[sensing]` and `[estimator]` do), checked by the
+/// experiment's rules.
+fn trial_setup(args: &TrialArgs, opts: &TrialOptions) -> Result<ExperimentSpec, Failure> {
+    losloc::trial::setup(opts, "losloc trial").map_err(|e| match (&e, &args.targets) {
+        (
+            SpecError::Invalid {
+                path,
+                value,
+                reason,
+                ..
+            },
+            Some(t),
+        ) if path.starts_with("sensing.targets_mm") => Failure::Usage(format!(
+            "--targets {}: expands to {path} = {value}: {reason}",
+            t.pattern
+        )),
+        _ => Failure::Usage(e.to_string()),
+    })
 }
 
 fn fmt_pose(p: &[f64; 6]) -> String {
@@ -161,12 +137,13 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
                 poses.start,
                 poses.desired,
                 (spec.seed, index),
-                trial_report_setup(&spec),
+                losloc::trial::report_setup(&spec),
             )
         }
         None => {
-            let spec = trial_setup(&args)?;
-            let loc = trial_localizer(&args, &spec);
+            let opts = trial_options(&args);
+            let spec = trial_setup(&args, &opts)?;
+            let loc = losloc::trial::localizer(&opts, &spec);
             let start = args
                 .start
                 .map(Pose)
@@ -177,17 +154,13 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
                 start,
                 desired,
                 (args.seed, 0),
-                trial_report_setup(&spec),
+                losloc::trial::report_setup(&spec),
             )
         }
     };
-    let mut records = Vec::new();
     // The batch's streams, so that a trial replays exactly as in `losloc run`.
-    let mut rng = streams::noise_rng(seed, stream_index);
-    let mut sensing = streams::sensing_rng(seed, stream_index);
-    let result = loc
-        .run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut records)
-        .map_err(|e| {
+    let mut report =
+        losloc::trial::run(&loc, &start, &desired, seed, stream_index).map_err(|e| {
             let flag = match e {
                 losloc::localization::PoseError::StartUnreachable(_) => {
                     format!("--start {}", fmt_pose(&start.0))
@@ -196,9 +169,6 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
             };
             Failure::Usage(format!("{flag}: {e}"))
         })?;
-    let mut report = TrialReport::new(&start, &desired, &result, &records, |o| {
-        loc.config.within_tolerance(o)
-    });
     report.setup = setup;
     if let Some(path) = &args.plot {
         crate::commands_extra::write_trial_plot(path, &report, &loc.config)?;

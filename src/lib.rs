@@ -24,6 +24,7 @@ pub mod shard;
 pub mod stats;
 pub mod streams;
 pub mod summary;
+pub mod trial;
 
 pub use geometry::Pose;
 pub use localization::{Localizer, Outcome, TrialResult};

@@ -409,6 +409,17 @@ pub fn run_sweep(
     threads: usize,
     progress: Option<&(dyn Fn(u64) + Sync)>,
 ) -> Result<SweepSummary, RunError> {
+    run_sweep_cancellable(spec, threads, progress, None)
+}
+
+/// [`run_sweep`] that stops at the next wave of the point running when `cancel` is set
+/// ([`RunError::Cancelled`], whose range and statistics are those of that point alone).
+pub fn run_sweep_cancellable(
+    spec: &ExperimentSpec,
+    threads: usize,
+    progress: Option<&(dyn Fn(u64) + Sync)>,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<SweepSummary, RunError> {
     let mut out = Vec::new();
     for p in points(spec) {
         let range = TrialRange {
@@ -419,7 +430,7 @@ pub fn run_sweep(
             threads,
             progress,
             trials_out: None,
-            cancel: None,
+            cancel,
         };
         let acc = runner::run(&p.spec, range, opts)?;
         let random = matches!(p.spec.poses, PoseSource::Random(_));

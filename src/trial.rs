@@ -1,0 +1,131 @@
+//! One trial as `losloc trial` runs it (the CLI and the Python package share it): its sensing
+//! set-up and estimator checked as an experiment's `[sensing]` and `[estimator]` keys, its
+//! localizer, and its report ([`TrialReport`]) from the batch's streams of trial 0 of `seed`.
+
+use crate::actuation::Actuation;
+use crate::estimation::Method;
+use crate::experiment::{ExperimentSpec, SpecError};
+use crate::localization::{LoopConfig, PoseError, StartMode};
+use crate::report::{TrialReport, TrialSetup};
+use crate::{streams, Localizer, Pose};
+
+/// The options of one trial (the flags of `losloc trial`), in their units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialOptions {
+    /// Systematic actuator error per mm of move.
+    pub eta: f64,
+    /// Joint noise standard deviation per move (micrometres).
+    pub sigma_um: f64,
+    /// Largest number of measurements.
+    pub max_iterations: u32,
+    /// Run exactly this many measurements, without stopping at convergence.
+    pub iterations: Option<u32>,
+    /// Where the platform starts.
+    pub start_mode: StartMode,
+    /// Translation tolerance (mm).
+    pub tolerance_mm: f64,
+    /// Rotation tolerance (deg).
+    pub tolerance_deg: f64,
+    /// The pose estimator.
+    pub method: Method,
+    /// LOS targets on the PSD (mm); `None`: the paper's.
+    pub targets_mm: Option<Vec<[f64; 2]>>,
+    /// PSD reading noise per coordinate (micrometres).
+    pub psd_noise_um: f64,
+    /// PSD quantization step (micrometres).
+    pub psd_resolution_um: f64,
+    /// Galvanometer pointing noise per ray and axis (microradians).
+    pub pointing_noise_urad: f64,
+    /// Readings averaged per ray.
+    pub readings_per_ray: u32,
+}
+
+impl Default for TrialOptions {
+    /// The defaults of `losloc trial`: the paper's set-up.
+    fn default() -> Self {
+        let l = LoopConfig::default();
+        TrialOptions {
+            eta: Actuation::PAPER.eta,
+            sigma_um: 0.0333,
+            max_iterations: l.max_iterations as u32,
+            iterations: None,
+            start_mode: StartMode::Exact,
+            tolerance_mm: l.tolerance_mm,
+            tolerance_deg: l.tolerance_deg,
+            method: Method::Paper,
+            targets_mm: None,
+            psd_noise_um: 0.0,
+            psd_resolution_um: 0.0,
+            pointing_noise_urad: 0.0,
+            readings_per_ray: 1,
+        }
+    }
+}
+
+/// The sensing set-up and estimator of `opts` as the keys of an experiment, checked by the
+/// experiment's rules (errors name `origin` and the key, e.g. `sensing.psd_noise_um`).
+pub fn setup(opts: &TrialOptions, origin: &str) -> Result<ExperimentSpec, SpecError> {
+    let mut spec = ExperimentSpec::default_experiment();
+    if let Some(t) = &opts.targets_mm {
+        spec.sensing.targets_mm = t.clone();
+    }
+    spec.sensing.psd_noise_um = opts.psd_noise_um;
+    spec.sensing.psd_resolution_um = opts.psd_resolution_um;
+    spec.sensing.pointing_noise_urad = opts.pointing_noise_urad;
+    spec.sensing.readings_per_ray = opts.readings_per_ray;
+    spec.estimator.method = opts.method;
+    spec.validate_as(origin)?;
+    Ok(spec)
+}
+
+/// The `setup` of a trial's report: its sensing and estimator, when not the paper's.
+pub fn report_setup(spec: &ExperimentSpec) -> Option<TrialSetup> {
+    let paper = ExperimentSpec::default_experiment();
+    (spec.sensing != paper.sensing || spec.estimator.method != paper.estimator.method).then(|| {
+        TrialSetup {
+            method: spec.estimator.method.name().to_string(),
+            sensing: spec.sensing.clone(),
+        }
+    })
+}
+
+/// The paper's mechanism with the sensing and estimator of `setup` and the actuation and loop of
+/// `opts`.
+pub fn localizer(opts: &TrialOptions, setup: &ExperimentSpec) -> Localizer {
+    let mut loc = Localizer::paper();
+    let from_setup = setup.localizer();
+    loc.sensing = from_setup.sensing;
+    loc.estimator.noise_mm = from_setup.estimator.noise_mm;
+    loc.method = from_setup.method;
+    loc.actuation = Actuation {
+        eta: opts.eta,
+        sigma_mm: opts.sigma_um * 1e-3,
+    };
+    loc.config = LoopConfig {
+        tolerance_mm: opts.tolerance_mm,
+        tolerance_deg: opts.tolerance_deg,
+        max_iterations: opts.iterations.unwrap_or(opts.max_iterations) as usize,
+        run_all: opts.iterations.is_some(),
+        start_mode: opts.start_mode,
+    };
+    loc
+}
+
+/// Runs one trial from `start` to `desired` on the streams of trial `index` of an experiment of
+/// master seed `seed` (so that it replays exactly as in `losloc run`), and reports it.
+pub fn run(
+    loc: &Localizer,
+    start: &Pose,
+    desired: &Pose,
+    seed: u64,
+    index: u64,
+) -> Result<TrialReport, PoseError> {
+    let mut records = Vec::new();
+    let mut rng = streams::noise_rng(seed, index);
+    let mut sensing = streams::sensing_rng(seed, index);
+    let result =
+        loc.run_streams_split(start, desired, None, &mut rng, &mut sensing, &mut records)?;
+    Ok(TrialReport::new(start, desired, &result, &records, |o| {
+        loc.config.within_tolerance(o)
+    }))
+}
