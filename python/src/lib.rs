@@ -1,0 +1,31 @@
+//! `losloc._losloc`: the engine for Python (PyO3). The public API, its docstrings and its type
+//! hints are in `losloc/__init__.py` and `losloc/__init__.pyi`; this module does the work.
+
+mod batch;
+mod convert;
+mod model;
+
+use pyo3::prelude::*;
+
+pyo3::create_exception!(
+    _losloc,
+    EstimationError,
+    pyo3::exceptions::PyArithmeticError,
+    "The estimator found no pose from these readings (the message says why)."
+);
+
+#[pymodule]
+fn _losloc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("EstimationError", m.py().get_type::<EstimationError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(batch::run, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::trials, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::trial, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::resolve, m)?)?;
+    m.add_class::<model::Mechanism>()?;
+    m.add_class::<model::Aim>()?;
+    m.add_function(wrap_pyfunction!(model::aim, m)?)?;
+    m.add_function(wrap_pyfunction!(model::read, m)?)?;
+    m.add_function(wrap_pyfunction!(model::estimate, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,100 @@
+"""Bad input raises ValueError with the CLI's message: the key path (or argument) and the value."""
+
+import pytest
+
+import losloc
+
+BAD = {
+    "a negative link": ("name = \"bad\"\n[mechanism]\nlink_mm = -1.0\n", "mechanism.link_mm"),
+    "an unknown key": ("name = \"bad\"\n[loop]\ntolerance_nm = 1.0\n", "tolerance_nm"),
+    "a wrong type": ("name = \"bad\"\n[actuation]\neta = \"big\"\n", "actuation.eta"),
+    "a bad name": ("name = \"has space\"\n", "name"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_a_bad_experiment_file_gives_the_cli_message(cli, tmp_path, case):
+    text, key = BAD[case]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    done = cli("run", path, "-q", "-o", tmp_path / "out.json", check=False)
+    assert done.returncode == 2
+    assert done.stderr.startswith("Error: ")
+    message = done.stderr[len("Error: "):].rstrip("\n")
+    assert key in message
+    with pytest.raises(ValueError) as err:
+        losloc.run(path)
+    assert str(err.value) == message
+    assert not (tmp_path / "out.json").exists()
+
+
+def test_a_bad_dict_names_the_key_and_value():
+    with pytest.raises(ValueError, match=r"mechanism\.link_mm.*-2"):
+        losloc.run({"name": "bad", "mechanism": {"link_mm": -2.0}})
+    with pytest.raises(ValueError, match=r"poses\.start_half_width_mm"):
+        losloc.run({"name": "bad", "poses": {"start_half_width_mm": "wide"}})
+    with pytest.raises(ValueError, match=r"^mechanism: set is not a TOML value"):
+        losloc.run({"name": "bad", "mechanism": {1, 2}})
+
+
+def test_overrides_are_named():
+    with pytest.raises(ValueError, match=r"^trials=0"):
+        losloc.run(trials=0)
+    with pytest.raises(ValueError, match=r"threads=0"):
+        losloc.run(trials=10, threads=0)
+    with pytest.raises(ValueError, match=r"shard '3/2'"):
+        losloc.run(trials=10, shard="3/2")
+    with pytest.raises(ValueError, match=r"has a \[sweep\]"):
+        losloc.trials("name = 's'\n[sweep]\neta = [0.0, 0.01]\n")
+
+
+def test_a_missing_file_is_a_value_error_naming_it(tmp_path):
+    with pytest.raises(ValueError, match="nowhere.toml"):
+        losloc.run(tmp_path / "nowhere.toml")
+
+
+def test_unknown_mechanism_kinds_name_the_value():
+    with pytest.raises(ValueError, match="'6-UPS'|\"6-UPS\""):
+        losloc.Mechanism("6-UPS")
+    with pytest.raises(ValueError, match="6-UPS"):
+        losloc.trial(desired=[0, 300, 0, 0, 0, 0], mechanism="6-UPS")
+    with pytest.raises(ValueError, match=r"mechanism\.joint_limit_mm"):
+        losloc.Mechanism(joint_limit_mm=-1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        (dict(eta=-2.0), "eta=-2"),
+        (dict(sigma_um=-1.0), "sigma_um=-1"),
+        (dict(tolerance_mm=0.0), "tolerance_mm=0"),
+        (dict(max_iterations=0), "max_iterations=0"),
+        (dict(estimator="best"), "estimator=\"best\""),
+        (dict(start_mode="anywhere"), "start_mode=\"anywhere\""),
+        (dict(targets="hexagon:3"), "targets"),
+        (dict(psd_noise_um=-0.5), "psd_noise_um=-0.5"),
+        (dict(targets="square:40"), "targets=square:40"),
+    ],
+)
+def test_bad_trial_arguments_name_the_argument(kwargs, name):
+    with pytest.raises(ValueError) as err:
+        losloc.trial(desired=[9, 306, -10, -5, 7, -2], **kwargs)
+    assert name in str(err.value)
+
+
+def test_bad_model_input_names_the_argument():
+    a = losloc.aim([0, 300, 0, 0, 0, 0])
+    with pytest.raises(ValueError, match="desired_pose: expected 6 numbers"):
+        losloc.aim([0, 300, 0])
+    with pytest.raises(ValueError, match="readings: 3 readings for 4 rays"):
+        losloc.estimate([[0, 0], [1, 1], [2, 2]], a)
+    with pytest.raises(ValueError, match="method=\"lsq\""):
+        losloc.estimate(a.targets, a, "lsq")
+    with pytest.raises(ValueError, match="method=\"ml\": needs a sensor model"):
+        losloc.estimate(a.targets, a, "ml")
+    with pytest.raises(ValueError, match="noise: unknown key \"psd_sigma\""):
+        losloc.estimate(a.targets, a, "ml", {"psd_sigma": 1.0})
+    with pytest.raises(ValueError, match=r"sensing\.psd_noise_um"):
+        losloc.estimate(a.targets, a, "ml", {"psd_noise_um": -1.0})
+    with pytest.raises(losloc.EstimationError):
+        losloc.estimate([[9, 9], [-9, 9], [9, -9], [0, 0]], a)
