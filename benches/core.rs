@@ -140,5 +140,38 @@ fn sensing(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kinematics, estimator, solve3, trial, sensing);
+/// Adding values to a quantile sketch (1,024 values spanning nine decades per iteration, into a
+/// sketch whose range is already covered), against the platform's `f64::ln` of the same values as
+/// the reference measured in the same run.
+fn stats(c: &mut Criterion) {
+    use losloc::stats::LogSketch;
+    let values: Vec<f64> = (0..1024)
+        .map(|i| {
+            1e-6 * 10f64.powf(9.0 * f64::from(i) / 1024.0) * if i % 3 == 0 { -1.0 } else { 1.0 }
+        })
+        .collect();
+    let mut g = c.benchmark_group("stats");
+    g.throughput(criterion::Throughput::Elements(values.len() as u64));
+    let mut sketch = LogSketch::new();
+    values.iter().for_each(|&v| sketch.add(v));
+    g.bench_function("sketch_add_1024", |b| {
+        b.iter(|| {
+            for &v in black_box(&values) {
+                sketch.add(v);
+            }
+        })
+    });
+    g.bench_function("reference_ln_1024", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for &v in black_box(&values) {
+                acc += v.abs().ln();
+            }
+            acc
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, kinematics, estimator, solve3, trial, sensing, stats);
 criterion_main!(benches);

@@ -687,7 +687,9 @@ mod tests {
         assert!(e.starts_with("t.json: not valid JSON (truncated?)"), "{e}");
         let e = read_part("t.json", "{\"a\": 1}").unwrap_err().to_string();
         assert!(
-            e.starts_with("t.json: not a losloc summary of schema 1"),
+            e.starts_with(&format!(
+                "t.json: not a losloc summary of schema {SCHEMA_VERSION}"
+            )),
             "{e}"
         );
         let edited = text.replacen("\"converged\": ", "\"converged\": 1", 1);

@@ -19,8 +19,10 @@ pub mod sensing;
 
 pub use sensing::{EstimatorSummary, SensingStats, SensingSummary};
 
-/// Version of the summary's JSON layout.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of the summary's JSON layout and of the meaning of its mergeable state. 2: quantile
+/// sketches index buckets by the cubically interpolated mapping (`stats::sketch`), so bucket
+/// indices of version 1 summaries mean other buckets and the two never merge.
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// Names of the six offset axes, in the order of a pose vector.
 pub const AXES: [&str; 6] = ["x_mm", "y_mm", "z_mm", "gamma_deg", "beta_deg", "alpha_deg"];

@@ -20,7 +20,7 @@
 //! Derived numbers are deterministic functions of the exact state: the mean
 //! is the exact sum divided by the count, correctly rounded; the standard
 //! deviation uses the exact numerator `n Σx² - (Σx)²`; bucket indices use a
-//! portable logarithm built from IEEE basic operations.
+//! bucket mapping built from IEEE basic operations.
 //!
 //! Quantiles come from [`LogSketch`], a DDSketch-style log-bucketed sketch:
 //! a reported quantile is within relative error

@@ -1,26 +1,39 @@
 //! [`LogSketch`]: a mergeable quantile sketch with a relative-error bound
 //! (DDSketch-style, without bucket collapsing).
 //!
-//! A value `x` with `|x| >= SKETCH_ZERO_THRESHOLD` falls into bucket
-//! `k = ceil(ln|x| / ln γ)` of the store for its sign, where
-//! `γ = (1 + α) / (1 - α)` and `α = SKETCH_RELATIVE_ACCURACY`; that bucket
-//! covers `(γ^(k-1), γ^k]` and is represented by `2γ^k / (γ + 1)`, which is
-//! within relative error `α` of every value in it. Smaller magnitudes (and
-//! zeros) go to a separate zero bucket, represented by 0. Counts are `u64`,
-//! so merging is exact, commutative and associative.
+//! **Bucket mapping** (DDSketch's cubically interpolated index mapping,
+//! Masson, Rim and Lee, "DDSketch", VLDB 2019, and its reference
+//! implementations): write a magnitude `x >= SKETCH_ZERO_THRESHOLD` as
+//! `x = 2^e (1 + s)`, `s` in `[0, 1)` (its exponent and mantissa bits), and
+//! let `f(x) = e + P(s)` with the cubic `P(s) = ((A s + B) s + C) s`,
+//! `A = 6/35`, `B = -3/5`, `C = 10/7`. `P(0) = 0` and `P(1) = 1`, so `f` is a
+//! continuous, increasing approximation of `log2 x`. Value `x` falls into
+//! bucket `k = ceil(M f(x))` of the store for its sign, `M = 0.7 / ln γ`,
+//! `γ = (1 + α) / (1 - α)`, `α = SKETCH_RELATIVE_ACCURACY`.
 //!
-//! The logarithm and the powers of γ are computed with a small portable
-//! implementation built only from IEEE-754 basic operations (no platform
-//! `libm`), so bucket indices and representative values are bit-identical on
-//! every platform.
+//! **Why the relative error is at most α.** The slope of `f` against
+//! `log2 x` is `ln 2 (1 + s) P'(s)`, a cubic in `s` whose minimum on `[0, 1]`
+//! is `(10/7) ln 2`, reached at `s = 0` and `s = 2/3` (the critical points
+//! solve `27 s^2 - 24 s + 4 = 0`). A bucket spans `1/M` in `f`, hence at most
+//! `(1/M) / ((10/7) ln 2) = log2 γ` in `log2 x`: its bounds satisfy
+//! `hi <= γ lo`. Its representative `2 lo hi / (lo + hi)` is then within
+//! relative error `(γ - 1) / (γ + 1) = α` of every value in the bucket. The
+//! tests check the slope bound and every one of the ≈ 141,000 buckets.
+//!
+//! The index costs a few IEEE multiplications and additions on the bits of
+//! `x` (no logarithm), so bucket indices are bit-identical on every
+//! platform. Representatives invert `f` by Newton's method on the cubic,
+//! also with basic operations only. Smaller magnitudes (and zeros) go to a
+//! separate zero bucket, represented by 0. Counts are `u64`, so merging is
+//! exact, commutative and associative.
 //!
 //! Storage is dense per sign: a `Vec<u64>` covering exactly the bucket
 //! range from the smallest to the largest index seen. Adding to a bucket
 //! inside the range is an index computation and an increment; only a value
 //! outside the range grows the vector (amortized, so allocation is rare
 //! once the range has been seen). Memory is 8 bytes per bucket of the
-//! range: ≈ 230 buckets (1.8 KiB) per factor of 10 between the smallest and
-//! largest magnitude of each sign, at most ≈ 140 000 buckets (1.1 MiB) for
+//! range: ≈ 233 buckets (1.9 KiB) per factor of 10 between the smallest and
+//! largest magnitude of each sign, at most ≈ 141 000 buckets (1.1 MiB) for
 //! data spanning the whole range `1e-300 ..= f64::MAX`.
 //!
 //! Serialized form (bucket indices as string keys, sorted numerically):
@@ -42,22 +55,31 @@ pub const SKETCH_MIN_INDEX: i32 = bucket_index(SKETCH_ZERO_THRESHOLD);
 /// Largest bucket index (that of `f64::MAX`).
 pub const SKETCH_MAX_INDEX: i32 = bucket_index(f64::MAX);
 
+/// Coefficients of the cubic `P(s) = ((A s + B) s + C) s` that stands in for `log2(1 + s)`.
+const CUBIC_A: f64 = 6.0 / 35.0;
+const CUBIC_B: f64 = -3.0 / 5.0;
+const CUBIC_C: f64 = 10.0 / 7.0;
+/// Minimum over `s` in `[0, 1]` of the slope `ln 2 (1 + s) P'(s)` of `f` against `log2 x`.
+const MIN_SLOPE: f64 = CUBIC_C * std::f64::consts::LN_2;
 /// `ln γ`, computed with [`portable_ln`].
 const LN_GAMMA: f64 = portable_ln(SKETCH_GAMMA);
-/// `2γ / (γ + 1)`: the representative of bucket `k` is this times `γ^(k-1)`.
-const REPRESENTATIVE_FACTOR: f64 = 2.0 * SKETCH_GAMMA / (SKETCH_GAMMA + 1.0);
+/// `M = 1 / (MIN_SLOPE log2 γ) = 0.7 / ln γ`: bucket `k` holds the `x` with `k - 1 < M f(x) <= k`.
+const MULTIPLIER: f64 = 1.0 / (MIN_SLOPE * (LN_GAMMA / std::f64::consts::LN_2));
 /// Number of terms of the atanh series in [`portable_ln`].
 const LN_TERMS: u32 = 12;
+/// Mask of the 52 mantissa bits of an `f64`.
+const MANTISSA_MASK: u64 = (1u64 << 52) - 1;
 
 /// Natural logarithm of a positive, finite, normal `x`, using only IEEE
 /// basic operations (deterministic on every platform, error of a few ulp).
+/// Used once, for the constant [`LN_GAMMA`].
 ///
 /// Writes `x = 2^e m` with `m` in `(√½, √2]` and sums the series
 /// `ln m = 2 Σ s^(2j+1) / (2j+1)` with `s = (m-1)/(m+1)`, `|s| < 0.172`.
 const fn portable_ln(x: f64) -> f64 {
     let bits = x.to_bits();
     let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
-    let mut m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    let mut m = f64::from_bits((bits & MANTISSA_MASK) | (1023u64 << 52));
     if m > std::f64::consts::SQRT_2 {
         m *= 0.5;
         e += 1;
@@ -73,35 +95,67 @@ const fn portable_ln(x: f64) -> f64 {
     e as f64 * std::f64::consts::LN_2 + 2.0 * s * acc
 }
 
-/// Bucket index `ceil(ln(magnitude) / ln γ)` of a magnitude `>= SKETCH_ZERO_THRESHOLD`.
+/// `P(s)`, the cubic stand-in for `log2(1 + s)` on `[0, 1]`.
+#[inline]
+const fn cubic(s: f64) -> f64 {
+    ((CUBIC_A * s + CUBIC_B) * s + CUBIC_C) * s
+}
+
+/// `f(x) = e + P(s)` for a positive, finite, normal `x = 2^e (1 + s)`.
+#[inline]
+const fn approx_log2(x: f64) -> f64 {
+    let bits = x.to_bits();
+    let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let s = f64::from_bits((bits & MANTISSA_MASK) | (1023u64 << 52)) - 1.0; // exact
+    e as f64 + cubic(s)
+}
+
+/// Bucket index `ceil(M f(x))` of a magnitude `>= SKETCH_ZERO_THRESHOLD`.
+#[inline]
 const fn bucket_index(magnitude: f64) -> i32 {
-    let r = portable_ln(magnitude) / LN_GAMMA;
+    let r = MULTIPLIER * approx_log2(magnitude);
     let t = r as i64; // truncation toward zero
     (if (t as f64) < r { t + 1 } else { t }) as i32
 }
 
-/// `γ^k` by binary exponentiation (IEEE multiplications only).
-fn gamma_pow(k: i32) -> f64 {
-    let (mut base, mut e, mut acc) = (SKETCH_GAMMA, k.unsigned_abs(), 1.0f64);
-    while e > 0 {
-        if e & 1 == 1 {
-            acc *= base;
-        }
-        e >>= 1;
-        if e > 0 {
-            base *= base;
-        }
-    }
-    if k < 0 {
-        1.0 / acc
-    } else {
-        acc
-    }
+/// `2^e` for `e` in `-1022 ..= 1023` (exact).
+fn pow2(e: i64) -> f64 {
+    f64::from_bits(((e + 1023) as u64) << 52)
 }
 
-/// Representative value `2γ^k / (γ + 1)` of bucket `k` (clamped to `f64::MAX`).
+/// `f^-1(y)` as `(e, 1 + s)` with `y = e + P(s)`, `s` in `[0, 1)`: the exponent and the
+/// mantissa of the magnitude whose `f` is `y`. Newton's method on the cubic (`P' >= 26/35`).
+fn inverse_approx_log2(y: f64) -> (i64, f64) {
+    let e = y.floor();
+    let t = y - e; // exact: |y| < 2^11
+    let mut s = t;
+    for _ in 0..8 {
+        let derivative = (3.0 * CUBIC_A * s + 2.0 * CUBIC_B) * s + CUBIC_C;
+        let next = (s - (cubic(s) - t) / derivative).clamp(0.0, 1.0);
+        if next == s {
+            break;
+        }
+        s = next;
+    }
+    (e as i64, 1.0 + s)
+}
+
+/// Bounds `(lo, hi)` of bucket `k` as `(e_lo, m_lo, e_hi, m_hi)`, magnitude `2^e m`.
+fn bucket_bounds(k: i32) -> (i64, f64, i64, f64) {
+    let (e_lo, m_lo) = inverse_approx_log2(f64::from(k - 1) / MULTIPLIER);
+    let (e_hi, m_hi) = inverse_approx_log2(f64::from(k) / MULTIPLIER);
+    (e_lo, m_lo, e_hi, m_hi)
+}
+
+/// Representative value `2 lo hi / (lo + hi)` of bucket `k` (clamped to `f64::MAX`).
 fn representative(k: i32) -> f64 {
-    (REPRESENTATIVE_FACTOR * gamma_pow(k - 1)).min(f64::MAX)
+    let (e_lo, m_lo, e_hi, m_hi) = bucket_bounds(k);
+    // hi / lo without forming hi (it is 2^1024 for the last bucket): a bucket spans less than
+    // an octave, so e_hi - e_lo is 0 or 1.
+    let ratio = if e_hi > e_lo { 2.0 * m_hi } else { m_hi } / m_lo;
+    let scaled = m_lo * (2.0 * ratio / (1.0 + ratio));
+    // 2^e_lo in two exact steps, so that e_lo = 1023 cannot overflow before the clamp.
+    (scaled * pow2(e_lo / 2) * pow2(e_lo - e_lo / 2)).min(f64::MAX)
 }
 
 /// Rank `floor(q (n - 1))` used for quantiles; requires `q` in `[0, 1]`, `n > 0`.
@@ -414,6 +468,59 @@ mod tests {
         assert!((LN_GAMMA - SKETCH_GAMMA.ln()).abs() < 1e-18);
     }
 
+    /// The slope of `f` against `log2 x`, `ln 2 (1 + s) P'(s)`, never falls below
+    /// [`MIN_SLOPE`], the constant the multiplier is built on, and reaches it at `s = 0, 2/3`.
+    #[test]
+    fn slope_bound_holds() {
+        let slope = |s: f64| {
+            let derivative = (3.0 * CUBIC_A * s + 2.0 * CUBIC_B) * s + CUBIC_C;
+            std::f64::consts::LN_2 * (1.0 + s) * derivative
+        };
+        let n = 1_000_000;
+        let min = (0..=n)
+            .map(|i| slope(f64::from(i) / f64::from(n)))
+            .fold(f64::INFINITY, f64::min);
+        assert!(min >= MIN_SLOPE * (1.0 - 1e-15), "{min} < {MIN_SLOPE}");
+        assert!((slope(0.0) - MIN_SLOPE).abs() < 1e-15);
+        assert!((slope(2.0 / 3.0) - MIN_SLOPE).abs() < 1e-15);
+        assert!(slope(1.0) > MIN_SLOPE && slope(2.0 / 9.0) > MIN_SLOPE);
+        assert_eq!(cubic(0.0), 0.0);
+        assert_eq!(cubic(1.0), 1.0);
+        assert!((MULTIPLIER * SKETCH_GAMMA.ln() - 0.7).abs() < 1e-15);
+    }
+
+    /// Every bucket from the smallest to the largest index spans at most a factor γ, contains
+    /// the values between its bounds, and is represented within α of both bounds: the
+    /// relative-accuracy guarantee, bucket by bucket.
+    #[test]
+    fn every_bucket_spans_at_most_gamma() {
+        let magnitude = |e: i64, m: f64| m * pow2(e / 2) * pow2(e - e / 2);
+        for k in SKETCH_MIN_INDEX..=SKETCH_MAX_INDEX {
+            let (e_lo, m_lo, e_hi, m_hi) = bucket_bounds(k);
+            assert!(e_hi - e_lo <= 1, "bucket {k}");
+            let ratio = if e_hi > e_lo { 2.0 * m_hi } else { m_hi } / m_lo;
+            assert!(
+                ratio > 1.0 && ratio <= SKETCH_GAMMA * (1.0 + 1e-12),
+                "bucket {k}: {ratio}"
+            );
+            let lo = magnitude(e_lo, m_lo);
+            let rep = representative(k);
+            assert!((rep - lo) / lo <= TOLERANCE, "bucket {k}");
+            // Values strictly inside the bucket map to it.
+            let inside = lo * ratio.sqrt();
+            if inside.is_finite() {
+                assert_eq!(bucket_index(inside), k, "{inside:e}");
+                assert!((rep - inside).abs() / inside <= TOLERANCE);
+            }
+            if e_hi < 1024 {
+                let hi = magnitude(e_hi, m_hi);
+                assert!((hi - rep) / hi <= TOLERANCE, "bucket {k}");
+                assert!(bucket_index(hi * (1.0 - 1e-12)) == k, "{hi:e}");
+                assert!(bucket_index(hi * (1.0 + 1e-12)) == k + 1, "{hi:e}");
+            }
+        }
+    }
+
     #[test]
     fn every_value_is_near_its_representative() {
         let mut x = SKETCH_ZERO_THRESHOLD;
@@ -494,7 +601,7 @@ mod tests {
         let json = serde_json::to_string(&s).unwrap();
         assert_eq!(
             json,
-            r#"{"positive":{"0":1,"41":1,"2303":1},"negative":{"70":2},"zero":1}"#
+            r#"{"positive":{"0":1,"41":1,"2326":1},"negative":{"70":2},"zero":1}"#
         );
         let back: LogSketch = serde_json::from_str(&json).unwrap();
         assert_eq!(back, s);
