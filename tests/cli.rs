@@ -4,6 +4,7 @@
 
 mod common;
 
+use common::svg::{parse, Element};
 use common::{dir_entries, losloc_ok, losloc_output, parse_json, repo_path, same_six, six_numbers};
 use losloc::experiment::runner::TrialContext;
 use losloc::experiment::ExperimentSpec;
@@ -526,8 +527,8 @@ fn plot_commands_write_svg_files() {
     ]));
     let measurements = v["iterations"].as_array().unwrap().len();
     assert!(measurements >= 2, "{v}");
-    let trial = svg_elements(&std::fs::read_to_string(d("trial.svg")).unwrap());
-    assert_eq!(trial[0].0, "svg");
+    let trial = parse(&std::fs::read_to_string(d("trial.svg")).unwrap());
+    assert_eq!(trial[0].name, "svg");
     for c in AXIS_COLORS {
         let lines = series_points(&trial, &c);
         assert_eq!(lines, [measurements], "series of colour {c:?}");
@@ -535,8 +536,8 @@ fn plot_commands_write_svg_files() {
     // A summary's panels: a median series per axis, and the labels.
     losloc_ok(&["run", "--trials", "300", "-q", "-o", &d("s.json")]);
     losloc_ok(&["plot", &d("s.json"), "-o", &d("s.svg")]);
-    let svg = svg_elements(&std::fs::read_to_string(d("s.svg")).unwrap());
-    assert_eq!(svg[0].0, "svg");
+    let svg = parse(&std::fs::read_to_string(d("s.svg")).unwrap());
+    assert_eq!(svg[0].name, "svg");
     for c in AXIS_COLORS {
         let lines = series_points(&svg, &c);
         assert_eq!(
@@ -548,8 +549,8 @@ fn plot_commands_write_svg_files() {
     }
     let texts: Vec<&str> = svg
         .iter()
-        .filter(|e| e.0 == "text")
-        .map(|e| e.2.as_str())
+        .filter(|e| e.name == "text")
+        .map(|e| e.text.as_str())
         .collect();
     for label in ["x", "gamma", "|offset| [mm]", "measurement k"] {
         assert!(
@@ -564,59 +565,13 @@ fn plot_commands_write_svg_files() {
     assert!(!dir.path().join("bad.svg").exists());
 }
 
-/// An SVG's elements in document order: name, attributes, text (failing on malformed XML).
-type SvgElement = (String, std::collections::BTreeMap<String, String>, String);
-
-fn svg_elements(svg: &str) -> Vec<SvgElement> {
-    use quick_xml::events::Event;
-    let mut reader = quick_xml::Reader::from_str(svg);
-    let mut out: Vec<SvgElement> = Vec::new();
-    let mut open: Vec<usize> = Vec::new();
-    let element = |e: &quick_xml::events::BytesStart<'_>| -> SvgElement {
-        let name = String::from_utf8(e.name().as_ref().to_vec()).expect("utf-8");
-        let attrs = e
-            .attributes()
-            .map(|a| {
-                let a = a.expect("attribute");
-                let k = String::from_utf8(a.key.as_ref().to_vec()).expect("utf-8");
-                (k, a.unescape_value().expect("value").into_owned())
-            })
-            .collect();
-        (name, attrs, String::new())
-    };
-    loop {
-        match reader.read_event().expect("well-formed XML") {
-            Event::Start(e) => {
-                out.push(element(&e));
-                open.push(out.len() - 1);
-            }
-            Event::Empty(e) => out.push(element(&e)),
-            Event::End(_) => {
-                open.pop();
-            }
-            Event::Text(t) => {
-                if let Some(&i) = open.last() {
-                    out[i].2.push_str(t.xml_content().expect("utf-8").trim());
-                }
-            }
-            Event::Eof => break,
-            _ => {}
-        }
-    }
-    assert!(open.is_empty(), "unclosed elements");
-    out
-}
-
 /// The point counts of the polylines of colour `c` with more than two points (legend swatches
 /// and axes have two).
-fn series_points(els: &[SvgElement], c: &plotters::style::RGBColor) -> Vec<usize> {
+fn series_points(els: &[Element], c: &plotters::style::RGBColor) -> Vec<usize> {
     let hex = format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
     els.iter()
-        .filter(|e| e.0 == "polyline" && e.1.get("stroke") == Some(&hex))
-        .map(|e| {
-            e.1.get("points")
-                .map_or(0, |p| p.split_whitespace().count())
-        })
+        .filter(|e| e.name == "polyline" && e.attr("stroke") == hex)
+        .map(|e| e.points().len())
         .filter(|n| *n > 2)
         .collect()
 }

@@ -2,8 +2,9 @@
 //! and titles, their geometry follows the data (log scale, tolerance lines, bar heights), and the
 //! same input gives the same bytes.
 
-use std::collections::BTreeMap;
+mod common;
 
+use common::svg::{parse, Element};
 use losloc::experiment::runner::{self, RunOptions, TrialContext};
 use losloc::experiment::{ExperimentSpec, PoseSource};
 use losloc::localization::IterationRecord;
@@ -11,97 +12,7 @@ use losloc::plot::{self, CaseShares, PlotError, SweepSample, Tolerance, AXIS_COL
 use losloc::report::TrialReport;
 use losloc::summary::{Summary, TrialRange};
 use losloc::{streams, Localizer};
-use quick_xml::events::Event;
-
-/// One element of an SVG: its name, attributes and text.
-#[derive(Debug, Clone)]
-struct Element {
-    name: String,
-    attrs: BTreeMap<String, String>,
-    text: String,
-}
-
-impl Element {
-    fn attr(&self, k: &str) -> &str {
-        self.attrs.get(k).map_or("", |s| s.as_str())
-    }
-    /// The `points` of a polyline or polygon.
-    fn points(&self) -> Vec<(i32, i32)> {
-        self.attr("points")
-            .split_whitespace()
-            .map(|p| {
-                let (x, y) = p.split_once(',').expect("x,y");
-                (x.parse().expect("x"), y.parse().expect("y"))
-            })
-            .collect()
-    }
-    fn num(&self, k: &str) -> i32 {
-        self.attr(k)
-            .parse()
-            .unwrap_or_else(|_| panic!("{k} of {self:?}"))
-    }
-}
-
-/// Parses an SVG as XML (failing on malformed XML) into its elements, in document order.
-fn parse(svg: &str) -> Vec<Element> {
-    let mut reader = quick_xml::Reader::from_str(svg);
-    let mut out: Vec<Element> = Vec::new();
-    let mut open: Vec<usize> = Vec::new();
-    loop {
-        match reader.read_event().expect("well-formed XML") {
-            Event::Start(e) => {
-                out.push(element(&e));
-                open.push(out.len() - 1);
-            }
-            Event::Empty(e) => out.push(element(&e)),
-            Event::End(_) => {
-                open.pop();
-            }
-            Event::Text(t) => {
-                if let Some(&i) = open.last() {
-                    out[i].text.push_str(&t.xml_content().expect("utf-8"));
-                }
-            }
-            Event::GeneralRef(r) => {
-                if let Some(&i) = open.last() {
-                    let name = r.decode().expect("utf-8");
-                    out[i].text.push_str(match name.as_ref() {
-                        "lt" => "<",
-                        "gt" => ">",
-                        "amp" => "&",
-                        "quot" => "\"",
-                        "apos" => "'",
-                        other => panic!("unknown entity {other}"),
-                    });
-                }
-            }
-            Event::Eof => break,
-            _ => {}
-        }
-    }
-    assert!(open.is_empty(), "unclosed elements");
-    for e in &mut out {
-        e.text = e.text.trim().to_string();
-    }
-    out
-}
-
-fn element(e: &quick_xml::events::BytesStart<'_>) -> Element {
-    let name = String::from_utf8(e.name().as_ref().to_vec()).expect("utf-8");
-    let attrs = e
-        .attributes()
-        .map(|a| {
-            let a = a.expect("attribute");
-            let k = String::from_utf8(a.key.as_ref().to_vec()).expect("utf-8");
-            (k, a.unescape_value().expect("value").into_owned())
-        })
-        .collect();
-    Element {
-        name,
-        attrs,
-        text: String::new(),
-    }
-}
+use std::collections::BTreeMap;
 
 fn hex(c: &plotters::style::RGBColor) -> String {
     format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)

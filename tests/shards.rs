@@ -493,16 +493,7 @@ fn submit_sh_submits_the_array_then_the_merge_after_it() {
         std::env::var("PATH").unwrap_or_default()
     );
     let results = st.path("results");
-    let submit = |args: &[&str]| {
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm/submit.sh");
-        std::process::Command::new("bash")
-            .arg(script)
-            .args(args)
-            .env("PATH", &path)
-            .env("LOSLOC", env!("CARGO_BIN_EXE_losloc"))
-            .output()
-            .expect("bash runs")
-    };
+    let submit = |args: &[&str]| run_submit(&path, args);
     let o = submit(&[s(&st.experiment), s(&results), "20", "4"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let calls = read(&log);
@@ -565,16 +556,7 @@ fn submit_sh_refuses_what_slurm_would_never_run_before_creating_anything() {
         std::env::var("PATH").unwrap_or_default()
     );
     let results = st.path("results");
-    let submit = |args: &[&str]| {
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm/submit.sh");
-        std::process::Command::new("bash")
-            .arg(script)
-            .args(args)
-            .env("PATH", &path)
-            .env("LOSLOC", env!("CARGO_BIN_EXE_losloc"))
-            .output()
-            .expect("bash runs")
-    };
+    let submit = |args: &[&str]| run_submit(&path, args);
     let (exp, out) = (s(&st.experiment), s(&results));
     for (args, want) in [
         (vec![exp, out, "0", "1"], "SHARDS 0: must be at least 1"),
@@ -648,4 +630,17 @@ fn slurm_ids_are_recorded_whatever_decided_the_shard() {
     assert!(facts.get("shard").is_none(), "{facts:?}");
     assert!(facts.get("shard_source").is_none(), "{facts:?}");
     assert_eq!(facts["slurm_job_id"], "6001");
+}
+
+/// Runs `scripts/slurm/submit.sh args...` with `PATH` (stand-ins for Slurm's commands first) and
+/// this build's binary as `LOSLOC`.
+fn run_submit(path: &str, args: &[&str]) -> std::process::Output {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm/submit.sh");
+    std::process::Command::new("bash")
+        .arg(script)
+        .args(args)
+        .env("PATH", path)
+        .env("LOSLOC", env!("CARGO_BIN_EXE_losloc"))
+        .output()
+        .expect("bash runs")
 }

@@ -1,6 +1,8 @@
 //! Shared generators for property tests: admissible poses of the paper's mechanism.
 #![allow(dead_code)]
 
+pub mod svg;
+
 use losloc::kinematics::Mechanism;
 use losloc::Pose;
 use proptest::prelude::*;
