@@ -72,16 +72,21 @@ def test_the_gil_is_released_while_a_batch_runs():
     result = {}
 
     def work():
-        result["summary"] = losloc.run(trials=20000, threads=1)
+        result["summary"] = losloc.run(trials=50000, threads=1)
         done.set()
 
     t = threading.Thread(target=work)
+    started = time.monotonic()
     t.start()
     ticks = 0
     while not done.is_set():
         ticks += 1
         time.sleep(0.001)
+    elapsed = time.monotonic() - started
     t.join()
-    assert result["summary"]["trials"] == 20000
-    # The batch takes about a second; a held GIL would have stopped this thread for all of it.
-    assert ticks > 100
+    assert result["summary"]["trials"] == 50000
+    # The batch takes about half a second here (tenths of a second on any machine); a held GIL
+    # would stop this thread for all of it, leaving it one or two ticks. Free, it ticks about once
+    # a millisecond: demand a fifth of that.
+    assert elapsed > 0.05, f"the batch took only {elapsed:.3f} s: too short to tell"
+    assert ticks > 0.2 * elapsed * 1000, f"{ticks} ticks in {elapsed:.3f} s"
