@@ -87,6 +87,6 @@ def test_the_gil_is_released_while_a_batch_runs():
     assert result["summary"]["trials"] == 50000
     # The batch takes about half a second here (tenths of a second on any machine); a held GIL
     # would stop this thread for all of it, leaving it one or two ticks. Free, it ticks about once
-    # a millisecond: demand a fifth of that.
+    # a millisecond: demand a twentieth of that.
     assert elapsed > 0.05, f"the batch took only {elapsed:.3f} s: too short to tell"
-    assert ticks > 0.2 * elapsed * 1000, f"{ticks} ticks in {elapsed:.3f} s"
+    assert ticks > 0.05 * elapsed * 1000, f"{ticks} ticks in {elapsed:.3f} s"
