@@ -213,5 +213,52 @@ fn stats(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kinematics, estimator, solve3, trial, sensing, stats);
+/// The sampler's admissibility on 1,024 seeded draws of the default start box (about 30% rejected
+/// by the joint limits before any FK): the criterion as first written (cold FK to a pose, then the
+/// round trip) against `sampling::admissible` (the same Newton, the pose skipped when the root is
+/// provably at the IK's angles). The two decide every draw alike (tests/admissibility.rs).
+fn admissibility(c: &mut Criterion) {
+    use losloc::experiment::sampling::{self, PoseBox};
+    use losloc::kinematics::Mechanism;
+    let m = Mechanism::paper();
+    let home = m.home_pose();
+    let bx = PoseBox {
+        half_width_mm: 20.0,
+        half_width_deg: 15.0,
+    };
+    let mut rng = streams::pose_rng(1, 0);
+    let draws: Vec<Pose> = (0..1024)
+        .map(|_| sampling::draw(&mut rng, &home, &bx))
+        .collect();
+    let mut g = c.benchmark_group("kinematics");
+    g.throughput(criterion::Throughput::Elements(draws.len() as u64));
+    g.bench_function("admissible_old", |b| {
+        b.iter(|| {
+            black_box(&draws)
+                .iter()
+                .filter(|p| sampling::admissible_cold_fk(&m, p, 0.5))
+                .count()
+        })
+    });
+    g.bench_function("admissible_new", |b| {
+        b.iter(|| {
+            black_box(&draws)
+                .iter()
+                .filter(|p| sampling::admissible(&m, p, 0.5))
+                .count()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    kinematics,
+    estimator,
+    solve3,
+    trial,
+    sensing,
+    stats,
+    admissibility
+);
 criterion_main!(benches);

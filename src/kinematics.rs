@@ -334,11 +334,36 @@ impl Mechanism {
         phi_start: &[f64; 3],
         lu: &mut Option<linalg::Lu3>,
     ) -> Result<FkSolution, FkError> {
+        let root = self.forward_angles_cached(q, phi_start, lu)?;
+        Ok(FkSolution {
+            root_from_centroid: self.centroid_frame(q, &root.x),
+            phi: root.x,
+            iterations: root.iterations,
+            residual: root.residual,
+        })
+    }
+
+    /// The first half of [`Mechanism::forward_cached`]: Newton on Eq. A10 and the working-mode
+    /// check, without building the centroid frame. Returns Newton's root (`x` holds `phi`); the
+    /// same Newton iterates, the same failures, in the same cases.
+    pub fn forward_angles_cached(
+        &self,
+        q: &JointsMm,
+        phi_start: &[f64; 3],
+        lu: &mut Option<linalg::Lu3>,
+    ) -> Result<linalg::NewtonRoot, FkError> {
         // Residuals are differences of squared lengths near l^2: their rounding level.
         let floor = 8.0 * f64::EPSILON * self.geometry.edge_mm().powi(2);
         let eval = |phi: &[f64; 3]| self.constraints(q, phi);
         match linalg::newton3_cached(*phi_start, eval, floor, FK_STEP_TOL, FK_MAX_ITERATIONS, lu) {
-            Ok(root) => self.finish_forward(q, &root),
+            Ok(root) => {
+                let (phi, det) = (root.x, det3(&root.jacobian));
+                if phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det * self.home_det_sign > 0.0 {
+                    Ok(root)
+                } else {
+                    Err(FkError::WrongAssembly { phi, det })
+                }
+            }
             Err(linalg::NewtonFailure::Singular { iteration }) => {
                 Err(FkError::Singular { iteration })
             }
@@ -352,29 +377,15 @@ impl Mechanism {
         }
     }
 
-    fn finish_forward(
-        &self,
-        q: &JointsMm,
-        root: &linalg::NewtonRoot,
-    ) -> Result<FkSolution, FkError> {
-        let (phi, residual, iterations) = (root.x, root.residual, root.iterations);
-        let det = det3(&root.jacobian);
-        if !(phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det * self.home_det_sign > 0.0) {
-            return Err(FkError::WrongAssembly { phi, det });
-        }
+    /// `root_from_centroid` from the joints and solved revolute angles (Eq. A11-A15).
+    pub fn centroid_frame(&self, q: &JointsMm, phi: &[f64; 3]) -> Isometry {
         let p = [0, 1, 2].map(|i| self.chain_point(q, i, phi[i]).0);
         let l = self.geometry.edge_mm();
         let centroid = (p[0] + p[1] + p[2]) * (1.0 / 3.0); // Eq. A11
         let r1 = (p[0] - centroid) * (3f64.sqrt() / l); // Eq. A12
         let r2 = (p[1] - p[2]) * (1.0 / l); // Eq. A13
         let r3 = r1.cross(r2); // Eq. A14
-        let root_from_centroid = Isometry::new(Rot3::from_columns(r1, r2, r3), centroid); // Eq. A15
-        Ok(FkSolution {
-            root_from_centroid,
-            phi,
-            iterations,
-            residual,
-        })
+        Isometry::new(Rot3::from_columns(r1, r2, r3), centroid) // Eq. A15
     }
 
     /// Forward kinematics straight to the world pose of the platform frame.

@@ -1,0 +1,69 @@
+//! The sampler's admissibility (issue 13): `sampling::admissible`, which skips building the cold
+//! FK's pose when its root is provably close to the IK's angles, decides every draw as the
+//! criterion as first written (`sampling::admissible_cold_fk`: cold FK to a pose, then the round
+//! trip) does: 10^5 draws in the default start box, and draws in a wider box where the cold FK
+//! does reject poses that pass every other check.
+
+use losloc::experiment::sampling::{self, PoseBox, Verdict};
+use losloc::kinematics::Mechanism;
+use losloc::streams;
+
+/// Counts of each verdict over `n` draws of `bx` around home (seed `seed`), after checking that
+/// both criteria decide every draw alike.
+fn compare(bx: PoseBox, margin_mm: f64, seed: u64, n: u64) -> [u64; 7] {
+    let m = Mechanism::paper();
+    let home = m.home_pose();
+    let mut rng = streams::pose_rng(seed, 0);
+    let mut counts = [0u64; 7];
+    for k in 0..n {
+        let p = sampling::draw(&mut rng, &home, &bx);
+        let verdict = sampling::admissibility(&m, &p, margin_mm);
+        assert_eq!(
+            verdict.accepted(),
+            sampling::admissible_cold_fk(&m, &p, margin_mm),
+            "draw {k}: {p:?} ({verdict:?})"
+        );
+        assert_eq!(sampling::admissible(&m, &p, margin_mm), verdict.accepted());
+        let slot = match verdict {
+            Verdict::OffBranch => 0,
+            Verdict::BeyondLimits => 1,
+            Verdict::WrongMode => 2,
+            Verdict::FkFailed => 3,
+            Verdict::AcceptedNearIk => 4,
+            Verdict::RoundTrip(true) => 5,
+            Verdict::RoundTrip(false) => 6,
+        };
+        counts[slot] += 1;
+    }
+    counts
+}
+
+#[test]
+fn same_decisions_in_the_default_box() {
+    // The default experiment's start box and joint margin (experiments/default.toml).
+    let bx = PoseBox {
+        half_width_mm: 20.0,
+        half_width_deg: 15.0,
+    };
+    let counts = compare(bx, 0.5, 1, 100_000);
+    eprintln!("default box, 10^5 draws: {counts:?}");
+    // Every kind of decision the box offers is exercised: rejections by the limits, by the cold
+    // FK (seed 1: 284 failures and 2 round trips to another pose) and acceptances.
+    assert!(counts[1] > 10_000 && counts[4] > 50_000, "{counts:?}");
+    assert!(counts[3] > 100 && counts[6] > 0, "{counts:?}");
+}
+
+#[test]
+fn same_decisions_where_the_round_trip_rejects() {
+    // Wide enough that some poses pass the IK, the limits and the working-mode test at the IK's
+    // angles, yet the cold FK from home does not come back to them.
+    let bx = PoseBox {
+        half_width_mm: 30.0,
+        half_width_deg: 40.0,
+    };
+    let counts = compare(bx, 0.0, 2, 100_000);
+    eprintln!("wide box, 10^5 draws: {counts:?}");
+    // Seed 2: 688 cold-FK failures and one round trip to another pose among 18,031 draws that
+    // pass the checks before the FK (3.8%, against 0.4% in the default box).
+    assert!(counts[3] > 100 && counts[6] > 0, "{counts:?}");
+}
