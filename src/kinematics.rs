@@ -451,6 +451,32 @@ mod tests {
     }
 
     #[test]
+    fn angles_then_frame_is_the_forward_solution() {
+        let m = Mechanism::paper();
+        let pose = Pose::new(-12.0, 291.0, 8.0, 11.0, -9.0, 13.0);
+        let ik = m.inverse(&pose).unwrap();
+        let sol = m.forward(&ik.joints, &m.home_phi()).unwrap();
+        let root = m
+            .forward_angles_cached(&ik.joints, &m.home_phi(), &mut None)
+            .unwrap();
+        assert_eq!(
+            (root.x, root.iterations, root.residual),
+            (sol.phi, sol.iterations, sol.residual)
+        );
+        assert_eq!(
+            m.centroid_frame(&ik.joints, &root.x),
+            sol.root_from_centroid
+        );
+        // The same failure, too: joints with no FK solution connected to home.
+        let far = [30.0, -30.0, 30.0, 30.0, -30.0, -30.0];
+        assert_eq!(
+            m.forward_angles_cached(&far, &m.home_phi(), &mut None)
+                .map(|r| r.x),
+            m.forward(&far, &m.home_phi()).map(|s| s.phi)
+        );
+    }
+
+    #[test]
     fn off_branch_is_an_error() {
         let m = Mechanism::paper();
         let e = m
