@@ -565,6 +565,50 @@ pub fn estimate_all(
     [paper, lsq, ml]
 }
 
+/// The loop's method `own` and the methods `compare` selects (in the order of [`Method::ALL`]) on
+/// the same readings; a method neither own nor compared holds `Err(EstimationError::NonFinite)`.
+/// `own` runs exactly as [`estimate_with`] runs it on `cache`, so its result (and the cache it
+/// leaves for the next measurement) does not depend on `compare`; the compared paper estimators
+/// that are not `own` share `study_cache`. `ml` starts from the paper's estimate, as in
+/// [`estimate_with`].
+#[allow(clippy::too_many_arguments)]
+pub fn estimate_study(
+    own: Method,
+    compare: [bool; 3],
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+    noise: &SensorNoise,
+    cache: &mut EstimatorCache,
+    study_cache: &mut EstimatorCache,
+) -> [Result<Estimate, EstimationError>; 3] {
+    let skipped = Err(EstimationError::NonFinite);
+    let with_ml = own == Method::Ml || compare[2];
+    let paper = if matches!(own, Method::Paper | Method::Ml) {
+        estimate_cached(aim, readings, platform_from_psd, cfg, cache)
+    } else if compare[0] || with_ml {
+        estimate_cached(aim, readings, platform_from_psd, cfg, study_cache)
+    } else {
+        skipped
+    };
+    let lsq_cfg = cfg.least_squares();
+    let lsq = if own == Method::PaperLsq {
+        estimate_cached(aim, readings, platform_from_psd, &lsq_cfg, cache)
+    } else if compare[1] {
+        estimate_cached(aim, readings, platform_from_psd, &lsq_cfg, study_cache)
+    } else {
+        skipped
+    };
+    let ml = if with_ml {
+        let start = paper.as_ref().ok().map(|e| &e.world_from_psd);
+        ml::estimate(aim, readings, platform_from_psd, cfg, noise, start)
+    } else {
+        skipped
+    };
+    [paper, lsq, ml]
+}
+
 /// Ray lengths from Eq. 6 and Eq. 7, disambiguated by the shared `(d_1, d_3)`.
 fn ray_lengths(
     aim: &Quad,

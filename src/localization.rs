@@ -93,6 +93,72 @@ pub struct Localizer {
     pub actuation: Actuation,
     /// The loop's settings.
     pub config: LoopConfig,
+    /// The observer's sensing study (opt-in; nothing by default).
+    pub study: Study,
+}
+
+/// Where a sensing study evaluates the Cramér-Rao bound.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BoundMode {
+    /// Once per trial, at the desired pose (the bound the tolerance is checked against).
+    #[default]
+    Desired,
+    /// Also at every measurement's true pose.
+    PerMeasurement,
+}
+
+impl BoundMode {
+    /// Every mode, in the order files list them.
+    pub const ALL: [BoundMode; 2] = [BoundMode::Desired, BoundMode::PerMeasurement];
+
+    /// The name used in files (`[sensing] bound`).
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundMode::Desired => "desired",
+            BoundMode::PerMeasurement => "per-measurement",
+        }
+    }
+}
+
+/// An observer's sensing study with a sensor model on: which estimators run beside the loop's own
+/// on every measurement's readings, and where the bound is evaluated. The loop's outcome never
+/// depends on it (estimators draw no random numbers), only its cost and the `sensing` block do.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Study {
+    /// Per method of [`Method::ALL`]: compared on every measurement.
+    pub compare: [bool; 3],
+    /// Where the bound is evaluated.
+    pub bound: BoundMode,
+}
+
+impl Study {
+    /// Every estimator compared, the bound at every measurement (the engine's behaviour before
+    /// studies were opt-in).
+    pub const FULL: Study = Study {
+        compare: [true; 3],
+        bound: BoundMode::PerMeasurement,
+    };
+
+    /// The study comparing `methods` (duplicates count once) with the bound where `bound` says.
+    pub fn of(methods: &[Method], bound: BoundMode) -> Study {
+        Study {
+            compare: std::array::from_fn(|k| methods.contains(&Method::ALL[k])),
+            bound,
+        }
+    }
+
+    /// The compared methods, in the order of [`Method::ALL`].
+    pub fn methods(&self) -> impl Iterator<Item = Method> + '_ {
+        Method::ALL
+            .into_iter()
+            .zip(self.compare)
+            .filter_map(|(m, on)| on.then_some(m))
+    }
+
+    /// True when the study does work at each measurement.
+    pub fn per_measurement(&self) -> bool {
+        self.compare.iter().any(|c| *c) || self.bound == BoundMode::PerMeasurement
+    }
 }
 
 /// One measurement of the loop.
@@ -111,16 +177,24 @@ pub struct IterationRecord {
     /// The actual joints (mm) at this measurement.
     pub joints_mm: JointsMm,
     /// Cramer-Rao bound on the standard deviation of each pose component (mm, deg) for the
-    /// true pose and the sensor model; `None` when readings are exact.
+    /// true pose and the sensor model; `None` when readings are exact or the study does not ask
+    /// for the bound per measurement ([`BoundMode::PerMeasurement`]).
     pub crlb_std: Option<[f64; 6]>,
-    /// Every estimator on this measurement's readings (only with a sensor model on).
+    /// The study's estimators on this measurement's readings (only with a sensor model on and a
+    /// study that does work per measurement, [`Study::per_measurement`]).
     pub comparison: Option<Comparison>,
 }
 
-/// Every estimator on the same readings, in the order of [`Method::ALL`].
+/// The study's estimators on the same readings, in the order of [`Method::ALL`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Comparison {
-    /// Estimated minus true pose (mm, deg), or the failure.
+    /// Per method: whether it was compared (run for the study) on these readings.
+    pub compared: [bool; 3],
+    /// Where the bound handed along with the comparison was evaluated: this measurement's true
+    /// pose ([`BoundMode::PerMeasurement`]) or the trial's desired pose.
+    pub bound: BoundMode,
+    /// Estimated minus true pose (mm, deg), or the failure (a method not compared holds
+    /// `Err(EstimationError::NonFinite)` and must be skipped by `compared`).
     pub errors: [Result<[f64; 6], EstimationError>; 3],
     /// Whether the estimated PSD normal is closer to the true normal reflected about the mean
     /// ray than to the true normal (the planar mirror solution).
@@ -131,9 +205,10 @@ pub struct Comparison {
 pub trait Observer {
     /// Called once per measurement, in order.
     fn iteration(&mut self, record: &IterationRecord);
-    /// With a sensor model on, called at every measurement (also the one where the loop's own
-    /// estimator fails, which ends the trial before [`Observer::iteration`]) with every
-    /// estimator's result and the bound at the true pose.
+    /// With a sensor model on and a study that works per measurement, called at every
+    /// measurement (also the one where the loop's own estimator fails, which ends the trial
+    /// before [`Observer::iteration`]) with the compared estimators' results and the bound that
+    /// `comparison.bound` names (the true pose's, or the desired pose's once per trial).
     fn comparison(&mut self, _comparison: &Comparison, _crlb_std: Option<&[f64; 6]>) {}
 }
 
@@ -317,6 +392,7 @@ impl Localizer {
             method: estimation::Method::Paper,
             actuation: Actuation::PAPER,
             config: LoopConfig::default(),
+            study: Study::default(),
         }
     }
 
@@ -470,14 +546,11 @@ impl Localizer {
                 })
             });
         }
-        let method_index = Method::ALL
-            .iter()
-            .position(|x| *x == self.method)
-            .unwrap_or(0);
         let mut phi = ik_desired.phi;
         // Jacobian factors carried across measurements (FK and the two cosine-law systems).
         let mut fk_lu = None;
-        let mut est_cache = estimation::EstimatorCache::default();
+        // The loop's estimator cache, and the study's (for the compared estimators alone).
+        let mut est_cache: [estimation::EstimatorCache; 2] = Default::default();
         let mut believed = *q_start_ik;
         for k in 1..=cfg.max_iterations.max(1) {
             let dq: JointsMm = std::array::from_fn(|i| q_d[i] - believed[i]);
@@ -503,19 +576,17 @@ impl Localizer {
                 Ok(r) => r,
                 Err(miss) => return Outcome::PsdMiss { iteration: k, miss },
             };
-            let (estimated, comparison, crlb_std) = if noisy {
-                let all = estimation::estimate_all(
+            let (estimated, comparison, crlb_std) = if noisy && self.study.per_measurement() {
+                self.study_measurement(
                     &aim,
                     &readings,
-                    &m.platform_from_psd,
+                    &psd,
+                    &true_pose,
+                    result.desired_crlb_std.as_ref(),
                     &est_cfg,
-                    noise,
                     &mut est_cache,
-                );
-                let comparison = compare(&aim, &psd, &true_pose, &all);
-                let crlb = fisher::crlb(&aim, noise, &true_pose, &psd).map(|b| b.std);
-                observer.comparison(&comparison, crlb.as_ref());
-                (all[method_index], Some(comparison), crlb)
+                    observer,
+                )
             } else {
                 let e = estimation::estimate_with(
                     self.method,
@@ -524,7 +595,7 @@ impl Localizer {
                     &m.platform_from_psd,
                     &est_cfg,
                     noise,
-                    &mut est_cache,
+                    &mut est_cache[0],
                 );
                 (e, None, None)
             };
@@ -574,6 +645,57 @@ impl Localizer {
     }
 }
 
+impl Localizer {
+    /// One measurement of a study: the loop's estimator (on the loop's cache, as without a study)
+    /// and the compared ones (on a cache of their own) on the same readings, each run once; the
+    /// bound where the study asks for it; all reported to the observer.
+    #[allow(clippy::too_many_arguments)]
+    fn study_measurement<O: Observer + ?Sized>(
+        &self,
+        aim: &crate::sensing::Aim,
+        readings: &crate::sensing::Readings,
+        psd: &crate::geometry::Isometry,
+        true_pose: &Pose,
+        desired_crlb_std: Option<&[f64; 6]>,
+        est_cfg: &EstimatorConfig,
+        est_cache: &mut [estimation::EstimatorCache; 2],
+        observer: &mut O,
+    ) -> MeasuredEstimate {
+        let noise = &self.sensing.noise;
+        let [own_cache, study_cache] = est_cache;
+        let all = estimation::estimate_study(
+            self.method,
+            self.study.compare,
+            aim,
+            readings,
+            &self.mechanism.platform_from_psd,
+            est_cfg,
+            noise,
+            own_cache,
+            study_cache,
+        );
+        let crlb = match self.study.bound {
+            BoundMode::PerMeasurement => fisher::crlb(aim, noise, true_pose, psd).map(|b| b.std),
+            BoundMode::Desired => None,
+        };
+        let comparison = compare(&self.study, aim, psd, true_pose, &all);
+        let bound = crlb.as_ref().or(desired_crlb_std);
+        observer.comparison(&comparison, bound);
+        let k = Method::ALL
+            .iter()
+            .position(|x| *x == self.method)
+            .unwrap_or(0);
+        (all[k], Some(comparison), crlb)
+    }
+}
+
+/// The loop's estimate, the study's comparison and the bound at the true pose of a measurement.
+type MeasuredEstimate = (
+    Result<estimation::Estimate, EstimationError>,
+    Option<Comparison>,
+    Option<[f64; 6]>,
+);
+
 /// The random streams of a trial: one for everything, or actuation and sensing apart.
 enum Streams<'a> {
     Shared(&'a mut dyn Rng),
@@ -593,18 +715,24 @@ impl Streams<'_> {
     }
 }
 
-/// Estimation errors and mirror picks of every estimator.
+/// Estimation errors and mirror picks of the compared estimators.
 fn compare(
+    study: &Study,
     aim: &crate::sensing::Aim,
     true_psd: &crate::geometry::Isometry,
     true_pose: &Pose,
     all: &[Result<estimation::Estimate, EstimationError>; 3],
 ) -> Comparison {
     let mut out = Comparison {
+        compared: study.compare,
+        bound: study.bound,
         errors: [Err(EstimationError::NonFinite); 3],
         mirror: [false; 3],
     };
     for (k, e) in all.iter().enumerate() {
+        if !study.compare[k] {
+            continue;
+        }
         out.errors[k] = e.map(|e| e.pose.offset_from(true_pose));
         if let Ok(e) = e {
             out.mirror[k] = estimation::picks_mirror(aim, true_psd, &e.world_from_psd);

@@ -5,7 +5,7 @@
 use crate::actuation::Actuation;
 use crate::estimation::Method;
 use crate::experiment::{ExperimentSpec, SpecError};
-use crate::localization::{LoopConfig, PoseError, StartMode};
+use crate::localization::{BoundMode, LoopConfig, PoseError, StartMode, Study};
 use crate::report::{TrialReport, TrialSetup};
 use crate::{streams, Localizer, Pose};
 
@@ -97,6 +97,12 @@ pub fn localizer(opts: &TrialOptions, setup: &ExperimentSpec) -> Localizer {
     loc.sensing = from_setup.sensing;
     loc.estimator.noise_mm = from_setup.estimator.noise_mm;
     loc.method = from_setup.method;
+    // A single trial's report lists the bound at every measurement (as before studies were
+    // opt-in); it reports no estimator comparison, so none is run.
+    loc.study = Study {
+        compare: [false; 3],
+        bound: BoundMode::PerMeasurement,
+    };
     loc.actuation = Actuation {
         eta: opts.eta,
         sigma_mm: opts.sigma_um * 1e-3,

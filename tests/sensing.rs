@@ -199,8 +199,9 @@ fn ml_rarely_picks_the_mirror_over_random_cases() {
     );
 }
 
-/// A small noisy experiment through the command line: byte-identical at 1 and 2 threads and when
-/// split into shards and merged, with the sensing block filled in for every estimator.
+/// A small noisy experiment through the command line, comparing every estimator with the bound
+/// at every measurement: byte-identical at 1 and 2 threads and when split into shards and
+/// merged, with the sensing block filled in for every estimator.
 #[test]
 fn a_noisy_experiment_is_deterministic_across_threads_and_shards() {
     let dir = tempfile::tempdir().unwrap();
@@ -209,6 +210,7 @@ fn a_noisy_experiment_is_deterministic_across_threads_and_shards() {
         &spec,
         "name = \"noisy\"\nseed = 5\ntrials = 1200\n\
          [sensing]\ntargets = \"ring:8:6\"\npsd_noise_um = 0.003\npointing_noise_urad = 0.002\nreadings_per_ray = 2\n\
+         compare = [\"paper\", \"paper-lsq\", \"ml\"]\nbound = \"per-measurement\"\n\
          [estimator]\nmethod = \"ml\"\n",
     )
     .unwrap();
@@ -379,6 +381,7 @@ fn quantized_averaged_readings_ml_meets_the_bound() {
         &spec,
         "name = \"q\"\nseed = 2\ntrials = 2000\n\
          [sensing]\npsd_noise_um = 0.001\npsd_resolution_um = 0.1\nreadings_per_ray = 10\n\
+         compare = [\"paper\", \"paper-lsq\", \"ml\"]\nbound = \"per-measurement\"\n\
          [estimator]\nmethod = \"ml\"\n",
     )
     .unwrap();
@@ -406,4 +409,136 @@ fn quantized_averaged_readings_ml_meets_the_bound() {
         }
     }
     assert_eq!(est["ml"]["failed"], 0, "{}", est["ml"]);
+}
+
+/// Runs a noisy `ml` experiment with `extra` `[sensing]` keys; its summary as JSON.
+fn noisy_ml_run(dir: &std::path::Path, name: &str, extra: &str) -> serde_json::Value {
+    let spec = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &spec,
+        format!(
+            "name = \"study\"\nseed = 9\ntrials = 300\n\
+             [sensing]\npsd_noise_um = 0.003\n{extra}\n[estimator]\nmethod = \"ml\"\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join(format!("{name}.json"));
+    common::losloc_ok(&[
+        "run",
+        spec.to_str().unwrap(),
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+}
+
+/// The summary without the blocks a study may change: the sensing block (and its state), the
+/// echoed experiment (its `[sensing]` keys differ), its hash and the timing.
+fn loop_blocks(v: &serde_json::Value) -> serde_json::Value {
+    let mut v = v.clone();
+    let o = v.as_object_mut().unwrap();
+    for key in ["sensing", "experiment", "timing", "experiment_hash"] {
+        o.remove(key);
+    }
+    if let Some(state) = o.get_mut("state").and_then(|s| s.as_object_mut()) {
+        state.remove("sensing");
+    }
+    v
+}
+
+/// The comparison and the bound per measurement are opt-in: without `compare` the sensing block
+/// holds only what every trial computes (the bound at the desired pose against the tolerance),
+/// with `compare = ["ml"]` exactly that estimator, with the bound at the desired pose unless asked
+/// for per measurement. The loop's outcome is the same whatever the study.
+#[test]
+fn the_comparison_and_the_per_measurement_bound_are_opt_in() {
+    let dir = tempfile::tempdir().unwrap();
+    let none = noisy_ml_run(dir.path(), "none", "");
+    let s = &none["sensing"];
+    assert!(s["tolerance"]["trials"].as_u64().unwrap() > 0, "{s}");
+    for absent in ["estimators", "crlb_std", "measurements", "efficiency_bound"] {
+        assert!(s.get(absent).is_none(), "{absent} in {s}");
+    }
+
+    let ml = noisy_ml_run(dir.path(), "ml", "compare = [\"ml\"]");
+    let s = &ml["sensing"];
+    let names: Vec<&String> = s["estimators"].as_object().unwrap().keys().collect();
+    assert_eq!(names, ["ml"], "{s}");
+    assert_eq!(s["efficiency_bound"], "desired", "{s}");
+    assert!(
+        s.get("crlb_std").is_none() && s.get("measurements").is_none(),
+        "{s}"
+    );
+    let e = &s["estimators"]["ml"];
+    assert!(e["evaluated"].as_u64().unwrap() >= 300, "{e}");
+    assert_eq!(ml["experiment"]["sensing"]["compare"][0], "ml");
+
+    let full = noisy_ml_run(
+        dir.path(),
+        "full",
+        "compare = [\"ml\", \"paper\", \"paper-lsq\"]\nbound = \"per-measurement\"",
+    );
+    let s = &full["sensing"];
+    assert_eq!(s["estimators"].as_object().unwrap().len(), 3, "{s}");
+    assert_eq!(s["efficiency_bound"], "per-measurement", "{s}");
+    let measured = s["measurements"].as_u64().unwrap();
+    assert_eq!(
+        s["estimators"]["ml"]["evaluated"].as_u64().unwrap(),
+        measured
+    );
+    // The study's tolerance block (the bound at the desired pose) is every run's.
+    assert_eq!(s["tolerance"], none["sensing"]["tolerance"]);
+
+    let bound_only = noisy_ml_run(dir.path(), "bound", "bound = \"per-measurement\"");
+    let s = &bound_only["sensing"];
+    assert_eq!(s["measurements"].as_u64().unwrap(), measured, "{s}");
+    assert_eq!(s["crlb_std"], full["sensing"]["crlb_std"]);
+    assert!(s.get("estimators").is_none(), "{s}");
+
+    for other in [&ml, &full, &bound_only] {
+        assert_eq!(loop_blocks(other), loop_blocks(&none));
+    }
+}
+
+/// An unknown or repeated estimator in `compare`, or an unknown `bound`: a usage error naming the
+/// key and the value, and no output.
+#[test]
+fn a_bad_study_is_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    for (keys, wanted) in [
+        (
+            "compare = [\"ml\", \"mle\"]",
+            ["sensing.compare", "\"mle\""],
+        ),
+        (
+            "compare = [\"ml\", \"paper\", \"ml\"]",
+            ["sensing.compare[2]", "\"ml\""],
+        ),
+        ("bound = \"true-pose\"", ["sensing.bound", "\"true-pose\""]),
+    ] {
+        let spec = dir.path().join("bad.toml");
+        std::fs::write(
+            &spec,
+            format!("name = \"bad\"\ntrials = 10\n[sensing]\npsd_noise_um = 0.003\n{keys}\n"),
+        )
+        .unwrap();
+        let out = dir.path().join("bad.json");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_losloc"))
+            .args([
+                "run",
+                spec.to_str().unwrap(),
+                "-q",
+                "-o",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{keys}: {err}");
+        for w in wanted {
+            assert!(err.contains(w), "{keys}: {w} not in {err}");
+        }
+        assert!(!out.exists(), "{keys}: partial output");
+    }
 }

@@ -325,7 +325,10 @@ pub(super) fn compare(s: &Summary<Value>, g: &Summary<Value>, tol: Tolerances) -
 /// The sensing block: the bound at each measurement, whether the tolerance is within its reach,
 /// and per estimator its failure and mirror-pick rates and its errors.
 fn sensing_rows(s: &SensingStats, g: &SensingStats, tol: Tolerances, rel: f64, out: &mut Vec<Row>) {
-    offset_rows("sensing.crlb_std", &s.crlb_std, &g.crlb_std, tol, rel, out);
+    // Only what both summaries computed: the bound per measurement, the compared estimators.
+    if s.measurements > 0 && g.measurements > 0 {
+        offset_rows("sensing.crlb_std", &s.crlb_std, &g.crlb_std, tol, rel, out);
+    }
     // Rates only where both summaries have a denominator.
     let mut push_rate = |name: String, golden: (u64, u64), summary: (u64, u64)| {
         if golden.1 > 0 && summary.1 > 0 {
@@ -358,6 +361,9 @@ fn sensing_rows(s: &SensingStats, g: &SensingStats, tol: Tolerances, rel: f64, o
         .iter()
         .zip(s.estimators.iter().zip(&g.estimators))
     {
+        if es.evaluated == 0 || eg.evaluated == 0 {
+            continue;
+        }
         let name = m.name();
         offset_rows(
             &format!("sensing.estimators.{name}.error"),

@@ -30,7 +30,7 @@ use crate::actuation::Actuation;
 use crate::estimation::{Eq9Mode, EstimatorConfig, Method};
 use crate::geometry::Pose;
 use crate::kinematics::{Geometry, Mechanism};
-use crate::localization::{Localizer, LoopConfig, StartMode};
+use crate::localization::{BoundMode, Localizer, LoopConfig, StartMode, Study};
 use crate::sensing::{Sensing, SensorNoise, Targets, DEFAULT_PSD_HALF_SIZE_MM, DEFAULT_TARGETS_MM};
 
 /// The shipped default experiment (`experiments/default.toml`).
@@ -151,6 +151,15 @@ pub struct SensingSpec {
     /// Readings averaged per ray (`1..=1000`).
     #[serde(skip_serializing_if = "is_one")]
     pub readings_per_ray: u32,
+    /// The estimators compared on every measurement's readings beside the loop's own (names as
+    /// `estimator.method` takes them, no duplicates; empty, the default, compares none). An
+    /// observer's study: it changes the `sensing` block and the cost, never the loop's outcome.
+    #[serde(with = "method_list", skip_serializing_if = "Vec::is_empty")]
+    pub compare: Vec<Method>,
+    /// Where the Cramér-Rao bound is evaluated: `"desired"` (the default: once per trial, at the
+    /// desired pose) or `"per-measurement"` (also at every measurement's true pose).
+    #[serde(with = "BoundModeDef", skip_serializing_if = "is_desired")]
+    pub bound: BoundMode,
 }
 
 /// Largest `sensing.readings_per_ray`.
@@ -166,11 +175,18 @@ impl Default for SensingSpec {
             psd_resolution_um: 0.0,
             pointing_noise_urad: 0.0,
             readings_per_ray: 1,
+            compare: Vec::new(),
+            bound: BoundMode::Desired,
         }
     }
 }
 
 impl SensingSpec {
+    /// The observer's study of these keys.
+    pub fn study(&self) -> Study {
+        Study::of(&self.compare, self.bound)
+    }
+
     /// The sensor models of these keys: micrometres to mm (/ 1000), microradians to rad (/ 1e6).
     pub fn noise(&self) -> SensorNoise {
         SensorNoise {
@@ -214,6 +230,40 @@ enum MethodDef {
     Paper,
     PaperLsq,
     Ml,
+}
+
+/// The names of [`BoundMode`] in files (the same as [`BoundMode::name`], tested).
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "BoundMode", rename_all = "kebab-case")]
+enum BoundModeDef {
+    Desired,
+    PerMeasurement,
+}
+
+fn is_desired(b: &BoundMode) -> bool {
+    *b == BoundMode::Desired
+}
+
+/// A list of [`Method`]s by their names in files (`sensing.compare`).
+mod method_list {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use crate::estimation::Method;
+
+    #[derive(Serialize, Deserialize)]
+    #[serde(transparent)]
+    struct Name(#[serde(with = "super::MethodDef")] Method);
+
+    pub(super) fn serialize<S: Serializer>(v: &[Method], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|m| Name(*m)))
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Method>, D::Error> {
+        Ok(Vec::<Name>::deserialize(d)?
+            .into_iter()
+            .map(|n| n.0)
+            .collect())
+    }
 }
 
 fn is_paper(m: &Method) -> bool {
@@ -476,6 +526,7 @@ impl ExperimentSpec {
                 run_all: l.run_all,
                 start_mode: l.start_mode,
             },
+            study: self.sensing.study(),
         }
     }
 

@@ -1,7 +1,9 @@
 //! Statistics of realistic sensing (present only when a sensor model is on): the Cramér-Rao bound
-//! at each measurement and at the desired pose, whether the tolerance is within its reach, and,
-//! for every estimator run on the same readings, its errors, failures, mirror picks and
-//! efficiency (bound variance over mean squared error, per axis).
+//! at the desired pose and whether the tolerance is within its reach (every trial); the bound at
+//! each measurement's true pose (only with `[sensing] bound = "per-measurement"`); and, for each
+//! estimator the study compares on the same readings (`[sensing] compare`), its errors, failures,
+//! mirror picks and efficiency (bound variance over mean squared error, per axis). Nothing the
+//! study did not compute is reported.
 //!
 //! Like the rest of the accumulator the state is exact: counts, exact sums and sketches, so it
 //! merges to the same bits in any order.
@@ -12,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{OffsetStats, OffsetSummary, AXES};
 use crate::estimation::Method;
-use crate::localization::{Comparison, TrialResult};
+use crate::localization::{BoundMode, Comparison, TrialResult};
 use crate::stats::ExactSum;
 
 /// One estimator's record over the measurements it was run on.
@@ -45,28 +47,41 @@ impl EstimatorStats {
 /// The exact state of the sensing statistics.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SensingStats {
-    /// Measurements with a bound.
+    /// Measurements with a bound at their true pose (`bound = "per-measurement"`).
     pub measurements: u64,
     /// The bound's standard deviation at each measurement's true pose (mm, deg).
     pub crlb_std: OffsetStats,
+    /// Compared measurements whose efficiency is taken against the trial's bound at the desired
+    /// pose (`bound = "desired"`).
+    #[serde(default)]
+    pub against_desired: u64,
     /// Trials with a bound at their desired pose.
     pub trials: u64,
     /// Per axis: trials whose bound at the desired pose exceeds the loop's tolerance.
     pub bound_above_tolerance: [u64; 6],
     /// Trials whose bound exceeds the tolerance on at least one axis.
     pub bound_above_tolerance_any: u64,
-    /// Per estimator, in the order of [`Method::ALL`].
+    /// Per estimator, in the order of [`Method::ALL`] (`evaluated == 0` for one not compared).
     pub estimators: [EstimatorStats; 3],
 }
 
 impl SensingStats {
-    /// Records one measurement: every estimator's result and the bound there.
+    /// Records one measurement: the compared estimators' results and the bound `c.bound` names.
     pub fn measurement(&mut self, c: &Comparison, bound: Option<&[f64; 6]>) {
-        if let Some(b) = bound {
-            self.measurements += 1;
-            self.crlb_std.add(b);
+        match (c.bound, bound) {
+            (BoundMode::PerMeasurement, Some(b)) => {
+                self.measurements += 1;
+                self.crlb_std.add(b);
+            }
+            (BoundMode::Desired, Some(_)) if c.compared.iter().any(|x| *x) => {
+                self.against_desired += 1;
+            }
+            _ => {}
         }
         for (k, s) in self.estimators.iter_mut().enumerate() {
+            if !c.compared[k] {
+                continue;
+            }
             s.evaluated += 1;
             match &c.errors[k] {
                 Ok(e) => {
@@ -99,6 +114,7 @@ impl SensingStats {
     pub fn merge(&mut self, o: &SensingStats) {
         self.measurements += o.measurements;
         self.crlb_std.merge(&o.crlb_std);
+        self.against_desired += o.against_desired;
         self.trials += o.trials;
         for (a, b) in self
             .bound_above_tolerance
@@ -118,6 +134,7 @@ impl SensingStats {
         let estimators = Method::ALL
             .iter()
             .zip(&self.estimators)
+            .filter(|(_, s)| s.evaluated > 0)
             .map(|(m, s)| (m.name().to_string(), s.summary()))
             .collect();
         let per_axis = |v: &[u64; 6]| {
@@ -126,9 +143,16 @@ impl SensingStats {
                 .map(|(a, c)| ((*a).to_string(), *c))
                 .collect()
         };
+        let per_measurement = self.measurements > 0;
+        let efficiency_bound = if per_measurement {
+            Some(BoundMode::PerMeasurement)
+        } else {
+            (self.against_desired > 0).then_some(BoundMode::Desired)
+        };
         SensingSummary {
-            measurements: self.measurements,
-            crlb_std: self.crlb_std.summary(),
+            measurements: per_measurement.then_some(self.measurements),
+            crlb_std: per_measurement.then(|| self.crlb_std.summary()),
+            efficiency_bound: efficiency_bound.map(|b| b.name().to_string()),
             tolerance: ToleranceReach {
                 trials: self.trials,
                 bound_above_tolerance: per_axis(&self.bound_above_tolerance),
@@ -199,19 +223,28 @@ pub struct EstimatorSummary {
     pub error: OffsetSummary,
     /// Root mean squared error per axis (mm, deg).
     pub rmse: BTreeMap<String, Option<f64>>,
-    /// Per axis: mean bound variance over mean squared error (1 is efficient).
+    /// Per axis: mean bound variance over mean squared error (1 is efficient), the bound taken
+    /// where the block's `efficiency_bound` says.
     pub efficiency: BTreeMap<String, Option<f64>>,
 }
 
 /// The sensing statistics of a summary.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensingSummary {
-    /// Measurements with a bound.
-    pub measurements: u64,
-    /// The Cramér-Rao bound's standard deviation at each measurement (mm, deg).
-    pub crlb_std: OffsetSummary,
+    /// Measurements with a bound at their true pose (only with `bound = "per-measurement"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measurements: Option<u64>,
+    /// The Cramér-Rao bound's standard deviation at each measurement (mm, deg; only with
+    /// `bound = "per-measurement"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crlb_std: Option<OffsetSummary>,
+    /// Where the bound of the estimators' efficiencies was taken: `"per-measurement"` (each
+    /// measurement's true pose) or `"desired"` (the trial's desired pose); only with estimators.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub efficiency_bound: Option<String>,
     /// The bound at the desired pose against the tolerance.
     pub tolerance: ToleranceReach,
-    /// Per estimator name.
+    /// Per compared estimator's name (`[sensing] compare`; absent when none is compared).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub estimators: BTreeMap<String, EstimatorSummary>,
 }

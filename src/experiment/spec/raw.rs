@@ -47,6 +47,10 @@ struct RawSensing {
     psd_resolution_um: Option<f64>,
     pointing_noise_urad: Option<f64>,
     readings_per_ray: Option<u32>,
+    #[serde(default, with = "super::method_list")]
+    compare: Vec<crate::estimation::Method>,
+    #[serde(default, with = "super::BoundModeDef")]
+    bound: crate::localization::BoundMode,
 }
 
 impl RawSensing {
@@ -60,6 +64,8 @@ impl RawSensing {
             psd_resolution_um: self.psd_resolution_um.unwrap_or(d.psd_resolution_um),
             pointing_noise_urad: self.pointing_noise_urad.unwrap_or(d.pointing_noise_urad),
             readings_per_ray: self.readings_per_ray.unwrap_or(d.readings_per_ray),
+            compare: self.compare,
+            bound: self.bound,
         };
         let Some(pattern) = self.targets else {
             return Ok((spec, None));

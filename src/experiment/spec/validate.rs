@@ -182,6 +182,15 @@ fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
         u64::from(s.readings_per_ray),
         u64::from(MAX_READINGS_PER_RAY),
     )?;
+    for (i, m) in s.compare.iter().enumerate() {
+        if s.compare[..i].contains(m) {
+            return Err(c.invalid(
+                &format!("sensing.compare[{i}]"),
+                format!("{:?}", m.name()),
+                format!("{:?} is listed twice", m.name()),
+            ));
+        }
+    }
     let t = &s.targets_mm;
     if !(MIN_RAYS..=MAX_RAYS).contains(&t.len()) {
         return Err(c.invalid(
