@@ -81,6 +81,8 @@ fn a_trial_with_sensor_models_and_every_estimator_allocates_nothing() {
         readings_per_ray: 2,
     };
     loc.method = Method::Ml;
+    // The full study: every estimator compared, the bound at every measurement.
+    loc.study = losloc::localization::Study::FULL;
     let start = loc.mechanism.home_pose();
     let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
     let mut rng = streams::noise_rng(42, 7);
@@ -102,4 +104,25 @@ fn a_trial_with_sensor_models_and_every_estimator_allocates_nothing() {
         .unwrap();
     let first = &records[0];
     assert!(first.crlb_std.is_some() && first.comparison.is_some());
+    assert_eq!(first.comparison.unwrap().compared, [true; 3]);
+    // Without a study: the loop's estimator alone, still no allocation, nothing compared.
+    loc.study = losloc::localization::Study::default();
+    let n = allocations_during(|| {
+        for _ in 0..5 {
+            let r = loc
+                .run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut ())
+                .unwrap();
+            std::hint::black_box(r);
+        }
+    });
+    assert_eq!(n, 0, "heap allocations in 5 noisy trials without a study");
+    records.clear();
+    let r = loc
+        .run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut records)
+        .unwrap();
+    assert!(
+        r.desired_crlb_std.is_some(),
+        "the bound at the desired pose"
+    );
+    assert!(records[0].crlb_std.is_none() && records[0].comparison.is_none());
 }

@@ -538,6 +538,70 @@ fn sensor_keys_are_left_out_at_their_defaults() {
     assert_eq!(explicit, spec);
 }
 
+#[test]
+fn study_keys_are_left_out_at_their_defaults_and_read_back() {
+    use crate::localization::{BoundMode, Study};
+    let spec = ExperimentSpec::default_experiment();
+    assert_eq!(spec.localizer().study, Study::default());
+    let explicit = ExperimentSpec::from_toml_str(
+        "name = \"default\"\n[sensing]\ncompare = []\nbound = \"desired\"",
+        ORIGIN,
+    )
+    .unwrap();
+    assert_eq!(explicit, spec);
+    let study = ExperimentSpec::from_toml_str(
+        &with("[sensing]\npsd_noise_um = 0.003\ncompare = [\"ml\", \"paper\"]\nbound = \"per-measurement\""),
+        ORIGIN,
+    )
+    .unwrap();
+    assert_eq!(study.sensing.compare, [Method::Ml, Method::Paper]);
+    let loc = study.localizer();
+    assert_eq!(loc.study.compare, [true, false, true]);
+    assert_eq!(loc.study.bound, BoundMode::PerMeasurement);
+    assert_eq!(
+        loc.study.methods().collect::<Vec<_>>(),
+        [Method::Paper, Method::Ml]
+    );
+    // Serialized as written (names in files, the list's order) and read back.
+    let v = serde_json::to_value(&study).unwrap();
+    assert_eq!(v["sensing"]["compare"], serde_json::json!(["ml", "paper"]));
+    assert_eq!(v["sensing"]["bound"], "per-measurement");
+    let back: ExperimentSpec = serde_json::from_value(v).unwrap();
+    assert_eq!(back, study);
+    for b in BoundMode::ALL {
+        let v = serde_json::to_value(SensingSpec {
+            bound: b,
+            ..SensingSpec::default()
+        })
+        .unwrap();
+        let name = v.get("bound").and_then(|v| v.as_str());
+        assert_eq!(name.unwrap_or("desired"), b.name());
+    }
+}
+
+#[test]
+fn bad_study_keys_name_the_key_and_the_value() {
+    error_of(
+        &with("[sensing]\ncompare = [\"paper\", \"mle\"]"),
+        &["sensing.compare[1] = \"mle\"", "did you mean \"ml\"?"],
+    );
+    error_of(
+        &with("[sensing]\ncompare = [\"ml\", \"paper-lsq\", \"ml\"]"),
+        &["sensing.compare[2] = \"ml\"", "listed twice"],
+    );
+    error_of(
+        &with("[sensing]\ncompare = \"ml\""),
+        &["sensing.compare", "line 3"],
+    );
+    error_of(
+        &with("[sensing]\nbound = \"per_measurement\""),
+        &[
+            "sensing.bound = \"per_measurement\"",
+            "did you mean \"per-measurement\"?",
+        ],
+    );
+}
+
 fn noisy() -> ExperimentSpec {
     ExperimentSpec::from_toml_str(
         &with(
