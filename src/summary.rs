@@ -468,8 +468,9 @@ pub struct Summary<E> {
     pub sampler: SamplerSummary,
     /// Relative accuracy of every quantile of a continuous statistic (sketch).
     pub quantile_relative_accuracy: f64,
-    /// Sensing statistics: the Cramér-Rao bound and every estimator on the same readings (only
-    /// with a sensor model on).
+    /// Sensing statistics (only with a sensor model on): the Cramér-Rao bound at the desired pose
+    /// against the tolerance, and what the experiment's study asked for (`[sensing] compare`,
+    /// `bound`): the compared estimators on the same readings, the bound per measurement.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensing: Option<SensingSummary>,
     /// The exact mergeable state everything above is derived from.
