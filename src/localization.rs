@@ -763,6 +763,50 @@ mod tests {
     }
 
     #[test]
+    fn the_loop_does_not_depend_on_the_study() {
+        use crate::sensing::SensorNoise;
+        let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+        for method in Method::ALL {
+            let mut loc = Localizer::paper();
+            loc.sensing.noise = SensorNoise {
+                psd_sigma_mm: 3e-6,
+                ..SensorNoise::EXACT
+            };
+            loc.method = method;
+            loc.config.run_all = true;
+            let home = loc.mechanism.home_pose();
+            let run = |study: Study| {
+                let loc = Localizer { study, ..loc };
+                let (mut a, mut s) = (ChaCha8Rng::seed_from_u64(3), ChaCha8Rng::seed_from_u64(4));
+                let mut records = Vec::new();
+                let r = loc
+                    .run_streams_split(&home, &desired, None, &mut a, &mut s, &mut records)
+                    .unwrap();
+                (r, records)
+            };
+            let (none, none_records) = run(Study::default());
+            assert!(none_records.len() > 1 && none_records.iter().all(|r| r.comparison.is_none()));
+            for compare in [
+                [true; 3],
+                [true, false, false],
+                [false, true, false],
+                [false, false, true],
+            ] {
+                for bound in BoundMode::ALL {
+                    let (r, records) = run(Study { compare, bound });
+                    assert_eq!(r, none, "{method:?} {compare:?} {bound:?}");
+                    assert_eq!(records.len(), none_records.len());
+                    for (a, b) in records.iter().zip(&none_records) {
+                        assert_eq!(a.estimated_pose, b.estimated_pose, "{method:?} {compare:?}");
+                        assert_eq!(a.comparison.map(|c| c.compared), Some(compare));
+                        assert_eq!(a.crlb_std.is_some(), bound == BoundMode::PerMeasurement);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn unreachable_desired_is_an_error() {
         let loc = Localizer::paper();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
