@@ -5,9 +5,10 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use losloc::estimation::{estimate, estimate_without_repair, EstimatorConfig};
+use losloc::experiment::streams;
 use losloc::linalg;
 use losloc::sensing::{Sensing, Targets};
-use losloc::{streams, Localizer, Pose};
+use losloc::{Localizer, Pose};
 
 const DESIRED: Pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
 
@@ -122,7 +123,7 @@ fn trial(c: &mut Criterion) {
         b.iter_batched(
             || {
                 index += 1;
-                streams::noise_rng(1, index)
+                streams::actuation_rng(1, index)
             },
             |mut rng| loc.run(&home, black_box(&DESIRED), &mut rng, &mut ()),
             BatchSize::SmallInput,

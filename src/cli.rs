@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use losloc::estimation::Method;
+use losloc::experiment::shard::Shard;
 use losloc::sensing::Targets;
-use losloc::shard::Shard;
 
 /// Monte Carlo studies of line-of-sight localization of a 3xPPRS parallel kinematic mechanism.
 #[derive(Debug, Parser)]
@@ -264,7 +264,7 @@ fn parse_targets(s: &str) -> Result<TargetsArg, String> {
 
 fn parse_shard(s: &str) -> Result<Shard, String> {
     s.parse::<Shard>().map_err(|e| match e {
-        losloc::shard::ShardError::BadSpec { reason, .. } => reason,
+        losloc::experiment::shard::ShardError::BadSpec { reason, .. } => reason,
         other => other.to_string(),
     })
 }

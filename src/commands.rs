@@ -3,9 +3,9 @@
 use std::fmt;
 use std::process::ExitCode;
 
-use losloc::io::write_atomic;
 use losloc::localization::StartMode;
-use losloc::trial::TrialOptions;
+use losloc::report::io::write_atomic;
+use losloc::report::trial::TrialOptions;
 use losloc::Pose;
 
 use std::io::{BufWriter, Write};
@@ -13,9 +13,10 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use losloc::experiment::runner::{self, RunError, RunOptions, TrialContext};
+use losloc::experiment::shard;
 use losloc::experiment::{ExperimentSpec, PoseSource, SpecError};
+use losloc::report::{check as checks, merge as merging};
 use losloc::summary::{Summary, Timing, TrialRange};
-use losloc::{check as checks, merge as merging, shard};
 
 use crate::cli::{CheckArgs, Cli, Command, MergeArgs, RunArgs, StartModeArg, TrialArgs};
 use crate::progress::{self, Progress};
@@ -85,7 +86,7 @@ fn trial_options(args: &TrialArgs) -> TrialOptions {
 /// that the flags map to the library as `[sensing]` and `[estimator]` do), checked by the
 /// experiment's rules.
 fn trial_setup(args: &TrialArgs, opts: &TrialOptions) -> Result<ExperimentSpec, Failure> {
-    losloc::trial::setup(opts, "losloc trial").map_err(|e| match (&e, &args.targets) {
+    losloc::report::trial::setup(opts, "losloc trial").map_err(|e| match (&e, &args.targets) {
         (
             SpecError::Invalid {
                 path,
@@ -138,13 +139,13 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
                 poses.start,
                 poses.desired,
                 (spec.seed, index),
-                losloc::trial::report_setup(&spec),
+                losloc::report::trial::report_setup(&spec),
             )
         }
         None => {
             let opts = trial_options(&args);
             let spec = trial_setup(&args, &opts)?;
-            let loc = losloc::trial::localizer(&opts, &spec);
+            let loc = losloc::report::trial::localizer(&opts, &spec);
             let start = args
                 .start
                 .map(Pose)
@@ -155,13 +156,13 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
                 start,
                 desired,
                 (args.seed, 0),
-                losloc::trial::report_setup(&spec),
+                losloc::report::trial::report_setup(&spec),
             )
         }
     };
     // The batch's streams, so that a trial replays exactly as in `losloc run`.
-    let mut report =
-        losloc::trial::run(&loc, &start, &desired, seed, stream_index).map_err(|e| {
+    let mut report = losloc::report::trial::run(&loc, &start, &desired, seed, stream_index)
+        .map_err(|e| {
             let flag = match e {
                 losloc::localization::PoseError::StartUnreachable(_) => {
                     format!("--start {}", fmt_pose(&start.0))
@@ -191,7 +192,7 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
 }
 
 fn temp_beside(path: &Path, flag: &str) -> Result<tempfile::NamedTempFile, Failure> {
-    losloc::io::temp_beside(path).map_err(|e| {
+    losloc::report::io::temp_beside(path).map_err(|e| {
         Failure::Usage(format!(
             "{flag} {}: cannot write there: {e}",
             path.display()
@@ -200,7 +201,8 @@ fn temp_beside(path: &Path, flag: &str) -> Result<tempfile::NamedTempFile, Failu
 }
 
 fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<(), Failure> {
-    losloc::io::persist(tmp, path).map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))
+    losloc::report::io::persist(tmp, path)
+        .map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))
 }
 
 fn host_name() -> Option<String> {
@@ -413,7 +415,7 @@ fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<Exit
     if let Some(sig) = signals::received() {
         return Ok(ExitCode::from(signals::exit_status(sig)));
     }
-    let points = losloc::experiment::sweep::points(spec);
+    let points = losloc::experiment::spec::sweep::points(spec);
     let total: u64 = points.iter().map(|p| p.spec.trials()).sum();
     let bar = Progress::new(total, args.quiet, log_every(args));
     let tick = |n: u64| bar.inc(n);

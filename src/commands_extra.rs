@@ -1,5 +1,5 @@
 //! `losloc plot` and `losloc reproduce`, and the `--plot` file of `losloc trial`: arguments
-//! (clap) and what they do, on top of `losloc::plot` and `losloc::reproduce`.
+//! (clap) and what they do, on top of `losloc::report::plot` and `losloc::report::reproduce`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -7,9 +7,9 @@ use std::process::ExitCode;
 use clap::{Args, ValueEnum};
 use losloc::experiment::ExperimentSpec;
 use losloc::localization::LoopConfig;
-use losloc::plot::{self, SweepSample, Tolerance};
-use losloc::report::TrialReport;
-use losloc::reproduce::{self, ReproduceError};
+use losloc::report::plot::{self, SweepSample, Tolerance};
+use losloc::report::reproduce::{self, ReproduceError};
+use losloc::report::trial::TrialReport;
 use losloc::summary::Summary;
 
 use crate::commands::Failure;
@@ -67,7 +67,7 @@ fn read_summary(path: &Path, json: serde_json::Value) -> Result<Summary<Experime
 }
 
 fn write_svg(path: &Path, svg: &str) -> Result<(), Failure> {
-    losloc::io::write_atomic(path, svg.as_bytes())
+    losloc::report::io::write_atomic(path, svg.as_bytes())
         .map_err(|e| Failure::Runtime(format!("{}: {e}", path.display())))
 }
 

@@ -1117,7 +1117,7 @@ mod tests {
         let psd = m.world_from_psd(&desired.to_isometry());
         let mut successes = 0;
         for index in 0..200 {
-            let mut rng = crate::streams::sensing_rng(16, index);
+            let mut rng = crate::experiment::streams::sensing_rng(16, index);
             let r = s.read_noisy(&aim, &psd, &mut rng).unwrap();
             let recipe = estimate_without_repair(&aim, &r, &m.platform_from_psd, &cfg);
             if let Ok(want) = recipe {

@@ -5,26 +5,22 @@
 // Index loops over several fixed-size arrays at once read like the paper's equations.
 #![allow(clippy::needless_range_loop)]
 
+// Layers, lowest first; a module imports only its own layer or lower ones (tests/layers.rs checks):
+// 1. the model, flat and named for the paper: geometry, linalg < kinematics < actuation, sensing <
+//    fisher < estimation < localization;
+// 2. stats < summary;  3. experiment (the batch engine);  4. report (what is written for people).
 pub mod actuation;
-pub mod check;
 pub mod estimation;
 pub mod experiment;
 pub mod fisher;
 pub mod geometry;
-pub mod io;
 pub mod kinematics;
 pub mod linalg;
 pub mod localization;
-pub mod merge;
-pub mod plot;
 pub mod report;
-pub mod reproduce;
 pub mod sensing;
-pub mod shard;
 pub mod stats;
-pub mod streams;
 pub mod summary;
-pub mod trial;
 
 pub use geometry::Pose;
 pub use localization::{Localizer, Outcome, TrialResult};

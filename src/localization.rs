@@ -443,7 +443,7 @@ impl Localizer {
     }
 
     /// [`Localizer::run_with_flags`] drawing actuation noise from `actuation` and sensing noise
-    /// from `sensing` (the batch's streams, `crate::streams`).
+    /// from `sensing` (the batch's streams, `crate::experiment::streams`).
     pub fn run_streams_split<R: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
         start: &Pose,

@@ -5,8 +5,8 @@
 //! does reject poses that pass every other check.
 
 use losloc::experiment::sampling::{self, PoseBox, Verdict};
+use losloc::experiment::streams;
 use losloc::kinematics::Mechanism;
-use losloc::streams;
 
 /// Counts of each verdict over `n` draws of `bx` around home (seed `seed`), after checking that
 /// both criteria decide every draw alike.

@@ -3,7 +3,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use losloc::{streams, Localizer, Pose};
+use losloc::experiment::streams;
+use losloc::{Localizer, Pose};
 
 struct Counting;
 
@@ -56,7 +57,7 @@ fn one_trial_allocates_nothing() {
     let loc = Localizer::paper();
     let start = loc.mechanism.home_pose();
     let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
-    let mut rng = streams::noise_rng(42, 7);
+    let mut rng = streams::actuation_rng(42, 7);
     // Warm-up outside the counted region (lazy statics, if any).
     loc.run(&start, &desired, &mut rng, &mut ()).unwrap();
     let n = allocations_during(|| {
@@ -85,7 +86,7 @@ fn a_trial_with_sensor_models_and_every_estimator_allocates_nothing() {
     loc.study = losloc::localization::Study::FULL;
     let start = loc.mechanism.home_pose();
     let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
-    let mut rng = streams::noise_rng(42, 7);
+    let mut rng = streams::actuation_rng(42, 7);
     let mut sensing = streams::sensing_rng(42, 7);
     let mut records = Vec::with_capacity(64);
     loc.run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut ())

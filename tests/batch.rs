@@ -336,7 +336,7 @@ fn every_shipped_experiment_runs_scaled_down() {
                 let points = v["points"].as_array().expect("a sweep summary has points");
                 assert_eq!(
                     points.len(),
-                    losloc::experiment::sweep::points(&spec).len(),
+                    losloc::experiment::spec::sweep::points(&spec).len(),
                     "{name}"
                 );
                 for p in points {

@@ -10,7 +10,7 @@ use losloc::experiment::runner::TrialContext;
 use losloc::experiment::ExperimentSpec;
 use losloc::fisher;
 use losloc::kinematics::Mechanism;
-use losloc::plot::AXIS_COLORS;
+use losloc::report::plot::AXIS_COLORS;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use serde_json::Value;

@@ -1,4 +1,4 @@
-//! The SVG figures (`losloc::plot`): parsed as XML, they hold the expected series, axes, labels
+//! The SVG figures (`losloc::report::plot`): parsed as XML, they hold the expected series, axes, labels
 //! and titles, their geometry follows the data (log scale, tolerance lines, bar heights), and the
 //! same input gives the same bytes.
 
@@ -6,12 +6,13 @@ mod common;
 
 use common::svg::{parse, Element};
 use losloc::experiment::runner::{self, RunOptions, TrialContext};
+use losloc::experiment::streams;
 use losloc::experiment::{ExperimentSpec, PoseSource};
 use losloc::localization::IterationRecord;
-use losloc::plot::{self, CaseShares, PlotError, SweepSample, Tolerance, AXIS_COLORS};
-use losloc::report::TrialReport;
+use losloc::report::plot::{self, CaseShares, PlotError, SweepSample, Tolerance, AXIS_COLORS};
+use losloc::report::trial::TrialReport;
 use losloc::summary::{Summary, TrialRange};
-use losloc::{streams, Localizer};
+use losloc::Localizer;
 use std::collections::BTreeMap;
 
 fn hex(c: &plotters::style::RGBColor) -> String {
@@ -98,7 +99,7 @@ fn table1_report() -> (TrialReport, Localizer) {
     let ctx = TrialContext::new(&s);
     let p = ctx.poses(0).unwrap();
     let mut records: Vec<IterationRecord> = Vec::new();
-    let mut rng = streams::noise_rng(s.seed, 0);
+    let mut rng = streams::actuation_rng(s.seed, 0);
     let r = ctx
         .localizer
         .run(&p.start, &p.desired, &mut rng, &mut records)

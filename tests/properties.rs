@@ -7,11 +7,12 @@ use losloc::estimation::EstimationError;
 use losloc::estimation::{
     estimate, estimate_all, Eq9Mode, EstimatorCache, EstimatorConfig, Method,
 };
+use losloc::experiment::streams;
 use losloc::geometry::Rot3;
 use losloc::kinematics::{IkError, Mechanism};
 use losloc::localization::{Localizer, PoseError};
 use losloc::sensing::{Sensing, SensorNoise, Targets};
-use losloc::{streams, Pose};
+use losloc::Pose;
 use proptest::prelude::*;
 
 proptest! {
@@ -130,7 +131,7 @@ proptest! {
                     .then_some(PoseError::DesiredBeyondSingularity),
             },
         };
-        let mut rng = streams::noise_rng(seed, 0);
+        let mut rng = streams::actuation_rng(seed, 0);
         match (loc.run(&start, &desired, &mut rng, &mut ()), expected) {
             (Ok(r), None) => {
                 if let Some(o) = r.final_offset {
@@ -155,7 +156,7 @@ fn non_finite_poses_are_errors() {
         let p = Pose::new(0.0, 300.0, bad, 0.0, 0.0, 0.0);
         assert_eq!(m.inverse(&p).err(), Some(IkError::NonFinite));
         let loc = Localizer::paper();
-        let mut rng = streams::noise_rng(1, 0);
+        let mut rng = streams::actuation_rng(1, 0);
         assert_eq!(
             loc.run(&m.home_pose(), &p, &mut rng, &mut ()).err(),
             Some(PoseError::DesiredUnreachable(IkError::NonFinite))

@@ -14,7 +14,7 @@ use std::sync::OnceLock;
 use losloc::experiment::runner::{self, RunOptions};
 use losloc::experiment::{ExperimentSpec, PoseSource};
 use losloc::localization::StartMode;
-use losloc::reproduce::{self, paper, run_all, ReportFiles, FIGURES_DIR, REPORT_FILE};
+use losloc::report::reproduce::{self, paper, run_all, ReportFiles, FIGURES_DIR, REPORT_FILE};
 use losloc::summary::TrialRange;
 
 const REGENERATE: &str = "regenerate it: cargo run --release -- reproduce --out docs \

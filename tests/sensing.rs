@@ -7,10 +7,11 @@
 mod common;
 
 use losloc::estimation::{estimate_all, picks_mirror, EstimatorCache, EstimatorConfig, Method};
+use losloc::experiment::streams;
 use losloc::fisher;
 use losloc::kinematics::Mechanism;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
-use losloc::{streams, Pose};
+use losloc::Pose;
 use rand::RngExt;
 
 const TABLE1_DESIRED: Pose = Pose([9.0, 306.0, -10.0, -5.0, 7.0, -2.0]);

@@ -10,11 +10,11 @@ use std::time::{Duration, Instant};
 
 use losloc::estimation::Method;
 use losloc::experiment::runner::{self, RunError, RunOptions};
+use losloc::experiment::shard::{self, Shard};
 use losloc::experiment::PoseSource;
 use losloc::localization::StartMode;
-use losloc::shard::{self, Shard};
+use losloc::report::trial::TrialOptions;
 use losloc::summary::{Summary, Timing, TrialRange};
-use losloc::trial::TrialOptions;
 use losloc::Pose;
 use numpy::PyArray1;
 use pyo3::exceptions::PyOSError;
@@ -187,7 +187,7 @@ pub fn run<'py>(
     let tmp = output
         .as_ref()
         .map(|p| {
-            losloc::io::temp_beside(p).map_err(|e| {
+            losloc::report::io::temp_beside(p).map_err(|e| {
                 value_error(format!("output={}: cannot write there: {e}", p.display()))
             })
         })
@@ -195,7 +195,7 @@ pub fn run<'py>(
     let cancel = AtomicBool::new(false);
     let started = Instant::now();
     let json = if spec.sweep.is_some() {
-        let total: u64 = losloc::experiment::sweep::points(&spec)
+        let total: u64 = losloc::experiment::spec::sweep::points(&spec)
             .iter()
             .map(|p| p.spec.trials())
             .sum();
@@ -238,7 +238,7 @@ pub fn run<'py>(
     if let (Some(mut tmp), Some(path)) = (tmp, &output) {
         let io = |e: std::io::Error| PyOSError::new_err(format!("{}: {e}", path.display()));
         tmp.write_all(json.as_bytes()).map_err(io)?;
-        losloc::io::persist(tmp, path).map_err(io)?;
+        losloc::report::io::persist(tmp, path).map_err(io)?;
     }
     json_to_py(py, &json)
 }
@@ -522,27 +522,28 @@ pub fn trial<'py>(
         )?,
         readings_per_ray: check_count("readings_per_ray", readings_per_ray)?,
     };
-    let setup = losloc::trial::setup(&opts, "trial()").map_err(|e| match (&e, &targets) {
-        (
-            losloc::experiment::SpecError::Invalid {
-                path,
-                value,
-                reason,
-                ..
-            },
-            Some((_, pattern)),
-        ) if path.starts_with("sensing.targets_mm") => {
-            let given = pattern.clone().unwrap_or_else(|| "(points)".into());
-            value_error(format!(
-                "targets={given}: expands to {path} = {value}: {reason}"
-            ))
-        }
-        _ => value_error(e.to_string()),
-    })?;
-    let loc = losloc::trial::localizer(&opts, &setup);
+    let setup =
+        losloc::report::trial::setup(&opts, "trial()").map_err(|e| match (&e, &targets) {
+            (
+                losloc::experiment::SpecError::Invalid {
+                    path,
+                    value,
+                    reason,
+                    ..
+                },
+                Some((_, pattern)),
+            ) if path.starts_with("sensing.targets_mm") => {
+                let given = pattern.clone().unwrap_or_else(|| "(points)".into());
+                value_error(format!(
+                    "targets={given}: expands to {path} = {value}: {reason}"
+                ))
+            }
+            _ => value_error(e.to_string()),
+        })?;
+    let loc = losloc::report::trial::localizer(&opts, &setup);
     let start = start.map(Pose).unwrap_or_else(|| loc.mechanism.home_pose());
     let desired = Pose(desired);
-    let report = py.detach(|| losloc::trial::run(&loc, &start, &desired, seed, 0));
+    let report = py.detach(|| losloc::report::trial::run(&loc, &start, &desired, seed, 0));
     let mut report = report.map_err(|e| {
         let which = match e {
             losloc::localization::PoseError::StartUnreachable(_) => "start",
@@ -551,7 +552,7 @@ pub fn trial<'py>(
         let p = if which == "start" { start.0 } else { desired.0 };
         value_error(format!("{which}={p:?}: {e}"))
     })?;
-    report.setup = losloc::trial::report_setup(&setup);
+    report.setup = losloc::report::trial::report_setup(&setup);
     let json = serde_json::to_string(&report).map_err(|e| PyOSError::new_err(e.to_string()))?;
     json_to_py(py, &json)
 }

@@ -1,5 +1,7 @@
-//! Experiments: the typed, validated experiment file ([`spec`]), pose sampling ([`sampling`]) and
-//! the runner that turns a spec into trials ([`runner`]).
+//! The batch engine: the typed, validated experiment file ([`spec`], with its `[sweep]` part in
+//! [`spec::sweep`]), pose sampling ([`sampling`]), the per-trial random streams ([`streams`]), the
+//! runner that turns a spec into trials and a summary ([`runner`]), shards ([`shard`]) and the
+//! sweep runner ([`sweep`]).
 //!
 //! An experiment file is TOML, checked once into an [`ExperimentSpec`]: unknown keys are errors,
 //! every value is range-checked, and the resolved spec (all defaults filled in) is what the
@@ -7,7 +9,9 @@
 
 pub mod runner;
 pub mod sampling;
+pub mod shard;
 pub mod spec;
+pub mod streams;
 pub mod sweep;
 
 pub use spec::{ExperimentSpec, PoseSource, SpecError};

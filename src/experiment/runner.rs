@@ -18,9 +18,9 @@ use rayon::prelude::*;
 
 use crate::experiment::sampling::{self, PoseBox, SamplingExhausted};
 use crate::experiment::spec::{ExperimentSpec, PoseSource};
+use crate::experiment::streams;
 use crate::geometry::Pose;
 use crate::localization::{Localizer, PoseError, StartFlags, TrialResult};
-use crate::streams;
 use crate::summary::{Accumulator, TrialRange};
 
 /// Trials per chunk.
@@ -214,7 +214,7 @@ impl<'a> TrialContext<'a> {
         acc: &mut Accumulator,
     ) -> Result<(TrialPoses, TrialResult), RunError> {
         let poses = self.poses(index)?;
-        let mut rng = streams::noise_rng(self.spec.seed, index);
+        let mut rng = streams::actuation_rng(self.spec.seed, index);
         let loc = &self.localizer;
         let flags = self.start_flags(index);
         let (start, desired) = (&poses.start, &poses.desired);

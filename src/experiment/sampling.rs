@@ -216,7 +216,7 @@ pub fn draw_admissible<R: Rng + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::streams;
+    use crate::experiment::streams;
 
     /// Which parts of admissibility `pose` passes, each checked on its own: IK on the working
     /// branch, every joint within `limit - margin`, the working assembly mode, and the cold-start

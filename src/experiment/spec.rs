@@ -17,6 +17,7 @@
 
 mod error;
 mod raw;
+pub mod sweep;
 mod validate;
 
 use std::path::Path;
@@ -73,7 +74,7 @@ pub struct ExperimentSpec {
     pub poses: PoseSource,
     /// Parameters to sweep (absent: a single run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sweep: Option<super::sweep::SweepSpec>,
+    pub sweep: Option<sweep::SweepSpec>,
 }
 
 /// `[mechanism]`: dimensions (mm) and joint stroke.
@@ -481,7 +482,7 @@ impl ExperimentSpec {
     pub fn validate_as(&self, origin: &str) -> Result<(), SpecError> {
         validate::spec(self, origin)?;
         match &self.sweep {
-            Some(sweep) => super::sweep::validate(self, sweep, origin),
+            Some(sweep) => sweep::validate(self, sweep, origin),
             None => Ok(()),
         }
     }

@@ -32,7 +32,7 @@ pub(super) struct RawSpec {
     r#loop: LoopSpec,
     #[serde(default)]
     poses: RawPoses,
-    sweep: Option<crate::experiment::sweep::SweepSpec>,
+    sweep: Option<crate::experiment::spec::sweep::SweepSpec>,
 }
 
 /// `[sensing]` as written: the keys of [`SensingSpec`] (in its order), and `targets`, a pattern

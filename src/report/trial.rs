@@ -4,10 +4,14 @@
 
 use crate::actuation::Actuation;
 use crate::estimation::Method;
+use crate::experiment::streams;
 use crate::experiment::{ExperimentSpec, SpecError};
 use crate::localization::{BoundMode, LoopConfig, PoseError, StartMode, Study};
-use crate::report::{TrialReport, TrialSetup};
-use crate::{streams, Localizer, Pose};
+use crate::{Localizer, Pose};
+
+mod table;
+
+pub use table::{TrialReport, TrialSetup};
 
 /// The options of one trial (the flags of `losloc trial`), in their units.
 #[derive(Clone, Debug, PartialEq)]
@@ -127,7 +131,7 @@ pub fn run(
     index: u64,
 ) -> Result<TrialReport, PoseError> {
     let mut records = Vec::new();
-    let mut rng = streams::noise_rng(seed, index);
+    let mut rng = streams::actuation_rng(seed, index);
     let mut sensing = streams::sensing_rng(seed, index);
     let result =
         loc.run_streams_split(start, desired, None, &mut rng, &mut sensing, &mut records)?;

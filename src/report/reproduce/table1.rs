@@ -6,10 +6,10 @@ use super::paper;
 use super::run::{run_all, RunDigest};
 use super::ReproduceError;
 use crate::experiment::runner::TrialContext;
+use crate::experiment::streams;
 use crate::experiment::ExperimentSpec;
 use crate::localization::{IterationRecord, LoopConfig};
-use crate::report::TrialReport;
-use crate::streams;
+use crate::report::trial::TrialReport;
 use crate::summary::AXES;
 
 /// Table 1 as losloc computes it.
@@ -31,7 +31,7 @@ impl Table1 {
             )));
         }
         let mut records: Vec<IterationRecord> = Vec::new();
-        let mut rng = streams::noise_rng(spec.seed, 0);
+        let mut rng = streams::actuation_rng(spec.seed, 0);
         let result = ctx
             .localizer
             .run(&poses.start, &poses.desired, &mut rng, &mut records)

@@ -4,7 +4,7 @@
 use super::panels::{Line, LogPanel};
 use super::{drawing, render, Area, PlotError, AXIS_COLORS, AXIS_LABELS, PANEL_H, PANEL_W};
 use crate::experiment::ExperimentSpec;
-use crate::report::TrialReport;
+use crate::report::trial::TrialReport;
 use crate::summary::{Summary, AXES};
 
 /// Convergence tolerances, drawn as dashed lines.

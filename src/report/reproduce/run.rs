@@ -6,9 +6,9 @@
 use rayon::prelude::*;
 
 use crate::experiment::runner::{RunError, TrialContext};
+use crate::experiment::streams;
 use crate::experiment::{ExperimentSpec, PoseSource};
 use crate::localization::{IterationRecord, Observer, TrialResult};
-use crate::streams;
 use crate::summary::{Accumulator, IterationObserver, Summary, TrialRange};
 
 /// Trials per parallel chunk.
@@ -54,7 +54,7 @@ fn run_chunk(
     let mut out = Vec::with_capacity((range.end - range.start) as usize);
     for i in range {
         let poses = ctx.poses(i)?;
-        let mut rng = streams::noise_rng(spec.seed, i);
+        let mut rng = streams::actuation_rng(spec.seed, i);
         let mut tee = Tee {
             profile: acc.observer(),
             offsets: Vec::new(),

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use plotters::prelude::*;
 
 use super::{drawing, render, Area, PlotError, AXIS_COLORS, PANEL_H, PANEL_W};
-use crate::experiment::sweep::SweepValue;
+use crate::experiment::spec::sweep::SweepValue;
 use crate::experiment::ExperimentSpec;
 use crate::summary::Summary;
 

@@ -23,9 +23,9 @@ use std::fmt;
 
 use serde_json::Value;
 
-use crate::check::{json_differences, JsonDifference};
+use crate::experiment::shard::Shard;
 use crate::experiment::{ExperimentSpec, PoseSource};
-use crate::shard::Shard;
+use crate::report::check::{json_differences, JsonDifference};
 use crate::summary::SCHEMA_VERSION;
 use crate::summary::{experiment_hash, Accumulator, Engine, Summary, Timing, TrialRange};
 

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use crate::experiment::runner::RunError;
 use crate::experiment::{ExperimentSpec, SpecError};
 use crate::localization::StartMode;
-use crate::plot::{self, PlotError};
+use crate::report::plot::{self, PlotError};
 
 pub use run::{run_all, RunDigest, TrialDigest};
 
@@ -33,11 +33,11 @@ pub const REPORT_FILE: &str = "REPRODUCTION.md";
 pub const FIGURES_DIR: &str = "figures";
 
 /// `experiments/paper-table1.toml`.
-pub const TABLE1_TOML: &str = include_str!("../../experiments/paper-table1.toml");
+pub const TABLE1_TOML: &str = include_str!("../../../experiments/paper-table1.toml");
 /// `experiments/paper-table1-noise.toml`.
-pub const TABLE1_NOISE_TOML: &str = include_str!("../../experiments/paper-table1-noise.toml");
+pub const TABLE1_NOISE_TOML: &str = include_str!("../../../experiments/paper-table1-noise.toml");
 /// `experiments/paper-b1.toml`.
-pub const B1_TOML: &str = include_str!("../../experiments/paper-b1.toml");
+pub const B1_TOML: &str = include_str!("../../../experiments/paper-b1.toml");
 
 /// Why the report could not be made.
 #[derive(Debug)]
@@ -177,7 +177,7 @@ pub fn generate() -> Result<ReportFiles, ReproduceError> {
 }
 
 fn write(path: PathBuf, bytes: &[u8]) -> Result<PathBuf, ReproduceError> {
-    crate::io::write_atomic(&path, bytes).map_err(|error| ReproduceError::Io {
+    crate::report::io::write_atomic(&path, bytes).map_err(|error| ReproduceError::Io {
         path: path.clone(),
         error,
     })?;

@@ -10,7 +10,7 @@ use super::markdown::{int, pct, sci};
 use super::paper;
 use super::table1::RUN_ALL;
 use super::{Reproduction, FIGURES_DIR};
-use crate::plot::AXIS_LABELS;
+use crate::report::plot::AXIS_LABELS;
 
 /// `a, b and c`.
 pub(super) fn list(items: &[String]) -> String {

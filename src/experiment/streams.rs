@@ -46,7 +46,7 @@ pub fn pose_rng(seed: u64, index: u64) -> TrialRng {
 }
 
 /// Trial `index`'s actuation-noise stream.
-pub fn noise_rng(seed: u64, index: u64) -> TrialRng {
+pub fn actuation_rng(seed: u64, index: u64) -> TrialRng {
     stream(seed, index.wrapping_mul(2).wrapping_add(1))
 }
 
@@ -55,7 +55,7 @@ pub const SENSING_WORD_POS: u128 = 1 << 66;
 
 /// Trial `index`'s sensing-noise stream.
 pub fn sensing_rng(seed: u64, index: u64) -> TrialRng {
-    let mut rng = noise_rng(seed, index);
+    let mut rng = actuation_rng(seed, index);
     rng.set_word_pos(SENSING_WORD_POS);
     rng
 }
@@ -75,8 +75,8 @@ mod tests {
     fn streams_are_distinct_and_reproducible() {
         let a: u64 = pose_rng(1, 0).next_u64();
         assert_eq!(a, pose_rng(1, 0).next_u64());
-        assert_ne!(a, noise_rng(1, 0).next_u64());
-        assert_ne!(noise_rng(1, 0).next_u64(), sensing_rng(1, 0).next_u64());
+        assert_ne!(a, actuation_rng(1, 0).next_u64());
+        assert_ne!(actuation_rng(1, 0).next_u64(), sensing_rng(1, 0).next_u64());
         assert_eq!(sensing_rng(1, 3).next_u64(), sensing_rng(1, 3).next_u64());
         assert_ne!(a, pose_rng(1, 1).next_u64());
         assert_ne!(a, pose_rng(2, 0).next_u64());
