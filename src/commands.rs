@@ -322,9 +322,12 @@ fn run_experiment(args: RunArgs) -> Result<ExitCode, Failure> {
     };
     let wall_s = started.elapsed().as_secs_f64();
     let random = matches!(spec.poses, PoseSource::Random(_));
-    let mut summary = Summary::build(spec, range, acc, random);
+    let mut summary =
+        Summary::build(spec, range, acc, random).map_err(|e| Failure::Runtime(e.to_string()))?;
     summary.timing = (!args.no_timing).then(|| run_timing(wall_s, range.len(), threads, facts));
-    let json = summary.to_json();
+    let json = summary
+        .to_json()
+        .map_err(|e| Failure::Runtime(e.to_string()))?;
     if let (Some(tmp), Some(path)) = (csv_tmp, &args.trials_out) {
         persist(tmp, path)?;
     }
@@ -427,7 +430,7 @@ fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<Exit
     let env = |name: &str| std::env::var(name).ok();
     let facts = shard::scheduler_facts(&env);
     out.timing = (!args.no_timing).then(|| run_timing(wall_s, total, threads, facts));
-    let json = out.to_json();
+    let json = out.to_json().map_err(|e| Failure::Runtime(e.to_string()))?;
     emit(&json, summary_tmp, args.output.as_deref())?;
     Ok(ExitCode::SUCCESS)
 }
@@ -497,7 +500,9 @@ fn merge(args: MergeArgs) -> Result<ExitCode, Failure> {
             merging::describe_ranges(&summary.missing_ranges)
         );
     }
-    let json = summary.to_json();
+    let json = summary
+        .to_json()
+        .map_err(|e| Failure::Runtime(e.to_string()))?;
     emit(&json, tmp, args.output.as_deref())?;
     Ok(ExitCode::SUCCESS)
 }

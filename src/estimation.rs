@@ -136,11 +136,25 @@ pub enum System {
     Eq7,
 }
 
+impl System {
+    /// The paper's equation, for messages: `Eq. 6` or `Eq. 7`.
+    pub fn equation(self) -> &'static str {
+        match self {
+            System::Eq6 => "Eq. 6",
+            System::Eq7 => "Eq. 7",
+        }
+    }
+}
+
 /// Why the estimator gave no pose.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum EstimationError {
     /// Newton on a cosine-law system did not converge.
+    #[error(
+        "Newton on the cosine-law system of {} did not converge (residual {residual:.1e} mm^2)",
+        .system.equation()
+    )]
     NotConverged {
         /// Which system.
         system: System,
@@ -148,36 +162,62 @@ pub enum EstimationError {
         residual: f64,
     },
     /// A cosine-law system converged to a root with a non-positive ray length.
+    #[error(
+        "the cosine-law system of {} converged to a root with a non-positive ray length",
+        .system.equation()
+    )]
     NoAdmissibleRoot {
         /// Which system.
         system: System,
     },
     /// A cosine-law Jacobian was singular (the two roots merged).
+    #[error(
+        "the Jacobian of the cosine-law system of {} is singular (two roots merged)",
+        .system.equation()
+    )]
     SingularSystem {
         /// Which system.
         system: System,
     },
     /// No root of Eq. 6 shares its `(d_1, d_3)` with a root of Eq. 7.
+    #[error(
+        "no root of Eq. 6 shares its ray lengths (d1, d3) with a root of Eq. 7 \
+         (smallest mismatch {mismatch_mm:.3e} mm)"
+    )]
     SystemsDisagree {
         /// Smallest mismatch found (mm).
         mismatch_mm: f64,
     },
     /// Two different shared pairs exist.
+    #[error(
+        "Eq. 6 and Eq. 7 share two different pairs of ray lengths (d1, d3) \
+         (runner-up mismatch {mismatch_mm:.3e} mm)"
+    )]
     Ambiguous {
         /// Mismatch of the runner-up pair (mm).
         mismatch_mm: f64,
     },
     /// Eq. 9 is singular (hits collinear).
+    #[error("Eq. 9 is singular (the PSD hits are collinear)")]
     SingularEq9,
     /// The estimated PSD pose does not reproduce every reading (a wrong root slipped through).
+    #[error(
+        "the estimated PSD pose does not reproduce the readings \
+         (largest difference {residual_mm:.3e} mm)"
+    )]
     Inconsistent {
         /// Largest difference between a reading and its prediction (mm).
         residual_mm: f64,
     },
     /// The readings or directions are not finite.
+    #[error("the readings or ray directions are not finite")]
     NonFinite,
     /// The maximum-likelihood fit had no usable start (the paper's estimate failed and the
     /// planar-pose hypotheses did not exist).
+    #[error(
+        "the maximum-likelihood fit has no start (the paper's estimate failed and no \
+         planar-pose hypothesis exists)"
+    )]
     NoStart,
 }
 
@@ -195,21 +235,6 @@ impl EstimationError {
                 | EstimationError::Ambiguous { .. }
                 | EstimationError::Inconsistent { .. }
         )
-    }
-
-    /// A short stable name for statistics.
-    pub fn name(&self) -> &'static str {
-        match self {
-            EstimationError::NotConverged { .. } => "estimation_not_converged",
-            EstimationError::NoAdmissibleRoot { .. } => "estimation_no_admissible_root",
-            EstimationError::SingularSystem { .. } => "estimation_singular_system",
-            EstimationError::SystemsDisagree { .. } => "estimation_systems_disagree",
-            EstimationError::Ambiguous { .. } => "estimation_ambiguous",
-            EstimationError::SingularEq9 => "estimation_singular_eq9",
-            EstimationError::Inconsistent { .. } => "estimation_inconsistent",
-            EstimationError::NonFinite => "estimation_non_finite",
-            EstimationError::NoStart => "estimation_no_start",
-        }
     }
 }
 

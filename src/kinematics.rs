@@ -54,12 +54,17 @@ impl Geometry {
 }
 
 /// Why inverse kinematics has no solution on the working branch.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum IkError {
     /// The pose is not finite.
+    #[error("the pose is not finite")]
     NonFinite,
     /// Chain `chain` (0-based) would need `sin phi = sin_phi`, outside the working branch (0, 1).
+    #[error(
+        "chain {} would need sin(phi) = {sin_phi:.6}, outside the working branch (0, 1)",
+        .chain + 1
+    )]
     OffBranch {
         /// 0-based chain index.
         chain: usize,
@@ -68,8 +73,20 @@ pub enum IkError {
     },
 }
 
+/// Joint names in the order of `[s1, s2, s3, u1, u2, u3]`.
+pub const JOINT_NAMES: [&str; 6] = ["s1", "s2", "s3", "u1", "u2", "u3"];
+
+/// The name of 0-based joint `joint` (`?` beyond the six).
+fn joint_name(joint: usize) -> &'static str {
+    JOINT_NAMES.get(joint).copied().unwrap_or("?")
+}
+
 /// A joint beyond its stroke.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "joint {} = {value_mm:.6} mm beyond +-{limit_mm} mm",
+    joint_name(*.joint)
+)]
 pub struct JointLimitError {
     /// 0-based joint index in `[s1, s2, s3, u1, u2, u3]`.
     pub joint: usize,
@@ -80,10 +97,14 @@ pub struct JointLimitError {
 }
 
 /// Why forward kinematics failed, with its diagnostics.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum FkError {
     /// Newton did not reach the tolerance within the iteration limit.
+    #[error(
+        "forward kinematics did not converge after {iterations} Newton steps \
+         (residual {residual:.1e} mm^2)"
+    )]
     NotConverged {
         /// Newton iterations done.
         iterations: usize,
@@ -91,11 +112,22 @@ pub enum FkError {
         residual: f64,
     },
     /// The constraint Jacobian became singular (a direct-kinematic singularity).
+    #[error(
+        "forward kinematics met a direct-kinematic singularity \
+         (singular constraint Jacobian at Newton step {iteration})"
+    )]
     Singular {
         /// Newton iteration at which it happened.
         iteration: usize,
     },
     /// Newton converged to an assembly mode not connected to home.
+    #[error(
+        "forward kinematics converged to an assembly mode not connected to home \
+         (phi = {:.3}, {:.3}, {:.3} deg; det d(A10)/d(phi) = {det:.3e}, positive at home)",
+        .phi[0].to_degrees(),
+        .phi[1].to_degrees(),
+        .phi[2].to_degrees()
+    )]
     WrongAssembly {
         /// The solution's revolute angles (rad).
         phi: [f64; 3],

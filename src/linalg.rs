@@ -23,7 +23,11 @@ pub const MAX_ORDER: usize = 8;
 pub const PIVOT_RTOL: f64 = 1e-13;
 
 /// A linear system that cannot be solved reliably.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "singular linear system: pivot {index} of U is {pivot:.3e}, below {PIVOT_RTOL:e} times the \
+     largest entry {scale:.3e}"
+)]
 pub struct SingularPivot {
     /// Index of the first pivot of U that fell below the threshold (or was not finite).
     pub index: usize,

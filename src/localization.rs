@@ -268,36 +268,67 @@ pub enum Outcome {
     },
 }
 
-/// Every outcome name, in the order summaries list them.
-pub const OUTCOME_NAMES: [&str; 7] = [
-    "converged",
-    "iteration_limit",
-    "joint_limit_exceeded",
-    "fk_failed",
-    "psd_miss",
-    "estimation_failed",
-    "correction_unreachable",
-];
+/// What kind of [`Outcome`] a trial had, without its payload: what summaries count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum OutcomeKind {
+    /// [`Outcome::Converged`].
+    Converged,
+    /// [`Outcome::IterationLimit`].
+    IterationLimit,
+    /// [`Outcome::JointLimitExceeded`].
+    JointLimitExceeded,
+    /// [`Outcome::FkFailed`].
+    FkFailed,
+    /// [`Outcome::PsdMiss`].
+    PsdMiss,
+    /// [`Outcome::EstimationFailed`].
+    EstimationFailed,
+    /// [`Outcome::CorrectionUnreachable`].
+    CorrectionUnreachable,
+}
 
-impl Outcome {
-    /// A short stable name (one of [`OUTCOME_NAMES`]).
-    pub fn name(&self) -> &'static str {
+impl OutcomeKind {
+    /// Every kind, in the order summaries list them.
+    pub const ALL: [OutcomeKind; 7] = [
+        OutcomeKind::Converged,
+        OutcomeKind::IterationLimit,
+        OutcomeKind::JointLimitExceeded,
+        OutcomeKind::FkFailed,
+        OutcomeKind::PsdMiss,
+        OutcomeKind::EstimationFailed,
+        OutcomeKind::CorrectionUnreachable,
+    ];
+
+    /// A short stable name.
+    pub fn name(self) -> &'static str {
         match self {
-            Outcome::Converged { .. } => OUTCOME_NAMES[0],
-            Outcome::IterationLimit => OUTCOME_NAMES[1],
-            Outcome::JointLimitExceeded { .. } => OUTCOME_NAMES[2],
-            Outcome::FkFailed { .. } => OUTCOME_NAMES[3],
-            Outcome::PsdMiss { .. } => OUTCOME_NAMES[4],
-            Outcome::EstimationFailed { .. } => OUTCOME_NAMES[5],
-            Outcome::CorrectionUnreachable { .. } => OUTCOME_NAMES[6],
+            OutcomeKind::Converged => "converged",
+            OutcomeKind::IterationLimit => "iteration_limit",
+            OutcomeKind::JointLimitExceeded => "joint_limit_exceeded",
+            OutcomeKind::FkFailed => "fk_failed",
+            OutcomeKind::PsdMiss => "psd_miss",
+            OutcomeKind::EstimationFailed => "estimation_failed",
+            OutcomeKind::CorrectionUnreachable => "correction_unreachable",
         }
     }
-    /// Index of the name in [`OUTCOME_NAMES`].
-    pub fn index(&self) -> usize {
-        OUTCOME_NAMES
-            .iter()
-            .position(|n| *n == self.name())
-            .unwrap_or(0)
+}
+
+impl Outcome {
+    /// Its kind.
+    pub fn kind(&self) -> OutcomeKind {
+        match self {
+            Outcome::Converged { .. } => OutcomeKind::Converged,
+            Outcome::IterationLimit => OutcomeKind::IterationLimit,
+            Outcome::JointLimitExceeded { .. } => OutcomeKind::JointLimitExceeded,
+            Outcome::FkFailed { .. } => OutcomeKind::FkFailed,
+            Outcome::PsdMiss { .. } => OutcomeKind::PsdMiss,
+            Outcome::EstimationFailed { .. } => OutcomeKind::EstimationFailed,
+            Outcome::CorrectionUnreachable { .. } => OutcomeKind::CorrectionUnreachable,
+        }
+    }
+    /// A short stable name (its kind's).
+    pub fn name(&self) -> &'static str {
+        self.kind().name()
     }
 }
 
@@ -340,47 +371,24 @@ pub struct TrialResult {
 }
 
 /// A start or desired pose that cannot define a trial.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum PoseError {
     /// The start pose has no inverse kinematics on the working branch.
+    #[error("start pose has no inverse kinematics: {0}")]
     StartUnreachable(IkError),
     /// The desired pose has no inverse kinematics on the working branch.
+    #[error("desired pose has no inverse kinematics: {0}")]
     DesiredUnreachable(IkError),
     /// The desired pose needs a joint beyond its stroke.
+    #[error("desired pose needs {0}")]
     DesiredBeyondLimits(JointLimitError),
     /// The desired pose is not on the working assembly mode connected to home.
+    #[error("desired pose lies beyond a direct-kinematic singularity from home")]
     DesiredBeyondSingularity,
 }
 
-impl std::fmt::Display for PoseError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            PoseError::StartUnreachable(e) => {
-                write!(f, "start pose has no inverse kinematics: {e:?}")
-            }
-            PoseError::DesiredUnreachable(e) => {
-                write!(f, "desired pose has no inverse kinematics: {e:?}")
-            }
-            PoseError::DesiredBeyondLimits(e) => write!(
-                f,
-                "desired pose needs joint {} = {:.6} mm, beyond +-{} mm",
-                JOINT_NAMES[e.joint], e.value_mm, e.limit_mm
-            ),
-            PoseError::DesiredBeyondSingularity => {
-                write!(
-                    f,
-                    "desired pose lies beyond a direct-kinematic singularity from home"
-                )
-            }
-        }
-    }
-}
-
-impl std::error::Error for PoseError {}
-
-/// Joint names in the order of [`JointsMm`].
-pub const JOINT_NAMES: [&str; 6] = ["s1", "s2", "s3", "u1", "u2", "u3"];
+pub use crate::kinematics::JOINT_NAMES;
 
 impl Localizer {
     /// The paper's set-up: mechanism, default targets, estimator, eta and sigma, tolerances.

@@ -58,26 +58,16 @@ pub struct Targets {
 }
 
 /// Why a target list or pattern is not usable.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum TargetsError {
     /// Fewer than [`MIN_RAYS`] or more than [`MAX_RAYS`] points.
+    #[error("{0} target points; need {MIN_RAYS} to {MAX_RAYS}")]
     Count(usize),
     /// A pattern string that does not parse.
+    #[error("{0}")]
     Pattern(String),
 }
-
-impl std::fmt::Display for TargetsError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            TargetsError::Count(n) => {
-                write!(f, "{n} target points; need {MIN_RAYS} to {MAX_RAYS}")
-            }
-            TargetsError::Pattern(why) => f.write_str(why),
-        }
-    }
-}
-
-impl std::error::Error for TargetsError {}
 
 impl Targets {
     /// The paper's square `(+-4, +-4)` mm.

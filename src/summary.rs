@@ -10,13 +10,13 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::estimation::EstimationError;
-use crate::kinematics::FkError;
-use crate::localization::{IterationRecord, Observer, Outcome, TrialResult, OUTCOME_NAMES};
+use crate::localization::{IterationRecord, Observer, Outcome, OutcomeKind, TrialResult};
 use crate::stats::{Histogram, LogSketch, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
 
+pub mod detail;
 pub mod sensing;
 
+pub use detail::Detail;
 pub use sensing::{EstimatorSummary, SensingStats, SensingSummary};
 
 /// Version of the summary's JSON layout and of the meaning of its mergeable state. 2: quantile
@@ -26,58 +26,6 @@ pub const SCHEMA_VERSION: u32 = 2;
 
 /// Names of the six offset axes, in the order of a pose vector.
 pub const AXES: [&str; 6] = ["x_mm", "y_mm", "z_mm", "gamma_deg", "beta_deg", "alpha_deg"];
-
-/// Names of the failure details counted beside the outcomes.
-pub const DETAIL_NAMES: [&str; 21] = [
-    "fk_not_converged",
-    "fk_singular",
-    "fk_wrong_assembly",
-    "estimation_not_converged",
-    "estimation_no_admissible_root",
-    "estimation_singular_system",
-    "estimation_systems_disagree",
-    "estimation_ambiguous",
-    "estimation_singular_eq9",
-    "estimation_inconsistent",
-    "estimation_non_finite",
-    "joint_limit_s1",
-    "joint_limit_s2",
-    "joint_limit_s3",
-    "joint_limit_u1",
-    "joint_limit_u2",
-    "joint_limit_u3",
-    "psd_miss_ray1",
-    "psd_miss_ray2",
-    "psd_miss_ray3",
-    "psd_miss_ray4",
-];
-
-fn detail_index(o: &Outcome) -> Option<usize> {
-    match o {
-        Outcome::FkFailed { error, .. } => Some(match error {
-            FkError::NotConverged { .. } => 0,
-            FkError::Singular { .. } => 1,
-            _ => 2,
-        }),
-        Outcome::EstimationFailed { error, .. } => estimation_detail(error),
-        Outcome::JointLimitExceeded { error, .. } => Some(11 + error.joint.min(5)),
-        Outcome::PsdMiss { miss, .. } if miss.ray < 4 => Some(17 + miss.ray),
-        _ => None,
-    }
-}
-
-fn extra_detail_index(o: &Outcome) -> Option<usize> {
-    let name = match o {
-        Outcome::EstimationFailed { error, .. } => error.name(),
-        Outcome::PsdMiss { .. } => "psd_miss_ray5_or_later",
-        _ => return None,
-    };
-    EXTRA_DETAIL_NAMES.iter().position(|n| *n == name)
-}
-
-fn estimation_detail(e: &EstimationError) -> Option<usize> {
-    DETAIL_NAMES.iter().position(|n| *n == e.name())
-}
 
 /// Statistics of an offset-like 6-vector: per axis, and as translation and rotation norms.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -150,9 +98,10 @@ pub struct OffsetSummary {
 pub struct Accumulator {
     /// Trials recorded.
     pub trials: u64,
-    /// Count per outcome, in the order of [`OUTCOME_NAMES`].
+    /// Count per outcome, in the order of [`OutcomeKind::ALL`] (see [`Accumulator::outcome_count`]).
     pub outcomes: [u64; 7],
-    /// Count per failure detail, in the order of [`DETAIL_NAMES`].
+    /// Count per failure detail of the first layout, in the order of [`Detail::ALL`] (see
+    /// [`Accumulator::detail_count`]).
     pub details: [u64; 21],
     /// Measurement at which converged trials converged.
     pub converged_at: Histogram,
@@ -179,28 +128,44 @@ pub struct Accumulator {
     /// Sensing statistics (only with a sensor model on).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensing: Option<Box<SensingStats>>,
-    /// Counts per failure detail beyond [`DETAIL_NAMES`], in the order of [`EXTRA_DETAIL_NAMES`]
-    /// (left out while all zero, so summaries without them keep their layout).
+    /// Counts per failure detail added after the first layout: those of [`Detail::ALL`] after
+    /// [`Detail::FIRST_LAYOUT`], in its order (left out while all zero, so summaries without them
+    /// keep their layout).
     #[serde(default, skip_serializing_if = "all_zero")]
     pub extra_details: [u64; 2],
 }
-
-/// Failure details added after the first layout, counted in [`Accumulator::extra_details`].
-pub const EXTRA_DETAIL_NAMES: [&str; 2] = ["estimation_no_start", "psd_miss_ray5_or_later"];
 
 fn all_zero(v: &[u64; 2]) -> bool {
     v.iter().all(|c| *c == 0)
 }
 
 impl Accumulator {
+    /// Trials that ended with outcome `kind`.
+    pub fn outcome_count(&self, kind: OutcomeKind) -> u64 {
+        self.outcomes[kind as usize]
+    }
+
+    /// Trials that failed with detail `detail`.
+    pub fn detail_count(&self, detail: Detail) -> u64 {
+        match detail.slot() {
+            detail::Slot::First(i) => self.details[i],
+            detail::Slot::Extra(i) => self.extra_details[i],
+        }
+    }
+
+    fn count_detail(&mut self, detail: Detail) {
+        match detail.slot() {
+            detail::Slot::First(i) => self.details[i] += 1,
+            detail::Slot::Extra(i) => self.extra_details[i] += 1,
+        }
+    }
+
     /// Records a finished trial.
     pub fn record(&mut self, r: &TrialResult) {
         self.trials += 1;
-        self.outcomes[r.outcome.index()] += 1;
-        if let Some(d) = detail_index(&r.outcome) {
-            self.details[d] += 1;
-        } else if let Some(d) = extra_detail_index(&r.outcome) {
-            self.extra_details[d] += 1;
+        self.outcomes[r.outcome.kind() as usize] += 1;
+        if let Some(d) = Detail::of(&r.outcome) {
+            self.count_detail(d);
         }
         if r.bound_above_tolerance.is_some() {
             self.sensing.get_or_insert_with(Default::default).trial(r);
@@ -491,32 +456,51 @@ pub fn fnv1a_hex(bytes: &[u8]) -> String {
 
 /// The `experiment_hash` of a summary: [`fnv1a_hex`] of `name@version:` followed by the
 /// experiment's compact JSON.
-pub fn experiment_hash<E: Serialize>(engine: &Engine, experiment: &E) -> String {
-    let canonical = serde_json::to_string(experiment).unwrap_or_default();
-    fnv1a_hex(format!("{}@{}:{}", engine.name, engine.version, canonical).as_bytes())
+///
+/// # Errors
+/// When the experiment does not serialize (its `Serialize` fails).
+pub fn experiment_hash<E: Serialize>(
+    engine: &Engine,
+    experiment: &E,
+) -> Result<String, serde_json::Error> {
+    let canonical = serde_json::to_string(experiment)?;
+    Ok(fnv1a_hex(
+        format!("{}@{}:{}", engine.name, engine.version, canonical).as_bytes(),
+    ))
+}
+
+/// Pretty JSON of `value` with a trailing newline.
+///
+/// # Errors
+/// When `value` does not serialize.
+pub fn pretty_json<T: Serialize>(value: &T) -> Result<String, serde_json::Error> {
+    let mut s = serde_json::to_string_pretty(value)?;
+    s.push('\n');
+    Ok(s)
 }
 
 impl<E: Serialize> Summary<E> {
     /// Derives a summary from an accumulator.
+    ///
+    /// # Errors
+    /// When the experiment does not serialize (for its `experiment_hash`).
     pub fn build(
         experiment: E,
         range: TrialRange,
         acc: Accumulator,
         random_poses: bool,
-    ) -> Summary<E> {
+    ) -> Result<Summary<E>, serde_json::Error> {
         let engine = Engine::current();
-        let experiment_hash = experiment_hash(&engine, &experiment);
-        let outcomes = OUTCOME_NAMES
+        let experiment_hash = experiment_hash(&engine, &experiment)?;
+        let outcomes = OutcomeKind::ALL
             .iter()
-            .map(|n| (*n).to_string())
-            .zip(acc.outcomes)
+            .map(|k| (k.name().to_string(), acc.outcome_count(*k)))
             .collect();
-        let outcome_details = DETAIL_NAMES
+        let outcome_details = Detail::ALL
             .iter()
-            .zip(acc.details)
-            .chain(EXTRA_DETAIL_NAMES.iter().zip(acc.extra_details))
+            .map(|d| (d.name(), acc.detail_count(*d)))
             .filter(|(_, c)| *c > 0)
-            .map(|(n, c)| ((*n).to_string(), c))
+            .map(|(n, c)| (n.to_string(), c))
             .collect();
         let h = &acc.converged_at;
         let converged = h.count();
@@ -532,7 +516,7 @@ impl<E: Serialize> Summary<E> {
             max: h.quantile(1.0),
         };
         let pose_draws = 2 * acc.trials + acc.start_rejections + acc.desired_rejections;
-        Summary {
+        Ok(Summary {
             schema_version: SCHEMA_VERSION,
             engine,
             experiment,
@@ -561,85 +545,87 @@ impl<E: Serialize> Summary<E> {
             sensing: acc.sensing.as_ref().map(|s| s.summary()),
             state: acc,
             timing: None,
-        }
+        })
     }
 
     /// Pretty JSON with a trailing newline.
-    pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+    ///
+    /// # Errors
+    /// When the summary does not serialize.
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        pretty_json(self)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::JointLimitError;
+    use crate::estimation::EstimationError;
+    use crate::kinematics::FkError;
     use crate::sensing::PsdMiss;
 
+    fn trial(outcome: Outcome) -> TrialResult {
+        TrialResult {
+            outcome,
+            converged_at: None,
+            iterations: 1,
+            first_offset: None,
+            final_offset: None,
+            final_estimation_error: None,
+            desired_joints_mm: [0.0; 6],
+            start_joints_mm: [0.0; 6],
+            start_flags: Default::default(),
+            desired_crlb_std: None,
+            bound_above_tolerance: None,
+        }
+    }
+
     #[test]
-    fn detail_names_line_up_with_outcomes() {
-        for joint in 0..6 {
-            let o = Outcome::JointLimitExceeded {
-                iteration: 1,
-                error: JointLimitError {
-                    joint,
-                    value_mm: 31.0,
-                    limit_mm: 30.0,
-                },
-            };
-            let name = DETAIL_NAMES[detail_index(&o).unwrap()];
-            assert_eq!(
-                name,
-                format!("joint_limit_{}", crate::localization::JOINT_NAMES[joint])
-            );
-        }
-        for ray in 0..4 {
-            let o = Outcome::PsdMiss {
-                iteration: 1,
-                miss: PsdMiss { ray },
-            };
-            assert_eq!(
-                DETAIL_NAMES[detail_index(&o).unwrap()],
-                format!("psd_miss_ray{}", ray + 1)
-            );
-        }
+    fn details_are_counted_in_their_slots() {
+        let mut acc = Accumulator::default();
+        let mut record = |outcome| acc.record(&trial(outcome));
         for e in [
             EstimationError::SingularEq9,
             EstimationError::NonFinite,
             EstimationError::Inconsistent { residual_mm: 1.0 },
+            EstimationError::NoStart,
         ] {
-            let o = Outcome::EstimationFailed {
+            record(Outcome::EstimationFailed {
                 iteration: 1,
                 error: e,
-            };
-            assert_eq!(DETAIL_NAMES[detail_index(&o).unwrap()], e.name());
+            });
         }
-        let fk = Outcome::FkFailed {
+        record(Outcome::FkFailed {
             iteration: 1,
             error: FkError::Singular { iteration: 0 },
-        };
-        assert_eq!(DETAIL_NAMES[detail_index(&fk).unwrap()], "fk_singular");
-        // Details added later go to `extra_details`, never to a wrong first-layout name.
-        let late_ray = Outcome::PsdMiss {
+        });
+        record(Outcome::PsdMiss {
             iteration: 1,
             miss: PsdMiss { ray: 7 },
-        };
-        assert_eq!(detail_index(&late_ray), None);
-        assert_eq!(
-            EXTRA_DETAIL_NAMES[extra_detail_index(&late_ray).unwrap()],
-            "psd_miss_ray5_or_later"
-        );
-        let no_start = Outcome::EstimationFailed {
-            iteration: 1,
-            error: EstimationError::NoStart,
-        };
-        assert_eq!(detail_index(&no_start), None);
-        assert_eq!(
-            EXTRA_DETAIL_NAMES[extra_detail_index(&no_start).unwrap()],
-            EstimationError::NoStart.name()
-        );
+        });
+        // Details of the first layout count under `details`, later ones under `extra_details`,
+        // never under a wrong first-layout name.
+        assert_eq!(acc.details[8], 1, "estimation_singular_eq9");
+        assert_eq!(acc.details[9], 1, "estimation_inconsistent");
+        assert_eq!(acc.details[10], 1, "estimation_non_finite");
+        assert_eq!(acc.details[1], 1, "fk_singular");
+        assert_eq!(acc.details.iter().sum::<u64>(), 4);
+        assert_eq!(acc.extra_details, [1, 1]);
+        assert_eq!(acc.outcome_count(OutcomeKind::EstimationFailed), 4);
+        assert_eq!(acc.outcomes[5], 4);
+        let s = Summary::build((), TrialRange { start: 0, end: 6 }, acc, true).unwrap();
+        for name in [
+            "estimation_singular_eq9",
+            "estimation_inconsistent",
+            "estimation_non_finite",
+            "estimation_no_start",
+            "fk_singular",
+            "psd_miss_ray5_or_later",
+        ] {
+            assert_eq!(s.outcome_details[name], 1, "{name}");
+        }
+        assert_eq!(s.outcome_details.len(), 6);
+        assert_eq!(s.outcomes["estimation_failed"], 4);
     }
 
     #[test]
@@ -654,7 +640,7 @@ mod tests {
         let back: Accumulator =
             serde_json::from_str(&serde_json::to_string(&acc).unwrap()).unwrap();
         assert_eq!(back.extra_details, [0, 2]);
-        let s = Summary::build((), TrialRange { start: 0, end: 0 }, back, true);
+        let s = Summary::build((), TrialRange { start: 0, end: 0 }, back, true).unwrap();
         assert_eq!(s.outcome_details["psd_miss_ray5_or_later"], 2);
     }
 

@@ -732,8 +732,14 @@ fn runner_shards_merge_exactly() {
         start: 0,
         end: 2500,
     };
-    let s1 = Summary::build(spec.clone(), range, whole, true).to_json();
-    let s2 = Summary::build(spec.clone(), range, merged(&[&b, &a, &c]), true).to_json();
+    let s1 = Summary::build(spec.clone(), range, whole, true)
+        .unwrap()
+        .to_json()
+        .unwrap();
+    let s2 = Summary::build(spec.clone(), range, merged(&[&b, &a, &c]), true)
+        .unwrap()
+        .to_json()
+        .unwrap();
     assert_eq!(s1, s2);
     // Different trials give a different accumulator (the comparison can fail).
     assert_ne!(serde_json::to_string(&merged(&[&a, &b])).unwrap(), want);

@@ -179,7 +179,7 @@ fn the_committed_golden_is_of_the_committed_ci_experiment() {
     )
     .unwrap();
     let spec = ExperimentSpec::from_file(&crate_path("experiments/ci-small.toml")).unwrap();
-    let hash = experiment_hash(&Engine::current(), &spec);
+    let hash = experiment_hash(&Engine::current(), &spec).unwrap();
     assert_eq!(
         golden["experiment_hash"], hash,
         "regenerate: scripts/update-golden.sh"

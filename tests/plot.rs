@@ -91,7 +91,7 @@ fn noise_summary(repeats: u64, run_all: Option<usize>) -> Summary<ExperimentSpec
         cancel: None,
     };
     let acc = runner::run(&s, range, opts).expect("runs");
-    Summary::build(s, range, acc, false)
+    Summary::build(s, range, acc, false).expect("serializes")
 }
 
 fn table1_report() -> (TrialReport, Localizer) {
@@ -333,7 +333,7 @@ fn a_sweep_over_estimators_and_psd_noise_draws_a_line_per_estimator() {
     )
     .unwrap();
     let out = losloc::experiment::sweep::run_sweep(&spec, 1, None).unwrap();
-    let json: serde_json::Value = serde_json::from_str(&out.to_json()).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&out.to_json().unwrap()).unwrap();
     assert_eq!(json["points"][3]["values"]["estimator"], "ml");
     assert_eq!(json["points"][3]["values"]["psd_noise_um"], 0.0);
     let samples = plot::sweep_samples_from_json(&json).expect("a sweep summary");

@@ -210,6 +210,7 @@ pub fn run<'py>(
             BTreeMap::new(),
         ));
         out.to_json()
+            .map_err(|e| PyOSError::new_err(e.to_string()))?
     } else {
         let range = choice.as_ref().map_or(
             TrialRange {
@@ -230,10 +231,13 @@ pub fn run<'py>(
         .map_err(|e| run_error(&origin, e))?;
         let wall_s = started.elapsed().as_secs_f64();
         let random = matches!(spec.poses, PoseSource::Random(_));
-        let mut summary = Summary::build(spec, range, acc, random);
+        let mut summary = Summary::build(spec, range, acc, random)
+            .map_err(|e| PyOSError::new_err(e.to_string()))?;
         let facts = choice.map(|c| c.facts).unwrap_or_default();
         summary.timing = Some(timing(wall_s, range.len(), threads, facts));
-        summary.to_json()
+        summary
+            .to_json()
+            .map_err(|e| PyOSError::new_err(e.to_string()))?
     };
     if let (Some(mut tmp), Some(path)) = (tmp, &output) {
         let io = |e: std::io::Error| PyOSError::new_err(format!("{}: {e}", path.display()));

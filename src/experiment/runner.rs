@@ -27,10 +27,14 @@ use crate::summary::{Accumulator, TrialRange};
 pub const CHUNK_SIZE: u64 = 1024;
 
 /// Why a batch stopped.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RunError {
     /// The pose box gave no admissible pose within `max_draws` draws.
+    #[error(
+        "trial {trial}: {error}: the pose box (poses.*_half_width_*) or joint margin leaves too \
+         little of the workspace"
+    )]
     Sampling {
         /// Trial index.
         trial: u64,
@@ -38,6 +42,7 @@ pub enum RunError {
         error: SamplingExhausted,
     },
     /// An explicit case cannot define a trial (unreachable pose).
+    #[error("trial {trial}: {error}")]
     Pose {
         /// Trial index.
         trial: u64,
@@ -45,6 +50,11 @@ pub enum RunError {
         error: PoseError,
     },
     /// The trial range is not inside the experiment.
+    #[error(
+        "trial range {}..{} is not within the experiment's {trials} trials",
+        .range.start,
+        .range.end
+    )]
     Range {
         /// The range asked for.
         range: TrialRange,
@@ -52,8 +62,10 @@ pub enum RunError {
         trials: u64,
     },
     /// Writing the trial CSV failed.
+    #[error("writing trial rows: {0}")]
     Io(std::io::Error),
     /// The run was cancelled (Ctrl-C); the accumulator covers `completed`.
+    #[error("interrupted after trials {}..{}", .completed.start, .completed.end)]
     Cancelled {
         /// Trials completed, from the start of the range, in whole waves.
         completed: TrialRange,
@@ -61,31 +73,12 @@ pub enum RunError {
         accumulator: Box<Accumulator>,
     },
     /// The thread pool could not be built.
+    #[error("thread pool: {0}")]
     Threads(String),
+    /// The summary could not be serialized (a broken invariant: every spec serializes).
+    #[error("serializing the summary: {0}")]
+    Json(#[from] serde_json::Error),
 }
-
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RunError::Sampling { trial, error } => write!(
-                f,
-                "trial {trial}: no admissible {} pose in {} draws: the pose box (poses.*_half_width_*) or joint margin leaves too little of the workspace",
-                error.which, error.draws
-            ),
-            RunError::Pose { trial, error } => write!(f, "trial {trial}: {error}"),
-            RunError::Range { range, trials } => {
-                write!(f, "trial range {}..{} is not within the experiment's {trials} trials", range.start, range.end)
-            }
-            RunError::Io(e) => write!(f, "writing trial rows: {e}"),
-            RunError::Cancelled { completed, .. } => {
-                write!(f, "interrupted after trials {}..{}", completed.start, completed.end)
-            }
-            RunError::Threads(e) => write!(f, "thread pool: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for RunError {}
 
 /// Everything a trial needs, resolved once per batch.
 pub struct TrialContext<'a> {

@@ -63,7 +63,8 @@ pub struct Rejections {
 }
 
 /// The box yielded no admissible pose within the allowed number of draws.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("no admissible {which} pose in {draws} draws")]
 pub struct SamplingExhausted {
     /// "start" or "desired".
     pub which: &'static str,

@@ -63,10 +63,11 @@ pub struct ShardChoice {
 }
 
 /// A bad shard specification: the flag or variable, its value and why.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ShardError {
     /// `--shard` is not `K/N` with `0 <= K < N`.
+    #[error("--shard '{value}': {reason}")]
     BadSpec {
         /// The text given.
         value: String,
@@ -74,6 +75,7 @@ pub enum ShardError {
         reason: String,
     },
     /// An environment variable is malformed, missing or inconsistent.
+    #[error("{name}='{value}': {reason}")]
     BadVariable {
         /// The variable.
         name: &'static str,
@@ -83,48 +85,30 @@ pub enum ShardError {
         reason: String,
     },
     /// `SLURM_ARRAY_TASK_ID` is set but another variable of the array is not.
+    #[error("{name} is not set, but SLURM_ARRAY_TASK_ID is (a Slurm job array sets both)")]
     MissingVariable {
         /// The variable.
         name: &'static str,
     },
     /// `--shard-count` was given outside a Kubernetes Indexed Job.
+    #[error(
+        "--shard-count {count}: JOB_COMPLETION_INDEX is not set (not in a Kubernetes Indexed \
+         Job); use --shard K/N elsewhere"
+    )]
     CountWithoutIndex {
         /// The count given.
         count: u64,
     },
     /// `JOB_COMPLETION_INDEX` is set but `--shard-count` is not.
+    #[error(
+        "JOB_COMPLETION_INDEX='{index}' is set (a Kubernetes Indexed Job) but --shard-count is \
+         not: give --shard-count N (the Job's completions), or --shard 0/1 to run every trial"
+    )]
     IndexWithoutCount {
         /// The variable's value.
         index: String,
     },
 }
-
-impl fmt::Display for ShardError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ShardError::BadSpec { value, reason } => write!(f, "--shard '{value}': {reason}"),
-            ShardError::BadVariable {
-                name,
-                value,
-                reason,
-            } => write!(f, "{name}='{value}': {reason}"),
-            ShardError::MissingVariable { name } => write!(
-                f,
-                "{name} is not set, but SLURM_ARRAY_TASK_ID is (a Slurm job array sets both)"
-            ),
-            ShardError::CountWithoutIndex { count } => write!(
-                f,
-                "--shard-count {count}: JOB_COMPLETION_INDEX is not set (not in a Kubernetes Indexed Job); use --shard K/N elsewhere"
-            ),
-            ShardError::IndexWithoutCount { index } => write!(
-                f,
-                "JOB_COMPLETION_INDEX='{index}' is set (a Kubernetes Indexed Job) but --shard-count is not: give --shard-count N (the Job's completions), or --shard 0/1 to run every trial"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for ShardError {}
 
 fn parse_u64(s: &str) -> Option<u64> {
     // `u64::from_str` accepts a leading '+'; only plain digits are allowed here.

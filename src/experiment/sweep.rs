@@ -37,10 +37,11 @@ pub struct SweepSummary {
 
 impl SweepSummary {
     /// Pretty JSON with a trailing newline.
-    pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+    ///
+    /// # Errors
+    /// When the summary does not serialize.
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        crate::summary::pretty_json(self)
     }
 }
 
@@ -76,7 +77,7 @@ pub fn run_sweep_cancellable(
         };
         let acc = runner::run(&p.spec, range, opts)?;
         let random = matches!(p.spec.poses, PoseSource::Random(_));
-        let mut summary = Summary::build(p.spec, range, acc, random);
+        let mut summary = Summary::build(p.spec, range, acc, random)?;
         // Sweep points are not merged, so they leave out the mergeable state (most of a
         // summary's size); every derived statistic is there.
         summary.state = Default::default();
@@ -133,7 +134,7 @@ mod tests {
         assert_eq!(out.points.len(), 2);
         assert_eq!(out.points[1].values["estimator"], "paper-lsq");
         assert_eq!(out.points[1].summary.trials, 10);
-        let json = out.to_json();
+        let json = out.to_json().unwrap();
         let back: SweepSummary = serde_json::from_str(&json).unwrap();
         assert_eq!(back.points[1].values, out.points[1].values);
     }

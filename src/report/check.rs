@@ -61,10 +61,11 @@ impl Default for Tolerances {
 }
 
 /// Input that cannot be checked (exit status 2).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum CheckError {
     /// A file is not a summary.
+    #[error("{file}: {reason}")]
     Invalid {
         /// The file.
         file: String,
@@ -72,19 +73,9 @@ pub enum CheckError {
         reason: String,
     },
     /// The two summaries cannot be compared.
+    #[error("{0}")]
     Incomparable(String),
 }
-
-impl fmt::Display for CheckError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            CheckError::Invalid { file, reason } => write!(f, "{file}: {reason}"),
-            CheckError::Incomparable(m) => f.write_str(m),
-        }
-    }
-}
-
-impl std::error::Error for CheckError {}
 
 /// A summary read for checking.
 #[derive(Clone, Debug)]

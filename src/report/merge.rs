@@ -41,12 +41,14 @@ pub struct Part {
 }
 
 /// Why summaries cannot be merged. Every variant names the file(s) at fault.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum MergeError {
     /// No summary was given.
+    #[error("no summaries to merge")]
     NoInputs,
     /// A file is not a valid, self-consistent summary (truncated, edited, not a summary).
+    #[error("{file}: {reason}")]
     Invalid {
         /// The file.
         file: String,
@@ -54,6 +56,10 @@ pub enum MergeError {
         reason: String,
     },
     /// A file was written by another engine or engine version.
+    #[error(
+        "{file}: written by {engine}, this is {}: merge it with the engine that wrote it",
+        this_engine()
+    )]
     OtherEngine {
         /// The file.
         file: String,
@@ -61,6 +67,10 @@ pub enum MergeError {
         engine: String,
     },
     /// Two files summarize different experiments.
+    #[error(
+        "{other} is a different experiment from {first}{}",
+        listed("", .differences, "; ")
+    )]
     DifferentExperiment {
         /// The first file.
         first: String,
@@ -70,11 +80,13 @@ pub enum MergeError {
         differences: Vec<JsonDifference>,
     },
     /// The same file was given twice.
+    #[error("{file} is given twice")]
     SameFileTwice {
         /// The file.
         file: String,
     },
     /// Two files are the same shard.
+    #[error("{first} and {other} are the same shard {shard}")]
     SameShard {
         /// The first file.
         first: String,
@@ -84,6 +96,10 @@ pub enum MergeError {
         shard: String,
     },
     /// Two files cover common trials.
+    #[error(
+        "{first} and {other} overlap: both cover trials {}",
+        describe_ranges(&[*.common])
+    )]
     Overlap {
         /// The first file.
         first: String,
@@ -92,7 +108,15 @@ pub enum MergeError {
         /// Trials both cover.
         common: TrialRange,
     },
+    /// The merged summary could not be serialized (a broken invariant: every spec serializes).
+    #[error("serializing the merged summary: {0}")]
+    Json(String),
     /// Some trials are covered by no file (and partial merges were not allowed).
+    #[error(
+        "no summary covers trials {}{}: run the missing shards, or pass --allow-partial",
+        describe_ranges(.missing),
+        listed("shard ", .shards, ", ")
+    )]
     Gap {
         /// The uncovered ranges.
         missing: Vec<TrialRange>,
@@ -116,59 +140,26 @@ pub fn describe_ranges(ranges: &[TrialRange]) -> String {
     )
 }
 
-impl fmt::Display for MergeError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            MergeError::NoInputs => f.write_str("no summaries to merge"),
-            MergeError::Invalid { file, reason } => write!(f, "{file}: {reason}"),
-            MergeError::OtherEngine { file, engine } => {
-                let me = Engine::current();
-                write!(
-                    f,
-                    "{file}: written by {engine}, this is {} {}: merge it with the engine that wrote it",
-                    me.name, me.version
-                )
-            }
-            MergeError::DifferentExperiment {
-                first,
-                other,
-                differences,
-            } => {
-                write!(f, "{other} is a different experiment from {first}")?;
-                if !differences.is_empty() {
-                    let d: Vec<String> = differences.iter().map(|d| d.to_string()).collect();
-                    write!(f, " ({})", d.join("; "))?;
-                }
-                Ok(())
-            }
-            MergeError::SameFileTwice { file } => write!(f, "{file} is given twice"),
-            MergeError::SameShard {
-                first,
-                other,
-                shard,
-            } => write!(f, "{first} and {other} are the same shard {shard}"),
-            MergeError::Overlap {
-                first,
-                other,
-                common,
-            } => write!(
-                f,
-                "{first} and {other} overlap: both cover trials {}",
-                describe_ranges(&[*common])
-            ),
-            MergeError::Gap { missing, shards } => {
-                write!(f, "no summary covers trials {}", describe_ranges(missing))?;
-                if !shards.is_empty() {
-                    let s: Vec<String> = shards.iter().map(|s| s.to_string()).collect();
-                    write!(f, " (shard {})", s.join(", "))?;
-                }
-                f.write_str(": run the missing shards, or pass --allow-partial")
-            }
-        }
-    }
+/// `name version` of this engine.
+fn this_engine() -> String {
+    let me = Engine::current();
+    format!("{} {}", me.name, me.version)
 }
 
-impl std::error::Error for MergeError {}
+/// ` (<prefix>a<separator>b)`, or nothing for an empty list.
+fn listed<T: fmt::Display>(prefix: &str, items: &[T], separator: &str) -> String {
+    if items.is_empty() {
+        return String::new();
+    }
+    let list: Vec<String> = items.iter().map(T::to_string).collect();
+    format!(" ({prefix}{})", list.join(separator))
+}
+
+impl MergeError {
+    fn from_json(e: serde_json::Error) -> MergeError {
+        MergeError::Json(e.to_string())
+    }
+}
 
 fn invalid(file: &str, reason: impl Into<String>) -> MergeError {
     MergeError::Invalid {
@@ -231,10 +222,12 @@ fn check_derived(
     s: &Summary<ExperimentSpec>,
 ) -> Result<(), MergeError> {
     let random = matches!(s.experiment.poses, PoseSource::Random(_));
-    let mut rebuilt = Summary::build(s.experiment.clone(), s.trial_range, s.state.clone(), random);
+    let cannot = |e: serde_json::Error| invalid(name, format!("cannot re-derive: {e}"));
+    let mut rebuilt = Summary::build(s.experiment.clone(), s.trial_range, s.state.clone(), random)
+        .map_err(cannot)?;
     rebuilt.missing_ranges = s.missing_ranges.clone();
-    let mut rebuilt: Value = serde_json::from_str(&rebuilt.to_json())
-        .map_err(|e| invalid(name, format!("cannot re-derive: {e}")))?;
+    let mut rebuilt: Value =
+        serde_json::from_str(&rebuilt.to_json().map_err(cannot)?).map_err(cannot)?;
     for v in [&mut value, &mut rebuilt] {
         if let Some(o) = v.as_object_mut() {
             o.remove("timing");
@@ -258,7 +251,9 @@ pub fn read_part(name: &str, text: &str) -> Result<Part, MergeError> {
             engine: format!("{} {}", summary.engine.name, summary.engine.version),
         });
     }
-    if experiment_hash(&summary.engine, &summary.experiment) != summary.experiment_hash {
+    let hash = experiment_hash(&summary.engine, &summary.experiment)
+        .map_err(|e| invalid(name, format!("cannot hash its experiment: {e}")))?;
+    if hash != summary.experiment_hash {
         return Err(invalid(
             name,
             "its experiment_hash does not match its experiment (edited? or a number of 17 \
@@ -524,7 +519,8 @@ impl Merger {
             end: trials,
         };
         let acc = std::mem::take(&mut self.acc);
-        let mut summary = Summary::build(experiment, all, acc, random);
+        let mut summary =
+            Summary::build(experiment, all, acc, random).map_err(MergeError::from_json)?;
         summary.missing_ranges = gaps;
         summary.timing = self.merged_timing(summary.trials);
         Ok(summary)
@@ -561,7 +557,7 @@ mod tests {
             cancel: None,
         };
         let acc = runner::run(spec, range, opts).expect("runs");
-        let mut s = Summary::build(spec.clone(), range, acc, true);
+        let mut s = Summary::build(spec.clone(), range, acc, true).unwrap();
         let mut t = Timing {
             wall_s: 1.0,
             trials_per_s: range.len() as f64,
@@ -573,7 +569,7 @@ mod tests {
             t.facts.insert("shard".into(), k.into());
         }
         s.timing = Some(t);
-        s.to_json()
+        s.to_json().unwrap()
     }
 
     fn part(spec: &ExperimentSpec, name: &str, start: u64, end: u64, shard: Option<&str>) -> Part {
@@ -607,7 +603,7 @@ mod tests {
         let c = part(&s, "c", 100, 300, Some("2/3"));
         for order in [[&a, &b, &c], [&c, &a, &b], [&b, &c, &a]] {
             let parts: Vec<Part> = order.iter().map(|p| (*p).clone()).collect();
-            let m = merge(&parts, false).unwrap().to_json();
+            let m = merge(&parts, false).unwrap().to_json().unwrap();
             assert_eq!(before_timing(&m), before_timing(&whole));
         }
         let m = merge(&[a, b, c], false).unwrap();
@@ -655,9 +651,9 @@ mod tests {
             }]
         );
         assert_eq!(partial.trials, 200);
-        let p = read_part("partial.json", &partial.to_json()).unwrap();
+        let p = read_part("partial.json", &partial.to_json().unwrap()).unwrap();
         let rest = part(&s, "b.json", 100, 200, None);
-        let whole = merge(&[p, rest], false).unwrap().to_json();
+        let whole = merge(&[p, rest], false).unwrap().to_json().unwrap();
         assert_eq!(
             before_timing(&whole),
             before_timing(&part_text(&s, 0, 300, None))

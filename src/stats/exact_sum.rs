@@ -325,16 +325,9 @@ impl fmt::Debug for ExactSum {
 }
 
 /// Error returned when parsing a malformed [`ExactSum`] string.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("invalid exact sum: {0}")]
 pub struct ParseExactSumError(&'static str);
-
-impl fmt::Display for ParseExactSumError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "invalid exact sum: {}", self.0)
-    }
-}
-
-impl std::error::Error for ParseExactSumError {}
 
 /// Value of at most 16 ASCII hex digits (`None` if longer or not hex).
 fn parse_hex(digits: &[u8]) -> Option<u64> {

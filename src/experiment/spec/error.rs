@@ -72,10 +72,11 @@ impl fmt::Display for Location {
 /// Why an experiment file or spec was rejected. Every message names the origin (a file path or
 /// `<embedded default>`) and, where there is one, the key path (`actuation.sigma_um`,
 /// `poses.cases[3].start`, 0-based indices) and the offending value.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SpecError {
     /// The file could not be read.
+    #[error("{origin}: cannot read: {message}")]
     Io {
         /// The file.
         origin: String,
@@ -83,6 +84,7 @@ pub enum SpecError {
         message: String,
     },
     /// The text is not valid TOML (includes integers outside the 64-bit signed range).
+    #[error("{origin}: invalid TOML: {message}{}", at(.location))]
     Syntax {
         /// The file.
         origin: String,
@@ -92,6 +94,11 @@ pub enum SpecError {
         location: Option<Location>,
     },
     /// A key that the format does not have.
+    #[error(
+        "{origin}: unknown key '{path}'{}{}",
+        did_you_mean(.suggestion, '\''),
+        known_keys(.known)
+    )]
     UnknownKey {
         /// The file.
         origin: String,
@@ -105,6 +112,11 @@ pub enum SpecError {
         known: Vec<String>,
     },
     /// A string value outside its set (`eq9`, `start_mode`, `poses.source`).
+    #[error(
+        "{origin}: {path} = \"{value}\": must be one of {}{}",
+        quoted(.expected, '"'),
+        did_you_mean(.suggestion, '"')
+    )]
     UnknownVariant {
         /// The file.
         origin: String,
@@ -118,6 +130,7 @@ pub enum SpecError {
         suggestion: Option<String>,
     },
     /// A required key is absent.
+    #[error("{origin}: {path}: required key is missing")]
     Missing {
         /// The file.
         origin: String,
@@ -125,6 +138,7 @@ pub enum SpecError {
         path: String,
     },
     /// A value of the wrong type or out of its type's range (serde's message).
+    #[error("{origin}: {}: {message}{}", or_top_level(.path), at(.location))]
     Type {
         /// The file.
         origin: String,
@@ -136,6 +150,7 @@ pub enum SpecError {
         location: Option<Location>,
     },
     /// A value of the right type outside its allowed range.
+    #[error("{origin}: {path} = {value}: {reason}")]
     Invalid {
         /// The file.
         origin: String,
@@ -175,88 +190,42 @@ impl SpecError {
     }
 }
 
-fn write_list(f: &mut fmt::Formatter<'_>, items: &[String], quote: char) -> fmt::Result {
-    for (i, item) in items.iter().enumerate() {
-        let sep = if i == 0 { "" } else { ", " };
-        write!(f, "{sep}{quote}{item}{quote}")?;
-    }
-    Ok(())
+/// `'a', 'b'` (with `quote` around each item).
+fn quoted(items: &[String], quote: char) -> String {
+    let list: Vec<String> = items.iter().map(|i| format!("{quote}{i}{quote}")).collect();
+    list.join(", ")
 }
 
-impl fmt::Display for SpecError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SpecError::Io { origin, message } => write!(f, "{origin}: cannot read: {message}"),
-            SpecError::Syntax {
-                origin,
-                message,
-                location,
-            } => {
-                write!(f, "{origin}: invalid TOML: {message}")?;
-                if let Some(at) = location {
-                    write!(f, " (at {at})")?;
-                }
-                Ok(())
-            }
-            SpecError::UnknownKey {
-                origin,
-                path,
-                suggestion,
-                known,
-                ..
-            } => {
-                write!(f, "{origin}: unknown key '{path}'")?;
-                if let Some(s) = suggestion {
-                    write!(f, "; did you mean '{s}'?")?;
-                }
-                if !known.is_empty() {
-                    write!(f, " (known keys here: ")?;
-                    write_list(f, known, '\'')?;
-                    write!(f, ")")?;
-                }
-                Ok(())
-            }
-            SpecError::UnknownVariant {
-                origin,
-                path,
-                value,
-                expected,
-                suggestion,
-            } => {
-                write!(f, "{origin}: {path} = \"{value}\": must be one of ")?;
-                write_list(f, expected, '"')?;
-                if let Some(s) = suggestion {
-                    write!(f, "; did you mean \"{s}\"?")?;
-                }
-                Ok(())
-            }
-            SpecError::Missing { origin, path } => {
-                write!(f, "{origin}: {path}: required key is missing")
-            }
-            SpecError::Type {
-                origin,
-                path,
-                message,
-                location,
-            } => {
-                let path = if path.is_empty() { "(top level)" } else { path };
-                write!(f, "{origin}: {path}: {message}")?;
-                if let Some(at) = location {
-                    write!(f, " (at {at})")?;
-                }
-                Ok(())
-            }
-            SpecError::Invalid {
-                origin,
-                path,
-                value,
-                reason,
-            } => write!(f, "{origin}: {path} = {value}: {reason}"),
-        }
-    }
+/// ` (at line 3, column 5: `...`)`, or nothing without a location.
+fn at(location: &Option<Location>) -> String {
+    location
+        .as_ref()
+        .map_or(String::new(), |l| format!(" (at {l})"))
 }
 
-impl std::error::Error for SpecError {}
+/// `; did you mean 'x'?`, or nothing without a suggestion.
+fn did_you_mean(suggestion: &Option<String>, quote: char) -> String {
+    suggestion.as_ref().map_or(String::new(), |s| {
+        format!("; did you mean {quote}{s}{quote}?")
+    })
+}
+
+/// ` (known keys here: 'a', 'b')`, or nothing for no known keys.
+fn known_keys(known: &[String]) -> String {
+    if known.is_empty() {
+        return String::new();
+    }
+    format!(" (known keys here: {})", quoted(known, '\''))
+}
+
+/// The key path, or `(top level)` for the empty path.
+fn or_top_level(path: &str) -> &str {
+    if path.is_empty() {
+        "(top level)"
+    } else {
+        path
+    }
+}
 
 /// The candidate most similar to `given`, if any is similar enough (Jaro-Winkler > 0.7).
 pub(crate) fn closest(given: &str, candidates: &[String]) -> Option<String> {

@@ -197,7 +197,10 @@ fn summary_text(trials: u64, seed: u64, eta: f64) -> String {
         cancel: None,
     };
     let acc = runner::run(&spec, range, opts).expect("runs");
-    Summary::build(spec, range, acc, true).to_json()
+    Summary::build(spec, range, acc, true)
+        .unwrap()
+        .to_json()
+        .unwrap()
 }
 
 fn run_check(s: &str, g: &str, statistical: bool) -> Report {

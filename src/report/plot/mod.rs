@@ -32,17 +32,20 @@ pub use profile::{trial_svg, trial_svg_with_tolerance, Tolerance};
 pub use sweep::{sweep_samples_from_json, sweep_svg, SweepSample};
 
 /// Why a figure could not be drawn.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlotError {
     /// The drawing backend failed (a broken invariant: the SVG backend writes to a string).
+    #[error("drawing the figure failed: {0}")]
     Drawing(String),
     /// There is nothing to draw: `what` names the missing data.
+    #[error("nothing to draw: the input has no {what}")]
     NoData {
         /// The missing data, e.g. `"per_iteration"`.
         what: &'static str,
     },
     /// A sweep's parameter could not be read from a summary's experiment.
+    #[error("sweep parameter '{path}': {reason}")]
     SweepParameter {
         /// The dotted key path, e.g. `actuation.sigma_um`.
         path: String,
@@ -50,20 +53,6 @@ pub enum PlotError {
         reason: String,
     },
 }
-
-impl std::fmt::Display for PlotError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            PlotError::Drawing(m) => write!(f, "drawing the figure failed: {m}"),
-            PlotError::NoData { what } => write!(f, "nothing to draw: the input has no {what}"),
-            PlotError::SweepParameter { path, reason } => {
-                write!(f, "sweep parameter '{path}': {reason}")
-            }
-        }
-    }
-}
-
-impl std::error::Error for PlotError {}
 
 pub(crate) fn drawing<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError::Drawing(e.to_string())

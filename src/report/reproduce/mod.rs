@@ -40,44 +40,29 @@ pub const TABLE1_NOISE_TOML: &str = include_str!("../../../experiments/paper-tab
 pub const B1_TOML: &str = include_str!("../../../experiments/paper-b1.toml");
 
 /// Why the report could not be made.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ReproduceError {
     /// A shipped experiment file does not parse or validate.
+    #[error("{0}")]
     Spec(Box<SpecError>),
     /// A batch failed.
+    #[error("{0}")]
     Run(RunError),
     /// A shipped experiment is not the paper's (its poses changed).
+    #[error("{0}")]
     Experiment(String),
     /// A figure could not be drawn.
-    Plot(PlotError),
+    #[error("{0}")]
+    Plot(#[from] PlotError),
     /// Writing a file failed.
+    #[error("{}: {error}", .path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The error.
         error: std::io::Error,
     },
-}
-
-impl std::fmt::Display for ReproduceError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ReproduceError::Spec(e) => write!(f, "{e}"),
-            ReproduceError::Run(e) => write!(f, "{e}"),
-            ReproduceError::Experiment(m) => f.write_str(m),
-            ReproduceError::Plot(e) => write!(f, "{e}"),
-            ReproduceError::Io { path, error } => write!(f, "{}: {error}", path.display()),
-        }
-    }
-}
-
-impl std::error::Error for ReproduceError {}
-
-impl From<PlotError> for ReproduceError {
-    fn from(e: PlotError) -> Self {
-        ReproduceError::Plot(e)
-    }
 }
 
 fn spec(text: &str, file: &str) -> Result<ExperimentSpec, ReproduceError> {

@@ -91,7 +91,7 @@ pub fn run_all(spec: &ExperimentSpec) -> Result<RunDigest, RunError> {
     let random = matches!(spec.poses, PoseSource::Random(_));
     let range = TrialRange { start: 0, end: n };
     Ok(RunDigest {
-        summary: Summary::build(spec.clone(), range, acc, random),
+        summary: Summary::build(spec.clone(), range, acc, random)?,
         trials,
     })
 }

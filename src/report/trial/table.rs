@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::experiment::spec::SensingSpec;
-use crate::localization::{IterationRecord, Outcome, TrialResult, JOINT_NAMES};
+use crate::localization::{IterationRecord, Outcome, TrialResult};
 
 /// One measurement, as serialized.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,7 +40,7 @@ pub struct TrialSetup {
 /// One trial, as serialized by `losloc trial --json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrialReport {
-    /// Outcome name (see `localization::OUTCOME_NAMES`).
+    /// Outcome name (see `localization::OutcomeKind::name`).
     pub outcome: String,
     /// Details of a failure outcome (which joint, ray, solver), or null.
     pub outcome_detail: Option<String>,
@@ -69,19 +69,16 @@ pub struct TrialReport {
 pub fn outcome_detail(o: &Outcome) -> Option<String> {
     match o {
         Outcome::Converged { .. } | Outcome::IterationLimit => None,
-        Outcome::JointLimitExceeded { iteration, error } => Some(format!(
-            "after move {iteration}: joint {} = {:.6} mm beyond +-{} mm",
-            JOINT_NAMES[error.joint], error.value_mm, error.limit_mm
-        )),
-        Outcome::FkFailed { iteration, error } => {
-            Some(format!("measurement {iteration}: {error:?}"))
+        Outcome::JointLimitExceeded { iteration, error } => {
+            Some(format!("after move {iteration}: {error}"))
         }
+        Outcome::FkFailed { iteration, error } => Some(format!("measurement {iteration}: {error}")),
         Outcome::PsdMiss { iteration, miss } => Some(format!(
             "measurement {iteration}: ray {} missed the PSD",
             miss.ray + 1
         )),
         Outcome::EstimationFailed { iteration, error } => {
-            Some(format!("measurement {iteration}: {error:?}"))
+            Some(format!("measurement {iteration}: {error}"))
         }
         Outcome::CorrectionUnreachable { iteration } => Some(format!(
             "measurement {iteration}: estimated pose has no inverse kinematics"
