@@ -6,7 +6,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use losloc::estimation::{estimate, estimate_without_repair, EstimatorConfig};
 use losloc::experiment::streams;
-use losloc::linalg;
+use losloc::linalg::{self, SingularPivot, PIVOT_RTOL};
 use losloc::sensing::{Sensing, Targets};
 use losloc::{Localizer, Pose};
 
@@ -98,6 +98,19 @@ fn estimator(c: &mut Criterion) {
     g.finish();
 }
 
+#[path = "support/solve3_hand.rs"]
+mod solve3_hand;
+
+/// `linalg::solve3` through faer's LU and faer's triangular solves (the general path).
+fn solve3_faer_general(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
+    let mut m = [
+        a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
+    ];
+    let mut x = b;
+    linalg::solve_in_place(&mut m, 3, &mut x, 1)?;
+    Ok(x)
+}
+
 fn solve3(c: &mut Criterion) {
     let a = [[0.21, 1.6, 0.0], [0.0, 0.2, -1.1], [0.4, 0.0, 0.19]];
     let rhs = [1.0, -2.0, 0.5];
@@ -106,10 +119,10 @@ fn solve3(c: &mut Criterion) {
         b.iter(|| linalg::solve3(black_box(&a), black_box(rhs)))
     });
     g.bench_function("faer_lu_general_solve", |b| {
-        b.iter(|| linalg::solve3_faer_general(black_box(&a), black_box(rhs)))
+        b.iter(|| solve3_faer_general(black_box(&a), black_box(rhs)))
     });
     g.bench_function("hand", |b| {
-        b.iter(|| linalg::solve3_hand(black_box(&a), black_box(rhs)))
+        b.iter(|| solve3_hand::solve3_hand(black_box(&a), black_box(rhs)))
     });
     g.finish();
 }

@@ -19,7 +19,7 @@ use crate::linalg;
 use crate::sensing::{Aim, Readings, SensorNoise, RAYS};
 
 mod cosine_law;
-mod hypotheses;
+mod ippe;
 pub mod ml;
 
 /// Which estimator turns readings into a pose.

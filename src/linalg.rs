@@ -6,8 +6,8 @@
 //! buffers and a `MemStack` that live on the caller's stack, so a solve allocates nothing.
 //! faer's LU reports no singular pivot, so [`solve_in_place`] checks the pivots of U itself.
 //!
-//! [`solve3_hand`] is a hand-written 3x3 Gaussian elimination kept as the reference that the
-//! benches compare faer against.
+//! The benches compare faer against a hand-written 3x3 Gaussian elimination
+//! (`benches/support/solve3_hand.rs`, also the reference of this module's tests).
 
 use core::mem::MaybeUninit;
 
@@ -106,16 +106,6 @@ fn factor_checked(
         }
     }
     Ok((perm, perm_inv))
-}
-
-/// [`solve3`] through faer's LU and faer's triangular solves (the general path, for the bench).
-pub fn solve3_faer_general(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
-    let mut m = [
-        a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
-    ];
-    let mut x = b;
-    solve_in_place(&mut m, 3, &mut x, 1)?;
-    Ok(x)
 }
 
 /// A 3x3 LU factorization by faer, kept to solve several right-hand sides.
@@ -287,48 +277,6 @@ pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot>
     }
 }
 
-/// Hand-written 3x3 Gaussian elimination with partial pivoting and the same pivot test as
-/// [`solve_in_place`]: the reference that faer's small solves are benchmarked against.
-pub fn solve3_hand(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
-    let mut m = [
-        [a[0][0], a[0][1], a[0][2], b[0]],
-        [a[1][0], a[1][1], a[1][2], b[1]],
-        [a[2][0], a[2][1], a[2][2], b[2]],
-    ];
-    let scale = a.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
-    if !(scale.is_finite() && scale > 0.0) {
-        return Err(SingularPivot {
-            index: 0,
-            pivot: 0.0,
-            scale,
-        });
-    }
-    for k in 0..3 {
-        let p = (k..3)
-            .max_by(|&i, &j| m[i][k].abs().total_cmp(&m[j][k].abs()))
-            .unwrap_or(k);
-        m.swap(k, p);
-        let pivot = m[k][k];
-        if !(pivot.abs() > PIVOT_RTOL * scale) {
-            return Err(SingularPivot {
-                index: k,
-                pivot: pivot.abs(),
-                scale,
-            });
-        }
-        for i in k + 1..3 {
-            let f = m[i][k] / pivot;
-            for j in k..4 {
-                m[i][j] -= f * m[k][j];
-            }
-        }
-    }
-    let x2 = m[2][3] / m[2][2];
-    let x1 = (m[1][3] - m[1][2] * x2) / m[1][1];
-    let x0 = (m[0][3] - m[0][1] * x1 - m[0][2] * x2) / m[0][0];
-    Ok([x0, x1, x2])
-}
-
 /// `A^T A` and `A^T B` for a tall `m x 3` matrix given by rows, for least squares by normal
 /// equations (the matrices here are well conditioned: rows `[x, z, 1]` of PSD hits).
 pub fn normal_equations3(rows: &[[f64; 3]], rhs: &[[f64; 3]]) -> ([[f64; 3]; 3], [[f64; 3]; 3]) {
@@ -356,7 +304,12 @@ pub fn mul3(a: &[[f64; 3]; 3], x: [f64; 3]) -> [f64; 3] {
 }
 
 #[cfg(test)]
+#[path = "../benches/support/solve3_hand.rs"]
+mod solve3_hand;
+
+#[cfg(test)]
 mod tests {
+    use super::solve3_hand::solve3_hand;
     use super::*;
 
     #[test]

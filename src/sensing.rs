@@ -81,7 +81,7 @@ impl Targets {
         Targets { len: RAYS, points }
     };
 
-    /// A list of points (not checked against the PSD: see [`Sensing::check`]).
+    /// A list of points (not checked against the PSD: [`Sensing::read`] reports a ray off it).
     pub fn new(points: &[[f64; 2]]) -> Result<Targets, TargetsError> {
         if !(MIN_RAYS..=MAX_RAYS).contains(&points.len()) {
             return Err(TargetsError::Count(points.len()));

@@ -9,7 +9,7 @@
 //! `(J^T J + lambda diag(J^T J)) delta = -J^T r` are solved with faer's LU (Marquardt 1963). The
 //! narrow bundle gives two nearby minima (the planar ambiguity: the true plane and its mirror
 //! about the line of sight), so the fit runs from the paper's estimate and from both planar-pose
-//! hypotheses of [`super::hypotheses`] and keeps the lowest cost.
+//! hypotheses of `estimation::ippe` (IPPE) and keeps the lowest cost.
 
 use super::{Estimate, EstimationError, EstimatorConfig, RAYS};
 use crate::fisher::{inverse2, local_jacobian, reading_covariance};
@@ -241,7 +241,7 @@ pub fn estimate(
     if readings.len() != aim.len() || !readings.iter().flatten().all(|v| v.is_finite()) {
         return Err(EstimationError::NonFinite);
     }
-    let hyp = super::hypotheses::planar_hypotheses(aim, readings);
+    let hyp = super::ippe::planar_hypotheses(aim, readings);
     let mut starts = [None; 3];
     starts[0] = paper.copied();
     if let Some([a, b]) = hyp {

@@ -53,15 +53,6 @@ pub struct PoseBox {
     pub half_width_deg: f64,
 }
 
-/// Why a draw was rejected.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Rejections {
-    /// Draws rejected for the start pose.
-    pub start: u64,
-    /// Draws rejected for the desired pose.
-    pub desired: u64,
-}
-
 /// The box yielded no admissible pose within the allowed number of draws.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("no admissible {which} pose in {draws} draws")]

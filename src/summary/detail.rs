@@ -57,24 +57,6 @@ pub enum Detail {
     PsdMissRay5OrLater,
 }
 
-/// The joint-limit details, per 0-based joint `[s1, s2, s3, u1, u2, u3]`.
-const JOINT_LIMITS: [Detail; 6] = [
-    Detail::JointLimitS1,
-    Detail::JointLimitS2,
-    Detail::JointLimitS3,
-    Detail::JointLimitU1,
-    Detail::JointLimitU2,
-    Detail::JointLimitU3,
-];
-
-/// The PSD-miss details of the first four rays, per 0-based ray.
-const PSD_MISSES: [Detail; 4] = [
-    Detail::PsdMissRay1,
-    Detail::PsdMissRay2,
-    Detail::PsdMissRay3,
-    Detail::PsdMissRay4,
-];
-
 /// Where the accumulator counts a detail: its state keeps the first layout's counts under
 /// `details` and those added later under `extra_details`, so older summaries keep their layout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -152,14 +134,32 @@ impl Detail {
         match outcome {
             Outcome::FkFailed { error, .. } => Some(Detail::of_fk(error)),
             Outcome::EstimationFailed { error, .. } => Some(Detail::of_estimation(error)),
-            Outcome::JointLimitExceeded { error, .. } => Some(JOINT_LIMITS[error.joint.min(5)]),
-            Outcome::PsdMiss { miss, .. } => Some(
-                PSD_MISSES
-                    .get(miss.ray)
-                    .copied()
-                    .unwrap_or(Detail::PsdMissRay5OrLater),
-            ),
+            Outcome::JointLimitExceeded { error, .. } => Some(Detail::of_joint(error.joint)),
+            Outcome::PsdMiss { miss, .. } => Some(Detail::of_ray(miss.ray)),
             _ => None,
+        }
+    }
+
+    /// The joint-limit detail of 0-based joint `joint` of `[s1, s2, s3, u1, u2, u3]`.
+    fn of_joint(joint: usize) -> Detail {
+        match joint {
+            0 => Detail::JointLimitS1,
+            1 => Detail::JointLimitS2,
+            2 => Detail::JointLimitS3,
+            3 => Detail::JointLimitU1,
+            4 => Detail::JointLimitU2,
+            _ => Detail::JointLimitU3,
+        }
+    }
+
+    /// The PSD-miss detail of 0-based ray `ray`.
+    fn of_ray(ray: usize) -> Detail {
+        match ray {
+            0 => Detail::PsdMissRay1,
+            1 => Detail::PsdMissRay2,
+            2 => Detail::PsdMissRay3,
+            3 => Detail::PsdMissRay4,
+            _ => Detail::PsdMissRay5OrLater,
         }
     }
 

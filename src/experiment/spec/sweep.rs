@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::{ExperimentSpec, PoseSource, SpecError};
+use super::{ExperimentSpec, PoseSource, RandomPoses, SpecError};
 use crate::estimation::Method;
 
 /// `[sweep]`: values to sweep, per parameter (an empty or absent list does not sweep it).
@@ -146,6 +146,20 @@ fn number(s: &mut ExperimentSpec, v: &SweepValue, set: fn(&mut ExperimentSpec, f
     }
 }
 
+/// Sets the estimator named by `v` (names are checked when the sweep is validated).
+fn set_estimator(s: &mut ExperimentSpec, v: &SweepValue) {
+    if let Some(m) = v.as_str().and_then(Method::from_name) {
+        s.estimator.method = m;
+    }
+}
+
+/// Applies `set` to the random pose box (explicit cases have none).
+fn random_box(s: &mut ExperimentSpec, set: impl FnOnce(&mut RandomPoses)) {
+    if let PoseSource::Random(r) = &mut s.poses {
+        set(r);
+    }
+}
+
 fn numbers(v: &[f64]) -> Vec<SweepValue> {
     v.iter().copied().map(SweepValue::Number).collect()
 }
@@ -164,11 +178,7 @@ impl SweepSpec {
             (
                 "estimator",
                 self.estimator.iter().map(|m| m.as_str().into()).collect(),
-                |s, v| {
-                    if let Some(m) = v.as_str().and_then(Method::from_name) {
-                        s.estimator.method = m;
-                    }
-                },
+                set_estimator,
             ),
             ("eta", numbers(&self.eta), |s, v| {
                 number(s, v, |s, v| s.actuation.eta = v)
@@ -211,24 +221,12 @@ impl SweepSpec {
             (
                 "start_half_width_mm",
                 numbers(&self.start_half_width_mm),
-                |s, v| {
-                    number(s, v, |s, v| {
-                        if let PoseSource::Random(r) = &mut s.poses {
-                            r.start_half_width_mm = v;
-                        }
-                    })
-                },
+                |s, v| number(s, v, |s, v| random_box(s, |r| r.start_half_width_mm = v)),
             ),
             (
                 "start_half_width_deg",
                 numbers(&self.start_half_width_deg),
-                |s, v| {
-                    number(s, v, |s, v| {
-                        if let PoseSource::Random(r) = &mut s.poses {
-                            r.start_half_width_deg = v;
-                        }
-                    })
-                },
+                |s, v| number(s, v, |s, v| random_box(s, |r| r.start_half_width_deg = v)),
             ),
         ];
         all.into_iter()
