@@ -2,8 +2,8 @@
 //! after command-line overrides. The first violation is reported with its key path and value.
 
 use super::{
-    CasesSpec, ExperimentSpec, PoseSource, RandomPoses, SpecError, MAX_READINGS_PER_RAY,
-    MAX_TOML_INTEGER,
+    CasesSpec, ExperimentSpec, PoseSource, RandomPoses, SensingSpec, SpecError,
+    MAX_READINGS_PER_RAY, MAX_TOML_INTEGER,
 };
 use crate::sensing::{Targets, MAX_RAYS, MIN_RAYS};
 
@@ -191,6 +191,11 @@ fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
             ));
         }
     }
+    targets(c, s)
+}
+
+/// `sensing.targets_mm`: a usable count, on the PSD, and two non-degenerate triangles.
+fn targets(c: &Checker, s: &SensingSpec) -> Result<(), SpecError> {
     let t = &s.targets_mm;
     if !(MIN_RAYS..=MAX_RAYS).contains(&t.len()) {
         return Err(c.invalid(

@@ -188,6 +188,58 @@ fn table_header() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimation::{EstimationError, System};
+    use crate::kinematics::{FkError, JointLimitError};
+
+    #[test]
+    fn outcome_details_are_sentences_with_units_not_debug_text() {
+        let cases = [
+            (
+                Outcome::FkFailed {
+                    iteration: 3,
+                    error: FkError::NotConverged {
+                        iterations: 30,
+                        residual: 1.2e-3,
+                    },
+                },
+                "measurement 3: forward kinematics did not converge after 30 Newton steps \
+                 (residual 1.2e-3 mm^2)",
+            ),
+            (
+                Outcome::EstimationFailed {
+                    iteration: 2,
+                    error: EstimationError::NotConverged {
+                        system: System::Eq7,
+                        residual: 4.0e-6,
+                    },
+                },
+                "measurement 2: Newton on the cosine-law system of Eq. 7 did not converge \
+                 (residual 4.0e-6 mm^2)",
+            ),
+            (
+                Outcome::EstimationFailed {
+                    iteration: 1,
+                    error: EstimationError::SystemsDisagree { mismatch_mm: 0.25 },
+                },
+                "measurement 1: no root of Eq. 6 shares its ray lengths (d1, d3) with a root of \
+                 Eq. 7 (smallest mismatch 2.500e-1 mm)",
+            ),
+            (
+                Outcome::JointLimitExceeded {
+                    iteration: 4,
+                    error: JointLimitError {
+                        joint: 4,
+                        value_mm: 30.5,
+                        limit_mm: 30.0,
+                    },
+                },
+                "after move 4: joint u2 = 30.500000 mm beyond +-30 mm",
+            ),
+        ];
+        for (outcome, want) in cases {
+            assert_eq!(outcome_detail(&outcome).as_deref(), Some(want));
+        }
+    }
 
     fn report(crlb: Option<[f64; 6]>) -> TrialReport {
         let it = |k: usize| IterationReport {
