@@ -419,7 +419,7 @@ impl Localizer {
 
     /// Runs one trial from `start` to `desired`, drawing actuation noise (and sensing noise, when a
     /// sensor model is on) from `rng` and reporting each measurement to `observer`. Batches use
-    /// [`Localizer::run_streams`], with a separate sensing stream.
+    /// [`Localizer::run_streams_split`], with a separate sensing stream.
     pub fn run<R: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
         start: &Pose,
