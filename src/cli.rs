@@ -1,4 +1,5 @@
-//! Command-line parsing (clap) and the checks that turn flags into typed options.
+//! Command-line parsing: every clap type of the binary, and the checks that turn flags into typed
+//! options. It imports nothing of `commands`, which imports it.
 
 use std::path::PathBuf;
 
@@ -26,9 +27,9 @@ pub enum Command {
     /// Check a summary against a golden one (exit 0: agree, 1: regression, 2: bad input).
     Check(CheckArgs),
     /// Draw a summary (or a sweep) as SVG: convergence profile, iterations, residuals.
-    Plot(crate::commands_extra::PlotArgs),
+    Plot(PlotArgs),
     /// Run the paper's experiments and write DIR/REPRODUCTION.md with its figures.
-    Reproduce(crate::commands_extra::ReproduceArgs),
+    Reproduce(ReproduceArgs),
 }
 
 #[derive(Debug, Args)]
@@ -113,6 +114,46 @@ pub struct CheckArgs {
     /// List every statistic, not only those that moved.
     #[arg(long)]
     pub all: bool,
+}
+
+/// Which figure `losloc plot` draws from one summary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FigureArg {
+    /// All four panels: convergence profile (translation, rotation), iterations, residuals.
+    All,
+    /// The convergence profile (median |offset| per axis, 5-95% band, tolerance), like Figure 5.
+    Profile,
+    /// The histogram of the convergence iteration.
+    Iterations,
+    /// The residuals at convergence per axis, over the tolerance.
+    Residuals,
+}
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// A summary from `losloc run` or `losloc merge`; with --sweep, one per point of the sweep
+    /// (or one sweep summary).
+    #[arg(required = true, value_name = "SUMMARY.json")]
+    pub inputs: Vec<PathBuf>,
+    /// Write the SVG here (atomically).
+    #[arg(short, long, value_name = "FILE.svg")]
+    pub output: PathBuf,
+    /// Which figure of a single summary.
+    #[arg(long, value_enum, default_value_t = FigureArg::All)]
+    pub figure: FigureArg,
+    /// Draw the mean iterations and the convergence rate of several summaries against this
+    /// parameter, a dotted key of their experiment (e.g. actuation.sigma_um). A sweep summary
+    /// (one input with `points`) is drawn so without it, against KEY if given (e.g. sigma_um),
+    /// else against its first numeric swept parameter; named parameters (estimator) label lines.
+    #[arg(long, value_name = "KEY")]
+    pub sweep: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Folder for REPRODUCTION.md and its figures/ (created if missing).
+    #[arg(long, value_name = "DIR", default_value = "docs")]
+    pub out: PathBuf,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

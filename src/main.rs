@@ -2,7 +2,6 @@
 
 mod cli;
 mod commands;
-mod commands_extra;
 mod progress;
 mod signals;
 

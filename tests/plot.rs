@@ -10,6 +10,7 @@ use losloc::experiment::streams;
 use losloc::experiment::{ExperimentSpec, PoseSource};
 use losloc::localization::IterationRecord;
 use losloc::report::plot::{self, CaseShares, PlotError, SweepSample, Tolerance, AXIS_COLORS};
+use losloc::report::read::SummaryFile;
 use losloc::report::trial::TrialReport;
 use losloc::summary::{Summary, TrialRange};
 use losloc::Localizer;
@@ -336,7 +337,10 @@ fn a_sweep_over_estimators_and_psd_noise_draws_a_line_per_estimator() {
     let json: serde_json::Value = serde_json::from_str(&out.to_json()).unwrap();
     assert_eq!(json["points"][3]["values"]["estimator"], "ml");
     assert_eq!(json["points"][3]["values"]["psd_noise_um"], 0.0);
-    let samples = plot::sweep_samples_from_json(&json).expect("a sweep summary");
+    let SummaryFile::Sweep(read) = SummaryFile::parse("s.json", &out.to_json()).unwrap() else {
+        panic!("a sweep summary");
+    };
+    let samples = plot::sweep_samples(&read);
     assert_eq!(samples.len(), 6);
     let els = parse(&plot::sweep_svg("psd_noise_um", &samples).unwrap());
     assert_eq!(title(&els), "Sweep over psd_noise_um (6 points)");

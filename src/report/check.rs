@@ -35,7 +35,8 @@ use std::fmt;
 
 use serde_json::Value;
 
-use crate::summary::{Summary, SCHEMA_VERSION};
+use crate::report::read::{self, Document};
+use crate::summary::Summary;
 
 pub use rows::{Kind, Row};
 
@@ -86,42 +87,20 @@ impl fmt::Display for CheckError {
 
 impl std::error::Error for CheckError {}
 
-/// A summary read for checking.
-#[derive(Clone, Debug)]
-pub struct Loaded {
-    /// Its name in messages (the file name).
-    pub name: String,
-    /// The whole file as JSON.
-    pub value: Value,
-    /// The summary, with its experiment as JSON (it may be another version's).
-    pub summary: Summary<Value>,
-}
+/// A summary read for checking, with its experiment as JSON (it may be another version's).
+pub type Loaded = Document<Summary<Value>>;
 
-/// Parses a summary.
+/// Parses a summary (see [`crate::report::read`]); one without trials cannot be checked.
 pub fn read(name: &str, text: &str) -> Result<Loaded, CheckError> {
     let invalid = |reason: String| CheckError::Invalid {
         file: name.to_string(),
         reason,
     };
-    let value: Value = serde_json::from_str(text)
-        .map_err(|e| invalid(format!("not valid JSON (truncated?): {e}")))?;
-    let version = value.get("schema_version").and_then(Value::as_u64);
-    if version != Some(u64::from(SCHEMA_VERSION)) {
-        let found = version.map_or("none".to_string(), |v| v.to_string());
-        return Err(invalid(format!(
-            "not a losloc summary of schema {SCHEMA_VERSION} (schema_version: {found}); regenerate it with this engine"
-        )));
-    }
-    let summary: Summary<Value> = serde_path_to_error::deserialize(value.clone())
-        .map_err(|e| invalid(format!("not a losloc summary: {}: {}", e.path(), e.inner())))?;
-    if summary.trials == 0 {
+    let loaded = read::single(name, text).map_err(|e| invalid(e.problem.to_string()))?;
+    if loaded.summary.trials == 0 {
         return Err(invalid("holds no trials".into()));
     }
-    Ok(Loaded {
-        name: name.to_string(),
-        value,
-        summary,
-    })
+    Ok(loaded)
 }
 
 /// One difference between two JSON documents.

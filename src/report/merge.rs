@@ -26,7 +26,7 @@ use serde_json::Value;
 use crate::experiment::shard::Shard;
 use crate::experiment::{ExperimentSpec, PoseSource};
 use crate::report::check::{json_differences, JsonDifference};
-use crate::summary::SCHEMA_VERSION;
+use crate::report::read;
 use crate::summary::{experiment_hash, Accumulator, Engine, Summary, Timing, TrialRange};
 
 /// A summary read for merging, with the trials it covers.
@@ -202,26 +202,10 @@ fn complement(range: TrialRange, holes: &[TrialRange]) -> Option<Vec<TrialRange>
     Some(out)
 }
 
-/// Parses a summary's text.
+/// Parses a summary's text (see [`crate::report::read`]).
 fn parse(name: &str, text: &str) -> Result<(Value, Summary<ExperimentSpec>), MergeError> {
-    let value: Value = serde_json::from_str(text)
-        .map_err(|e| invalid(name, format!("not valid JSON (truncated?): {e}")))?;
-    let version = value.get("schema_version").and_then(Value::as_u64);
-    if version != Some(u64::from(SCHEMA_VERSION)) {
-        let found = version.map_or("none".to_string(), |v| v.to_string());
-        return Err(invalid(
-            name,
-            format!("not a losloc summary of schema {SCHEMA_VERSION} (schema_version: {found})"),
-        ));
-    }
-    let summary: Summary<ExperimentSpec> = serde_path_to_error::deserialize(value.clone())
-        .map_err(|e| {
-            invalid(
-                name,
-                format!("not a losloc summary: {}: {}", e.path(), e.inner()),
-            )
-        })?;
-    Ok((value, summary))
+    let d = read::single(name, text).map_err(|e| invalid(name, e.problem.to_string()))?;
+    Ok((d.value, d.summary))
 }
 
 /// Checks that a summary's statistics are what its state gives.
@@ -544,6 +528,7 @@ pub fn merge(parts: &[Part], allow_partial: bool) -> Result<Summary<ExperimentSp
 mod tests {
     use super::*;
     use crate::experiment::runner::{self, RunOptions};
+    use crate::summary::SCHEMA_VERSION;
 
     fn spec(trials: u64, seed: u64) -> ExperimentSpec {
         let mut s = ExperimentSpec::default_experiment();

@@ -1,8 +1,8 @@
 //! A sweep: the mean convergence iteration and the convergence rate against a swept parameter,
 //! one line per combination of the other swept parameters.
 //!
-//! Samples come from a sweep summary's `points` (each with its `values` and `summary`, read from
-//! JSON by [`sweep_samples_from_json`]) or from separate summaries, whose parameter is read from
+//! Samples come from a sweep summary's `points` (each with its `values` and `summary`:
+//! [`sweep_samples`]) or from separate summaries, whose parameter is read from
 //! each resolved experiment by a dotted key path such as `actuation.sigma_um`
 //! ([`SweepSample::from_summary`]). The x axis is a numeric parameter; a named one (such as
 //! `estimator`) labels the lines.
@@ -13,6 +13,7 @@ use plotters::prelude::*;
 
 use super::{drawing, render, Area, PlotError, AXIS_COLORS, PANEL_H, PANEL_W};
 use crate::experiment::spec::sweep::SweepValue;
+use crate::experiment::sweep::SweepSummary;
 use crate::experiment::ExperimentSpec;
 use crate::summary::Summary;
 
@@ -70,26 +71,15 @@ fn sweep_value(v: &serde_json::Value) -> Option<SweepValue> {
     }
 }
 
-/// The samples of a sweep summary: a JSON object with `points`, each holding `values` (parameter
-/// -> number or name) and a `summary` with `iterations.mean` and `iterations.convergence_rate`. None when
-/// `json` is not shaped so.
-pub fn sweep_samples_from_json(json: &serde_json::Value) -> Option<Vec<SweepSample>> {
-    let points = json.get("points")?.as_array()?;
-    points
+/// The samples of a sweep summary, one per point in its order.
+pub fn sweep_samples(sweep: &SweepSummary) -> Vec<SweepSample> {
+    sweep
+        .points
         .iter()
-        .map(|p| {
-            let values = p
-                .get("values")?
-                .as_object()?
-                .iter()
-                .map(|(k, v)| Some((k.clone(), sweep_value(v)?)))
-                .collect::<Option<BTreeMap<_, _>>>()?;
-            let it = p.get("summary")?.get("iterations")?;
-            Some(SweepSample {
-                values,
-                mean_iterations: it.get("mean").and_then(|v| v.as_f64()),
-                convergence_rate: it.get("convergence_rate").and_then(|v| v.as_f64()),
-            })
+        .map(|p| SweepSample {
+            values: p.values.clone(),
+            mean_iterations: p.summary.iterations.mean,
+            convergence_rate: p.summary.iterations.convergence_rate,
         })
         .collect()
 }
@@ -370,18 +360,28 @@ mod tests {
         );
     }
 
+    fn sweep_summary(toml: &str) -> SweepSummary {
+        let spec =
+            ExperimentSpec::from_toml_str(&format!("name = \"s\"\ntrials = 10\n{toml}"), "s.toml")
+                .unwrap();
+        crate::experiment::sweep::run_sweep(&spec, 1, None).unwrap()
+    }
+
     #[test]
     fn samples_from_a_sweep_summary() {
-        let json = serde_json::json!({"points": [
-            {"values": {"eta": 0.01}, "summary": {"iterations": {"mean": 3.5, "convergence_rate": 0.99}}},
-            {"values": {"eta": 0.02}, "summary": {"iterations": {"mean": null, "convergence_rate": 0.0}}}
-        ]});
-        let s = sweep_samples_from_json(&json).unwrap();
+        let sweep = sweep_summary("[sweep]\neta = [0.01, 0.02]\n");
+        let s = sweep_samples(&sweep);
         assert_eq!(s.len(), 2);
-        assert_eq!(s[0].mean_iterations, Some(3.5));
-        assert_eq!(s[1].mean_iterations, None);
+        for (sample, point) in s.iter().zip(&sweep.points) {
+            assert_eq!(sample.values, point.values);
+            assert_eq!(sample.mean_iterations, point.summary.iterations.mean);
+            assert_eq!(
+                sample.convergence_rate,
+                point.summary.iterations.convergence_rate
+            );
+        }
         assert_eq!(s[1].values["eta"], 0.02);
-        assert!(sweep_samples_from_json(&serde_json::json!({"trials": 3})).is_none());
+        assert!(s[0].mean_iterations.is_some());
     }
 
     fn named(method: &str, psd: f64, mean: f64) -> SweepSample {
@@ -422,15 +422,9 @@ mod tests {
 
     #[test]
     fn named_values_are_read_from_a_sweep_summary() {
-        let json = serde_json::json!({"points": [
-            {"values": {"estimator": "ml", "psd_noise_um": 0.1}, "summary": {"iterations": {"mean": 3.5, "convergence_rate": 0.99}}}
-        ]});
-        let s = sweep_samples_from_json(&json).unwrap();
+        let sweep = sweep_summary("[sweep]\nestimator = [\"ml\"]\npsd_noise_um = [0.1]\n");
+        let s = sweep_samples(&sweep);
         assert_eq!(s[0].values["estimator"], "ml");
         assert_eq!(s[0].values["psd_noise_um"], 0.1);
-        let bad = serde_json::json!({"points": [
-            {"values": {"estimator": [1]}, "summary": {"iterations": {}}}
-        ]});
-        assert!(sweep_samples_from_json(&bad).is_none());
     }
 }

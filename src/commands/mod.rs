@@ -1,0 +1,77 @@
+//! What each subcommand does, given its checked arguments: one file per subcommand, and the
+//! failure every one of them reports.
+
+mod check;
+mod merge;
+mod output;
+mod plot;
+mod reproduce;
+mod run;
+mod trial;
+
+use std::fmt;
+use std::path::Path;
+use std::process::ExitCode;
+
+use losloc::experiment::ExperimentSpec;
+use losloc::report::read::ReadError;
+
+use crate::cli::{Cli, Command};
+
+/// A failure of a command: bad input (exit 2) or a failure while running (exit 1).
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad input: a flag, a file, a value.
+    Usage(String),
+    /// Something failed while running (I/O).
+    Runtime(String),
+}
+
+impl Failure {
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Failure::Usage(_) => 2,
+            Failure::Runtime(_) => 1,
+        }
+    }
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Failure::Usage(m) | Failure::Runtime(m) => f.write_str(m),
+        }
+    }
+}
+
+/// A summary that cannot be read is bad input.
+impl From<ReadError> for Failure {
+    fn from(e: ReadError) -> Failure {
+        Failure::Usage(e.to_string())
+    }
+}
+
+/// Bad input, in the words of the library's error.
+fn usage(e: impl fmt::Display) -> Failure {
+    Failure::Usage(e.to_string())
+}
+
+/// The experiment at `path`, or the embedded default experiment.
+fn load_spec(path: Option<&Path>) -> Result<ExperimentSpec, Failure> {
+    match path {
+        Some(p) => ExperimentSpec::from_file(p).map_err(usage),
+        None => Ok(ExperimentSpec::default_experiment()),
+    }
+}
+
+/// Runs the command.
+pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
+    match cli.command {
+        Command::Trial(args) => trial::trial(args),
+        Command::Run(args) => run::run(args),
+        Command::Merge(args) => merge::merge(args),
+        Command::Check(args) => check::check(args),
+        Command::Plot(args) => plot::plot(args),
+        Command::Reproduce(args) => reproduce::reproduce(args),
+    }
+}
