@@ -300,4 +300,4 @@ pub fn check(
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

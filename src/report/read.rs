@@ -172,22 +172,10 @@ impl SummaryFile {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiment::runner::{self, RunOptions};
     use crate::experiment::sweep::run_sweep;
-    use crate::summary::TrialRange;
 
     fn summary_text() -> String {
-        let mut spec = ExperimentSpec::default_experiment();
-        spec.trials = 20;
-        let range = TrialRange { start: 0, end: 20 };
-        let opts = RunOptions {
-            threads: 1,
-            progress: None,
-            trials_out: None,
-            cancel: None,
-        };
-        let acc = runner::run(&spec, range, opts).expect("runs");
-        Summary::build(spec, range, acc, true).to_json()
+        crate::report::check::tests::summary_text(20, 1, 0.02)
     }
 
     fn sweep_text() -> String {

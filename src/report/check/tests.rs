@@ -183,7 +183,8 @@ fn json_differences_name_leaf_paths() {
     assert!(json_differences(&a, &a, 10).is_empty());
 }
 
-fn summary_text(trials: u64, seed: u64, eta: f64) -> String {
+/// A summary's text: `trials` trials of the default experiment with this seed and eta.
+pub(crate) fn summary_text(trials: u64, seed: u64, eta: f64) -> String {
     let mut spec = ExperimentSpec::default_experiment();
     (spec.trials, spec.seed, spec.actuation.eta) = (trials, seed, eta);
     let range = TrialRange {

@@ -1,6 +1,7 @@
 //! The log-scale panel shared by the convergence profile and the trial figure: magnitudes against
 //! the measurement index, one line per axis, an optional 5-95% band, markers and a tolerance line.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -85,14 +86,36 @@ impl LogPanel {
     /// Draws the panel into `area`.
     pub fn draw(&self, area: &Area<'_>) -> Result<(), PlotError> {
         let (lo, hi) = self.bounds();
-        let clamp = |v: f64| if v.is_finite() && v > lo { v } else { lo };
+        let y = Clamp(lo);
         let x_max = self.k_max.max(1) as f64 + 0.5;
+        let mut chart = self.chart(area, x_max, lo..hi)?;
+        self.draw_bands(&mut chart, y)?;
+        self.draw_lines(&mut chart, y)?;
+        self.draw_counts(&mut chart, lo)?;
+        self.draw_tolerance(&mut chart, x_max)?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(drawing)
+    }
+
+    /// The chart with its caption, axes and labels.
+    fn chart<'a, 'b>(
+        &self,
+        area: &'a Area<'b>,
+        x_max: f64,
+        y: std::ops::Range<f64>,
+    ) -> Result<LogChart<'a, 'b>, PlotError> {
         let mut chart = ChartBuilder::on(area)
             .caption(&self.title, ("sans-serif", 18))
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(64)
-            .build_cartesian_2d(0.5..x_max, (lo..hi).log_scale())
+            .build_cartesian_2d(0.5..x_max, y.log_scale())
             .map_err(drawing)?;
         chart
             .configure_mesh()
@@ -104,13 +127,15 @@ impl LogPanel {
             .light_line_style(TRANSPARENT)
             .draw()
             .map_err(drawing)?;
+        Ok(chart)
+    }
+
+    /// Each line's band, filled pale; the first one drawn carries the band's legend.
+    fn draw_bands(&self, chart: &mut LogChart<'_, '_>, y: Clamp) -> Result<(), PlotError> {
         let mut band_labelled = false;
-        for line in &self.lines {
-            if line.band.is_empty() {
-                continue;
-            }
-            let mut poly: Vec<(f64, f64)> = line.band.iter().map(|b| (b.0, clamp(b.2))).collect();
-            poly.extend(line.band.iter().rev().map(|b| (b.0, clamp(b.1))));
+        for line in self.lines.iter().filter(|l| !l.band.is_empty()) {
+            let mut poly: Vec<(f64, f64)> = line.band.iter().map(|b| (b.0, y.at(b.2))).collect();
+            poly.extend(line.band.iter().rev().map(|b| (b.0, y.at(b.1))));
             let anno = chart
                 .draw_series(std::iter::once(Polygon::new(
                     poly,
@@ -124,11 +149,16 @@ impl LogPanel {
                 });
             }
         }
+        Ok(())
+    }
+
+    /// Each line with its legend, and its markers (filled or hollow).
+    fn draw_lines(&self, chart: &mut LogChart<'_, '_>, y: Clamp) -> Result<(), PlotError> {
         for line in &self.lines {
             let color = line.color;
             chart
                 .draw_series(LineSeries::new(
-                    line.points.iter().map(|p| (p.0, clamp(p.1))),
+                    line.points.iter().map(|p| (p.0, y.at(p.1))),
                     color.stroke_width(2),
                 ))
                 .map_err(drawing)?
@@ -143,10 +173,15 @@ impl LogPanel {
                     } else {
                         color.stroke_width(1)
                     };
-                    Circle::new((m.0, clamp(m.1)), 4, style)
+                    Circle::new((m.0, y.at(m.1)), 4, style)
                 }))
                 .map_err(drawing)?;
         }
+        Ok(())
+    }
+
+    /// `n=...` in grey just above the x axis (at `lo`).
+    fn draw_counts(&self, chart: &mut LogChart<'_, '_>, lo: f64) -> Result<(), PlotError> {
         let grey = TextStyle::from(("sans-serif", 11).into_font())
             .color(&RGBColor(0x70, 0x70, 0x70))
             .pos(Pos::new(HPos::Center, VPos::Bottom));
@@ -157,26 +192,43 @@ impl LogPanel {
                     .map(|(k, n)| Text::new(format!("n={n}"), (*k, lo * 1.15), grey.clone())),
             )
             .map_err(drawing)?;
-        if let Some((tol, label)) = &self.tolerance {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(0.5, *tol), (x_max, *tol)],
-                    8,
-                    5,
-                    BLACK.stroke_width(1),
-                ))
-                .map_err(drawing)?
-                .label(label.as_str())
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
-        }
+        Ok(())
+    }
+
+    /// The tolerance as a dashed line across the panel, with its legend.
+    fn draw_tolerance(&self, chart: &mut LogChart<'_, '_>, x_max: f64) -> Result<(), PlotError> {
+        let Some((tol, label)) = &self.tolerance else {
+            return Ok(());
+        };
         chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(drawing)
+            .draw_series(DashedLineSeries::new(
+                [(0.5, *tol), (x_max, *tol)],
+                8,
+                5,
+                BLACK.stroke_width(1),
+            ))
+            .map_err(drawing)?
+            .label(label.as_str())
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+        Ok(())
+    }
+}
+
+/// The chart of a [`LogPanel`]: measurement index against a log axis.
+type LogChart<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, LogCoord<f64>>>;
+
+/// Values at or below the bottom of the log axis (or not finite) are drawn on it.
+#[derive(Clone, Copy)]
+struct Clamp(f64);
+
+impl Clamp {
+    fn at(self, v: f64) -> f64 {
+        if v.is_finite() && v > self.0 {
+            v
+        } else {
+            self.0
+        }
     }
 }
 
