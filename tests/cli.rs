@@ -1,6 +1,7 @@
 //! `losloc trial` as a user drives it: the Table 1 table and JSON, pose parsing (negative first
 //! components), seeds, input errors (exit 2, flag and value named, no output file), start modes,
-//! and replaying a trial of an experiment.
+//! and replaying a trial of an experiment; a sweep summary read back by plot, merge and check; the
+//! binary's layout (clap types in `cli.rs` only).
 
 mod common;
 
@@ -712,4 +713,69 @@ fn noisy_trial_reports_the_cramer_rao_bound() {
         "ring:12:6",
     ]);
     assert!(table.contains("Cramer-Rao bound"), "{table}");
+}
+
+#[test]
+fn a_sweep_summary_plots_and_is_refused_where_one_experiments_summary_is_needed() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    std::fs::write(
+        d("sweep.toml"),
+        "name = \"s\"\ntrials = 20\n[sweep]\neta = [0.01, 0.02]\n",
+    )
+    .unwrap();
+    losloc_ok(&["run", &d("sweep.toml"), "-q", "-o", &d("sweep.json")]);
+    // Read back as a sweep (its `points`), drawn against its only numeric parameter.
+    losloc_ok(&["plot", &d("sweep.json"), "-o", &d("sweep.svg")]);
+    let svg = parse(&std::fs::read_to_string(d("sweep.svg")).unwrap());
+    let title = svg
+        .iter()
+        .find(|e| e.name == "title")
+        .map(|e| e.text.as_str());
+    assert_eq!(title, Some("Sweep over eta (2 points)"));
+    // merge and check take one experiment's summary: exit 2, the file named, nothing written.
+    for args in [
+        vec!["merge", &d("sweep.json"), "-o", &d("merged.json")],
+        vec!["check", &d("sweep.json"), "--against", &d("sweep.json")],
+        vec![
+            "plot",
+            &d("sweep.json"),
+            &d("sweep.json"),
+            "--sweep",
+            "actuation.eta",
+            "-o",
+            &d("two.svg"),
+        ],
+    ] {
+        let out = losloc_output(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(&d("sweep.json")) && stderr.contains("a sweep summary"),
+            "{args:?}: {stderr}"
+        );
+    }
+    assert!(!dir.path().join("merged.json").exists());
+    assert!(!dir.path().join("two.svg").exists());
+}
+
+#[test]
+fn every_clap_type_is_in_cli_rs_which_imports_no_command() {
+    // The binary's layers: commands/ use cli.rs, never the other way round.
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let cli = std::fs::read_to_string(src.join("cli.rs")).unwrap();
+    assert!(
+        cli.contains("derive(Debug, Parser)"),
+        "cli.rs holds the parser"
+    );
+    assert!(!cli.contains("crate::commands"), "cli.rs imports commands");
+    for entry in std::fs::read_dir(src.join("commands")).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            !text.contains("clap::") && !text.contains("use clap"),
+            "{}: clap types belong in cli.rs",
+            path.display()
+        );
+    }
 }
