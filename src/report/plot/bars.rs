@@ -31,6 +31,20 @@ fn share(c: u64, n: u64) -> String {
     format!("{c} ({:.1}%)", 100.0 * c as f64 / n as f64)
 }
 
+/// "Convergence iteration (N of M converged, mean X)".
+fn iterations_caption(summary: &Summary<ExperimentSpec>) -> String {
+    match summary.iterations.mean {
+        Some(m) => format!(
+            "Convergence iteration ({} of {} converged, mean {m:.3})",
+            summary.iterations.converged, summary.trials
+        ),
+        None => format!(
+            "Convergence iteration (none of {} converged)",
+            summary.trials
+        ),
+    }
+}
+
 /// The histogram of the convergence iteration of a summary (and its non-converged trials).
 pub(crate) fn draw_iterations(
     area: &Area<'_>,
@@ -42,16 +56,7 @@ pub(crate) fn draw_iterations(
     }
     let n = bars.len() as i32;
     let y_max = bars.iter().map(|b| b.1).max().unwrap_or(1).max(1) as f64 * 1.15;
-    let caption = match summary.iterations.mean {
-        Some(m) => format!(
-            "Convergence iteration ({} of {} converged, mean {m:.3})",
-            summary.iterations.converged, summary.trials
-        ),
-        None => format!(
-            "Convergence iteration (none of {} converged)",
-            summary.trials
-        ),
-    };
+    let caption = iterations_caption(summary);
     let labels: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
     let fmt = |v: &SegmentValue<i32>| match v {
         SegmentValue::CenterOf(i) => labels.get(*i as usize).cloned().unwrap_or_default(),

@@ -9,6 +9,7 @@
 
 use std::collections::BTreeMap;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::{drawing, render, Area, PlotError, AXIS_COLORS, PANEL_H, PANEL_W};
@@ -238,30 +239,42 @@ fn draw_panel(
             .map_err(drawing)?;
     }
     if all.iter().any(|(l, _)| !l.is_empty()) {
-        // The legend goes to a lower corner away from where the lines end (lower left when they
-        // end low: falling curves leave it empty).
-        let ends: Vec<f64> = all
-            .iter()
-            .filter_map(|(_, pts)| pts.iter().rev().find_map(|q| (p.pick)(q)))
-            .collect();
-        let mid = 0.5 * (p.y.start + p.y.end);
-        let high = !ends.is_empty() && ends.iter().sum::<f64>() / ends.len() as f64 > mid;
-        let corner = if high {
-            SeriesLabelPosition::LowerRight
-        } else {
-            SeriesLabelPosition::LowerLeft
-        };
-        chart
-            .configure_series_labels()
-            .position(corner)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(drawing)?;
+        draw_legend(&mut chart, p, all)?;
     }
     Ok(())
 }
+
+/// The legend, in a lower corner away from where the lines end (lower left when they end low:
+/// falling curves leave it empty).
+fn draw_legend<'a, 'b: 'a>(
+    chart: &mut SweepChart<'a, 'b>,
+    p: &Panel<'_>,
+    all: &[Series],
+) -> Result<(), PlotError> {
+    let ends: Vec<f64> = all
+        .iter()
+        .filter_map(|(_, pts)| pts.iter().rev().find_map(|q| (p.pick)(q)))
+        .collect();
+    let mid = 0.5 * (p.y.start + p.y.end);
+    let high = !ends.is_empty() && ends.iter().sum::<f64>() / ends.len() as f64 > mid;
+    let corner = if high {
+        SeriesLabelPosition::LowerRight
+    } else {
+        SeriesLabelPosition::LowerLeft
+    };
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(drawing)
+}
+
+/// A sweep panel's chart: the swept parameter (or its log10) against a linear axis.
+type SweepChart<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// Mean convergence iteration and convergence rate against the swept parameter `x`, one line per
 /// combination of the other swept parameters (samples in any order).
