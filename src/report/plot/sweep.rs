@@ -1,18 +1,20 @@
 //! A sweep: the mean convergence iteration and the convergence rate against a swept parameter,
 //! one line per combination of the other swept parameters.
 //!
-//! Samples come from a sweep summary's `points` (each with its `values` and `summary`, read from
-//! JSON by [`sweep_samples_from_json`]) or from separate summaries, whose parameter is read from
+//! Samples come from a sweep summary's `points` (each with its `values` and `summary`:
+//! [`sweep_samples`]) or from separate summaries, whose parameter is read from
 //! each resolved experiment by a dotted key path such as `actuation.sigma_um`
 //! ([`SweepSample::from_summary`]). The x axis is a numeric parameter; a named one (such as
 //! `estimator`) labels the lines.
 
 use std::collections::BTreeMap;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::{drawing, render, Area, PlotError, AXIS_COLORS, PANEL_H, PANEL_W};
 use crate::experiment::spec::sweep::SweepValue;
+use crate::experiment::sweep::SweepSummary;
 use crate::experiment::ExperimentSpec;
 use crate::summary::Summary;
 
@@ -70,26 +72,15 @@ fn sweep_value(v: &serde_json::Value) -> Option<SweepValue> {
     }
 }
 
-/// The samples of a sweep summary: a JSON object with `points`, each holding `values` (parameter
-/// -> number or name) and a `summary` with `iterations.mean` and `iterations.convergence_rate`. None when
-/// `json` is not shaped so.
-pub fn sweep_samples_from_json(json: &serde_json::Value) -> Option<Vec<SweepSample>> {
-    let points = json.get("points")?.as_array()?;
-    points
+/// The samples of a sweep summary, one per point in its order.
+pub fn sweep_samples(sweep: &SweepSummary) -> Vec<SweepSample> {
+    sweep
+        .points
         .iter()
-        .map(|p| {
-            let values = p
-                .get("values")?
-                .as_object()?
-                .iter()
-                .map(|(k, v)| Some((k.clone(), sweep_value(v)?)))
-                .collect::<Option<BTreeMap<_, _>>>()?;
-            let it = p.get("summary")?.get("iterations")?;
-            Some(SweepSample {
-                values,
-                mean_iterations: it.get("mean").and_then(|v| v.as_f64()),
-                convergence_rate: it.get("convergence_rate").and_then(|v| v.as_f64()),
-            })
+        .map(|p| SweepSample {
+            values: p.values.clone(),
+            mean_iterations: p.summary.iterations.mean,
+            convergence_rate: p.summary.iterations.convergence_rate,
         })
         .collect()
 }
@@ -248,30 +239,42 @@ fn draw_panel(
             .map_err(drawing)?;
     }
     if all.iter().any(|(l, _)| !l.is_empty()) {
-        // The legend goes to a lower corner away from where the lines end (lower left when they
-        // end low: falling curves leave it empty).
-        let ends: Vec<f64> = all
-            .iter()
-            .filter_map(|(_, pts)| pts.iter().rev().find_map(|q| (p.pick)(q)))
-            .collect();
-        let mid = 0.5 * (p.y.start + p.y.end);
-        let high = !ends.is_empty() && ends.iter().sum::<f64>() / ends.len() as f64 > mid;
-        let corner = if high {
-            SeriesLabelPosition::LowerRight
-        } else {
-            SeriesLabelPosition::LowerLeft
-        };
-        chart
-            .configure_series_labels()
-            .position(corner)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(drawing)?;
+        draw_legend(&mut chart, p, all)?;
     }
     Ok(())
 }
+
+/// The legend, in a lower corner away from where the lines end (lower left when they end low:
+/// falling curves leave it empty).
+fn draw_legend<'a, 'b: 'a>(
+    chart: &mut SweepChart<'a, 'b>,
+    p: &Panel<'_>,
+    all: &[Series],
+) -> Result<(), PlotError> {
+    let ends: Vec<f64> = all
+        .iter()
+        .filter_map(|(_, pts)| pts.iter().rev().find_map(|q| (p.pick)(q)))
+        .collect();
+    let mid = 0.5 * (p.y.start + p.y.end);
+    let high = !ends.is_empty() && ends.iter().sum::<f64>() / ends.len() as f64 > mid;
+    let corner = if high {
+        SeriesLabelPosition::LowerRight
+    } else {
+        SeriesLabelPosition::LowerLeft
+    };
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(drawing)
+}
+
+/// A sweep panel's chart: the swept parameter (or its log10) against a linear axis.
+type SweepChart<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// Mean convergence iteration and convergence rate against the swept parameter `x`, one line per
 /// combination of the other swept parameters (samples in any order).
@@ -370,18 +373,28 @@ mod tests {
         );
     }
 
+    fn sweep_summary(toml: &str) -> SweepSummary {
+        let spec =
+            ExperimentSpec::from_toml_str(&format!("name = \"s\"\ntrials = 10\n{toml}"), "s.toml")
+                .unwrap();
+        crate::experiment::sweep::run_sweep(&spec, 1, None).unwrap()
+    }
+
     #[test]
     fn samples_from_a_sweep_summary() {
-        let json = serde_json::json!({"points": [
-            {"values": {"eta": 0.01}, "summary": {"iterations": {"mean": 3.5, "convergence_rate": 0.99}}},
-            {"values": {"eta": 0.02}, "summary": {"iterations": {"mean": null, "convergence_rate": 0.0}}}
-        ]});
-        let s = sweep_samples_from_json(&json).unwrap();
+        let sweep = sweep_summary("[sweep]\neta = [0.01, 0.02]\n");
+        let s = sweep_samples(&sweep);
         assert_eq!(s.len(), 2);
-        assert_eq!(s[0].mean_iterations, Some(3.5));
-        assert_eq!(s[1].mean_iterations, None);
+        for (sample, point) in s.iter().zip(&sweep.points) {
+            assert_eq!(sample.values, point.values);
+            assert_eq!(sample.mean_iterations, point.summary.iterations.mean);
+            assert_eq!(
+                sample.convergence_rate,
+                point.summary.iterations.convergence_rate
+            );
+        }
         assert_eq!(s[1].values["eta"], 0.02);
-        assert!(sweep_samples_from_json(&serde_json::json!({"trials": 3})).is_none());
+        assert!(s[0].mean_iterations.is_some());
     }
 
     fn named(method: &str, psd: f64, mean: f64) -> SweepSample {
@@ -422,15 +435,9 @@ mod tests {
 
     #[test]
     fn named_values_are_read_from_a_sweep_summary() {
-        let json = serde_json::json!({"points": [
-            {"values": {"estimator": "ml", "psd_noise_um": 0.1}, "summary": {"iterations": {"mean": 3.5, "convergence_rate": 0.99}}}
-        ]});
-        let s = sweep_samples_from_json(&json).unwrap();
+        let sweep = sweep_summary("[sweep]\nestimator = [\"ml\"]\npsd_noise_um = [0.1]\n");
+        let s = sweep_samples(&sweep);
         assert_eq!(s[0].values["estimator"], "ml");
         assert_eq!(s[0].values["psd_noise_um"], 0.1);
-        let bad = serde_json::json!({"points": [
-            {"values": {"estimator": [1]}, "summary": {"iterations": {}}}
-        ]});
-        assert!(sweep_samples_from_json(&bad).is_none());
     }
 }
