@@ -125,7 +125,7 @@ impl Mechanism {
         let sol = self
             .inner
             .inverse(&Pose(p))
-            .map_err(|e| value_error(format!("pose={p:?}: no inverse kinematics: {e:?}")))?;
+            .map_err(|e| value_error(format!("pose={p:?}: no inverse kinematics: {e}")))?;
         Ok(array6(py, sol.joints))
     }
 
@@ -150,14 +150,14 @@ impl Mechanism {
                 let p = convert::pose("guess", g)?;
                 self.inner
                     .inverse(&Pose(p))
-                    .map_err(|e| value_error(format!("guess={p:?}: no inverse kinematics: {e:?}")))?
+                    .map_err(|e| value_error(format!("guess={p:?}: no inverse kinematics: {e}")))?
                     .phi
             }
         };
         let (pose, _) = self
             .inner
             .forward_pose(&q, &phi)
-            .map_err(|e| value_error(format!("joints={q:?}: forward kinematics failed: {e:?}")))?;
+            .map_err(|e| value_error(format!("joints={q:?}: forward kinematics failed: {e}")))?;
         Ok(array6(py, pose.0))
     }
 
@@ -355,7 +355,7 @@ pub fn estimate<'py>(
         &noise,
         &mut EstimatorCache::default(),
     )
-    .map_err(|e| EstimationError::new_err(format!("{}: {e:?}", method.name())))?;
+    .map_err(|e| EstimationError::new_err(format!("{}: {e}", method.name())))?;
     let pose = array6(py, est.pose.0).into_any();
     if method != Method::Ml {
         return Ok(pose);

@@ -79,7 +79,7 @@ def test_noisy_readings_need_the_noise_they_carry():
     readings = losloc.read(a, true_pose) + rng.normal(0.0, 1e-3, size=(4, 2))
     for method in ("paper", "paper-lsq"):
         # Told the readings are exact, the paper's estimator rejects micrometre-noisy ones ...
-        with pytest.raises(losloc.EstimationError, match="SystemsDisagree"):
+        with pytest.raises(losloc.EstimationError, match="no root of Eq. 6 shares"):
             losloc.estimate(readings, a, method)
         # ... and told their noise, it returns a pose (its consistency tests widen to gross-error
         # checks) whose x and z are within 10 um of the truth (these seeded readings give 2-4 um;
