@@ -11,6 +11,7 @@ pub mod estimation;
 pub mod experiment;
 pub mod fisher;
 pub mod geometry;
+pub mod hexapod;
 pub mod io;
 pub mod kinematics;
 pub mod linalg;
