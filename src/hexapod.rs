@@ -29,8 +29,12 @@ pub const MIN_LEG_MM: f64 = 1.0;
 /// Two base joints (or two platform joints) closer than this (mm) are coincident.
 pub const COINCIDENT_MM: f64 = 1e-6;
 
-/// The home pose is singular when `|det J| / prod_j |column j of J|` (Hadamard's ratio, in
-/// `[0, 1]` and independent of the geometry's scale) is below this. The default geometry has 0.85.
+/// The home pose is singular when Hadamard's ratio of the twist Jacobian with its moment columns
+/// divided by the platform radius `L = max |p_i|`, `|det J| / L^3 / prod_i |row i|` (rows
+/// `[n_i, (R p_i) x n_i / L]`, each of norm 1 to sqrt 2), is below this. The ratio is in `[0, 1]`,
+/// independent of the geometry's scale, and small exactly where the rows are nearly dependent.
+/// The default geometry has 0.46; legs 1 deg from parallel (Rb = Rp, psi_i = theta_i + 1 deg)
+/// have 6e-6.
 pub const SINGULAR_RATIO: f64 = 1e-6;
 
 /// FK converges when every leg length matches within this (mm).
@@ -314,7 +318,8 @@ pub enum HexapodError {
     /// The home pose is at (or too near) a direct-kinematic singularity.
     #[error(
         "{keys}: the home pose is at a direct-kinematic singularity of this geometry (twist \
-         Jacobian det = {det:e}, |det| / product of its column norms = {ratio:e} < 1e-6)"
+         Jacobian det = {det:e}; normalized by the platform radius L, |det| / (L^3 prod of row \
+         norms) = {ratio:e} < 1e-6)"
     )]
     SingularHome {
         /// The geometry's parameters, with their values.
@@ -496,7 +501,8 @@ impl Hexapod {
         hex.home_lengths_mm = legs.map(|l| l.length_mm);
         let jac = twist_jacobian(&legs);
         let det = det6(&jac);
-        let ratio = hadamard_ratio(&jac, det);
+        let radius_mm = platform.iter().fold(0.0f64, |m, p| m.max(p.norm()));
+        let ratio = hadamard_ratio(&jac, det, radius_mm);
         if !(ratio >= SINGULAR_RATIO) {
             return Err(HexapodError::SingularHome {
                 keys: geometry_keys(&params),
@@ -784,11 +790,22 @@ fn det6(m: &[[f64; 6]; 6]) -> f64 {
 }
 
 /// `|det| / prod_j |column j|`: 1 for orthogonal columns, 0 on a singularity.
-fn hadamard_ratio(m: &[[f64; 6]; 6], det: f64) -> f64 {
-    let norms: f64 = (0..6)
-        .map(|j| m.iter().map(|r| r[j] * r[j]).sum::<f64>().sqrt())
+/// `|det J| / L^3 / prod_i |row i|` with the moment columns divided by `L` (see
+/// [`SINGULAR_RATIO`]): 1 for orthogonal rows, 0 on a singularity.
+fn hadamard_ratio(m: &[[f64; 6]; 6], det: f64, radius_mm: f64) -> f64 {
+    let rows: f64 = m
+        .iter()
+        .map(|r| {
+            let moment = (r[3] * r[3] + r[4] * r[4] + r[5] * r[5]) / (radius_mm * radius_mm);
+            (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + moment).sqrt()
+        })
         .product();
-    det.abs() / norms
+    let ratio = det.abs() / radius_mm.powi(3) / rows;
+    if ratio.is_finite() {
+        ratio
+    } else {
+        0.0
+    }
 }
 
 fn validate_numbers(p: &HexapodParams) -> Result<(), HexapodError> {
@@ -876,14 +893,14 @@ fn check_distinct(p: &HexapodParams, pts: &[[f64; 3]; 6], list: &str) -> Result<
                         format!("{PREFIX}.{list}[{i}]"),
                     ),
                     HexapodGeometry::Symmetric { .. } => {
-                        let angle = if list == "base_joints_mm" {
-                            "base_half_angle_deg"
+                        let (angle, which) = if list == "base_joints_mm" {
+                            ("base_half_angle_deg", "base")
                         } else {
-                            "platform_half_angle_deg"
+                            ("platform_half_angle_deg", "platform")
                         };
                         (
-                            format!("{} (joint {j})", symmetric_key(p, angle)),
-                            format!("joint {i}"),
+                            format!("{}: {which} joint {j}", symmetric_key(p, angle)),
+                            format!("{which} joint {i}"),
                         )
                     }
                 };

@@ -1,0 +1,527 @@
+//! The 6-UPS hexapod against `MECHANISMS.md`: home legs and determinant, IK then FK (cold and
+//! warm), the twist Jacobian against central differences of IK, a user's joints equal to the
+//! default geometry, the workspace facts, the one-axis limits, every validation error's key path,
+//! and no allocation in IK, FK and admissibility.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use common::{pose_in_box, proptest_config};
+use losloc::experiment::sampling::{self, PoseBox};
+use losloc::geometry::{Isometry, Rot3};
+use losloc::hexapod::{
+    HexFkError, HexVerdict, Hexapod, HexapodError, HexapodGeometry, HexapodParams, FK_TOL_MM,
+};
+use losloc::{streams, Pose};
+use proptest::prelude::*;
+
+/// An admissible pose of the default hexapod (joint margin 0.5 mm) in home +-(20 mm, 15 deg).
+fn admissible_pose() -> impl Strategy<Value = Pose> {
+    let h = Hexapod::default_geometry();
+    pose_in_box(20.0, 15.0).prop_filter("admissible", move |p| h.admissible(p, 0.5))
+}
+
+/// The default geometry given as a user's datasheet joints.
+fn default_as_joints() -> HexapodParams {
+    let (base, platform) = HexapodGeometry::DEFAULT.datasheet_joints();
+    HexapodParams {
+        geometry: HexapodGeometry::Joints {
+            base_joints_mm: base,
+            platform_joints_mm: platform,
+        },
+        ..HexapodParams::default()
+    }
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+#[test]
+fn home_legs_and_determinant_match_the_reference() {
+    let h = Hexapod::default_geometry();
+    assert_eq!(h.home_pose(), Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0));
+    for (i, l) in h.home_lengths_mm().iter().enumerate() {
+        assert!((l - 208.06008755).abs() < 5e-9, "leg {i}: {l}");
+    }
+    let det = h.home_det();
+    assert!(det < 0.0 && (det / -1.47e6 - 1.0).abs() < 0.01, "{det}");
+    assert_eq!(h.det_sign(&h.home_pose()), Ok(-1.0));
+}
+
+proptest! {
+    #![proptest_config(proptest_config("proptest-regressions/hexapod.txt", 256))]
+
+    #[test]
+    fn ik_then_fk_returns_the_pose(
+        p in admissible_pose(),
+        dx in prop::array::uniform6(-1.0f64..1.0),
+    ) {
+        let h = Hexapod::default_geometry();
+        let q = h.inverse(&p).unwrap();
+        let cold = h.forward_cold(&q).unwrap();
+        let d = cold.pose.offset_from(&p);
+        prop_assert!(max_abs(&d) < 1e-9, "cold: {:?}", d);
+        prop_assert!(cold.residual_mm <= FK_TOL_MM && cold.iterations <= 5, "{:?}", cold);
+        // Warm from a pose up to (0.5 mm, 0.25 deg) away, a correction step's size.
+        let near = Pose(std::array::from_fn(|i| p.0[i] + dx[i] * if i < 3 { 0.5 } else { 0.25 }));
+        let warm = h.forward(&q, &near).unwrap();
+        let d = warm.pose.offset_from(&p);
+        prop_assert!(max_abs(&d) < 1e-9, "warm: {:?}", d);
+        prop_assert!(warm.residual_mm <= FK_TOL_MM, "{:?}", warm);
+        // The reported residual is the returned pose's own.
+        let back = h.inverse(&warm.pose).unwrap();
+        let r = max_abs(&std::array::from_fn::<f64, 6, _>(|i| back[i] - q[i]));
+        prop_assert_eq!(r, warm.residual_mm);
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences_of_ik(p in admissible_pose()) {
+        let h = Hexapod::default_geometry();
+        let jac = h.jacobian(&p).unwrap();
+        let iso = p.to_isometry();
+        // Twist (v, w) along one axis: t + s v, or exp(s [e_k]) R (a rotation about world axis k).
+        let moved = |col: usize, s: f64| -> [f64; 6] {
+            let k = col % 3;
+            let moved = if col < 3 {
+                let mut t = iso.trans;
+                t.0[k] += s;
+                Isometry::new(iso.rot, t)
+            } else {
+                let turn = [Rot3::rx(s), Rot3::ry(s), Rot3::rz(s)][k];
+                Isometry::new(turn.compose(&iso.rot), iso.trans)
+            };
+            h.inverse(&Pose::from_isometry(&moved)).unwrap()
+        };
+        for col in 0..6 {
+            let s = if col < 3 { 1e-4 } else { 1e-6 };
+            let (plus, minus) = (moved(col, s), moved(col, -s));
+            for (row, jrow) in jac.iter().enumerate() {
+                let fd = (plus[row] - minus[row]) / (2.0 * s);
+                let a = jrow[col];
+                prop_assert!(
+                    (fd - a).abs() <= 1e-6 * (1.0 + a.abs()),
+                    "row {} col {}: analytic {} central {}", row, col, a, fd
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn user_joints_equal_to_the_default_are_bit_identical(
+        p in admissible_pose(),
+        start in admissible_pose(),
+    ) {
+        let d = Hexapod::default_geometry();
+        let u = Hexapod::new(default_as_joints()).unwrap();
+        let q = d.inverse(&p).unwrap();
+        prop_assert_eq!(q, u.inverse(&p).unwrap());
+        prop_assert_eq!(d.jacobian(&p), u.jacobian(&p));
+        prop_assert_eq!(d.forward(&q, &start), u.forward(&q, &start));
+        prop_assert_eq!(d.forward_cold(&q), u.forward_cold(&q));
+        prop_assert_eq!(d.admissibility(&start, 0.5), u.admissibility(&start, 0.5));
+    }
+}
+
+#[test]
+fn user_joints_typed_as_decimals_give_the_default_hexapod() {
+    // A user copies the default's joints as printed (shortest round-trip decimals) into a file.
+    let (base, platform) = HexapodGeometry::DEFAULT.datasheet_joints();
+    let text = format!(
+        "{{\"base_joints_mm\": {base:?}, \"platform_joints_mm\": {platform:?}, \
+         \"home_height_mm\": 180}}"
+    );
+    let params: HexapodParams = serde_json::from_str(&text).unwrap();
+    assert_eq!(params, default_as_joints());
+    let (d, u) = (Hexapod::default_geometry(), Hexapod::new(params).unwrap());
+    assert_eq!(
+        (d.base_joints(), d.platform_joints()),
+        (u.base_joints(), u.platform_joints())
+    );
+    assert_eq!(
+        (d.home_lengths_mm(), d.home_det()),
+        (u.home_lengths_mm(), u.home_det())
+    );
+    // A geometry that differs is not the same hexapod (the check above can fail).
+    let mut other = params;
+    if let HexapodGeometry::Joints {
+        platform_joints_mm, ..
+    } = &mut other.geometry
+    {
+        platform_joints_mm[0][0] += 1e-9;
+    }
+    assert_ne!(
+        Hexapod::new(other).unwrap().home_lengths_mm(),
+        d.home_lengths_mm()
+    );
+}
+
+/// Counts of [accepted, beyond limits, other rejections] over `n` seeded draws in `bx`, with the
+/// most Newton steps any accepted draw's cold FK took.
+fn workspace(bx: PoseBox, seed: u64, n: u32) -> ([u32; 3], usize) {
+    let h = Hexapod::default_geometry();
+    let home = h.home_pose();
+    let mut rng = streams::pose_rng(seed, 0);
+    let (mut counts, mut steps) = ([0u32; 3], 0);
+    for _ in 0..n {
+        let p = sampling::draw(&mut rng, &home, &bx);
+        match h.admissibility(&p, 0.5) {
+            HexVerdict::Admissible => {
+                counts[0] += 1;
+                let sol = h.forward_cold(&h.inverse(&p).unwrap()).unwrap();
+                steps = steps.max(sol.iterations);
+            }
+            HexVerdict::BeyondLimits { .. } => counts[1] += 1,
+            v => {
+                eprintln!("{p:?}: {v:?}");
+                counts[2] += 1;
+            }
+        }
+    }
+    (counts, steps)
+}
+
+#[test]
+fn workspace_facts_of_the_default_geometry() {
+    // MECHANISMS.md: about 67% admissible in +-(20 mm, 15 deg), about 97% in +-(15, 10), every
+    // rejection a joint limit, cold FK in at most 5 Newton steps.
+    let n = 10_000;
+    for (mm, deg, expect) in [(20.0, 15.0, 0.67), (15.0, 10.0, 0.97)] {
+        let bx = PoseBox {
+            half_width_mm: mm,
+            half_width_deg: deg,
+        };
+        let (counts, steps) = workspace(bx, 1, n);
+        eprintln!("+-({mm}, {deg}): {counts:?}, cold FK at most {steps} steps");
+        let rate = f64::from(counts[0]) / f64::from(n);
+        assert!((rate - expect).abs() < 0.03, "{rate} vs about {expect}");
+        assert_eq!(counts[2], 0, "rejections other than joint limits");
+        assert!(steps <= 5, "{steps}");
+    }
+}
+
+#[test]
+fn one_axis_workspace_limits() {
+    // MECHANISMS.md (no margin): x [-53.1, 62.0], y [-34.0, 35.7], z +-52.3 mm, gamma +-26.5,
+    // beta +-40.1, alpha [-30.7, 26.5] deg. 0.1 inside each end is admissible, 0.2 beyond is not.
+    let h = Hexapod::default_geometry();
+    let ends = [
+        (-53.1, 62.0),
+        (-34.0, 35.7),
+        (-52.3, 52.3),
+        (-26.5, 26.5),
+        (-40.1, 40.1),
+        (-30.7, 26.5),
+    ];
+    for (axis, (lo, hi)) in ends.into_iter().enumerate() {
+        for (end, inward) in [(lo, 1.0), (hi, -1.0)] {
+            let at = |v: f64| {
+                let mut p = h.home_pose();
+                p.0[axis] += v;
+                h.admissibility(&p, 0.0)
+            };
+            let inside = at(end + 0.1 * inward);
+            assert_eq!(inside, HexVerdict::Admissible, "axis {axis} at {end} - 0.1");
+            let outside = at(end - 0.2 * inward);
+            assert!(
+                matches!(outside, HexVerdict::BeyondLimits { .. }),
+                "axis {axis} at {end} + 0.2: {outside:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn joint_limits_and_a_margin() {
+    let h = Hexapod::default_geometry();
+    let p = Pose::new(61.9, 300.0, 0.0, 0.0, 0.0, 0.0);
+    assert!(h.admissible(&p, 0.0));
+    // Joint 2 is within 0.1 mm of its limit there: a margin of 0.5 mm rejects the pose.
+    let v = h.admissibility(&p, 0.5);
+    assert!(
+        matches!(v, HexVerdict::BeyondLimits { joint: 2, limit_mm, .. } if limit_mm == 29.5),
+        "{v:?}"
+    );
+    let p = Pose::new(62.2, 300.0, 0.0, 0.0, 0.0, 0.0);
+    assert!(!h.admissible(&p, 0.0));
+}
+
+#[test]
+fn the_other_tests_of_admissibility_reject() {
+    // With a long stroke, poses beyond the joint limits test the determinant's side and the cold
+    // FK: each test rejects some draw of a wide box.
+    let h = Hexapod::new(HexapodParams {
+        joint_limit_mm: 200.0,
+        ..HexapodParams::default()
+    })
+    .unwrap();
+    let bx = PoseBox {
+        half_width_mm: 80.0,
+        half_width_deg: 60.0,
+    };
+    let mut rng = streams::pose_rng(2, 0);
+    let mut seen = [0u32; 4];
+    for _ in 0..20_000 {
+        let p = sampling::draw(&mut rng, &h.home_pose(), &bx);
+        match h.admissibility(&p, 0.0) {
+            HexVerdict::Admissible => seen[0] += 1,
+            HexVerdict::OtherSide { det } => {
+                assert!(det > 0.0, "{det}");
+                seen[1] += 1;
+            }
+            HexVerdict::ColdFkFailed(HexFkError::NotConverged { .. }) => seen[2] += 1,
+            HexVerdict::ColdFkElsewhere { offset } => {
+                assert!(offset > 1e-7);
+                seen[3] += 1;
+            }
+            _ => {}
+        }
+    }
+    assert!(seen.iter().all(|&n| n > 0), "{seen:?}");
+}
+
+/// The message of `Hexapod::new`'s error for `params`.
+fn error_of(params: HexapodParams) -> String {
+    match Hexapod::new(params) {
+        Ok(_) => panic!("{params:?} was accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn symmetric(rb: f64, rp: f64, bb: f64, bp: f64) -> HexapodParams {
+    HexapodParams {
+        geometry: HexapodGeometry::Symmetric {
+            base_radius_mm: rb,
+            platform_radius_mm: rp,
+            base_half_angle_deg: bb,
+            platform_half_angle_deg: bp,
+        },
+        ..HexapodParams::default()
+    }
+}
+
+fn joints(edit: impl FnOnce(&mut [[f64; 3]; 6], &mut [[f64; 3]; 6])) -> HexapodParams {
+    let mut p = default_as_joints();
+    if let HexapodGeometry::Joints {
+        base_joints_mm,
+        platform_joints_mm,
+    } = &mut p.geometry
+    {
+        edit(base_joints_mm, platform_joints_mm);
+    }
+    p
+}
+
+#[test]
+fn every_validation_error_names_its_key_path() {
+    let d = HexapodParams::default();
+    let cases: Vec<(HexapodParams, &str)> = vec![
+        (
+            symmetric(f64::NAN, 75.0, 10.0, 10.0),
+            "mechanism.base_radius_mm = NaN: must be a finite number",
+        ),
+        (
+            symmetric(150.0, -75.0, 10.0, 10.0),
+            "mechanism.platform_radius_mm = -75: must be positive",
+        ),
+        (
+            symmetric(150.0, 75.0, 0.0, 10.0),
+            "mechanism.base_half_angle_deg = 0: must be strictly between 0 and 60",
+        ),
+        (
+            symmetric(150.0, 75.0, 10.0, 60.0),
+            "mechanism.platform_half_angle_deg = 60: must be strictly between 0 and 60",
+        ),
+        (
+            symmetric(150.0, 75.0, 1e-12, 10.0),
+            "mechanism.base_half_angle_deg = 0.000000000001: base joint 1 = [",
+        ),
+        (
+            HexapodParams {
+                home_height_mm: 0.0,
+                ..d
+            },
+            "mechanism.home_height_mm = 0: must be positive",
+        ),
+        (
+            HexapodParams {
+                joint_limit_mm: 0.0,
+                ..d
+            },
+            "mechanism.joint_limit_mm = 0: must be positive",
+        ),
+        (
+            HexapodParams {
+                joint_limit_mm: -1.0,
+                ..d
+            },
+            "mechanism.joint_limit_mm = -1: must be positive",
+        ),
+        (
+            HexapodParams {
+                source_distance_mm: f64::INFINITY,
+                ..d
+            },
+            "mechanism.source_distance_mm = inf: must be a finite number",
+        ),
+        (
+            joints(|b, _| b[3][1] = f64::NAN),
+            "mechanism.base_joints_mm[3] = [",
+        ),
+        (
+            joints(|_, p| p[4] = p[2]),
+            "mechanism.platform_joints_mm[4] = [",
+        ),
+        (
+            joints(|b, _| b[5] = [b[1][0], b[1][1] + 1e-7, b[1][2]]),
+            "mechanism.base_joints_mm[5] = [",
+        ),
+        // Platform joint 1 moved to 0.5 mm in front of base joint 1 at home.
+        (
+            joints(|b, p| p[1] = [b[1][0], b[1][1], -179.5]),
+            "mechanism.base_joints_mm[1] = [",
+        ),
+        // Rb = Rp and psi = theta: six parallel legs at home.
+        (
+            symmetric(100.0, 100.0, 10.0, 50.0),
+            "mechanism.base_radius_mm = 100, mechanism.platform_radius_mm = 100, \
+             mechanism.base_half_angle_deg = 10, mechanism.platform_half_angle_deg = 50, \
+             mechanism.home_height_mm = 180: the home pose is at a direct-kinematic singularity \
+             of this geometry (twist Jacobian det = 0e0; normalized by the platform radius L, |det| / \
+             (L^3 prod of row norms) = 0e0 < 1e-6)",
+        ),
+    ];
+    for (params, start) in cases {
+        let msg = error_of(params);
+        assert!(
+            msg.starts_with(start),
+            "{msg}\n  should start with\n{start}"
+        );
+    }
+    // The short leg and the coincident joints say what is wrong with them.
+    let msg = error_of(joints(|b, p| p[1] = [b[1][0], b[1][1], -179.5]));
+    assert!(
+        msg.contains("mechanism.platform_joints_mm[1] = [")
+            && msg.contains("leg 1 (0-based) is 0.5 mm long at home"),
+        "{msg}"
+    );
+    let msg = error_of(joints(|_, p| p[4] = p[2]));
+    assert!(
+        msg.contains("and mechanism.platform_joints_mm[2] = [") && msg.contains("0e0 mm apart"),
+        "{msg}"
+    );
+    // Nearly parallel legs are singular too, whatever the scale: the test is relative.
+    let msg = error_of(symmetric(100.0, 100.0, 10.0, 49.9));
+    assert!(
+        msg.contains("the home pose is at a direct-kinematic singularity"),
+        "{msg}"
+    );
+    let scaled = Hexapod::new(HexapodParams {
+        home_height_mm: 1800.0,
+        source_distance_mm: 3000.0,
+        joint_limit_mm: 300.0,
+        ..symmetric(1500.0, 750.0, 10.0, 10.0)
+    })
+    .unwrap();
+    let ratio = scaled.home_det() / Hexapod::default_geometry().home_det();
+    assert!((ratio / 1000.0 - 1.0).abs() < 1e-9, "{ratio}");
+    // A valid geometry is accepted (the checks can pass).
+    assert!(Hexapod::new(default_as_joints()).is_ok());
+    assert!(matches!(
+        Hexapod::new(symmetric(100.0, 100.0, 10.0, 50.0)),
+        Err(HexapodError::SingularHome { .. })
+    ));
+}
+
+#[test]
+fn key_paths_of_a_file() {
+    // As an experiment file's `[mechanism]` table would be read (serde_path_to_error + toml).
+    let read = |text: &str| -> String {
+        let de = toml::Deserializer::parse(text).unwrap();
+        match serde_path_to_error::deserialize::<_, HexapodParams>(de) {
+            Ok(p) => format!("ok {p:?}"),
+            Err(e) => format!("{}: {}", e.path(), e.inner()),
+        }
+    };
+    assert!(read("base_radius_mm = 140").starts_with("ok "));
+    let msg = read("base_radius_mm = 140\nlink_mm = 1");
+    assert!(
+        msg.starts_with("link_mm: ") && msg.contains("unknown field `link_mm`"),
+        "{msg}"
+    );
+    let msg = read("base_joints_mm = [[1, 2, 3], [4, 5, 6]]\nplatform_joints_mm = []");
+    assert!(
+        msg.starts_with("base_joints_mm: ")
+            && msg.contains("invalid length 2, expected an array of length 6"),
+        "{msg}"
+    );
+    let six =
+        "[[150, 0, 0], [75, 130, 0], [-75, 130, 0], [-150, 0, 0], [-75, -130, 0], [75, -130, 0]]";
+    let msg = read(&format!(
+        "base_joints_mm = {six}\nplatform_joints_mm = {six}\nplatform_half_angle_deg = 5"
+    ));
+    assert!(
+        msg.contains("mechanism.platform_half_angle_deg = 5 conflicts with"),
+        "{msg}"
+    );
+    let msg = read(&format!("platform_joints_mm = {six}"));
+    assert!(
+        msg.contains("mechanism.base_joints_mm is missing: mechanism.platform_joints_mm was given"),
+        "{msg}"
+    );
+}
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if ARMED.with(|a| a.get()) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> u64 {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    COUNT.with(|c| c.get())
+}
+
+#[test]
+fn ik_fk_and_admissibility_allocate_nothing() {
+    assert_eq!(
+        allocations_during(|| drop(std::hint::black_box(vec![1u8]))),
+        1
+    );
+    let h = Hexapod::default_geometry();
+    let p = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+    let near = Pose::new(9.2, 305.9, -10.1, -5.1, 7.05, -2.0);
+    let far = Pose::new(0.0, 300.0, 90.0, 0.0, 0.0, 0.0);
+    let n = allocations_during(|| {
+        let q = h.inverse(&p).unwrap();
+        std::hint::black_box(h.forward(&q, &near).unwrap());
+        std::hint::black_box(h.forward_cold(&q).unwrap());
+        std::hint::black_box(h.admissibility(&p, 0.5));
+        std::hint::black_box(h.admissibility(&far, 0.5));
+        std::hint::black_box(h.forward(&[192.0, -100.0, 0.0, 0.0, 0.0, 0.0], &near).err());
+        std::hint::black_box(h.jacobian(&p).unwrap());
+        std::hint::black_box(h.determinant(&p).unwrap());
+    });
+    assert_eq!(n, 0);
+}
