@@ -1,5 +1,6 @@
 //! Criterion benches of the per-trial hot functions: IK, FK, the estimator, one full trial, and
-//! faer's 3x3 solve against a hand-written one. Results and commands: BENCHMARKS.md.
+//! faer's 3x3 solve against a hand-written one; the 6-UPS hexapod's IK and FK. Results and
+//! commands: BENCHMARKS.md.
 
 use std::hint::black_box;
 
@@ -251,6 +252,58 @@ fn admissibility(c: &mut Criterion) {
     g.finish();
 }
 
+/// The 6-UPS hexapod (MECHANISMS.md) on 256 seeded admissible poses of the desired box
+/// +-(15 mm, 10 deg) (margin 0.5 mm), per pose: closed-form IK, FK warm-started from a pose up to
+/// (0.2 mm, 0.1 deg) away (a correction step), FK cold from home. Inputs are built outside the
+/// timing.
+fn hexapod(c: &mut Criterion) {
+    use losloc::experiment::sampling::{self, PoseBox};
+    use losloc::hexapod::Hexapod;
+    let h = Hexapod::default_geometry();
+    let home = h.home_pose();
+    let desired_box = PoseBox {
+        half_width_mm: 15.0,
+        half_width_deg: 10.0,
+    };
+    let step = PoseBox {
+        half_width_mm: 0.2,
+        half_width_deg: 0.1,
+    };
+    let mut rng = streams::pose_rng(1, 0);
+    let mut cases = Vec::new();
+    while cases.len() < 256 {
+        let p = sampling::draw(&mut rng, &home, &desired_box);
+        if h.admissible(&p, 0.5) {
+            let q = h.inverse(&p).unwrap();
+            cases.push((p, q, sampling::draw(&mut rng, &p, &step)));
+        }
+    }
+    let mut g = c.benchmark_group("hexapod");
+    g.throughput(criterion::Throughput::Elements(cases.len() as u64));
+    g.bench_function("ik", |b| {
+        b.iter(|| {
+            for (p, _, _) in black_box(&cases) {
+                black_box(h.inverse(p)).ok();
+            }
+        })
+    });
+    g.bench_function("fk_warm", |b| {
+        b.iter(|| {
+            for (_, q, warm) in black_box(&cases) {
+                black_box(h.forward(q, warm)).ok();
+            }
+        })
+    });
+    g.bench_function("fk_cold", |b| {
+        b.iter(|| {
+            for (_, q, _) in black_box(&cases) {
+                black_box(h.forward_cold(q)).ok();
+            }
+        })
+    });
+    g.finish();
+}
+
 criterion_group!(
     benches,
     kinematics,
@@ -259,6 +312,7 @@ criterion_group!(
     trial,
     sensing,
     stats,
-    admissibility
+    admissibility,
+    hexapod
 );
 criterion_main!(benches);
