@@ -46,6 +46,9 @@ pub const FK_MAX_ITERATIONS: usize = 30;
 /// Admissibility's cold-FK round trip: every pose component within this (mm / deg).
 pub const ROUND_TRIP_TOL: f64 = 1e-7;
 
+/// `MECHANISMS.md`'s symmetric defaults: Rb, Rp (mm), bb, bp (deg).
+const DEFAULT_SYMMETRIC: [f64; 4] = [150.0, 75.0, 10.0, 10.0];
+
 /// Key-path prefix of every parameter (the experiment file's `[mechanism]` table).
 const PREFIX: &str = "mechanism";
 
@@ -78,10 +81,10 @@ pub enum HexapodGeometry {
 impl HexapodGeometry {
     /// The default symmetric design: Rb = 150, Rp = 75 mm, bb = bp = 10 deg.
     pub const DEFAULT: HexapodGeometry = HexapodGeometry::Symmetric {
-        base_radius_mm: 150.0,
-        platform_radius_mm: 75.0,
-        base_half_angle_deg: 10.0,
-        platform_half_angle_deg: 10.0,
+        base_radius_mm: DEFAULT_SYMMETRIC[0],
+        platform_radius_mm: DEFAULT_SYMMETRIC[1],
+        base_half_angle_deg: DEFAULT_SYMMETRIC[2],
+        platform_half_angle_deg: DEFAULT_SYMMETRIC[3],
     };
 
     /// The joints as datasheet points (base frame, platform frame); the symmetric design gives
@@ -183,22 +186,12 @@ impl TryFrom<RawHexapodParams> for HexapodParams {
         ];
         let geometry = match (r.base_joints_mm, r.platform_joints_mm) {
             (None, None) => {
-                let HexapodGeometry::Symmetric {
-                    base_radius_mm,
-                    platform_radius_mm,
-                    base_half_angle_deg,
-                    platform_half_angle_deg,
-                } = HexapodGeometry::DEFAULT
-                else {
-                    unreachable!("the default geometry is symmetric")
-                };
+                let [rb, rp, bb, bp] = DEFAULT_SYMMETRIC;
                 HexapodGeometry::Symmetric {
-                    base_radius_mm: r.base_radius_mm.unwrap_or(base_radius_mm),
-                    platform_radius_mm: r.platform_radius_mm.unwrap_or(platform_radius_mm),
-                    base_half_angle_deg: r.base_half_angle_deg.unwrap_or(base_half_angle_deg),
-                    platform_half_angle_deg: r
-                        .platform_half_angle_deg
-                        .unwrap_or(platform_half_angle_deg),
+                    base_radius_mm: r.base_radius_mm.unwrap_or(rb),
+                    platform_radius_mm: r.platform_radius_mm.unwrap_or(rp),
+                    base_half_angle_deg: r.base_half_angle_deg.unwrap_or(bb),
+                    platform_half_angle_deg: r.platform_half_angle_deg.unwrap_or(bp),
                 }
             }
             (Some(base), Some(platform)) => {
