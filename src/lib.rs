@@ -6,7 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 // Layers, lowest first; a module imports only its own layer or lower ones (tests/layers.rs checks):
-// 1. the model, flat and named for the paper: geometry, linalg < kinematics < actuation, sensing <
+// 1. the model, flat and named for the paper: geometry, linalg < kinematics, hexapod < actuation, sensing <
 //    fisher < estimation < localization;
 // 2. stats < summary;  3. experiment (the batch engine);  4. report (what is written for people).
 pub mod actuation;
@@ -14,6 +14,7 @@ pub mod estimation;
 pub mod experiment;
 pub mod fisher;
 pub mod geometry;
+pub mod hexapod;
 pub mod kinematics;
 pub mod linalg;
 pub mod localization;

@@ -16,6 +16,7 @@ const RANKS: &[(&str, u32)] = &[
     ("geometry", 0),
     ("linalg", 0),
     ("kinematics", 1),
+    ("hexapod", 1),
     ("actuation", 2),
     ("sensing", 2),
     ("fisher", 3),
