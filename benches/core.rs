@@ -4,9 +4,13 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use losloc::estimation::{estimate, estimate_without_repair, EstimatorConfig};
+use losloc::estimation::{
+    estimate_without_repair, Estimator, EstimatorConfig, EstimatorWarm, Method,
+};
 use losloc::experiment::streams;
+use losloc::kinematics::FkWarm;
 use losloc::linalg;
+use losloc::localization::TrialInput;
 use losloc::sensing::{Sensing, Targets};
 use losloc::{Localizer, Pose};
 
@@ -21,10 +25,10 @@ fn kinematics(c: &mut Criterion) {
     // Warm start as in the loop: from angles a correction step away.
     let warm = [ik.phi[0] + 1e-4, ik.phi[1] - 1e-4, ik.phi[2] + 1e-4];
     g.bench_function("fk_warm", |b| {
-        b.iter(|| m.forward(black_box(&ik.joints), black_box(&warm)))
+        b.iter(|| m.forward(black_box(&ik.joints), &mut black_box(FkWarm::at(warm))))
     });
     g.bench_function("fk_cold", |b| {
-        b.iter(|| m.forward(black_box(&ik.joints), black_box(&m.home_phi())))
+        b.iter(|| m.forward(black_box(&ik.joints), &mut black_box(m.cold_start())))
     });
     g.finish();
 }
@@ -40,15 +44,25 @@ fn estimator(c: &mut Criterion) {
         .unwrap();
     let mut g = c.benchmark_group("estimation");
     let cfg = EstimatorConfig::default();
+    let paper = Estimator {
+        method: Method::Paper,
+        config: cfg,
+        noise: loc.sensing.noise,
+        platform_from_psd: m.platform_from_psd,
+    };
+    let estimate = |e: &Estimator, aim, r| e.estimate(aim, r, &mut EstimatorWarm::default());
     g.bench_function("paper", |b| {
-        b.iter(|| estimate(black_box(&aim), black_box(&r), &m.platform_from_psd, &cfg))
+        b.iter(|| estimate(&paper, black_box(&aim), black_box(&r)))
     });
-    let ex = EstimatorConfig {
-        exhaustive: true,
-        ..cfg
+    let ex = Estimator {
+        config: EstimatorConfig {
+            exhaustive: true,
+            ..cfg
+        },
+        ..paper
     };
     g.bench_function("paper_exhaustive", |b| {
-        b.iter(|| estimate(black_box(&aim), black_box(&r), &m.platform_from_psd, &ex))
+        b.iter(|| estimate(&ex, black_box(&aim), black_box(&r)))
     });
     // Issue 16's case: the recipe finds no shared root (six listed targets, exact readings), so
     // `estimate` repairs it from the complete root set; the recipe alone, for the ratio.
@@ -70,14 +84,7 @@ fn estimator(c: &mut Criterion) {
         .unwrap();
     assert!(estimate_without_repair(&aim_f, &r_f, &m.platform_from_psd, &cfg).is_err());
     g.bench_function("paper_repaired", |b| {
-        b.iter(|| {
-            estimate(
-                black_box(&aim_f),
-                black_box(&r_f),
-                &m.platform_from_psd,
-                &cfg,
-            )
-        })
+        b.iter(|| estimate(&paper, black_box(&aim_f), black_box(&r_f)))
     });
     g.bench_function("paper_recipe_only_failing", |b| {
         b.iter(|| {
@@ -123,9 +130,20 @@ fn trial(c: &mut Criterion) {
         b.iter_batched(
             || {
                 index += 1;
-                streams::actuation_rng(1, index)
+                (
+                    streams::actuation_rng(1, index),
+                    streams::sensing_rng(1, index),
+                )
             },
-            |mut rng| loc.run(&home, black_box(&DESIRED), &mut rng, &mut ()),
+            |(mut rng, mut sensing)| {
+                let input = TrialInput::new(&loc.mechanism, &home, black_box(&DESIRED))?;
+                Ok::<_, losloc::localization::PoseError>(loc.trial(
+                    &input,
+                    &mut rng,
+                    &mut sensing,
+                    &mut (),
+                ))
+            },
             BatchSize::SmallInput,
         )
     });
@@ -135,7 +153,6 @@ fn trial(c: &mut Criterion) {
 /// The sensing extensions: the maximum-likelihood estimator and the Cramér-Rao bound on noisy
 /// readings (0.1 um), with the paper's four rays and a ring of 12.
 fn sensing(c: &mut Criterion) {
-    use losloc::estimation::{estimate_with, EstimatorCache, Method};
     use losloc::fisher;
     use losloc::sensing::{SensorNoise, Targets};
     let mut g = c.benchmark_group("sensing");
@@ -163,14 +180,16 @@ fn sensing(c: &mut Criterion) {
         let noise = loc.sensing.noise;
         g.bench_function(format!("ml_{label}"), |b| {
             b.iter(|| {
-                estimate_with(
-                    Method::Ml,
+                let ml = Estimator {
+                    method: Method::Ml,
+                    config: cfg,
+                    noise,
+                    platform_from_psd: m.platform_from_psd,
+                };
+                ml.estimate(
                     black_box(&aim),
                     black_box(&r),
-                    &m.platform_from_psd,
-                    &cfg,
-                    &noise,
-                    &mut EstimatorCache::default(),
+                    &mut EstimatorWarm::default(),
                 )
             })
         });
@@ -237,7 +256,7 @@ fn admissibility(c: &mut Criterion) {
         b.iter(|| {
             black_box(&draws)
                 .iter()
-                .filter(|p| sampling::admissible_cold_fk(&m, p, 0.5))
+                .filter(|p| losloc::kinematics::admissible_cold_fk(&m, p, 0.5))
                 .count()
         })
     });
@@ -245,7 +264,7 @@ fn admissibility(c: &mut Criterion) {
         b.iter(|| {
             black_box(&draws)
                 .iter()
-                .filter(|p| sampling::admissible(&m, p, 0.5))
+                .filter(|p| m.admissible(p, 0.5))
                 .count()
         })
     });

@@ -136,8 +136,8 @@ fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
                 .map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
             (
                 ctx.localizer,
-                poses.start,
-                poses.desired,
+                poses.input.start,
+                poses.input.desired,
                 (spec.seed, index),
                 losloc::report::trial::report_setup(&spec),
             )

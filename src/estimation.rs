@@ -48,6 +48,15 @@ impl Method {
         }
     }
 
+    /// Position in [`Method::ALL`].
+    pub fn index(self) -> usize {
+        match self {
+            Method::Paper => 0,
+            Method::PaperLsq => 1,
+            Method::Ml => 2,
+        }
+    }
+
     /// The method of a name.
     pub fn from_name(name: &str) -> Option<Method> {
         Method::ALL.into_iter().find(|m| m.name() == name)
@@ -263,20 +272,16 @@ impl Triangle {
         cosine_law::eval(&self.chord_sq, &self.e_sq, d)
     }
 
-    /// Newton from `start`; a root with every length positive.
-    fn solve(&self, system: System, start: [f64; 3]) -> Result<[f64; 3], EstimationError> {
-        self.solve_cached(system, start, &mut None)
-    }
-
-    /// [`Triangle::solve`] reusing (and updating) the Jacobian factors of an earlier solve.
-    fn solve_cached(
+    /// Newton from `start` and the Jacobian factors `lu` of an earlier solve (`None`: cold),
+    /// which it updates; a root with every length positive.
+    fn solve(
         &self,
         system: System,
         start: [f64; 3],
         lu: &mut Option<linalg::Lu3>,
     ) -> Result<[f64; 3], EstimationError> {
         let eval = |d: &[f64; 3]| self.eval(d);
-        match linalg::newton3_cached(
+        match linalg::newton3(
             start,
             eval,
             self.residual_floor(),
@@ -313,12 +318,99 @@ impl Triangle {
     }
 }
 
-/// Jacobian factors of the two cosine-law systems, carried from one estimate to the next of the
-/// same trial (the readings change little between measurements), so Newton usually needs no
-/// new factorization. Results do not depend on it beyond rounding.
+/// An estimator's warm start: the Jacobian factors of the two cosine-law systems, carried from one
+/// estimate to the next of the same trial (the readings change little between measurements), so
+/// Newton usually needs no new factorization. Results do not depend on it beyond rounding.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct EstimatorCache {
+pub struct EstimatorWarm {
     triangles: [Option<linalg::Lu3>; 2],
+}
+
+/// An estimator: the method, its settings, the sensor model the maximum-likelihood fit weights
+/// by, and where the PSD sits on the platform. [`Estimator::estimate`] is its one call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimator {
+    /// Which estimator.
+    pub method: Method,
+    /// Its settings.
+    pub config: EstimatorConfig,
+    /// The sensor model (weights of the maximum-likelihood fit).
+    pub noise: SensorNoise,
+    /// `platform_from_psd`, the PSD's mounting.
+    pub platform_from_psd: Isometry,
+}
+
+/// What one [`Estimator::estimate`] call computed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimates {
+    /// The method that ran.
+    pub method: Method,
+    /// Its estimate.
+    pub result: Result<Estimate, EstimationError>,
+    /// The paper's estimate the maximum-likelihood fit started from ([`Method::Ml`] only).
+    pub paper_start: Option<Result<Estimate, EstimationError>>,
+}
+
+impl Estimates {
+    /// Per method of [`Method::ALL`], the estimates this call made (`None` for a method it did not
+    /// run).
+    pub fn by_method(&self) -> [Option<Result<Estimate, EstimationError>>; 3] {
+        let mut out = [None; 3];
+        out[self.method.index()] = Some(self.result);
+        if let Some(p) = self.paper_start {
+            out[Method::Paper.index()] = Some(p);
+        }
+        out
+    }
+}
+
+impl Estimator {
+    /// The same estimator with another method.
+    pub fn with_method(self, method: Method) -> Estimator {
+        Estimator { method, ..self }
+    }
+
+    /// Estimates the platform pose from the readings of rays aimed by `aim` (Eq. 2-11, or the
+    /// maximum-likelihood fit started from the paper's estimate), from the warm start `warm`
+    /// (updated).
+    pub fn estimate(&self, aim: &Aim, readings: &Readings, warm: &mut EstimatorWarm) -> Estimates {
+        let (pfp, cfg) = (&self.platform_from_psd, &self.config);
+        let (result, paper_start) = match self.method {
+            Method::Paper => (paper(aim, readings, pfp, cfg, warm), None),
+            Method::PaperLsq => (paper(aim, readings, pfp, &cfg.least_squares(), warm), None),
+            Method::Ml => {
+                let start = paper(aim, readings, pfp, cfg, warm);
+                let from = start.as_ref().ok().map(|e| &e.world_from_psd);
+                let ml = ml::estimate(aim, readings, pfp, cfg, &self.noise, from);
+                (ml, Some(start))
+            }
+        };
+        Estimates {
+            method: self.method,
+            result,
+            paper_start,
+        }
+    }
+
+    /// The maximum-likelihood fit from the paper's estimate `paper_start` (when it succeeded) and
+    /// the planar hypotheses: the second half of [`Method::Ml`]'s [`Estimator::estimate`], for
+    /// a study that has the paper's estimate of the same readings already.
+    pub fn ml_from(
+        &self,
+        aim: &Aim,
+        readings: &Readings,
+        paper_start: &Result<Estimate, EstimationError>,
+    ) -> Result<Estimate, EstimationError> {
+        let from = paper_start.as_ref().ok().map(|e| &e.world_from_psd);
+        ml::estimate(
+            aim,
+            readings,
+            &self.platform_from_psd,
+            &self.config,
+            &self.noise,
+            from,
+        )
+    }
 }
 
 /// The four rays of the paper's estimator (rays 1-4 of Eq. 6-7): their directions, their
@@ -344,35 +436,19 @@ impl Quad {
     }
 }
 
-/// Estimates the platform pose from the readings of rays aimed by `aim` (Eq. 2-11).
-pub fn estimate(
+/// The paper's recipe (Eq. 2-11) with its repairs, from the warm start `warm`.
+fn paper(
     aim: &Aim,
     readings: &Readings,
     platform_from_psd: &Isometry,
     cfg: &EstimatorConfig,
-) -> Result<Estimate, EstimationError> {
-    estimate_cached(
-        aim,
-        readings,
-        platform_from_psd,
-        cfg,
-        &mut EstimatorCache::default(),
-    )
-}
-
-/// [`estimate`] with a cache of Jacobian factors carried across the measurements of a trial.
-pub fn estimate_cached(
-    aim: &Aim,
-    readings: &Readings,
-    platform_from_psd: &Isometry,
-    cfg: &EstimatorConfig,
-    cache: &mut EstimatorCache,
+    warm: &mut EstimatorWarm,
 ) -> Result<Estimate, EstimationError> {
     if !usable(aim, readings) {
         return Err(EstimationError::NonFinite);
     }
     let (quad, quad_readings) = Quad::of(aim, readings);
-    let recipe = ray_lengths(&quad, &quad_readings, cfg, cache)
+    let recipe = ray_lengths(&quad, &quad_readings, cfg, warm)
         .and_then(|(d, m)| finish(aim, &quad, readings, platform_from_psd, cfg, d, m));
     let repaired = || repair(aim, &quad, &quad_readings, readings, platform_from_psd, cfg);
     let found = match recipe {
@@ -444,7 +520,7 @@ fn polished(aim: &Aim, readings: &Readings, platform_from_psd: &Isometry, e: Est
     }
 }
 
-/// [`estimate`] by the paper's recipe alone, without the complete-root repair of a failure: kept
+/// The paper's estimate by its recipe alone, without the complete-root repair of a failure: kept
 /// for the bench that prices the repair (`benches/core.rs`); not part of the API.
 #[doc(hidden)]
 pub fn estimate_without_repair(
@@ -457,7 +533,7 @@ pub fn estimate_without_repair(
         return Err(EstimationError::NonFinite);
     }
     let (quad, quad_readings) = Quad::of(aim, readings);
-    let (d, m) = ray_lengths(&quad, &quad_readings, cfg, &mut EstimatorCache::default())?;
+    let (d, m) = ray_lengths(&quad, &quad_readings, cfg, &mut EstimatorWarm::default())?;
     finish(aim, &quad, readings, platform_from_psd, cfg, d, m).map(|(e, _)| e)
 }
 
@@ -515,111 +591,17 @@ pub fn picks_mirror(aim: &Aim, true_psd: &Isometry, estimated_psd: &Isometry) ->
     e.dot(reflected) > e.dot(n)
 }
 
-/// Estimates with `method` ([`Method`]); `noise` weights the maximum-likelihood fit.
-pub fn estimate_with(
-    method: Method,
-    aim: &Aim,
-    readings: &Readings,
-    platform_from_psd: &Isometry,
-    cfg: &EstimatorConfig,
-    noise: &SensorNoise,
-    cache: &mut EstimatorCache,
-) -> Result<Estimate, EstimationError> {
-    match method {
-        Method::Paper => estimate_cached(aim, readings, platform_from_psd, cfg, cache),
-        Method::PaperLsq => estimate_cached(
-            aim,
-            readings,
-            platform_from_psd,
-            &cfg.least_squares(),
-            cache,
-        ),
-        Method::Ml => {
-            let paper = estimate_cached(aim, readings, platform_from_psd, cfg, cache);
-            let start = paper.as_ref().ok().map(|e| &e.world_from_psd);
-            ml::estimate(aim, readings, platform_from_psd, cfg, noise, start)
-        }
-    }
-}
-
-/// Every method on the same readings, in the order of [`Method::ALL`] (the maximum-likelihood
-/// fit reuses the paper's estimate).
-pub fn estimate_all(
-    aim: &Aim,
-    readings: &Readings,
-    platform_from_psd: &Isometry,
-    cfg: &EstimatorConfig,
-    noise: &SensorNoise,
-    cache: &mut EstimatorCache,
-) -> [Result<Estimate, EstimationError>; 3] {
-    let paper = estimate_cached(aim, readings, platform_from_psd, cfg, cache);
-    let lsq = estimate_cached(
-        aim,
-        readings,
-        platform_from_psd,
-        &cfg.least_squares(),
-        cache,
-    );
-    let start = paper.as_ref().ok().map(|e| &e.world_from_psd);
-    let ml = ml::estimate(aim, readings, platform_from_psd, cfg, noise, start);
-    [paper, lsq, ml]
-}
-
-/// The loop's method `own` and the methods `compare` selects (in the order of [`Method::ALL`]) on
-/// the same readings; a method neither own nor compared holds `Err(EstimationError::NonFinite)`.
-/// `own` runs exactly as [`estimate_with`] runs it on `cache`, so its result (and the cache it
-/// leaves for the next measurement) does not depend on `compare`; the compared paper estimators
-/// that are not `own` share `study_cache`. `ml` starts from the paper's estimate, as in
-/// [`estimate_with`].
-#[allow(clippy::too_many_arguments)]
-pub fn estimate_study(
-    own: Method,
-    compare: [bool; 3],
-    aim: &Aim,
-    readings: &Readings,
-    platform_from_psd: &Isometry,
-    cfg: &EstimatorConfig,
-    noise: &SensorNoise,
-    cache: &mut EstimatorCache,
-    study_cache: &mut EstimatorCache,
-) -> [Result<Estimate, EstimationError>; 3] {
-    let skipped = Err(EstimationError::NonFinite);
-    let with_ml = own == Method::Ml || compare[2];
-    let paper = if matches!(own, Method::Paper | Method::Ml) {
-        estimate_cached(aim, readings, platform_from_psd, cfg, cache)
-    } else if compare[0] || with_ml {
-        estimate_cached(aim, readings, platform_from_psd, cfg, study_cache)
-    } else {
-        skipped
-    };
-    let lsq_cfg = cfg.least_squares();
-    let lsq = if own == Method::PaperLsq {
-        estimate_cached(aim, readings, platform_from_psd, &lsq_cfg, cache)
-    } else if compare[1] {
-        estimate_cached(aim, readings, platform_from_psd, &lsq_cfg, study_cache)
-    } else {
-        skipped
-    };
-    let ml = if with_ml {
-        let start = paper.as_ref().ok().map(|e| &e.world_from_psd);
-        ml::estimate(aim, readings, platform_from_psd, cfg, noise, start)
-    } else {
-        skipped
-    };
-    [paper, lsq, ml]
-}
-
 /// Ray lengths from Eq. 6 and Eq. 7, disambiguated by the shared `(d_1, d_3)`.
 fn ray_lengths(
     aim: &Quad,
     r: &QuadReadings,
     cfg: &EstimatorConfig,
-    cache: &mut EstimatorCache,
+    warm: &mut EstimatorWarm,
 ) -> Result<([f64; RAYS], f64), EstimationError> {
     let tri = TRIANGLES.map(|(_, rays)| Triangle::new(rays, aim, r));
     let start = |t: &Triangle| t.rays.map(|k| aim.lengths_mm[k]);
-    let a = tri[0].solve_cached(System::Eq6, start(&tri[0]), &mut cache.triangles[0]);
-    let b = tri[1].solve_cached(System::Eq7, start(&tri[1]), &mut cache.triangles[1]);
+    let a = tri[0].solve(System::Eq6, start(&tri[0]), &mut warm.triangles[0]);
+    let b = tri[1].solve(System::Eq7, start(&tri[1]), &mut warm.triangles[1]);
     if let (Ok(a), Ok(b)) = (&a, &b) {
         let m = mismatch(a, b);
         if m <= cfg.share_tol_mm() && !cfg.searches_mirrors() {
@@ -633,12 +615,12 @@ fn ray_lengths(
                   other: &Result<[f64; 3], EstimationError>,
                   other_rays: [usize; 3]| {
         match other {
-            Ok(o) => t.solve(sys, plane_lengths(aim, other_rays, o, t.rays)),
+            Ok(o) => t.solve(sys, plane_lengths(aim, other_rays, o, t.rays), &mut None),
             Err(e) => Err(*e),
         }
     };
     let mirrored = |t: &Triangle, sys: System, own: &Result<[f64; 3], EstimationError>| match own {
-        Ok(p) if cfg.searches_mirrors() => t.solve(sys, t.mirror_start(aim, p)),
+        Ok(p) if cfg.searches_mirrors() => t.solve(sys, t.mirror_start(aim, p), &mut None),
         Ok(_) => Err(EstimationError::NonFinite),
         Err(e) => Err(*e),
     };
@@ -948,6 +930,22 @@ mod tests {
     use super::*;
     use crate::sensing::Sensing;
 
+    /// The paper's estimate from a cold start.
+    fn estimate(
+        aim: &Aim,
+        readings: &Readings,
+        platform_from_psd: &Isometry,
+        cfg: &EstimatorConfig,
+    ) -> Result<Estimate, EstimationError> {
+        paper(
+            aim,
+            readings,
+            platform_from_psd,
+            cfg,
+            &mut EstimatorWarm::default(),
+        )
+    }
+
     fn setup(actual: Pose, desired: Pose) -> (Aim, Readings) {
         let s = Sensing::default();
         let aim = s.aim(&desired.to_isometry());
@@ -992,10 +990,11 @@ mod tests {
             .solve(
                 System::Eq6,
                 [aim.lengths_mm[0], aim.lengths_mm[1], aim.lengths_mm[2]],
+                &mut None,
             )
             .unwrap();
         let mirror = tri
-            .solve(System::Eq6, tri.mirror_start(&quad, &truth))
+            .solve(System::Eq6, tri.mirror_start(&quad, &truth), &mut None)
             .unwrap();
         assert!(
             (mirror[0] - truth[0]).abs() > 1e-3,
@@ -1041,6 +1040,7 @@ mod tests {
             .solve(
                 System::Eq6,
                 [aim.lengths_mm[0], aim.lengths_mm[1], aim.lengths_mm[2]],
+                &mut None,
             )
             .unwrap();
         let d1_true = actual.to_isometry().rot.column(1).dot(actual.position_mm())

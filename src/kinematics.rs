@@ -14,6 +14,10 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
 
+mod admissibility;
+
+pub use admissibility::{admissible_cold_fk, Admissibility, Extent, RoundTrip, ROUND_TRIP_TOL};
+
 /// Joint vector `q = [s1, s2, s3, u1, u2, u3]` in mm (tangential then radial prismatic joints).
 pub type JointsMm = [f64; 6];
 
@@ -321,20 +325,11 @@ impl Mechanism {
         phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det3(&jac) * self.home_det_sign > 0.0
     }
 
-    /// Forward kinematics (Eq. A10-A15) by Newton from `phi_start` (warm start; cold start:
-    /// [`Mechanism::home_phi`]). Accepts only the working assembly mode connected to home.
-    pub fn forward(&self, q: &JointsMm, phi_start: &[f64; 3]) -> Result<FkSolution, FkError> {
-        self.forward_cached(q, phi_start, &mut None)
-    }
-
-    /// [`Mechanism::forward`] reusing (and updating) the Jacobian factors of an earlier solve.
-    pub fn forward_cached(
-        &self,
-        q: &JointsMm,
-        phi_start: &[f64; 3],
-        lu: &mut Option<linalg::Lu3>,
-    ) -> Result<FkSolution, FkError> {
-        let root = self.forward_angles_cached(q, phi_start, lu)?;
+    /// Forward kinematics (Eq. A10-A15) by Newton from `warm` (the previous solve's angles and
+    /// Jacobian factors; a cold start is [`Mechanism::cold_start`]), which it updates: the factors
+    /// always, the angles on success. Accepts only the working assembly mode connected to home.
+    pub fn forward(&self, q: &JointsMm, warm: &mut FkWarm) -> Result<FkSolution, FkError> {
+        let root = self.forward_angles(q, warm)?;
         Ok(FkSolution {
             root_from_centroid: self.centroid_frame(q, &root.x),
             phi: root.x,
@@ -343,22 +338,23 @@ impl Mechanism {
         })
     }
 
-    /// The first half of [`Mechanism::forward_cached`]: Newton on Eq. A10 and the working-mode
-    /// check, without building the centroid frame. Returns Newton's root (`x` holds `phi`); the
-    /// same Newton iterates, the same failures, in the same cases.
-    pub fn forward_angles_cached(
+    /// The first half of [`Mechanism::forward`]: Newton on Eq. A10 and the working-mode check,
+    /// without building the centroid frame. Returns Newton's root (`x` holds `phi`); the same
+    /// Newton iterates, the same failures, in the same cases.
+    pub fn forward_angles(
         &self,
         q: &JointsMm,
-        phi_start: &[f64; 3],
-        lu: &mut Option<linalg::Lu3>,
+        warm: &mut FkWarm,
     ) -> Result<linalg::NewtonRoot, FkError> {
         // Residuals are differences of squared lengths near l^2: their rounding level.
         let floor = 8.0 * f64::EPSILON * self.geometry.edge_mm().powi(2);
         let eval = |phi: &[f64; 3]| self.constraints(q, phi);
-        match linalg::newton3_cached(*phi_start, eval, floor, FK_STEP_TOL, FK_MAX_ITERATIONS, lu) {
+        let lu = &mut warm.lu;
+        match linalg::newton3(warm.phi, eval, floor, FK_STEP_TOL, FK_MAX_ITERATIONS, lu) {
             Ok(root) => {
                 let (phi, det) = (root.x, det3(&root.jacobian));
                 if phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det * self.home_det_sign > 0.0 {
+                    warm.phi = phi;
                     Ok(root)
                 } else {
                     Err(FkError::WrongAssembly { phi, det })
@@ -377,6 +373,11 @@ impl Mechanism {
         }
     }
 
+    /// A cold start for [`Mechanism::forward`]: home's angles, no factors.
+    pub fn cold_start(&self) -> FkWarm {
+        FkWarm::at(self.home_phi())
+    }
+
     /// `root_from_centroid` from the joints and solved revolute angles (Eq. A11-A15).
     pub fn centroid_frame(&self, q: &JointsMm, phi: &[f64; 3]) -> Isometry {
         let p = [0, 1, 2].map(|i| self.chain_point(q, i, phi[i]).0);
@@ -392,23 +393,30 @@ impl Mechanism {
     pub fn forward_pose(
         &self,
         q: &JointsMm,
-        phi_start: &[f64; 3],
+        warm: &mut FkWarm,
     ) -> Result<(Pose, FkSolution), FkError> {
-        self.forward_pose_cached(q, phi_start, &mut None)
-    }
-
-    /// [`Mechanism::forward_pose`] reusing (and updating) the Jacobian factors of an earlier solve.
-    pub fn forward_pose_cached(
-        &self,
-        q: &JointsMm,
-        phi_start: &[f64; 3],
-        lu: &mut Option<linalg::Lu3>,
-    ) -> Result<(Pose, FkSolution), FkError> {
-        let sol = self.forward_cached(q, phi_start, lu)?;
+        let sol = self.forward(q, warm)?;
         Ok((
             Pose::from_isometry(&self.world_from_platform(&sol.root_from_centroid)),
             sol,
         ))
+    }
+}
+
+/// What a forward solve carries to the next (a warm start): the revolute angles to start from
+/// and the Jacobian factors of the last Newton step. The correction loop keeps one per trial; the
+/// factors change only the Newton iterates' cost, the angles pick the assembly mode's root.
+#[derive(Clone, Copy, Debug)]
+pub struct FkWarm {
+    /// Revolute angles (rad) the next solve starts from.
+    pub phi: [f64; 3],
+    lu: Option<linalg::Lu3>,
+}
+
+impl FkWarm {
+    /// A start from `phi` without factors.
+    pub fn at(phi: [f64; 3]) -> FkWarm {
+        FkWarm { phi, lu: None }
     }
 }
 
@@ -443,7 +451,7 @@ mod tests {
         let pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
         let ik = m.inverse(&pose).unwrap();
         m.check_limits(&ik.joints).unwrap();
-        let (back, sol) = m.forward_pose(&ik.joints, &m.home_phi()).unwrap();
+        let (back, sol) = m.forward_pose(&ik.joints, &mut m.cold_start()).unwrap();
         assert!(sol.iterations < 10);
         for i in 0..6 {
             assert!((back.0[i] - pose.0[i]).abs() < 1e-10, "{back:?}");
@@ -455,10 +463,8 @@ mod tests {
         let m = Mechanism::paper();
         let pose = Pose::new(-12.0, 291.0, 8.0, 11.0, -9.0, 13.0);
         let ik = m.inverse(&pose).unwrap();
-        let sol = m.forward(&ik.joints, &m.home_phi()).unwrap();
-        let root = m
-            .forward_angles_cached(&ik.joints, &m.home_phi(), &mut None)
-            .unwrap();
+        let sol = m.forward(&ik.joints, &mut m.cold_start()).unwrap();
+        let root = m.forward_angles(&ik.joints, &mut m.cold_start()).unwrap();
         assert_eq!(
             (root.x, root.iterations, root.residual),
             (sol.phi, sol.iterations, sol.residual)
@@ -470,9 +476,8 @@ mod tests {
         // The same failure, too: joints with no FK solution connected to home.
         let far = [30.0, -30.0, 30.0, 30.0, -30.0, -30.0];
         assert_eq!(
-            m.forward_angles_cached(&far, &m.home_phi(), &mut None)
-                .map(|r| r.x),
-            m.forward(&far, &m.home_phi()).map(|s| s.phi)
+            m.forward_angles(&far, &mut m.cold_start()).map(|r| r.x),
+            m.forward(&far, &mut m.cold_start()).map(|s| s.phi)
         );
     }
 

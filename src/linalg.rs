@@ -180,32 +180,15 @@ pub struct NewtonRoot {
     pub jacobian: [[f64; 3]; 3],
 }
 
-/// Newton's method for three equations in three unknowns, reusing the LU factors of the Jacobian
-/// while they work (a residual that shrank by less than [`CHORD_CONTRACTION`] since the last step
-/// triggers a fresh factorization). From a warm start a solve then costs one faer factorization and a few
+/// Newton's method for three equations in three unknowns, starting from the LU factors of the
+/// Jacobian in `lu` (those of a nearby earlier solve, e.g. the previous iteration of the
+/// correction loop; `None` for a cold start) and leaving the last factors there. The factors are
+/// reused while they work (a residual that shrank by less than [`CHORD_CONTRACTION`] since the
+/// last step triggers a fresh factorization), so a stale factorization costs at most one extra
+/// residual evaluation; from a warm start a solve costs one faer factorization and a few
 /// substitutions. Stops when the residual is at most `residual_floor` (its rounding level) or a
 /// step is at most `step_tol`.
 pub fn newton3(
-    x0: [f64; 3],
-    eval: impl FnMut(&[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]),
-    residual_floor: f64,
-    step_tol: f64,
-    max_iterations: usize,
-) -> Result<NewtonRoot, NewtonFailure> {
-    newton3_cached(
-        x0,
-        eval,
-        residual_floor,
-        step_tol,
-        max_iterations,
-        &mut None,
-    )
-}
-
-/// [`newton3`] starting from the factors in `lu` (those of a nearby earlier solve, e.g. the
-/// previous iteration of the correction loop) and leaving the last factors there. A stale
-/// factorization costs at most one extra residual evaluation before a fresh one is made.
-pub fn newton3_cached(
     x0: [f64; 3],
     mut eval: impl FnMut(&[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]),
     residual_floor: f64,
@@ -394,11 +377,11 @@ mod tests {
                 ],
             )
         };
-        let r = newton3([1.0, 1.0, 0.0], f, 1e-15, 1e-15, 50).unwrap();
+        let r = newton3([1.0, 1.0, 0.0], f, 1e-15, 1e-15, 50, &mut None).unwrap();
         assert!((r.x[0] - 2f64.sqrt()).abs() < 1e-14 && (r.x[1] - 3f64.cbrt()).abs() < 1e-14);
         assert!((r.x[2] - (1.0 - 2f64.sqrt() - 3f64.cbrt())).abs() < 1e-14);
         // From a warm start one factorization suffices.
-        let warm = newton3([1.4143, 1.4423, -1.8566], f, 1e-15, 1e-15, 50).unwrap();
+        let warm = newton3([1.4143, 1.4423, -1.8566], f, 1e-15, 1e-15, 50, &mut None).unwrap();
         assert_eq!(warm.factorizations, 1, "{warm:?}");
         // A singular Jacobian is reported.
         let g = |v: &[f64; 3]| {
@@ -408,7 +391,7 @@ mod tests {
             )
         };
         assert_eq!(
-            newton3([0.0; 3], g, 1e-15, 1e-15, 10),
+            newton3([0.0; 3], g, 1e-15, 1e-15, 10, &mut None),
             Err(NewtonFailure::Singular { iteration: 0 })
         );
     }

@@ -10,11 +10,16 @@
 use rand::Rng;
 
 use crate::actuation::Actuation;
-use crate::estimation::{self, EstimationError, EstimatorConfig, Method};
+use crate::estimation::{
+    self, Estimate, Estimates, EstimationError, Estimator, EstimatorConfig, EstimatorWarm, Method,
+};
 use crate::fisher;
-use crate::geometry::Pose;
-use crate::kinematics::{FkError, IkError, JointLimitError, JointsMm, Mechanism};
-use crate::sensing::{PsdMiss, Sensing};
+use crate::geometry::{Isometry, Pose};
+use crate::kinematics::{
+    Admissibility, Extent, FkError, FkWarm, IkError, IkSolution, JointLimitError, JointsMm,
+    Mechanism, RoundTrip,
+};
+use crate::sensing::{Aim, PsdMiss, Readings, Sensing};
 
 /// Default translation tolerance (mm), Table B1's heading.
 pub const DEFAULT_TOLERANCE_MM: f64 = 0.00012;
@@ -88,7 +93,7 @@ pub struct Localizer {
     /// The estimator's settings.
     pub estimator: EstimatorConfig,
     /// Which estimator the loop uses.
-    pub method: estimation::Method,
+    pub method: Method,
     /// The actuation error model.
     pub actuation: Actuation,
     /// The loop's settings.
@@ -188,27 +193,56 @@ pub struct IterationRecord {
 /// The study's estimators on the same readings, in the order of [`Method::ALL`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Comparison {
-    /// Per method: whether it was compared (run for the study) on these readings.
-    pub compared: [bool; 3],
     /// Where the bound handed along with the comparison was evaluated: this measurement's true
     /// pose ([`BoundMode::PerMeasurement`]) or the trial's desired pose.
     pub bound: BoundMode,
-    /// Estimated minus true pose (mm, deg), or the failure (a method not compared holds
-    /// `Err(EstimationError::NonFinite)` and must be skipped by `compared`).
-    pub errors: [Result<[f64; 6], EstimationError>; 3],
+    /// Per method: estimated minus true pose (mm, deg), or the failure; `None` for a method the
+    /// study does not compare.
+    pub errors: [Option<Result<[f64; 6], EstimationError>>; 3],
     /// Whether the estimated PSD normal is closer to the true normal reflected about the mean
     /// ray than to the true normal (the planar mirror solution).
     pub mirror: [bool; 3],
 }
 
-/// Receives each measurement of a trial.
+impl Comparison {
+    /// Per method: whether it was compared (run for the study) on these readings.
+    pub fn compared(&self) -> [bool; 3] {
+        self.errors.map(|e| e.is_some())
+    }
+}
+
+/// One measurement as the loop hands it to its observer, once the loop's estimator has run.
+#[derive(Clone, Copy, Debug)]
+pub struct Measurement<'a> {
+    /// 1-based measurement index.
+    pub iteration: usize,
+    /// The rays, aimed at the desired pose.
+    pub aim: &'a Aim,
+    /// The PSD readings.
+    pub readings: &'a Readings,
+    /// The true pose (forward kinematics of the actual joints).
+    pub true_pose: &'a Pose,
+    /// The true `world_from_psd`.
+    pub true_psd: &'a Isometry,
+    /// The loop's estimator.
+    pub estimator: &'a Estimator,
+    /// What it computed on these readings.
+    pub estimates: &'a Estimates,
+    /// With a sensor model on: the bound at the trial's desired pose.
+    pub desired_crlb_std: Option<&'a [f64; 6]>,
+}
+
+/// Receives each measurement of a trial. Evaluation (a study's comparison, the bound per
+/// measurement) is an observer's work: the loop's outcome never depends on an observer.
 pub trait Observer {
     /// Called once per measurement, in order.
     fn iteration(&mut self, record: &IterationRecord);
+    /// Called at every measurement once the loop's estimator has run (also the one where it
+    /// failed, which ends the trial before [`Observer::iteration`]).
+    fn measurement(&mut self, _measurement: &Measurement<'_>) {}
     /// With a sensor model on and a study that works per measurement, called at every
-    /// measurement (also the one where the loop's own estimator fails, which ends the trial
-    /// before [`Observer::iteration`]) with the compared estimators' results and the bound that
-    /// `comparison.bound` names (the true pose's, or the desired pose's once per trial).
+    /// measurement (after [`Observer::measurement`]) with the compared estimators' results and
+    /// the bound that `comparison.bound` names (the true pose's, or the desired pose's).
     fn comparison(&mut self, _comparison: &Comparison, _crlb_std: Option<&[f64; 6]>) {}
 }
 
@@ -219,6 +253,34 @@ impl Observer for () {
 impl Observer for Vec<IterationRecord> {
     fn iteration(&mut self, record: &IterationRecord) {
         self.push(*record);
+    }
+}
+
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn iteration(&mut self, record: &IterationRecord) {
+        (**self).iteration(record);
+    }
+    fn measurement(&mut self, measurement: &Measurement<'_>) {
+        (**self).measurement(measurement);
+    }
+    fn comparison(&mut self, comparison: &Comparison, crlb_std: Option<&[f64; 6]>) {
+        (**self).comparison(comparison, crlb_std);
+    }
+}
+
+/// Two observers, each told everything, the first first.
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn iteration(&mut self, record: &IterationRecord) {
+        self.0.iteration(record);
+        self.1.iteration(record);
+    }
+    fn measurement(&mut self, measurement: &Measurement<'_>) {
+        self.0.measurement(measurement);
+        self.1.measurement(measurement);
+    }
+    fn comparison(&mut self, comparison: &Comparison, crlb_std: Option<&[f64; 6]>) {
+        self.0.comparison(comparison, crlb_std);
+        self.1.comparison(comparison, crlb_std);
     }
 }
 
@@ -339,6 +401,64 @@ pub struct TrialResult {
     pub bound_above_tolerance: Option<[bool; 6]>,
 }
 
+/// A trial's input: its two poses, each checked once ([`Mechanism::admissibility`]) with its IK
+/// carried, and the start's flags. Built from the sampler's results ([`TrialInput::admitted`]) or
+/// from two poses ([`TrialInput::new`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrialInput {
+    /// Start pose.
+    pub start: Pose,
+    /// Desired pose.
+    pub desired: Pose,
+    /// `IK(P_start)`.
+    pub start_ik: IkSolution,
+    /// `IK(P_d)`.
+    pub desired_ik: IkSolution,
+    /// Flags of the start pose.
+    pub start_flags: StartFlags,
+}
+
+impl TrialInput {
+    /// Checks two poses (margin 0; every check of the start, for its flags).
+    pub fn new(m: &Mechanism, start: &Pose, desired: &Pose) -> Result<TrialInput, PoseError> {
+        let s = m
+            .admissibility(start, 0.0, Extent::Complete)
+            .map_err(PoseError::StartUnreachable)?;
+        let d = m
+            .admissibility(desired, 0.0, Extent::UntilRejected)
+            .map_err(PoseError::DesiredUnreachable)?;
+        TrialInput::admitted(start, &s, desired, &d)
+    }
+
+    /// The input of two poses whose admissibility is known (the sampler's, or
+    /// [`TrialInput::new`]'s): an error when the desired pose is beyond the limits or not on the
+    /// working assembly mode (the loop needs neither for the start, whose flags say so). A start
+    /// admitted by the sampler has no flag set.
+    pub fn admitted(
+        start: &Pose,
+        start_admissibility: &Admissibility,
+        desired: &Pose,
+        desired_admissibility: &Admissibility,
+    ) -> Result<TrialInput, PoseError> {
+        if let Some(e) = desired_admissibility.beyond_limits {
+            return Err(PoseError::DesiredBeyondLimits(e));
+        }
+        if desired_admissibility.round_trip == RoundTrip::WrongMode {
+            return Err(PoseError::DesiredBeyondSingularity);
+        }
+        Ok(TrialInput {
+            start: *start,
+            desired: *desired,
+            start_ik: start_admissibility.ik,
+            desired_ik: desired_admissibility.ik,
+            start_flags: StartFlags {
+                beyond_joint_limits: start_admissibility.beyond_limits.is_some(),
+                beyond_singularity: start_admissibility.beyond_singularity(),
+            },
+        })
+    }
+}
+
 /// A start or desired pose that cannot define a trial.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
@@ -389,142 +509,48 @@ impl Localizer {
             mechanism: Mechanism::paper(),
             sensing: Sensing::default(),
             estimator: EstimatorConfig::default(),
-            method: estimation::Method::Paper,
+            method: Method::Paper,
             actuation: Actuation::PAPER,
             config: LoopConfig::default(),
             study: Study::default(),
         }
     }
 
-    /// Flags of a start pose whose IK is `q` (cold-start FK from home's angles).
-    pub fn start_flags(&self, start: &Pose, q: &JointsMm) -> StartFlags {
-        let m = &self.mechanism;
-        let beyond_singularity = match m.forward_pose(q, &m.home_phi()) {
-            Ok((p, _)) => p.offset_from(start).iter().any(|d| !(d.abs() <= 1e-6)),
-            Err(_) => true,
-        };
-        StartFlags {
-            beyond_joint_limits: m.check_limits(q).is_err(),
-            beyond_singularity,
-        }
-    }
-
-    /// Runs one trial from `start` to `desired`, drawing actuation noise (and sensing noise, when a
-    /// sensor model is on) from `rng` and reporting each measurement to `observer`. Batches use
-    /// [`Localizer::run_streams`], with a separate sensing stream.
-    pub fn run<R: Rng + ?Sized, O: Observer + ?Sized>(
+    /// The one trial loop: runs `input`, drawing actuation noise from `actuation` and sensing
+    /// noise (with a sensor model on) from `sensing`, reporting each measurement to `observer`.
+    /// Each step of a measurement is its own: command, measurement, estimation. The batch, the
+    /// single-trial report and the reproduction report all call it with the trial's own streams
+    /// (`crate::experiment::streams`), so every path replays the same trial bit for bit. With a
+    /// sensor model on, the study (`self.study`) observes beside `observer`.
+    pub fn trial<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
-        start: &Pose,
-        desired: &Pose,
-        rng: &mut R,
-        observer: &mut O,
-    ) -> Result<TrialResult, PoseError> {
-        self.run_with_flags(start, desired, None, rng, observer)
-    }
-
-    /// [`Localizer::run`] with the start pose's flags already known (they cost a cold-start FK;
-    /// a batch knows them from its sampler or computes them once per case).
-    pub fn run_with_flags<R: Rng + ?Sized, O: Observer + ?Sized>(
-        &self,
-        start: &Pose,
-        desired: &Pose,
-        start_flags: Option<StartFlags>,
-        rng: &mut R,
-        observer: &mut O,
-    ) -> Result<TrialResult, PoseError> {
-        let mut rng = rng;
-        self.run_streams(
-            start,
-            desired,
-            start_flags,
-            &mut Streams::Shared(&mut rng),
-            observer,
-        )
-    }
-
-    /// [`Localizer::run_with_flags`] drawing actuation noise from `actuation` and sensing noise
-    /// from `sensing` (the batch's streams, `crate::experiment::streams`).
-    pub fn run_streams_split<R: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
-        &self,
-        start: &Pose,
-        desired: &Pose,
-        start_flags: Option<StartFlags>,
-        actuation: &mut R,
+        input: &TrialInput,
+        actuation: &mut A,
         sensing: &mut S,
         observer: &mut O,
-    ) -> Result<TrialResult, PoseError> {
-        let (mut actuation, mut sensing) = (actuation, sensing);
-        self.run_streams(
-            start,
-            desired,
-            start_flags,
-            &mut Streams::Split(&mut actuation, &mut sensing),
-            observer,
-        )
-    }
-
-    fn run_streams<O: Observer + ?Sized>(
-        &self,
-        start: &Pose,
-        desired: &Pose,
-        start_flags: Option<StartFlags>,
-        rng: &mut Streams<'_>,
-        observer: &mut O,
-    ) -> Result<TrialResult, PoseError> {
-        let m = &self.mechanism;
-        let ik_start = m.inverse(start).map_err(PoseError::StartUnreachable)?;
-        let ik_desired = m.inverse(desired).map_err(PoseError::DesiredUnreachable)?;
-        m.check_limits(&ik_desired.joints)
-            .map_err(PoseError::DesiredBeyondLimits)?;
-        if !m.in_working_mode(&ik_desired.joints, &ik_desired.phi) {
-            return Err(PoseError::DesiredBeyondSingularity);
-        }
-        let start_flags = start_flags.unwrap_or_else(|| self.start_flags(start, &ik_start.joints));
-        let mut result = TrialResult {
-            outcome: Outcome::IterationLimit,
-            converged_at: None,
-            iterations: 0,
-            first_offset: None,
-            final_offset: None,
-            final_estimation_error: None,
-            desired_joints_mm: ik_desired.joints,
-            start_joints_mm: ik_start.joints,
-            start_flags,
-            desired_crlb_std: None,
-            bound_above_tolerance: None,
+    ) -> TrialResult {
+        let (setup, mut result) = self.setup(input);
+        let streams = (actuation, sensing);
+        let ended = if !self.sensing.noise.is_exact() && self.study.per_measurement() {
+            let mut study = StudyObserver::new(self.study, observer);
+            self.correct(input, &setup, &mut result, streams, &mut study)
+        } else {
+            self.correct(input, &setup, &mut result, streams, observer)
         };
-        result.outcome = self.correct(
-            &ik_start.joints,
-            &ik_desired,
-            desired,
-            rng,
-            observer,
-            &mut result,
-        );
-        Ok(result)
+        result.outcome = ended.unwrap_or_else(|stopped| stopped);
+        result
     }
 
-    fn correct<O: Observer + ?Sized>(
-        &self,
-        q_start_ik: &JointsMm,
-        ik_desired: &crate::kinematics::IkSolution,
-        desired: &Pose,
-        rng: &mut Streams<'_>,
-        observer: &mut O,
-        result: &mut TrialResult,
-    ) -> Outcome {
+    /// What a trial fixes before move 1: the aim at the desired pose, the loop's estimator (its
+    /// noise level from the aimed ray lengths), and with a sensor model on the bound at the
+    /// desired pose.
+    fn setup(&self, input: &TrialInput) -> (Setup, TrialResult) {
         let m = &self.mechanism;
-        let cfg = &self.config;
-        let q_d = ik_desired.joints;
-        let mut q = *q_start_ik;
-        if cfg.start_mode == StartMode::FromHome {
-            q.iter_mut().for_each(|v| *v *= 1.0 + self.actuation.eta);
-        }
-        let desired_psd = m.world_from_psd(&desired.to_isometry());
+        let desired_psd = m.world_from_psd(&input.desired.to_isometry());
         let aim = self.sensing.aim(&desired_psd);
-        let noise = &self.sensing.noise;
+        let noise = self.sensing.noise;
         let noisy = !noise.is_exact();
-        let est_cfg = EstimatorConfig {
+        let config = EstimatorConfig {
             noise_mm: if noisy {
                 noise.reading_sigma_mm(aim.lengths_mm[0])
             } else {
@@ -532,213 +558,302 @@ impl Localizer {
             },
             ..self.estimator
         };
-        if noisy {
-            result.desired_crlb_std =
-                fisher::crlb(&aim, noise, desired, &desired_psd).map(|b| b.std);
-            result.bound_above_tolerance = result.desired_crlb_std.map(|b| {
-                std::array::from_fn(|k| {
-                    let tol = if k < 3 {
-                        cfg.tolerance_mm
-                    } else {
-                        cfg.tolerance_deg
-                    };
-                    !(b[k] <= tol)
-                })
-            });
+        let estimator = Estimator {
+            method: self.method,
+            config,
+            noise,
+            platform_from_psd: m.platform_from_psd,
+        };
+        let desired_crlb_std = if noisy {
+            fisher::crlb(&aim, &noise, &input.desired, &desired_psd).map(|b| b.std)
+        } else {
+            None
+        };
+        let result = TrialResult {
+            outcome: Outcome::IterationLimit,
+            converged_at: None,
+            iterations: 0,
+            first_offset: None,
+            final_offset: None,
+            final_estimation_error: None,
+            desired_joints_mm: input.desired_ik.joints,
+            start_joints_mm: input.start_ik.joints,
+            start_flags: input.start_flags,
+            desired_crlb_std,
+            bound_above_tolerance: desired_crlb_std.map(|b| self.config.above_tolerance(&b)),
+        };
+        (Setup { aim, estimator }, result)
+    }
+
+    /// The correction loop: measurement `k` commands a move, measures, estimates, and stops
+    /// within tolerance or at the limit of measurements (`Ok`), or at a failure (`Err`).
+    fn correct<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        input: &TrialInput,
+        setup: &Setup,
+        result: &mut TrialResult,
+        (actuation, sensing): (&mut A, &mut S),
+        observer: &mut O,
+    ) -> Result<Outcome, Outcome> {
+        let cfg = &self.config;
+        let mut q = input.start_ik.joints;
+        if cfg.start_mode == StartMode::FromHome {
+            q.iter_mut().for_each(|v| *v *= 1.0 + self.actuation.eta);
         }
-        let mut phi = ik_desired.phi;
-        // Jacobian factors carried across measurements (FK and the two cosine-law systems).
-        let mut fk_lu = None;
-        // The loop's estimator cache, and the study's (for the compared estimators alone).
-        let mut est_cache: [estimation::EstimatorCache; 2] = Default::default();
-        let mut believed = *q_start_ik;
+        // Carried across measurements: the FK's angles and factors, the estimator's factors.
+        let mut fk = FkWarm::at(input.desired_ik.phi);
+        let mut warm = EstimatorWarm::default();
+        let mut believed = input.start_ik.joints;
         for k in 1..=cfg.max_iterations.max(1) {
-            let dq: JointsMm = std::array::from_fn(|i| q_d[i] - believed[i]);
-            self.actuation.execute(&mut q, &dq, rng.actuation());
-            if let Err(error) = m.check_limits(&q) {
-                return Outcome::JointLimitExceeded {
+            // Command: IK(P_d) - IK(P_est), executed with the actuation error.
+            self.command(&mut q, &input.desired_ik.joints, &believed, actuation)
+                .map_err(|error| Outcome::JointLimitExceeded {
                     iteration: k,
                     error,
-                };
-            }
-            let (true_pose, fk) = match m.forward_pose_cached(&q, &phi, &mut fk_lu) {
-                Ok(v) => v,
-                Err(error) => {
-                    return Outcome::FkFailed {
-                        iteration: k,
-                        error,
-                    }
-                }
-            };
-            phi = fk.phi;
-            let psd = m.world_from_psd(&true_pose.to_isometry());
-            let readings = match self.sensing.read_noisy(&aim, &psd, rng.sensing()) {
-                Ok(r) => r,
-                Err(miss) => return Outcome::PsdMiss { iteration: k, miss },
-            };
-            let (estimated, comparison, crlb_std) = if noisy && self.study.per_measurement() {
-                self.study_measurement(
-                    &aim,
-                    &readings,
-                    &psd,
-                    &true_pose,
-                    result.desired_crlb_std.as_ref(),
-                    &est_cfg,
-                    &mut est_cache,
-                    observer,
-                )
-            } else {
-                let e = estimation::estimate_with(
-                    self.method,
-                    &aim,
-                    &readings,
-                    &m.platform_from_psd,
-                    &est_cfg,
-                    noise,
-                    &mut est_cache[0],
-                );
-                (e, None, None)
-            };
-            let est = match estimated {
-                Ok(e) => e,
-                Err(error) => {
-                    return Outcome::EstimationFailed {
-                        iteration: k,
-                        error,
-                    }
-                }
-            };
-            let offset = est.pose.offset_from(desired);
-            result.iterations = k;
-            result.first_offset.get_or_insert(offset);
-            result.final_offset = Some(offset);
-            let estimation_error = est.pose.offset_from(&true_pose);
-            result.final_estimation_error = Some(estimation_error);
-            observer.iteration(&IterationRecord {
+                })?;
+            // Measurement.
+            let truth = self.measure(&q, &mut fk, &setup.aim, sensing, k)?;
+            // Estimation.
+            let estimates = setup
+                .estimator
+                .estimate(&setup.aim, &truth.readings, &mut warm);
+            observer.measurement(&Measurement {
                 iteration: k,
-                offset,
-                estimated_pose: est.pose,
-                true_pose,
-                estimation_error,
-                joints_mm: q,
-                crlb_std,
-                comparison,
+                aim: &setup.aim,
+                readings: &truth.readings,
+                true_pose: &truth.pose,
+                true_psd: &truth.psd,
+                estimator: &setup.estimator,
+                estimates: &estimates,
+                desired_crlb_std: result.desired_crlb_std.as_ref(),
             });
+            let est = estimates
+                .result
+                .map_err(|error| Outcome::EstimationFailed {
+                    iteration: k,
+                    error,
+                })?;
+            let offset = record(k, &est, &truth, &q, &input.desired, result, observer);
             if cfg.within_tolerance(&offset) && result.converged_at.is_none() {
                 result.converged_at = Some(k);
                 if !cfg.run_all {
-                    return Outcome::Converged { at: k };
+                    return Ok(Outcome::Converged { at: k });
                 }
             }
             if k == cfg.max_iterations {
                 break;
             }
-            believed = match m.inverse(&est.pose) {
+            believed = match self.mechanism.inverse(&est.pose) {
                 Ok(ik) => ik.joints,
-                Err(_) => return Outcome::CorrectionUnreachable { iteration: k },
+                Err(_) => return Err(Outcome::CorrectionUnreachable { iteration: k }),
             };
         }
-        match result.converged_at {
+        Ok(match result.converged_at {
             Some(at) => Outcome::Converged { at },
             None => Outcome::IterationLimit,
+        })
+    }
+
+    /// Commands `IK(P_d) - believed` and executes it on `q`; an error when a joint ends beyond
+    /// its stroke.
+    fn command<A: Rng + ?Sized>(
+        &self,
+        q: &mut JointsMm,
+        desired: &JointsMm,
+        believed: &JointsMm,
+        actuation: &mut A,
+    ) -> Result<(), JointLimitError> {
+        let dq: JointsMm = std::array::from_fn(|i| desired[i] - believed[i]);
+        self.actuation.execute(q, &dq, actuation);
+        self.mechanism.check_limits(q)
+    }
+
+    /// The true pose of the joints `q` (FK from `fk`, which carries on) and the PSD readings there.
+    fn measure<S: Rng + ?Sized>(
+        &self,
+        q: &JointsMm,
+        fk: &mut FkWarm,
+        aim: &Aim,
+        sensing: &mut S,
+        k: usize,
+    ) -> Result<Truth, Outcome> {
+        let m = &self.mechanism;
+        let (pose, _) = m.forward_pose(q, fk).map_err(|error| Outcome::FkFailed {
+            iteration: k,
+            error,
+        })?;
+        let psd = m.world_from_psd(&pose.to_isometry());
+        let readings = self
+            .sensing
+            .read_noisy(aim, &psd, sensing)
+            .map_err(|miss| Outcome::PsdMiss { iteration: k, miss })?;
+        Ok(Truth {
+            pose,
+            psd,
+            readings,
+        })
+    }
+}
+
+impl LoopConfig {
+    /// Per axis, whether the bound `std` (mm, deg) exceeds the tolerance (an estimate within
+    /// tolerance is then luck, not accuracy).
+    pub fn above_tolerance(&self, std: &[f64; 6]) -> [bool; 6] {
+        std::array::from_fn(|k| {
+            let tol = if k < 3 {
+                self.tolerance_mm
+            } else {
+                self.tolerance_deg
+            };
+            !(std[k] <= tol)
+        })
+    }
+}
+
+/// What a trial fixes before move 1.
+struct Setup {
+    aim: Aim,
+    estimator: Estimator,
+}
+
+/// The truth at a measurement: the true pose, its PSD frame, and the readings there.
+struct Truth {
+    pose: Pose,
+    psd: Isometry,
+    readings: Readings,
+}
+
+/// Records measurement `k`'s estimate in `result` and tells `observer`; returns the offset.
+fn record<O: Observer + ?Sized>(
+    k: usize,
+    est: &Estimate,
+    truth: &Truth,
+    q: &JointsMm,
+    desired: &Pose,
+    result: &mut TrialResult,
+    observer: &mut O,
+) -> [f64; 6] {
+    let offset = est.pose.offset_from(desired);
+    let estimation_error = est.pose.offset_from(&truth.pose);
+    result.iterations = k;
+    result.first_offset.get_or_insert(offset);
+    result.final_offset = Some(offset);
+    result.final_estimation_error = Some(estimation_error);
+    observer.iteration(&IterationRecord {
+        iteration: k,
+        offset,
+        estimated_pose: est.pose,
+        true_pose: truth.pose,
+        estimation_error,
+        joints_mm: *q,
+        crlb_std: None,
+        comparison: None,
+    });
+    offset
+}
+
+/// The sensing study as an observer in front of the caller's: at every measurement it runs the
+/// compared estimators on the readings (the loop's own estimate reused, the others on a warm
+/// start of their own) and the bound where the study asks for it, hands them on, and adds them
+/// to the measurement's record.
+struct StudyObserver<'a, O: Observer + ?Sized> {
+    study: Study,
+    warm: EstimatorWarm,
+    comparison: Option<Comparison>,
+    crlb_std: Option<[f64; 6]>,
+    inner: &'a mut O,
+}
+
+impl<'a, O: Observer + ?Sized> StudyObserver<'a, O> {
+    fn new(study: Study, inner: &'a mut O) -> Self {
+        StudyObserver {
+            study,
+            warm: EstimatorWarm::default(),
+            comparison: None,
+            crlb_std: None,
+            inner,
         }
     }
 }
 
-impl Localizer {
-    /// One measurement of a study: the loop's estimator (on the loop's cache, as without a study)
-    /// and the compared ones (on a cache of their own) on the same readings, each run once; the
-    /// bound where the study asks for it; all reported to the observer.
-    #[allow(clippy::too_many_arguments)]
-    fn study_measurement<O: Observer + ?Sized>(
-        &self,
-        aim: &crate::sensing::Aim,
-        readings: &crate::sensing::Readings,
-        psd: &crate::geometry::Isometry,
-        true_pose: &Pose,
-        desired_crlb_std: Option<&[f64; 6]>,
-        est_cfg: &EstimatorConfig,
-        est_cache: &mut [estimation::EstimatorCache; 2],
-        observer: &mut O,
-    ) -> MeasuredEstimate {
-        let noise = &self.sensing.noise;
-        let [own_cache, study_cache] = est_cache;
-        let all = estimation::estimate_study(
-            self.method,
-            self.study.compare,
-            aim,
-            readings,
-            &self.mechanism.platform_from_psd,
-            est_cfg,
-            noise,
-            own_cache,
-            study_cache,
-        );
+impl<O: Observer + ?Sized> Observer for StudyObserver<'_, O> {
+    fn iteration(&mut self, record: &IterationRecord) {
+        self.inner.iteration(&IterationRecord {
+            comparison: self.comparison,
+            crlb_std: self.crlb_std,
+            ..*record
+        });
+    }
+
+    fn measurement(&mut self, m: &Measurement<'_>) {
+        let all = self.study.estimates(m, &mut self.warm);
         let crlb = match self.study.bound {
-            BoundMode::PerMeasurement => fisher::crlb(aim, noise, true_pose, psd).map(|b| b.std),
+            BoundMode::PerMeasurement => {
+                fisher::crlb(m.aim, &m.estimator.noise, m.true_pose, m.true_psd).map(|b| b.std)
+            }
             BoundMode::Desired => None,
         };
-        let comparison = compare(&self.study, aim, psd, true_pose, &all);
-        let bound = crlb.as_ref().or(desired_crlb_std);
-        observer.comparison(&comparison, bound);
-        let k = Method::ALL
-            .iter()
-            .position(|x| *x == self.method)
-            .unwrap_or(0);
-        (all[k], Some(comparison), crlb)
+        let comparison = compare(self.study.bound, m, &all);
+        self.inner.measurement(m);
+        self.inner
+            .comparison(&comparison, crlb.as_ref().or(m.desired_crlb_std));
+        self.comparison = Some(comparison);
+        self.crlb_std = crlb;
+    }
+
+    fn comparison(&mut self, comparison: &Comparison, crlb_std: Option<&[f64; 6]>) {
+        self.inner.comparison(comparison, crlb_std);
     }
 }
 
-/// The loop's estimate, the study's comparison and the bound at the true pose of a measurement.
-type MeasuredEstimate = (
-    Result<estimation::Estimate, EstimationError>,
-    Option<Comparison>,
-    Option<[f64; 6]>,
-);
-
-/// The random streams of a trial: one for everything, or actuation and sensing apart.
-enum Streams<'a> {
-    Shared(&'a mut dyn Rng),
-    Split(&'a mut dyn Rng, &'a mut dyn Rng),
-}
-
-impl Streams<'_> {
-    fn actuation(&mut self) -> &mut dyn Rng {
-        match self {
-            Streams::Shared(r) | Streams::Split(r, _) => &mut **r,
+impl Study {
+    /// The compared methods' estimates of a measurement's readings (`None` for one not
+    /// compared): what the loop's estimator computed is reused (its own method, and the paper's
+    /// start of the maximum-likelihood fit); the others run once each on `warm`, the paper's
+    /// first, the maximum-likelihood fit from it.
+    fn estimates(
+        &self,
+        m: &Measurement<'_>,
+        warm: &mut EstimatorWarm,
+    ) -> [Option<Result<Estimate, EstimationError>>; 3] {
+        let mut all = m.estimates.by_method();
+        let run = |method: Method, warm: &mut EstimatorWarm| {
+            let e = m.estimator.with_method(method);
+            Some(e.estimate(m.aim, m.readings, warm).result)
+        };
+        if all[0].is_none() && (self.compare[0] || self.compare[2]) {
+            all[0] = run(Method::Paper, warm);
         }
-    }
-    fn sensing(&mut self) -> &mut dyn Rng {
-        match self {
-            Streams::Shared(r) | Streams::Split(_, r) => &mut **r,
+        if all[1].is_none() && self.compare[1] {
+            all[1] = run(Method::PaperLsq, warm);
         }
+        if all[2].is_none() && self.compare[2] {
+            all[2] = all[0].map(|p| m.estimator.ml_from(m.aim, m.readings, &p));
+        }
+        for (slot, on) in all.iter_mut().zip(self.compare) {
+            if !on {
+                *slot = None;
+            }
+        }
+        all
     }
 }
 
 /// Estimation errors and mirror picks of the compared estimators.
 fn compare(
-    study: &Study,
-    aim: &crate::sensing::Aim,
-    true_psd: &crate::geometry::Isometry,
-    true_pose: &Pose,
-    all: &[Result<estimation::Estimate, EstimationError>; 3],
+    bound: BoundMode,
+    m: &Measurement<'_>,
+    all: &[Option<Result<Estimate, EstimationError>>; 3],
 ) -> Comparison {
-    let mut out = Comparison {
-        compared: study.compare,
-        bound: study.bound,
-        errors: [Err(EstimationError::NonFinite); 3],
-        mirror: [false; 3],
-    };
-    for (k, e) in all.iter().enumerate() {
-        if !study.compare[k] {
-            continue;
-        }
-        out.errors[k] = e.map(|e| e.pose.offset_from(true_pose));
-        if let Ok(e) = e {
-            out.mirror[k] = estimation::picks_mirror(aim, true_psd, &e.world_from_psd);
-        }
+    let error = |e: &Result<Estimate, EstimationError>| e.map(|e| e.pose.offset_from(m.true_pose));
+    Comparison {
+        bound,
+        errors: all.map(|e| e.as_ref().map(error)),
+        mirror: all.map(|e| match e {
+            Some(Ok(e)) => estimation::picks_mirror(m.aim, m.true_psd, &e.world_from_psd),
+            _ => false,
+        }),
     }
-    out
 }
 
 #[cfg(test)]
@@ -747,6 +862,10 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
+    fn rng(seed: u64) -> ChaCha8Rng {
+        ChaCha8Rng::seed_from_u64(seed)
+    }
+
     #[test]
     fn noise_free_without_error_converges_at_once() {
         let mut loc = Localizer::paper();
@@ -754,10 +873,10 @@ mod tests {
             eta: 0.0,
             sigma_mm: 0.0,
         };
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
         let home = loc.mechanism.home_pose();
         let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
-        let r = loc.run(&home, &desired, &mut rng, &mut ()).unwrap();
+        let input = TrialInput::new(&loc.mechanism, &home, &desired).unwrap();
+        let r = loc.trial(&input, &mut rng(0), &mut rng(1), &mut ());
         assert_eq!(r.outcome, Outcome::Converged { at: 1 });
         assert!(r.final_offset.unwrap().iter().all(|v| v.abs() < 1e-9));
     }
@@ -775,13 +894,11 @@ mod tests {
             loc.method = method;
             loc.config.run_all = true;
             let home = loc.mechanism.home_pose();
+            let input = TrialInput::new(&loc.mechanism, &home, &desired).unwrap();
             let run = |study: Study| {
                 let loc = Localizer { study, ..loc };
-                let (mut a, mut s) = (ChaCha8Rng::seed_from_u64(3), ChaCha8Rng::seed_from_u64(4));
                 let mut records = Vec::new();
-                let r = loc
-                    .run_streams_split(&home, &desired, None, &mut a, &mut s, &mut records)
-                    .unwrap();
+                let r = loc.trial(&input, &mut rng(3), &mut rng(4), &mut records);
                 (r, records)
             };
             let (none, none_records) = run(Study::default());
@@ -798,7 +915,7 @@ mod tests {
                     assert_eq!(records.len(), none_records.len());
                     for (a, b) in records.iter().zip(&none_records) {
                         assert_eq!(a.estimated_pose, b.estimated_pose, "{method:?} {compare:?}");
-                        assert_eq!(a.comparison.map(|c| c.compared), Some(compare));
+                        assert_eq!(a.comparison.map(|c| c.compared()), Some(compare));
                         assert_eq!(a.crlb_std.is_some(), bound == BoundMode::PerMeasurement);
                     }
                 }
@@ -809,10 +926,9 @@ mod tests {
     #[test]
     fn unreachable_desired_is_an_error() {
         let loc = Localizer::paper();
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
         let home = loc.mechanism.home_pose();
         let far = Pose::new(45.0, 300.0, 0.0, 0.0, 0.0, 0.0);
-        let e = loc.run(&home, &far, &mut rng, &mut ()).unwrap_err();
+        let e = TrialInput::new(&loc.mechanism, &home, &far).unwrap_err();
         assert!(matches!(e, PoseError::DesiredBeyondLimits(_)), "{e:?}");
     }
 }

@@ -1,12 +1,12 @@
-//! The sampler's admissibility (issue 13): `sampling::admissible`, which skips building the cold
+//! The admissibility (issue 13): `Mechanism::admissibility`, which skips building the cold
 //! FK's pose when its root is provably close to the IK's angles, decides every draw as the
-//! criterion as first written (`sampling::admissible_cold_fk`: cold FK to a pose, then the round
+//! criterion as first written (`kinematics::admissible_cold_fk`: cold FK to a pose, then the round
 //! trip) does: 10^5 draws in the default start box, and draws in a wider box where the cold FK
 //! does reject poses that pass every other check.
 
-use losloc::experiment::sampling::{self, PoseBox, Verdict};
+use losloc::experiment::sampling::{self, PoseBox};
 use losloc::experiment::streams;
-use losloc::kinematics::Mechanism;
+use losloc::kinematics::{admissible_cold_fk, Extent, Mechanism, RoundTrip};
 
 /// Counts of each verdict over `n` draws of `bx` around home (seed `seed`), after checking that
 /// both criteria decide every draw alike.
@@ -17,21 +17,25 @@ fn compare(bx: PoseBox, margin_mm: f64, seed: u64, n: u64) -> [u64; 7] {
     let mut counts = [0u64; 7];
     for k in 0..n {
         let p = sampling::draw(&mut rng, &home, &bx);
-        let verdict = sampling::admissibility(&m, &p, margin_mm);
+        let verdict = m.admissibility(&p, margin_mm, Extent::UntilRejected);
+        let accepted = verdict.is_ok_and(|a| a.admissible());
         assert_eq!(
-            verdict.accepted(),
-            sampling::admissible_cold_fk(&m, &p, margin_mm),
+            accepted,
+            admissible_cold_fk(&m, &p, margin_mm),
             "draw {k}: {p:?} ({verdict:?})"
         );
-        assert_eq!(sampling::admissible(&m, &p, margin_mm), verdict.accepted());
+        assert_eq!(m.admissible(&p, margin_mm), accepted);
         let slot = match verdict {
-            Verdict::OffBranch => 0,
-            Verdict::BeyondLimits => 1,
-            Verdict::WrongMode => 2,
-            Verdict::FkFailed => 3,
-            Verdict::AcceptedNearIk => 4,
-            Verdict::RoundTrip(true) => 5,
-            Verdict::RoundTrip(false) => 6,
+            Err(_) => 0,
+            Ok(a) if a.beyond_limits.is_some() => 1,
+            Ok(a) => match a.round_trip {
+                RoundTrip::WrongMode => 2,
+                RoundTrip::FkFailed => 3,
+                RoundTrip::NearIk => 4,
+                RoundTrip::Compared(true) => 5,
+                RoundTrip::Compared(false) => 6,
+                RoundTrip::NotTried => panic!("draw {k}: within the limits, round trip not tried"),
+            },
         };
         counts[slot] += 1;
     }

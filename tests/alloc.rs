@@ -4,6 +4,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use losloc::experiment::streams;
+use losloc::localization::TrialInput;
 use losloc::{Localizer, Pose};
 
 struct Counting;
@@ -57,12 +58,14 @@ fn one_trial_allocates_nothing() {
     let loc = Localizer::paper();
     let start = loc.mechanism.home_pose();
     let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+    let input = TrialInput::new(&loc.mechanism, &start, &desired).unwrap();
     let mut rng = streams::actuation_rng(42, 7);
+    let mut sensing = streams::sensing_rng(42, 7);
     // Warm-up outside the counted region (lazy statics, if any).
-    loc.run(&start, &desired, &mut rng, &mut ()).unwrap();
+    loc.trial(&input, &mut rng, &mut sensing, &mut ());
     let n = allocations_during(|| {
         for _ in 0..10 {
-            let r = loc.run(&start, &desired, &mut rng, &mut ()).unwrap();
+            let r = loc.trial(&input, &mut rng, &mut sensing, &mut ());
             std::hint::black_box(r);
         }
     });
@@ -86,41 +89,34 @@ fn a_trial_with_sensor_models_and_every_estimator_allocates_nothing() {
     loc.study = losloc::localization::Study::FULL;
     let start = loc.mechanism.home_pose();
     let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+    let input = TrialInput::new(&loc.mechanism, &start, &desired).unwrap();
     let mut rng = streams::actuation_rng(42, 7);
     let mut sensing = streams::sensing_rng(42, 7);
     let mut records = Vec::with_capacity(64);
-    loc.run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut ())
-        .unwrap();
+    loc.trial(&input, &mut rng, &mut sensing, &mut ());
     let n = allocations_during(|| {
         for _ in 0..5 {
-            let r = loc
-                .run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut ())
-                .unwrap();
+            let r = loc.trial(&input, &mut rng, &mut sensing, &mut ());
             std::hint::black_box(r);
         }
     });
     assert_eq!(n, 0, "heap allocations in 5 noisy trials");
     // The trial really compared the estimators and bounded them.
-    loc.run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut records)
-        .unwrap();
+    loc.trial(&input, &mut rng, &mut sensing, &mut records);
     let first = &records[0];
     assert!(first.crlb_std.is_some() && first.comparison.is_some());
-    assert_eq!(first.comparison.unwrap().compared, [true; 3]);
+    assert_eq!(first.comparison.unwrap().compared(), [true; 3]);
     // Without a study: the loop's estimator alone, still no allocation, nothing compared.
     loc.study = losloc::localization::Study::default();
     let n = allocations_during(|| {
         for _ in 0..5 {
-            let r = loc
-                .run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut ())
-                .unwrap();
+            let r = loc.trial(&input, &mut rng, &mut sensing, &mut ());
             std::hint::black_box(r);
         }
     });
     assert_eq!(n, 0, "heap allocations in 5 noisy trials without a study");
     records.clear();
-    let r = loc
-        .run_streams_split(&start, &desired, None, &mut rng, &mut sensing, &mut records)
-        .unwrap();
+    let r = loc.trial(&input, &mut rng, &mut sensing, &mut records);
     assert!(
         r.desired_crlb_std.is_some(),
         "the bound at the desired pose"

@@ -426,8 +426,8 @@ fn trial_csv_matches_summary_library_and_replays() {
     let ctx = TrialContext::new(&spec);
     for r in &rows {
         let p = ctx.poses(r.index).unwrap();
-        assert_eq!(r.start, p.start.0, "trial {} start", r.index);
-        assert_eq!(r.desired, p.desired.0, "trial {} desired", r.index);
+        assert_eq!(r.start, p.input.start.0, "trial {} start", r.index);
+        assert_eq!(r.desired, p.input.desired.0, "trial {} desired", r.index);
         assert_eq!(r.converged_at.is_some(), r.outcome == "converged", "{r:?}");
     }
     for i in [0u64, 5, 17] {

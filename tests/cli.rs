@@ -435,9 +435,17 @@ fn from_experiment_replays_a_trial_reproducibly() {
         six_numbers(&v["start_pose"], "start_pose"),
         six_numbers(&v["desired_pose"], "desired_pose"),
     );
-    assert!(same_six(&js, &p3.start.0), "{js:?} vs {:?}", p3.start.0);
-    assert!(same_six(&jd, &p3.desired.0), "{jd:?} vs {:?}", p3.desired.0);
-    assert_ne!(ctx.poses(4).unwrap().start.0, p3.start.0);
+    assert!(
+        same_six(&js, &p3.input.start.0),
+        "{js:?} vs {:?}",
+        p3.input.start.0
+    );
+    assert!(
+        same_six(&jd, &p3.input.desired.0),
+        "{jd:?} vs {:?}",
+        p3.input.desired.0
+    );
+    assert_ne!(ctx.poses(4).unwrap().input.start.0, p3.input.start.0);
     assert!(!offsets(&v).is_empty());
     // A relative path from the crate root works too.
     let rel = losloc_ok(&[

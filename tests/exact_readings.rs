@@ -7,7 +7,8 @@
 mod common;
 
 use common::admissible;
-use losloc::estimation::{estimate_all, EstimatorCache, EstimatorConfig, Method};
+use common::estimate_all;
+use losloc::estimation::{EstimatorConfig, EstimatorWarm, Method};
 use losloc::kinematics::Mechanism;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
@@ -116,7 +117,7 @@ fn failures(pattern: &str, n: usize, seed: u64, tol: f64) -> Vec<String> {
             &m.platform_from_psd,
             &cfg,
             &SensorNoise::EXACT,
-            &mut EstimatorCache::default(),
+            &mut EstimatorWarm::default(),
         );
         for (method, e) in Method::ALL.iter().zip(&all) {
             let outcome = match e {

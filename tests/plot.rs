@@ -6,7 +6,6 @@ mod common;
 
 use common::svg::{parse, Element};
 use losloc::experiment::runner::{self, RunOptions, TrialContext};
-use losloc::experiment::streams;
 use losloc::experiment::{ExperimentSpec, PoseSource};
 use losloc::localization::IterationRecord;
 use losloc::report::plot::{self, CaseShares, PlotError, SweepSample, Tolerance, AXIS_COLORS};
@@ -97,12 +96,10 @@ fn noise_summary(repeats: u64, run_all: Option<usize>) -> Summary<ExperimentSpec
 fn table1_report() -> (TrialReport, Localizer) {
     let s = spec("paper-table1.toml");
     let ctx = TrialContext::new(&s);
-    let p = ctx.poses(0).unwrap();
+    let p = ctx.poses(0).unwrap().input;
     let mut records: Vec<IterationRecord> = Vec::new();
-    let mut rng = streams::actuation_rng(s.seed, 0);
-    let r = ctx
-        .localizer
-        .run(&p.start, &p.desired, &mut rng, &mut records)
+    let (_, r) = ctx
+        .run_trial(0, &mut Default::default(), &mut records)
         .unwrap();
     let cfg = ctx.localizer.config;
     let report = TrialReport::new(&p.start, &p.desired, &r, &records, |o| {

@@ -3,14 +3,13 @@
 mod common;
 
 use common::{admissible_pose, pose_in_box, proptest_config};
+use common::{estimate, estimate_all};
 use losloc::estimation::EstimationError;
-use losloc::estimation::{
-    estimate, estimate_all, Eq9Mode, EstimatorCache, EstimatorConfig, Method,
-};
+use losloc::estimation::{Eq9Mode, EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::streams;
 use losloc::geometry::Rot3;
-use losloc::kinematics::{IkError, Mechanism};
-use losloc::localization::{Localizer, PoseError};
+use losloc::kinematics::{FkWarm, IkError, Mechanism};
+use losloc::localization::{Localizer, PoseError, TrialInput};
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use proptest::prelude::*;
@@ -22,11 +21,11 @@ proptest! {
     fn ik_then_fk_returns_the_pose(p in admissible_pose()) {
         let m = Mechanism::paper();
         let ik = m.inverse(&p).unwrap();
-        let (back, _) = m.forward_pose(&ik.joints, &m.home_phi()).unwrap();
+        let (back, _) = m.forward_pose(&ik.joints, &mut m.cold_start()).unwrap();
         let d = back.offset_from(&p);
         prop_assert!(d.iter().all(|v| v.abs() < 1e-9), "{:?}", d);
         // Warm start from the IK angles converges at once to the same pose.
-        let (warm, sol) = m.forward_pose(&ik.joints, &ik.phi).unwrap();
+        let (warm, sol) = m.forward_pose(&ik.joints, &mut FkWarm::at(ik.phi)).unwrap();
         prop_assert!(sol.iterations <= 2);
         prop_assert!(warm.offset_from(&p).iter().all(|v| v.abs() < 1e-9));
     }
@@ -70,7 +69,7 @@ proptest! {
             &m.platform_from_psd,
             &EstimatorConfig::default(),
             &SensorNoise::EXACT,
-            &mut EstimatorCache::default(),
+            &mut EstimatorWarm::default(),
         );
         for (k, e) in all.iter().enumerate() {
             let e = e.as_ref().map_err(|e| TestCaseError::fail(format!("{:?}: {e:?}", Method::ALL[k])))?;
@@ -131,8 +130,10 @@ proptest! {
                     .then_some(PoseError::DesiredBeyondSingularity),
             },
         };
-        let mut rng = streams::actuation_rng(seed, 0);
-        match (loc.run(&start, &desired, &mut rng, &mut ()), expected) {
+        let (mut rng, mut sensing) = (streams::actuation_rng(seed, 0), streams::sensing_rng(seed, 0));
+        let run = TrialInput::new(m, &start, &desired)
+            .map(|input| loc.trial(&input, &mut rng, &mut sensing, &mut ()));
+        match (run, expected) {
             (Ok(r), None) => {
                 if let Some(o) = r.final_offset {
                     prop_assert!(o.iter().all(|v| v.is_finite()), "{:?}", o);
@@ -155,14 +156,12 @@ fn non_finite_poses_are_errors() {
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         let p = Pose::new(0.0, 300.0, bad, 0.0, 0.0, 0.0);
         assert_eq!(m.inverse(&p).err(), Some(IkError::NonFinite));
-        let loc = Localizer::paper();
-        let mut rng = streams::actuation_rng(1, 0);
         assert_eq!(
-            loc.run(&m.home_pose(), &p, &mut rng, &mut ()).err(),
+            TrialInput::new(&m, &m.home_pose(), &p).err(),
             Some(PoseError::DesiredUnreachable(IkError::NonFinite))
         );
         assert_eq!(
-            loc.run(&p, &m.home_pose(), &mut rng, &mut ()).err(),
+            TrialInput::new(&m, &p, &m.home_pose()).err(),
             Some(PoseError::StartUnreachable(IkError::NonFinite))
         );
     }
@@ -227,7 +226,7 @@ fn estimators_on_noisy_readings_succeed_or_fail_as_expected() {
             &m.platform_from_psd,
             &cfg,
             &s.noise,
-            &mut EstimatorCache::default(),
+            &mut EstimatorWarm::default(),
         );
         for (k, e) in all.iter().enumerate() {
             let method = Method::ALL[k];

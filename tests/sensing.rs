@@ -6,7 +6,8 @@
 
 mod common;
 
-use losloc::estimation::{estimate_all, picks_mirror, EstimatorCache, EstimatorConfig, Method};
+use common::estimate_all;
+use losloc::estimation::{picks_mirror, EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::streams;
 use losloc::fisher;
 use losloc::kinematics::Mechanism;
@@ -47,7 +48,7 @@ fn draw(pose: &Pose, sensing: &Sensing, draws: u64, seed: u64) -> Draws {
         draws,
     };
     let mut rng = streams::sensing_rng(seed, 0);
-    let mut cache = EstimatorCache::default();
+    let mut cache = EstimatorWarm::default();
     for _ in 0..draws {
         let r = sensing
             .read_noisy(&aim, &psd, &mut rng)
@@ -102,7 +103,7 @@ fn exact_readings_every_estimator_is_exact() {
             &m.platform_from_psd,
             &EstimatorConfig::default(),
             &SensorNoise::EXACT,
-            &mut EstimatorCache::default(),
+            &mut EstimatorWarm::default(),
         );
         for (k, e) in all.iter().enumerate() {
             let e = e

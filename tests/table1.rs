@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use losloc::actuation::Actuation;
-use losloc::localization::{IterationRecord, LoopConfig, Outcome};
+use losloc::localization::{IterationRecord, LoopConfig, Outcome, TrialInput};
 use losloc::{Localizer, Pose};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -40,10 +40,10 @@ fn table1_run() -> (Vec<IterationRecord>, losloc::TrialResult) {
     let home = loc.mechanism.home_pose();
     let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
     let mut rows = Vec::new();
-    let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let result = loc
-        .run(&home, &desired, &mut rng, &mut rows)
-        .expect("Table 1 poses are admissible");
+    let input =
+        TrialInput::new(&loc.mechanism, &home, &desired).expect("Table 1 poses are admissible");
+    let (mut rng, mut sensing) = (ChaCha8Rng::seed_from_u64(0), ChaCha8Rng::seed_from_u64(1));
+    let result = loc.trial(&input, &mut rng, &mut sensing, &mut rows);
     (rows, result)
 }
 

@@ -1,7 +1,7 @@
 //! The model pieces a lab needs on hardware: the mechanism (IK, FK), aiming the rays, exact PSD
 //! readings, and the estimators (with the Fisher-information covariance for `ml`).
 
-use losloc::estimation::{self, EstimatorCache, EstimatorConfig, Method};
+use losloc::estimation::{EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::spec::MechanismSpec;
 use losloc::experiment::ExperimentSpec;
 use losloc::fisher;
@@ -156,7 +156,7 @@ impl Mechanism {
         };
         let (pose, _) = self
             .inner
-            .forward_pose(&q, &phi)
+            .forward_pose(&q, &mut losloc::kinematics::FkWarm::at(phi))
             .map_err(|e| value_error(format!("joints={q:?}: forward kinematics failed: {e:?}")))?;
         Ok(array6(py, pose.0))
     }
@@ -346,16 +346,16 @@ pub fn estimate<'py>(
         ..EstimatorConfig::default()
     };
     let pfp = a.mechanism.inner.platform_from_psd;
-    let est = estimation::estimate_with(
+    let estimator = losloc::estimation::Estimator {
         method,
-        &a.aim,
-        &readings,
-        &pfp,
-        &cfg,
-        &noise,
-        &mut EstimatorCache::default(),
-    )
-    .map_err(|e| EstimationError::new_err(format!("{}: {e:?}", method.name())))?;
+        config: cfg,
+        noise,
+        platform_from_psd: pfp,
+    };
+    let est = estimator
+        .estimate(&a.aim, &readings, &mut EstimatorWarm::default())
+        .result
+        .map_err(|e| EstimationError::new_err(format!("{}: {e:?}", method.name())))?;
     let pose = array6(py, est.pose.0).into_any();
     if method != Method::Ml {
         return Ok(pose);

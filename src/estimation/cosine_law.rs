@@ -173,6 +173,7 @@ fn polish(q: f64, p: f64, chord_sq: &[f64; 3], e_sq: &[f64; 3], out: &mut Roots)
         residual_floor(e_sq),
         NEWTON_STEP_TOL_MM,
         NEWTON_MAX_ITERATIONS,
+        &mut None,
     );
     if let Ok(root) = root {
         if root.x.iter().all(|v| v.is_finite() && *v > 0.0) {

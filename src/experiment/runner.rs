@@ -16,11 +16,11 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::experiment::sampling::{self, PoseBox, SamplingExhausted};
+use crate::experiment::sampling::{self, Admitted, PoseBox, SamplingExhausted};
 use crate::experiment::spec::{ExperimentSpec, PoseSource};
 use crate::experiment::streams;
 use crate::geometry::Pose;
-use crate::localization::{Localizer, PoseError, StartFlags, TrialResult};
+use crate::localization::{Localizer, Observer, PoseError, TrialInput, TrialResult};
 use crate::summary::{Accumulator, TrialRange};
 
 /// Trials per chunk.
@@ -93,16 +93,15 @@ pub struct TrialContext<'a> {
     /// The localizer of the experiment.
     pub localizer: Localizer,
     home: Pose,
-    case_flags: Vec<Option<StartFlags>>,
+    /// Per case of an explicit list: its input, checked once.
+    cases: Vec<Result<TrialInput, PoseError>>,
 }
 
-/// A trial's poses and the draws they cost.
+/// A trial's input and the draws its poses cost.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrialPoses {
-    /// Start pose.
-    pub start: Pose,
-    /// Desired pose.
-    pub desired: Pose,
+    /// The poses, their IK and the start's flags.
+    pub input: TrialInput,
     /// Rejected start draws.
     pub start_rejections: u64,
     /// Rejected desired draws.
@@ -113,15 +112,12 @@ impl<'a> TrialContext<'a> {
     /// Resolves an experiment.
     pub fn new(spec: &'a ExperimentSpec) -> Self {
         let localizer = spec.localizer();
-        let case_flags = match &spec.poses {
+        let m = &localizer.mechanism;
+        let cases = match &spec.poses {
             PoseSource::Cases(c) => c
                 .cases
                 .iter()
-                .map(|case| {
-                    let start = Pose(case.start);
-                    let ik = localizer.mechanism.inverse(&start).ok()?;
-                    Some(localizer.start_flags(&start, &ik.joints))
-                })
+                .map(|case| TrialInput::new(m, &Pose(case.start), &Pose(case.desired)))
                 .collect(),
             PoseSource::Random(_) => Vec::new(),
         };
@@ -129,39 +125,33 @@ impl<'a> TrialContext<'a> {
             spec,
             localizer,
             home: spec.home_pose(),
-            case_flags,
+            cases,
         }
     }
 
-    /// The start pose's flags: none for sampled poses (the sampler admits only poses within the
-    /// limits and connected to home), computed once per case otherwise.
-    fn start_flags(&self, index: u64) -> Option<StartFlags> {
-        match &self.spec.poses {
-            PoseSource::Random(_) => Some(StartFlags::default()),
-            PoseSource::Cases(_) => {
-                let (case, _) = self.spec.case_of_trial(index)?;
-                self.case_flags.get(case).copied().flatten()
-            }
-        }
-    }
-
-    /// The poses of trial `index` (from its pose stream, or its case).
+    /// The input of trial `index`: drawn from its pose stream (the sampler's admissibility
+    /// carried), or its case's (checked once per case).
     pub fn poses(&self, index: u64) -> Result<TrialPoses, RunError> {
+        let pose_error = |error| RunError::Pose {
+            trial: index,
+            error,
+        };
         match &self.spec.poses {
             PoseSource::Random(r) => {
                 let mut rng = streams::pose_rng(self.spec.seed, index);
                 let m = &self.localizer.mechanism;
-                let draw = |rng: &mut streams::TrialRng, mm, deg, which| {
+                let mut draw = |mm, deg, which| {
                     let bx = PoseBox {
                         half_width_mm: mm,
                         half_width_deg: deg,
                     };
+                    let margin = r.joint_margin_mm;
                     sampling::draw_admissible(
-                        rng,
+                        &mut rng,
                         m,
                         &self.home,
                         &bx,
-                        r.joint_margin_mm,
+                        margin,
                         r.max_draws,
                         which,
                     )
@@ -170,36 +160,31 @@ impl<'a> TrialContext<'a> {
                         error,
                     })
                 };
-                let (start, sr) = draw(
-                    &mut rng,
-                    r.start_half_width_mm,
-                    r.start_half_width_deg,
-                    "start",
-                )?;
-                let (desired, dr) = draw(
-                    &mut rng,
-                    r.desired_half_width_mm,
-                    r.desired_half_width_deg,
-                    "desired",
-                )?;
+                let s: Admitted = draw(r.start_half_width_mm, r.start_half_width_deg, "start")?;
+                let d = draw(r.desired_half_width_mm, r.desired_half_width_deg, "desired")?;
+                let input =
+                    TrialInput::admitted(&s.pose, &s.admissibility, &d.pose, &d.admissibility)
+                        .map_err(pose_error)?;
                 Ok(TrialPoses {
-                    start,
-                    desired,
-                    start_rejections: sr,
-                    desired_rejections: dr,
+                    input,
+                    start_rejections: s.rejected,
+                    desired_rejections: d.rejected,
                 })
             }
             PoseSource::Cases(_) => {
-                let (_, case) = self.spec.case_of_trial(index).ok_or(RunError::Range {
-                    range: TrialRange {
-                        start: index,
-                        end: index + 1,
-                    },
-                    trials: self.spec.trials(),
-                })?;
+                let input = self
+                    .spec
+                    .case_of_trial(index)
+                    .and_then(|(case, _)| self.cases.get(case).copied())
+                    .ok_or(RunError::Range {
+                        range: TrialRange {
+                            start: index,
+                            end: index + 1,
+                        },
+                        trials: self.spec.trials(),
+                    })?;
                 Ok(TrialPoses {
-                    start: Pose(case.start),
-                    desired: Pose(case.desired),
+                    input: input.map_err(pose_error)?,
                     start_rejections: 0,
                     desired_rejections: 0,
                 })
@@ -207,34 +192,24 @@ impl<'a> TrialContext<'a> {
         }
     }
 
-    /// Runs trial `index` into `acc`; returns its poses and result.
-    pub fn run_trial(
+    /// Runs trial `index` into `acc`, on the trial's own streams, telling `observer` each
+    /// measurement too; returns its input and result. Every path that runs an experiment's trial
+    /// (the batch, `trial --from-experiment`, the reproduction report) comes through here.
+    pub fn run_trial<O: Observer + ?Sized>(
         &self,
         index: u64,
         acc: &mut Accumulator,
+        observer: &mut O,
     ) -> Result<(TrialPoses, TrialResult), RunError> {
         let poses = self.poses(index)?;
-        let mut rng = streams::actuation_rng(self.spec.seed, index);
-        let loc = &self.localizer;
-        let flags = self.start_flags(index);
-        let (start, desired) = (&poses.start, &poses.desired);
-        let result = if loc.sensing.noise.is_exact() {
-            loc.run_with_flags(start, desired, flags, &mut rng, &mut acc.observer())
-        } else {
-            let mut sensing = streams::sensing_rng(self.spec.seed, index);
-            loc.run_streams_split(
-                start,
-                desired,
-                flags,
-                &mut rng,
-                &mut sensing,
-                &mut acc.observer(),
-            )
-        }
-        .map_err(|error| RunError::Pose {
-            trial: index,
-            error,
-        })?;
+        let mut actuation = streams::actuation_rng(self.spec.seed, index);
+        let mut sensing = streams::sensing_rng(self.spec.seed, index);
+        let result = self.localizer.trial(
+            &poses.input,
+            &mut actuation,
+            &mut sensing,
+            &mut (acc.observer(), observer),
+        );
         acc.record(&result);
         acc.start_rejections += poses.start_rejections;
         acc.desired_rejections += poses.desired_rejections;
@@ -261,7 +236,7 @@ measurements,final_x_mm,final_y_mm,final_z_mm,final_gamma_deg,final_beta_deg,fin
 
 fn csv_row(out: &mut String, index: u64, p: &TrialPoses, r: &TrialResult) {
     let _ = write!(out, "{index}");
-    for v in p.start.0.iter().chain(&p.desired.0) {
+    for v in p.input.start.0.iter().chain(&p.input.desired.0) {
         let _ = write!(out, ",{v}");
     }
     let _ = write!(out, ",{},", r.outcome.name());
@@ -355,7 +330,7 @@ pub fn run(
                     let mut acc = workers[worker].lock().unwrap_or_else(|p| p.into_inner());
                     let mut rows = String::new();
                     for i in chunk.clone() {
-                        let (p, r) = ctx.run_trial(i, &mut acc)?;
+                        let (p, r) = ctx.run_trial(i, &mut acc, &mut ())?;
                         if want_rows {
                             csv_row(&mut rows, i, &p, &r);
                         }

@@ -6,7 +6,7 @@ use crate::actuation::Actuation;
 use crate::estimation::Method;
 use crate::experiment::streams;
 use crate::experiment::{ExperimentSpec, SpecError};
-use crate::localization::{BoundMode, LoopConfig, PoseError, StartMode, Study};
+use crate::localization::{BoundMode, LoopConfig, PoseError, StartMode, Study, TrialInput};
 use crate::{Localizer, Pose};
 
 mod table;
@@ -130,11 +130,11 @@ pub fn run(
     seed: u64,
     index: u64,
 ) -> Result<TrialReport, PoseError> {
+    let input = TrialInput::new(&loc.mechanism, start, desired)?;
     let mut records = Vec::new();
-    let mut rng = streams::actuation_rng(seed, index);
+    let mut actuation = streams::actuation_rng(seed, index);
     let mut sensing = streams::sensing_rng(seed, index);
-    let result =
-        loc.run_streams_split(start, desired, None, &mut rng, &mut sensing, &mut records)?;
+    let result = loc.trial(&input, &mut actuation, &mut sensing, &mut records);
     Ok(TrialReport::new(start, desired, &result, &records, |o| {
         loc.config.within_tolerance(o)
     }))

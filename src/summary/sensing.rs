@@ -73,17 +73,17 @@ impl SensingStats {
                 self.measurements += 1;
                 self.crlb_std.add(b);
             }
-            (BoundMode::Desired, Some(_)) if c.compared.iter().any(|x| *x) => {
+            (BoundMode::Desired, Some(_)) if c.errors.iter().any(Option::is_some) => {
                 self.against_desired += 1;
             }
             _ => {}
         }
         for (k, s) in self.estimators.iter_mut().enumerate() {
-            if !c.compared[k] {
+            let Some(result) = &c.errors[k] else {
                 continue;
-            }
+            };
             s.evaluated += 1;
-            match &c.errors[k] {
+            match result {
                 Ok(e) => {
                     s.mirror_picks += u64::from(c.mirror[k]);
                     s.error.add(e);

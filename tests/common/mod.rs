@@ -3,7 +3,12 @@
 
 pub mod svg;
 
+use losloc::estimation::{
+    Estimate, EstimationError, Estimator, EstimatorConfig, EstimatorWarm, Method,
+};
+use losloc::geometry::Isometry;
 use losloc::kinematics::Mechanism;
+use losloc::sensing::{Aim, Readings, SensorNoise};
 use losloc::Pose;
 use proptest::prelude::*;
 use proptest::test_runner::{FileFailurePersistence, RngSeed};
@@ -47,16 +52,51 @@ pub fn pose_in_box(half_mm: f64, half_deg: f64) -> impl Strategy<Value = Pose> {
 }
 
 /// True when the pose is reachable: IK on the working branch, joints within the limits, on the
-/// working assembly mode, and cold-start FK returns it.
+/// working assembly mode, and cold-start FK returns it (the library's test, margin 0).
 pub fn admissible(m: &Mechanism, p: &Pose) -> bool {
-    let Ok(ik) = m.inverse(p) else { return false };
-    if m.check_limits(&ik.joints).is_err() || !m.in_working_mode(&ik.joints, &ik.phi) {
-        return false;
-    }
-    match m.forward_pose(&ik.joints, &m.home_phi()) {
-        Ok((back, _)) => back.offset_from(p).iter().all(|d| d.abs() < 1e-6),
-        Err(_) => false,
-    }
+    m.admissible(p, 0.0)
+}
+
+/// Every method on the same readings, in the order of [`Method::ALL`]: the paper's and the
+/// least-squares estimate from `warm` (in that order), the maximum-likelihood fit from the
+/// paper's estimate.
+pub fn estimate_all(
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    config: &EstimatorConfig,
+    noise: &SensorNoise,
+    warm: &mut EstimatorWarm,
+) -> [Result<Estimate, EstimationError>; 3] {
+    let paper = Estimator {
+        method: Method::Paper,
+        config: *config,
+        noise: *noise,
+        platform_from_psd: *platform_from_psd,
+    };
+    let first = paper.estimate(aim, readings, warm).result;
+    let lsq = paper.with_method(Method::PaperLsq);
+    let second = lsq.estimate(aim, readings, warm).result;
+    let ml = paper.ml_from(aim, readings, &first);
+    [first, second, ml]
+}
+
+/// The paper's estimate from a cold start.
+pub fn estimate(
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    config: &EstimatorConfig,
+) -> Result<Estimate, EstimationError> {
+    let paper = Estimator {
+        method: Method::Paper,
+        config: *config,
+        noise: SensorNoise::EXACT,
+        platform_from_psd: *platform_from_psd,
+    };
+    paper
+        .estimate(aim, readings, &mut EstimatorWarm::default())
+        .result
 }
 
 /// An admissible pose in home +- (20 mm, 15 deg).

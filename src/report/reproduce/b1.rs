@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use super::markdown::{f6, f6o, int, pct, pct_f, quantile, Table};
 use super::paper::{B1Case, TABLE_B1};
-use super::run::{run_all, RunDigest, TrialDigest};
+use super::run::{run_all, RunRecord, TrialRecord};
 use super::ReproduceError;
 use crate::experiment::{ExperimentSpec, PoseSource};
 use crate::localization::{LoopConfig, StartFlags, StartMode};
@@ -44,7 +44,7 @@ pub(crate) struct CaseStats {
 }
 
 impl CaseStats {
-    fn new(label: String, paper: B1Case, trials: &[TrialDigest], noise_free: NoiseFree) -> Self {
+    fn new(label: String, paper: B1Case, trials: &[TrialRecord], noise_free: NoiseFree) -> Self {
         let mut s = CaseStats {
             label,
             paper,
@@ -127,7 +127,7 @@ impl CaseStats {
 /// Table B1 in one start mode.
 pub(crate) struct B1Mode {
     pub mode: StartMode,
-    pub run: RunDigest,
+    pub run: RunRecord,
     pub cases: Vec<CaseStats>,
 }
 

@@ -25,7 +25,7 @@ use crate::experiment::{ExperimentSpec, SpecError};
 use crate::localization::StartMode;
 use crate::report::plot::{self, PlotError};
 
-pub use run::{run_all, RunDigest, TrialDigest};
+pub use run::{run_all, RunRecord, TrialRecord};
 
 /// File name of the report in its folder.
 pub const REPORT_FILE: &str = "REPRODUCTION.md";

@@ -6,17 +6,16 @@
 use rayon::prelude::*;
 
 use crate::experiment::runner::{RunError, TrialContext};
-use crate::experiment::streams;
 use crate::experiment::{ExperimentSpec, PoseSource};
 use crate::localization::{IterationRecord, Observer, TrialResult};
-use crate::summary::{Accumulator, IterationObserver, Summary, TrialRange};
+use crate::summary::{Accumulator, Summary, TrialRange};
 
 /// Trials per parallel chunk.
 const CHUNK: u64 = 250;
 
 /// One trial: its result and the offset `P_est,k - P_d` of every measurement.
 #[derive(Clone, Debug, PartialEq)]
-pub struct TrialDigest {
+pub struct TrialRecord {
     /// The trial's result.
     pub result: TrialResult,
     /// Offsets of measurements 1, 2, ... (mm, deg).
@@ -25,61 +24,49 @@ pub struct TrialDigest {
 
 /// Every trial of an experiment and its summary.
 #[derive(Clone, Debug)]
-pub struct RunDigest {
+pub struct RunRecord {
     /// The summary of all trials (as `losloc run` writes it, without `timing`).
     pub summary: Summary<ExperimentSpec>,
     /// The trials, in index order.
-    pub trials: Vec<TrialDigest>,
+    pub trials: Vec<TrialRecord>,
 }
 
-/// Feeds a measurement both to the accumulator's per-iteration profile and to the trial's list.
-struct Tee<'a> {
-    profile: IterationObserver<'a>,
-    offsets: Vec<[f64; 6]>,
-}
+/// Keeps the offset of every measurement of a trial.
+#[derive(Default)]
+struct Offsets(Vec<[f64; 6]>);
 
-impl Observer for Tee<'_> {
+impl Observer for Offsets {
     fn iteration(&mut self, r: &IterationRecord) {
-        self.profile.iteration(r);
-        self.offsets.push(r.offset);
+        self.0.push(r.offset);
     }
 }
 
+/// Trials `range`, each run as the batch runs it ([`TrialContext::run_trial`]), kept.
 fn run_chunk(
-    spec: &ExperimentSpec,
     ctx: &TrialContext<'_>,
     range: std::ops::Range<u64>,
-) -> Result<(Accumulator, Vec<TrialDigest>), RunError> {
+) -> Result<(Accumulator, Vec<TrialRecord>), RunError> {
     let mut acc = Accumulator::default();
     let mut out = Vec::with_capacity((range.end - range.start) as usize);
     for i in range {
-        let poses = ctx.poses(i)?;
-        let mut rng = streams::actuation_rng(spec.seed, i);
-        let mut tee = Tee {
-            profile: acc.observer(),
-            offsets: Vec::new(),
-        };
-        let result = ctx
-            .localizer
-            .run(&poses.start, &poses.desired, &mut rng, &mut tee)
-            .map_err(|error| RunError::Pose { trial: i, error })?;
-        let offsets = tee.offsets;
-        acc.record(&result);
-        acc.start_rejections += poses.start_rejections;
-        acc.desired_rejections += poses.desired_rejections;
-        out.push(TrialDigest { result, offsets });
+        let mut offsets = Offsets::default();
+        let (_, result) = ctx.run_trial(i, &mut acc, &mut offsets)?;
+        out.push(TrialRecord {
+            result,
+            offsets: offsets.0,
+        });
     }
     Ok((acc, out))
 }
 
 /// Runs every trial of `spec` (all cores), keeping each trial.
-pub fn run_all(spec: &ExperimentSpec) -> Result<RunDigest, RunError> {
+pub fn run_all(spec: &ExperimentSpec) -> Result<RunRecord, RunError> {
     let ctx = TrialContext::new(spec);
     let n = spec.trials();
     let starts: Vec<u64> = (0..n.div_ceil(CHUNK)).map(|c| c * CHUNK).collect();
-    let parts: Vec<Result<(Accumulator, Vec<TrialDigest>), RunError>> = starts
+    let parts: Vec<Result<(Accumulator, Vec<TrialRecord>), RunError>> = starts
         .par_iter()
-        .map(|&s| run_chunk(spec, &ctx, s..(s + CHUNK).min(n)))
+        .map(|&s| run_chunk(&ctx, s..(s + CHUNK).min(n)))
         .collect();
     let mut acc = Accumulator::default();
     let mut trials = Vec::with_capacity(n as usize);
@@ -90,7 +77,7 @@ pub fn run_all(spec: &ExperimentSpec) -> Result<RunDigest, RunError> {
     }
     let random = matches!(spec.poses, PoseSource::Random(_));
     let range = TrialRange { start: 0, end: n };
-    Ok(RunDigest {
+    Ok(RunRecord {
         summary: Summary::build(spec.clone(), range, acc, random),
         trials,
     })

@@ -3,14 +3,13 @@
 
 use super::markdown::{f6, int, pct, sci, Table};
 use super::paper;
-use super::run::{run_all, RunDigest};
+use super::run::{run_all, RunRecord};
 use super::ReproduceError;
 use crate::experiment::runner::TrialContext;
-use crate::experiment::streams;
 use crate::experiment::ExperimentSpec;
 use crate::localization::{IterationRecord, LoopConfig};
 use crate::report::trial::TrialReport;
-use crate::summary::AXES;
+use crate::summary::{Accumulator, AXES};
 
 /// Table 1 as losloc computes it.
 pub(crate) struct Table1 {
@@ -23,7 +22,7 @@ pub(crate) struct Table1 {
 impl Table1 {
     pub fn compute(spec: &ExperimentSpec) -> Result<Table1, ReproduceError> {
         let ctx = TrialContext::new(spec);
-        let poses = ctx.poses(0).map_err(ReproduceError::Run)?;
+        let poses = ctx.poses(0).map_err(ReproduceError::Run)?.input;
         if poses.start.0 != paper::TABLE1_START || poses.desired.0 != paper::TABLE1_DESIRED {
             return Err(ReproduceError::Experiment(format!(
                 "{}: the poses are not Table 1's",
@@ -31,11 +30,9 @@ impl Table1 {
             )));
         }
         let mut records: Vec<IterationRecord> = Vec::new();
-        let mut rng = streams::actuation_rng(spec.seed, 0);
-        let result = ctx
-            .localizer
-            .run(&poses.start, &poses.desired, &mut rng, &mut records)
-            .map_err(|e| ReproduceError::Experiment(format!("{}: {e}", spec.name)))?;
+        let (_, result) = ctx
+            .run_trial(0, &mut Accumulator::default(), &mut records)
+            .map_err(ReproduceError::Run)?;
         let cfg = ctx.localizer.config;
         let report = TrialReport::new(&poses.start, &poses.desired, &result, &records, |o| {
             cfg.within_tolerance(o)
@@ -143,8 +140,8 @@ impl Table1 {
 /// The Table 1 case with noise: the shipped experiment (stops at convergence) and the same
 /// trials measured `RUN_ALL` times (the Figure 5 view: does the platform stay within tolerance?).
 pub(crate) struct Table1Noise {
-    pub stop: RunDigest,
-    pub all: RunDigest,
+    pub stop: RunRecord,
+    pub all: RunRecord,
     pub tolerance: LoopConfig,
 }
 

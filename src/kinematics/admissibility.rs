@@ -1,0 +1,189 @@
+//! Admissibility of a pose, decided once and carried (the sampler admits with it, the trial starts
+//! from its IK and takes the start's flags from it): inverse kinematics on the working branch,
+//! every joint within the limits minus a margin, the IK's angles on the working assembly mode
+//! connected to home (not beyond a direct-kinematic singularity), and a cold-start forward
+//! kinematics from home that returns the pose within [`ROUND_TRIP_TOL`].
+//!
+//! # The round trip without the pose (why [`Mechanism::admissibility`] decides as the cold-FK criterion)
+//!
+//! The criterion as first written ([`admissible_cold_fk`], kept for the tests and the bench) runs the cold FK
+//! to a world pose and compares it with the drawn pose `P` within [`ROUND_TRIP_TOL`] (1e-6 mm and
+//! deg). [`Mechanism::admissibility`] runs the same Newton (the same iterates, failures and working-mode check,
+//! [`Mechanism::forward_angles`]) and skips the frame, the two frame products, the Euler
+//! angles and the comparison when the root `phi` is within `DELTA = 1e-11` rad of the IK's
+//! angles `phi*` (max norm) and `|beta| <= 60 deg`. Those imply a round trip within 1e-6:
+//!
+//! - The joints are `q = IK(P)`, so at `phi*` Eq. A7 gives `P`'s spherical joints `p_i` and Eq.
+//!   A11-A15 give `P` back (to rounding, below 1e-11 mm / deg here). Each `p_i` depends on
+//!   `phi_i` alone with `|dp_i/dphi_i| = L`, so at the root each moves by at most `L DELTA`.
+//! - Centroid (A11): by `L DELTA`. `r1 = (p1 - c) sqrt3 / l` (A12): by `2 sqrt3 L DELTA / l`;
+//!   `r2 = (p2 - p3) / l` (A13): by `2 L DELTA / l`; `r3 = r1 x r2` (A14): by the sum,
+//!   `(2 sqrt3 + 2) L DELTA / l = 14.9 DELTA` (to first order; `l = 60.43`, `L = 164` mm).
+//! - World position `c + R (-Rp/2, 0, 0)`: by `L DELTA + (Rp/2) 2 sqrt3 L DELTA / l = 2 L DELTA`
+//!   (`l = sqrt3 Rp`), i.e. 3.3e-9 mm for the paper's `L`; the constant frames are rotations.
+//! - Euler angles (`Rot3::to_euler_xyz`): `beta = atan2(-R20, cb)`, `alpha = atan2(R10, R00)`,
+//!   `gamma = atan2(R21, R22)`, and `|d atan2(y, x)| <= |d(y, x)| / |(y, x)|` with
+//!   `|(R10, R00)| = |(R21, R22)| = cos beta >= 1/2`. Each pair of entries (two columns) moves by
+//!   at most `sqrt2 * 14.9 DELTA`, so each angle by `2 sqrt2 14.9 DELTA` rad = 2.4e-8 deg.
+//!
+//! Both figures are over 40 times below the tolerance, with rounding of both computations
+//! (1e-11) added; the terms left out are of order `DELTA^2`. For other dimensions (a spec's
+//! `[mechanism]`) both bounds are evaluated with its `L` and `l` and the shortcut is taken only
+//! when each is within a tenth of the tolerance. When
+//! the root is farther than `DELTA` from `phi*` (another root of Eq. A10, or a badly conditioned
+//! one), or `|beta| > 60 deg`, it builds the pose and compares exactly as
+//! [`admissible_cold_fk`] does. The decisions are therefore the same draw for draw;
+//! `tests/admissibility.rs` checks it on 10^5 draws in the default box and in a wider box where the
+//! round trip does reject.
+
+use super::{IkError, IkSolution, JointLimitError, Mechanism};
+use crate::geometry::Pose;
+
+/// Tolerance of the cold-start FK round trip (mm and deg).
+pub const ROUND_TRIP_TOL: f64 = 1e-6;
+
+/// Largest distance (rad, max norm) between the cold FK's root and the IK's angles at which the
+/// round trip is decided without building the pose (see the module docs).
+const DELTA_RAD: f64 = 1e-11;
+
+/// Largest `|beta|` (deg) of the pose at which the shortcut is taken (`cos beta >= 1/2`).
+const SHORTCUT_BETA_DEG: f64 = 60.0;
+
+/// How far [`Mechanism::admissibility`] goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Extent {
+    /// Stop at the first check that rejects (the sampler: a draw beyond the limits costs no FK).
+    UntilRejected,
+    /// Every check, whatever the earlier ones said (a start pose's flags).
+    Complete,
+}
+
+/// The cold-start FK round trip of a pose: whether it lies on home's side of every singularity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RoundTrip {
+    /// Not tried: the joints are beyond the limits and [`Extent::UntilRejected`] stopped there.
+    NotTried,
+    /// The IK's angles are not on the working assembly mode (the cold FK is not run).
+    WrongMode,
+    /// The cold FK failed (not converged, singular, or another assembly mode).
+    FkFailed,
+    /// The cold FK's root is within `DELTA` of the IK's angles: it returns the pose (module
+    /// docs), without building it.
+    NearIk,
+    /// The pose was built and compared; `true` when it came back within [`ROUND_TRIP_TOL`].
+    Compared(bool),
+}
+
+/// What [`Mechanism::admissibility`] found for a pose with an inverse kinematics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Admissibility {
+    /// The inverse kinematics (the trial starts from it; nothing computes it again).
+    pub ik: IkSolution,
+    /// The first joint beyond the limit minus the margin, if any.
+    pub beyond_limits: Option<JointLimitError>,
+    /// The cold-start FK round trip.
+    pub round_trip: RoundTrip,
+}
+
+impl Admissibility {
+    /// True when the pose is not on home's side: wrong assembly mode, or the cold FK failed or
+    /// came back elsewhere (or was not tried).
+    pub fn beyond_singularity(&self) -> bool {
+        !matches!(
+            self.round_trip,
+            RoundTrip::NearIk | RoundTrip::Compared(true)
+        )
+    }
+
+    /// True when every check passed.
+    pub fn admissible(&self) -> bool {
+        self.beyond_limits.is_none() && !self.beyond_singularity()
+    }
+}
+
+impl Mechanism {
+    /// The admissibility of `pose` with a joint margin (mm): the IK, the limits, the working mode
+    /// and the cold FK round trip, as far as `extent` says; an error when the IK fails.
+    pub fn admissibility(
+        &self,
+        pose: &Pose,
+        margin_mm: f64,
+        extent: Extent,
+    ) -> Result<Admissibility, IkError> {
+        let ik = self.inverse(pose)?;
+        let beyond_limits = self.check_limits_with_margin(&ik.joints, margin_mm).err();
+        let round_trip = if beyond_limits.is_some() && extent == Extent::UntilRejected {
+            RoundTrip::NotTried
+        } else {
+            self.round_trip(pose, &ik)
+        };
+        Ok(Admissibility {
+            ik,
+            beyond_limits,
+            round_trip,
+        })
+    }
+
+    /// True when `pose` is admissible with the joint margin (mm).
+    pub fn admissible(&self, pose: &Pose, margin_mm: f64) -> bool {
+        self.admissibility(pose, margin_mm, Extent::UntilRejected)
+            .is_ok_and(|a| a.admissible())
+    }
+
+    /// The working-mode check and the cold FK round trip of `pose`, whose IK is `ik`.
+    fn round_trip(&self, pose: &Pose, ik: &IkSolution) -> RoundTrip {
+        if !self.in_working_mode(&ik.joints, &ik.phi) {
+            return RoundTrip::WrongMode;
+        }
+        let Ok(root) = self.forward_angles(&ik.joints, &mut self.cold_start()) else {
+            return RoundTrip::FkFailed;
+        };
+        let near = root
+            .x
+            .iter()
+            .zip(ik.phi)
+            .all(|(a, b)| (a - b).abs() <= DELTA_RAD);
+        if near && pose.0[4].abs() <= SHORTCUT_BETA_DEG && self.shortcut_bounds_hold() {
+            return RoundTrip::NearIk;
+        }
+        let frame = self.centroid_frame(&ik.joints, &root.x);
+        let back = Pose::from_isometry(&self.world_from_platform(&frame));
+        RoundTrip::Compared(round_trips(&back, pose))
+    }
+
+    /// True when the module docs' bounds on the round-trip error at a root within `DELTA` of the
+    /// IK's angles, `2 L DELTA` mm and `2 sqrt2 (2 + 2 sqrt3) (L / l) DELTA` rad, are both within
+    /// a tenth of the tolerance for this mechanism's dimensions.
+    fn shortcut_bounds_hold(&self) -> bool {
+        let link = self.geometry.link_mm;
+        let position_mm = 2.0 * link * DELTA_RAD;
+        let rotation = (2.0 + 2.0 * 3f64.sqrt()) * link / self.geometry.edge_mm() * DELTA_RAD;
+        let angle_deg = (2.0 * 2f64.sqrt() * rotation).to_degrees();
+        position_mm <= 0.1 * ROUND_TRIP_TOL && angle_deg <= 0.1 * ROUND_TRIP_TOL
+    }
+}
+
+fn round_trips(back: &Pose, pose: &Pose) -> bool {
+    back.offset_from(pose)
+        .iter()
+        .all(|d| d.abs() <= ROUND_TRIP_TOL)
+}
+
+/// The admissibility criterion as first written: the cold-start FK to a world pose and its
+/// comparison with `pose`. [`Mechanism::admissibility`] decides the same way at less cost
+/// (module docs); this one is kept for the test of that claim and for the bench.
+#[doc(hidden)]
+pub fn admissible_cold_fk(m: &Mechanism, pose: &Pose, margin_mm: f64) -> bool {
+    let Ok(ik) = m.inverse(pose) else {
+        return false;
+    };
+    if m.check_limits_with_margin(&ik.joints, margin_mm).is_err()
+        || !m.in_working_mode(&ik.joints, &ik.phi)
+    {
+        return false;
+    }
+    match m.forward_pose(&ik.joints, &mut m.cold_start()) {
+        Ok((back, _)) => round_trips(&back, pose),
+        Err(_) => false,
+    }
+}
