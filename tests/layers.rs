@@ -141,11 +141,7 @@ fn read_library() -> Library {
 #[test]
 fn no_module_imports_a_higher_layer() {
     let lib = read_library();
-    assert!(
-        lib.top.len() >= RANKS.len(),
-        "modules found: {:?}",
-        lib.top.keys()
-    );
+    assert!(lib.top.len() >= RANKS.len(), "modules found: {:?}", lib.top.keys());
     let mut wrong = Vec::new();
     for (module, imports) in &lib.top {
         let own = rank(module).unwrap_or_else(|| panic!("module `{module}` has no layer in RANKS"));
@@ -153,17 +149,11 @@ fn no_module_imports_a_higher_layer() {
             // Re-exports at the crate root (`crate::Pose`) name types of the model.
             let Some(r) = rank(import) else { continue };
             if import != module && r >= own {
-                wrong.push(format!(
-                    "{module} (layer {own}) imports {import} (layer {r})"
-                ));
+                wrong.push(format!("{module} (layer {own}) imports {import} (layer {r})"));
             }
         }
     }
-    assert!(
-        wrong.is_empty(),
-        "upward or sideways imports:\n{}",
-        wrong.join("\n")
-    );
+    assert!(wrong.is_empty(), "upward or sideways imports:\n{}", wrong.join("\n"));
 }
 
 #[test]
@@ -225,8 +215,5 @@ fn the_checker_sees_a_circle_and_an_upward_import() {
         module_of(Path::new("report/check/rows.rs")),
         ("report".into(), Some("check".into()))
     );
-    assert_eq!(
-        module_of(Path::new("experiment/mod.rs")),
-        ("experiment".into(), None)
-    );
+    assert_eq!(module_of(Path::new("experiment/mod.rs")), ("experiment".into(), None));
 }
