@@ -610,16 +610,11 @@ fn ray_lengths(
     }
     // Search: each system seeded from the plane of the other's root (a shared root gives the
     // whole PSD plane, hence all four lengths), and in exhaustive mode from its own mirror plane.
-    let seeded = |t: &Triangle,
-                  sys: System,
-                  other: &Result<[f64; 3], EstimationError>,
-                  other_rays: [usize; 3]| {
-        match other {
-            Ok(o) => t.solve(sys, plane_lengths(aim, other_rays, o, t.rays), &mut None),
-            Err(e) => Err(*e),
-        }
+    let seeded = |t: &Triangle, sys: System, other: &Root, other_rays: [usize; 3]| match other {
+        Ok(o) => t.solve(sys, plane_lengths(aim, other_rays, o, t.rays), &mut None),
+        Err(e) => Err(*e),
     };
-    let mirrored = |t: &Triangle, sys: System, own: &Result<[f64; 3], EstimationError>| match own {
+    let mirrored = |t: &Triangle, sys: System, own: &Root| match own {
         Ok(p) if cfg.searches_mirrors() => t.solve(sys, t.mirror_start(aim, p), &mut None),
         Ok(_) => Err(EstimationError::NonFinite),
         Err(e) => Err(*e),
@@ -632,55 +627,85 @@ fn ray_lengths(
         seeded(&tri[1], System::Eq7, &a, tri[0].rays),
         mirrored(&tri[1], System::Eq7, &b),
     );
-    let ra = [a, a_seeded, a_mirror];
-    let rb = [b, b_seeded, b_mirror];
-    let mut best: Option<([f64; RAYS], f64)> = None;
-    let mut runner_up = f64::INFINITY;
-    let mut first_err = None;
-    for x in &ra {
-        for y in &rb {
-            let (x, y) = match (x, y) {
-                (Ok(x), Ok(y)) => (x, y),
-                (Err(e), _) | (_, Err(e)) => {
-                    first_err.get_or_insert(*e);
-                    continue;
-                }
-            };
-            let m = mismatch(x, y);
-            match best {
-                Some((bl, bm)) if m >= bm => {
-                    if !same_root(&bl, &combine(x, y)) {
-                        runner_up = runner_up.min(m);
+    let pairs = Pairs::of(&[a, a_seeded, a_mirror], &[b, b_seeded, b_mirror]);
+    pairs.decide(aim, r, cfg)
+}
+
+/// The pairs of a root of Eq. 6 and one of Eq. 7: the closest (its four lengths and mismatch),
+/// the mismatch of the closest distinct runner-up, and the first failure met.
+struct Pairs {
+    best: Option<([f64; RAYS], f64)>,
+    runner_up: f64,
+    first_err: Option<EstimationError>,
+}
+
+type Root = Result<[f64; 3], EstimationError>;
+
+impl Pairs {
+    fn of(ra: &[Root; 3], rb: &[Root; 3]) -> Pairs {
+        let mut out = Pairs {
+            best: None,
+            runner_up: f64::INFINITY,
+            first_err: None,
+        };
+        for x in ra {
+            for y in rb {
+                match (x, y) {
+                    (Ok(x), Ok(y)) => out.add(x, y),
+                    (Err(e), _) | (_, Err(e)) => {
+                        out.first_err.get_or_insert(*e);
                     }
                 }
-                Some((bl, bm)) => {
-                    if !same_root(&bl, &combine(x, y)) {
-                        runner_up = runner_up.min(bm);
-                    }
-                    best = Some((combine(x, y), m));
-                }
-                None => best = Some((combine(x, y), m)),
             }
         }
+        out
     }
-    match best {
-        None => {
-            // Neither system gave a usable pair: the joint system from the desired lengths.
-            joint_solve(aim, r, aim.lengths_mm, cfg.share_tol_mm())
+
+    fn add(&mut self, x: &[f64; 3], y: &[f64; 3]) {
+        let m = mismatch(x, y);
+        match self.best {
+            Some((bl, bm)) if m >= bm => {
+                if !same_root(&bl, &combine(x, y)) {
+                    self.runner_up = self.runner_up.min(m);
+                }
+            }
+            Some((bl, bm)) => {
+                if !same_root(&bl, &combine(x, y)) {
+                    self.runner_up = self.runner_up.min(bm);
+                }
+                self.best = Some((combine(x, y), m));
+            }
+            None => self.best = Some((combine(x, y), m)),
+        }
+    }
+
+    /// The lengths: the closest pair when it shares `(d_1, d_3)` (and is not ambiguous with exact
+    /// readings), else the joint system's root.
+    fn decide(
+        self,
+        aim: &Quad,
+        r: &QuadReadings,
+        cfg: &EstimatorConfig,
+    ) -> Result<([f64; RAYS], f64), EstimationError> {
+        match self.best {
+            None => {
+                // Neither system gave a usable pair: the joint system from the desired lengths.
+                joint_solve(aim, r, aim.lengths_mm, cfg.share_tol_mm())
+                    .map(|d| (d, 0.0))
+                    .ok_or(self.first_err.unwrap_or(EstimationError::NonFinite))
+            }
+            Some((start, m)) if m > cfg.share_tol_mm() => [start, aim.lengths_mm]
+                .iter()
+                .find_map(|s| joint_solve(aim, r, *s, cfg.share_tol_mm()))
                 .map(|d| (d, 0.0))
-                .ok_or(first_err.unwrap_or(EstimationError::NonFinite))
+                .ok_or(EstimationError::SystemsDisagree { mismatch_mm: m }),
+            Some(_) if cfg.noise_mm == 0.0 && self.runner_up <= cfg.agreement_tol_mm => {
+                Err(EstimationError::Ambiguous {
+                    mismatch_mm: self.runner_up,
+                })
+            }
+            Some(found) => Ok(found),
         }
-        Some((start, m)) if m > cfg.share_tol_mm() => [start, aim.lengths_mm]
-            .iter()
-            .find_map(|s| joint_solve(aim, r, *s, cfg.share_tol_mm()))
-            .map(|d| (d, 0.0))
-            .ok_or(EstimationError::SystemsDisagree { mismatch_mm: m }),
-        Some(_) if cfg.noise_mm == 0.0 && runner_up <= cfg.agreement_tol_mm => {
-            Err(EstimationError::Ambiguous {
-                mismatch_mm: runner_up,
-            })
-        }
-        Some(found) => Ok(found),
     }
 }
 
