@@ -244,6 +244,8 @@ pub trait Observer {
     /// measurement (after [`Observer::measurement`]) with the compared estimators' results and
     /// the bound that `comparison.bound` names (the true pose's, or the desired pose's).
     fn comparison(&mut self, _comparison: &Comparison, _crlb_std: Option<&[f64; 6]>) {}
+    /// Called once, with the trial's result, when it has ended.
+    fn finished(&mut self, _result: &TrialResult) {}
 }
 
 impl Observer for () {
@@ -266,6 +268,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn comparison(&mut self, comparison: &Comparison, crlb_std: Option<&[f64; 6]>) {
         (**self).comparison(comparison, crlb_std);
     }
+    fn finished(&mut self, result: &TrialResult) {
+        (**self).finished(result);
+    }
 }
 
 /// Two observers, each told everything, the first first.
@@ -281,6 +286,10 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     fn comparison(&mut self, comparison: &Comparison, crlb_std: Option<&[f64; 6]>) {
         self.0.comparison(comparison, crlb_std);
         self.1.comparison(comparison, crlb_std);
+    }
+    fn finished(&mut self, result: &TrialResult) {
+        self.0.finished(result);
+        self.1.finished(result);
     }
 }
 
@@ -538,6 +547,7 @@ impl Localizer {
             self.correct(input, &setup, &mut result, streams, observer)
         };
         result.outcome = ended.unwrap_or_else(|stopped| stopped);
+        observer.finished(&result);
         result
     }
 
@@ -803,6 +813,10 @@ impl<O: Observer + ?Sized> Observer for StudyObserver<'_, O> {
 
     fn comparison(&mut self, comparison: &Comparison, crlb_std: Option<&[f64; 6]>) {
         self.inner.comparison(comparison, crlb_std);
+    }
+
+    fn finished(&mut self, result: &TrialResult) {
+        self.inner.finished(result);
     }
 }
 

@@ -222,7 +222,9 @@ impl Accumulator {
         self.start_beyond_singularity += u64::from(r.start_flags.beyond_singularity);
     }
 
-    /// An observer that records each measurement's absolute offsets per iteration.
+    /// The accumulator's observer of a trial: each measurement's absolute offsets per iteration,
+    /// a study's comparisons and bounds, and the finished trial ([`Accumulator::record`]) all
+    /// reach the accumulator through it.
     pub fn observer(&mut self) -> IterationObserver<'_> {
         IterationObserver { acc: self }
     }
@@ -285,6 +287,9 @@ impl Observer for IterationObserver<'_> {
             .sensing
             .get_or_insert_with(Default::default)
             .measurement(c, crlb_std);
+    }
+    fn finished(&mut self, result: &TrialResult) {
+        self.acc.record(result);
     }
 }
 

@@ -192,8 +192,8 @@ impl<'a> TrialContext<'a> {
         }
     }
 
-    /// Runs trial `index` into `acc`, on the trial's own streams, telling `observer` each
-    /// measurement too; returns its input and result. Every path that runs an experiment's trial
+    /// Runs trial `index` into `acc` (through its observer), on the trial's own streams, telling
+    /// `observer` everything too; returns its input and result. Every path that runs an experiment's trial
     /// (the batch, `trial --from-experiment`, the reproduction report) comes through here.
     pub fn run_trial<O: Observer + ?Sized>(
         &self,
@@ -210,7 +210,6 @@ impl<'a> TrialContext<'a> {
             &mut sensing,
             &mut (acc.observer(), observer),
         );
-        acc.record(&result);
         acc.start_rejections += poses.start_rejections;
         acc.desired_rejections += poses.desired_rejections;
         Ok((poses, result))
