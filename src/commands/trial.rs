@@ -86,8 +86,8 @@ fn from_experiment(path: &Path, index: u64) -> Result<Trial, Failure> {
         .map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
     Ok(Trial {
         loc: ctx.localizer,
-        start: poses.start,
-        desired: poses.desired,
+        start: poses.input.start,
+        desired: poses.input.desired,
         seed: spec.seed,
         index,
         setup: trials::report_setup(&spec),
