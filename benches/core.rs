@@ -18,8 +18,7 @@ use losloc::{Localizer, Pose};
 const DESIRED: Pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
 
 fn kinematics(c: &mut Criterion) {
-    let loc = Localizer::paper();
-    let m = loc.mechanism;
+    let m = losloc::kinematics::Pprs::paper();
     let ik = m.inverse(&DESIRED).unwrap();
     let mut g = c.benchmark_group("kinematics");
     g.bench_function("ik", |b| b.iter(|| m.inverse(black_box(&DESIRED))));
@@ -49,7 +48,7 @@ fn estimator(c: &mut Criterion) {
         method: Method::Paper,
         config: cfg,
         noise: loc.sensing.noise,
-        platform_from_psd: m.platform_from_psd,
+        platform_from_psd: m.platform_from_psd(),
     };
     let estimate = |e: &Estimator, aim, r| e.estimate(aim, r, &mut EstimatorWarm::default());
     g.bench_function("paper", |b| {
@@ -83,7 +82,7 @@ fn estimator(c: &mut Criterion) {
     let r_f = s
         .read(&aim_f, &m.world_from_psd(&actual.to_isometry()))
         .unwrap();
-    assert!(estimate_without_repair(&aim_f, &r_f, &m.platform_from_psd, &cfg).is_err());
+    assert!(estimate_without_repair(&aim_f, &r_f, &m.platform_from_psd(), &cfg).is_err());
     g.bench_function("paper_repaired", |b| {
         b.iter(|| estimate(&paper, black_box(&aim_f), black_box(&r_f)))
     });
@@ -92,7 +91,7 @@ fn estimator(c: &mut Criterion) {
             estimate_without_repair(
                 black_box(&aim_f),
                 black_box(&r_f),
-                &m.platform_from_psd,
+                &m.platform_from_psd(),
                 &cfg,
             )
         })
@@ -198,7 +197,7 @@ fn sensing(c: &mut Criterion) {
                     method: Method::Ml,
                     config: cfg,
                     noise,
-                    platform_from_psd: m.platform_from_psd,
+                    platform_from_psd: m.platform_from_psd(),
                 };
                 ml.estimate(
                     black_box(&aim),
@@ -253,8 +252,8 @@ fn stats(c: &mut Criterion) {
 /// provably at the IK's angles). The two decide every draw alike (tests/admissibility.rs).
 fn admissibility(c: &mut Criterion) {
     use losloc::experiment::sampling::{self, PoseBox};
-    use losloc::kinematics::Mechanism;
-    let m = Mechanism::paper();
+    use losloc::kinematics::Pprs;
+    let m = Pprs::paper();
     let home = m.home_pose();
     let bx = PoseBox {
         half_width_mm: 20.0,

@@ -1109,9 +1109,9 @@ mod tests {
     /// solve all missed the shared root (`SystemsDisagree { mismatch_mm: 0.0240 }`).
     #[test]
     fn exact_readings_with_six_listed_targets_find_the_shared_root() {
-        use crate::kinematics::Mechanism;
+        use crate::kinematics::Pprs;
         use crate::sensing::Targets;
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let desired = Pose::new(
             -3.214131625565444,
             289.1516600395274,
@@ -1148,9 +1148,9 @@ mod tests {
     /// Under noise the recipe decides whenever it succeeds: the repair changes nothing there.
     #[test]
     fn under_noise_a_successful_recipe_is_the_answer() {
-        use crate::kinematics::Mechanism;
+        use crate::kinematics::Pprs;
         use crate::sensing::SensorNoise;
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let s = Sensing {
             noise: SensorNoise {
                 psd_sigma_mm: 1e-3,

@@ -247,7 +247,7 @@ pub fn crlb(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::Mechanism;
+    use crate::kinematics::Pprs;
     use crate::sensing::{Sensing, Targets};
 
     const TABLE1_DESIRED: Pose = Pose([9.0, 306.0, -10.0, -5.0, 7.0, -2.0]);
@@ -260,7 +260,7 @@ mod tests {
     }
 
     fn bound_at(pose: &Pose, targets: Targets, noise: SensorNoise) -> Bound {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let psd = m.world_from_psd(&pose.to_isometry());
         let aim = Sensing::with_targets(targets).aim(&psd);
         crlb(&aim, &noise, pose, &psd).unwrap()
@@ -268,7 +268,7 @@ mod tests {
 
     #[test]
     fn analytic_jacobian_matches_central_differences() {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let s = Sensing::with_targets(Targets::ring(7, 6.0).unwrap());
         let desired = TABLE1_DESIRED;
         let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
@@ -306,7 +306,7 @@ mod tests {
         // model whose covariance is not isotropic. The weights themselves (`reading_covariance`)
         // are checked against measured `read_noisy` covariances in `tests/sensing.rs`
         // (`averaged_quantized_readings_have_the_modelled_covariance`).
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let s = Sensing::default();
         let pose = TABLE1_DESIRED;
         let psd = m.world_from_psd(&pose.to_isometry());
@@ -404,7 +404,7 @@ mod tests {
 
     #[test]
     fn exact_readings_have_no_bound() {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let psd = m.world_from_psd(&TABLE1_DESIRED.to_isometry());
         let aim = Sensing::default().aim(&psd);
         assert!(crlb(&aim, &SensorNoise::EXACT, &TABLE1_DESIRED, &psd).is_none());

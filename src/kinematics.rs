@@ -168,7 +168,7 @@ const FK_STEP_TOL: f64 = 1e-14;
 
 /// The mechanism: dimensions, joint stroke, and the constant frames of `MODEL.md`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Mechanism {
+pub struct Pprs {
     /// Dimensions.
     pub geometry: Geometry,
     /// Every joint is limited to `[-limit, limit]` mm.
@@ -184,18 +184,18 @@ pub struct Mechanism {
     home_det_sign: f64,
 }
 
-impl Mechanism {
+impl Pprs {
     /// The paper's mechanism with joints limited to +-30 mm.
-    pub fn paper() -> Mechanism {
-        Mechanism::new(Geometry::PAPER, 30.0)
+    pub fn paper() -> Pprs {
+        Pprs::new(Geometry::PAPER, 30.0)
     }
 
     /// A mechanism of the given dimensions and joint stroke, with the frames of `MODEL.md`.
-    pub fn new(geometry: Geometry, joint_limit_mm: f64) -> Mechanism {
+    pub fn new(geometry: Geometry, joint_limit_mm: f64) -> Pprs {
         let rp = geometry.platform_radius_mm;
         let z0 = geometry.home_height_mm();
         let theta = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
-        let mut m = Mechanism {
+        let mut m = Pprs {
             geometry,
             joint_limit_mm,
             world_from_root: Isometry::new(
@@ -261,7 +261,7 @@ impl Mechanism {
     }
 
     /// Closed-form inverse kinematics (Eq. A6-A9) of a world platform pose on the working branch
-    /// `0 < phi_i < pi/2`. Joint limits are not checked here: see [`Mechanism::check_limits`].
+    /// `0 < phi_i < pi/2`. Joint limits are not checked here: see [`Pprs::check_limits`].
     pub fn inverse(&self, pose: &Pose) -> Result<IkSolution, IkError> {
         if !pose.is_finite() {
             return Err(IkError::NonFinite);
@@ -269,7 +269,13 @@ impl Mechanism {
         self.inverse_iso(&pose.to_isometry())
     }
 
-    /// [`Mechanism::inverse`] from a `world_from_platform` transform.
+    /// [`Pprs::inverse`] as the joints and the warm start of an FK at the pose (its angles).
+    pub fn inverse_with_warm(&self, pose: &Pose) -> Result<(JointsMm, FkWarm), IkError> {
+        let ik = self.inverse(pose)?;
+        Ok((ik.joints, FkWarm::at(ik.phi)))
+    }
+
+    /// [`Pprs::inverse`] from a `world_from_platform` transform.
     pub fn inverse_iso(&self, world_from_platform: &Isometry) -> Result<IkSolution, IkError> {
         let rc = self.root_from_centroid(world_from_platform);
         let g = &self.geometry;
@@ -358,7 +364,7 @@ impl Mechanism {
     }
 
     /// Forward kinematics (Eq. A10-A15) by Newton from `warm` (the previous solve's angles and
-    /// Jacobian factors; a cold start is [`Mechanism::cold_start`]), which it updates: the factors
+    /// Jacobian factors; a cold start is [`Pprs::cold_start`]), which it updates: the factors
     /// always, the angles on success. Accepts only the working assembly mode connected to home.
     pub fn forward(&self, q: &JointsMm, warm: &mut FkWarm) -> Result<FkSolution, FkError> {
         let root = self.forward_angles(q, warm)?;
@@ -370,7 +376,7 @@ impl Mechanism {
         })
     }
 
-    /// The first half of [`Mechanism::forward`]: Newton on Eq. A10 and the working-mode check,
+    /// The first half of [`Pprs::forward`]: Newton on Eq. A10 and the working-mode check,
     /// without building the centroid frame. Returns Newton's root (`x` holds `phi`); the same
     /// Newton iterates, the same failures, in the same cases.
     pub fn forward_angles(
@@ -405,7 +411,7 @@ impl Mechanism {
         }
     }
 
-    /// A cold start for [`Mechanism::forward`]: home's angles, no factors.
+    /// A cold start for [`Pprs::forward`]: home's angles, no factors.
     pub fn cold_start(&self) -> FkWarm {
         FkWarm::at(self.home_phi())
     }
@@ -438,7 +444,7 @@ impl Mechanism {
 /// What a forward solve carries to the next (a warm start): the revolute angles to start from
 /// and the Jacobian factors of the last Newton step. The correction loop keeps one per trial; the
 /// factors change only the Newton iterates' cost, the angles pick the assembly mode's root.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FkWarm {
     /// Revolute angles (rad) the next solve starts from.
     pub phi: [f64; 3],
@@ -465,7 +471,7 @@ mod tests {
 
     #[test]
     fn home_is_the_papers_home() {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let home = m.home_pose();
         let expect = [0.0, 300.0, 0.0, 0.0, 0.0, 0.0];
         for i in 0..6 {
@@ -479,7 +485,7 @@ mod tests {
 
     #[test]
     fn ik_then_fk_round_trip() {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
         let ik = m.inverse(&pose).unwrap();
         m.check_limits(&ik.joints).unwrap();
@@ -492,7 +498,7 @@ mod tests {
 
     #[test]
     fn angles_then_frame_is_the_forward_solution() {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let pose = Pose::new(-12.0, 291.0, 8.0, 11.0, -9.0, 13.0);
         let ik = m.inverse(&pose).unwrap();
         let sol = m.forward(&ik.joints, &mut m.cold_start()).unwrap();
@@ -515,7 +521,7 @@ mod tests {
 
     #[test]
     fn off_branch_is_an_error() {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let e = m
             .inverse(&Pose::new(0.0, 300.0, 200.0, 0.0, 0.0, 0.0))
             .unwrap_err();
@@ -528,7 +534,7 @@ mod tests {
 
     #[test]
     fn limits() {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         assert!(m.check_limits(&[0.0, 30.0, -30.0, 0.0, 0.0, 0.0]).is_ok());
         let e = m
             .check_limits(&[0.0, 30.5, 0.0, 0.0, 0.0, 0.0])

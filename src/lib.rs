@@ -6,7 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 // Layers, lowest first; a module imports only its own layer or lower ones (tests/layers.rs checks):
-// 1. the model, flat and named for the paper: geometry, linalg < kinematics, hexapod < actuation, sensing <
+// 1. the model, flat and named for the paper: geometry, linalg < kinematics, hexapod < mechanism, actuation, sensing <
 //    fisher < estimation < localization;
 // 2. stats < summary;  3. experiment (the batch engine);  4. report (what is written for people).
 pub mod actuation;
@@ -18,6 +18,7 @@ pub mod hexapod;
 pub mod kinematics;
 pub mod linalg;
 pub mod localization;
+pub mod mechanism;
 pub mod report;
 pub mod sensing;
 pub mod stats;

@@ -109,7 +109,7 @@ fn factor_checked(
 }
 
 /// A 3x3 LU factorization by faer, kept to solve several right-hand sides.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lu3 {
     lu: [f64; 9],
     perm: [usize; MAX_ORDER],

@@ -15,10 +15,8 @@ use crate::estimation::{
 };
 use crate::fisher;
 use crate::geometry::{Isometry, Pose};
-use crate::kinematics::{
-    Admissibility, Extent, FkError, FkWarm, IkError, IkSolution, JointLimitError, JointsMm,
-    Mechanism, RoundTrip,
-};
+use crate::kinematics::{Extent, FkError, JointLimitError, JointsMm, RoundTrip};
+use crate::mechanism::{Admissibility, IkError, IkSolution, Mechanism, Warm};
 use crate::sensing::{Aim, PsdMiss, Readings, Sensing};
 
 /// Default translation tolerance (mm), Table B1's heading.
@@ -580,7 +578,7 @@ impl Localizer {
             method: self.method,
             config,
             noise,
-            platform_from_psd: m.platform_from_psd,
+            platform_from_psd: m.platform_from_psd(),
         };
         let desired_crlb_std = if noisy {
             fisher::crlb(&aim, &noise, &input.desired, &desired_psd).map(|b| b.std)
@@ -619,7 +617,7 @@ impl Localizer {
             q.iter_mut().for_each(|v| *v *= 1.0 + self.actuation.eta);
         }
         // Carried across measurements: the FK's angles and factors, the estimator's factors.
-        let mut fk = FkWarm::at(input.desired_ik.phi);
+        let mut fk = input.desired_ik.warm;
         let mut warm = EstimatorWarm::default();
         let mut believed = input.start_ik.joints;
         for k in 1..=cfg.max_iterations.max(1) {
@@ -690,16 +688,19 @@ impl Localizer {
     fn measure<S: Rng + ?Sized>(
         &self,
         q: &JointsMm,
-        fk: &mut FkWarm,
+        fk: &mut Warm,
         aim: &Aim,
         sensing: &mut S,
         k: usize,
     ) -> Result<Truth, Outcome> {
         let m = &self.mechanism;
-        let (pose, _) = m.forward_pose(q, fk).map_err(|error| Outcome::FkFailed {
-            iteration: k,
-            error,
-        })?;
+        let pose = m
+            .forward(q, fk)
+            .map(|s| s.pose)
+            .map_err(|error| Outcome::FkFailed {
+                iteration: k,
+                error,
+            })?;
         let psd = m.world_from_psd(&pose.to_isometry());
         let readings = self
             .sensing

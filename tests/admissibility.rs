@@ -6,12 +6,12 @@
 
 use losloc::experiment::sampling::{self, PoseBox};
 use losloc::experiment::streams;
-use losloc::kinematics::{admissible_cold_fk, Extent, Mechanism, RoundTrip};
+use losloc::kinematics::{admissible_cold_fk, Extent, Pprs, RoundTrip};
 
 /// Counts of each verdict over `n` draws of `bx` around home (seed `seed`), after checking that
 /// both criteria decide every draw alike.
 fn compare(bx: PoseBox, margin_mm: f64, seed: u64, n: u64) -> [u64; 7] {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     let home = m.home_pose();
     let mut rng = streams::pose_rng(seed, 0);
     let mut counts = [0u64; 7];

@@ -10,7 +10,7 @@ use common::{dir_entries, losloc_ok, losloc_output, parse_json, repo_path, same_
 use losloc::experiment::runner::TrialContext;
 use losloc::experiment::ExperimentSpec;
 use losloc::fisher;
-use losloc::kinematics::Mechanism;
+use losloc::kinematics::Pprs;
 use losloc::report::plot::AXIS_COLORS;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
@@ -589,7 +589,7 @@ fn series_points(els: &[Element], c: &plotters::style::RGBColor) -> Vec<usize> {
 /// pose (rays aimed at the desired pose, PSD noise 0.1 um), and its estimation error: not zero
 /// (the noise reached the readings) and within 6 bound standard deviations on every axis.
 fn check_bound_and_noise(v: &Value) {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
     let sensing = Sensing {
         noise: SensorNoise {

@@ -9,7 +9,7 @@ mod common;
 use common::admissible;
 use common::estimate_all;
 use losloc::estimation::{EstimatorConfig, EstimatorWarm, Method};
-use losloc::kinematics::Mechanism;
+use losloc::kinematics::Pprs;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use rand::{RngExt, SeedableRng};
@@ -89,7 +89,7 @@ fn random_list(rng: &mut ChaCha8Rng) -> String {
 /// Draws `n` admissible poses from `seed`, offsets each by up to +-0.5 mm / deg, reads exactly
 /// with `pattern` and estimates with every method. Returns the failures, described.
 fn failures(pattern: &str, n: usize, seed: u64, tol: f64) -> Vec<String> {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     let s = Sensing::with_targets(Targets::parse(pattern).expect("the pattern parses"));
     let cfg = EstimatorConfig::default();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -17,6 +17,7 @@ const RANKS: &[(&str, u32)] = &[
     ("linalg", 0),
     ("kinematics", 1),
     ("hexapod", 1),
+    ("mechanism", 2),
     ("actuation", 2),
     ("sensing", 2),
     ("fisher", 3),

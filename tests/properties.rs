@@ -8,8 +8,9 @@ use losloc::estimation::EstimationError;
 use losloc::estimation::{Eq9Mode, EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::streams;
 use losloc::geometry::Rot3;
-use losloc::kinematics::{FkWarm, IkError, Mechanism};
+use losloc::kinematics::{FkWarm, IkError, Pprs};
 use losloc::localization::{Localizer, PoseError, TrialInput};
+use losloc::mechanism::Mechanism;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use proptest::prelude::*;
@@ -19,7 +20,7 @@ proptest! {
 
     #[test]
     fn ik_then_fk_returns_the_pose(p in admissible_pose()) {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let ik = m.inverse(&p).unwrap();
         let (back, _) = m.forward_pose(&ik.joints, &mut m.cold_start()).unwrap();
         let d = back.offset_from(&p);
@@ -37,7 +38,7 @@ proptest! {
         eq9_lsq in any::<bool>(),
         exhaustive in any::<bool>(),
     ) {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
         let s = Sensing::default();
         let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
@@ -58,7 +59,7 @@ proptest! {
         dx in prop::array::uniform6(-0.5f64..0.5),
         pattern in prop::sample::select(vec!["square:4", "square:8", "ring:5:7", "ring:12:6", "list:-4,-4;4,-4;4,4;-4,4;0,6;6,0"]),
     ) {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
         let s = Sensing::with_targets(Targets::parse(pattern).unwrap());
         let aim = s.aim(&m.world_from_psd(&desired.to_isometry()));
@@ -95,7 +96,7 @@ proptest! {
 
     #[test]
     fn fk_jacobian_matches_central_differences(p in admissible_pose(), dphi in prop::array::uniform3(-0.05f64..0.05)) {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let ik = m.inverse(&p).unwrap();
         let phi = [ik.phi[0] + dphi[0], ik.phi[1] + dphi[1], ik.phi[2] + dphi[2]];
         let (_, jac) = m.constraint_jacobian(&ik.joints, &phi);
@@ -120,13 +121,14 @@ proptest! {
     ) {
         let loc = Localizer::paper();
         let m = &loc.mechanism;
+        let pprs = Pprs::paper();
         // What the run must say, from the kinematics checked one by one in the run's order.
-        let expected = match (m.inverse(&start), m.inverse(&desired)) {
-            (Err(e), _) => Some(PoseError::StartUnreachable(e)),
-            (Ok(_), Err(e)) => Some(PoseError::DesiredUnreachable(e)),
+        let expected = match (pprs.inverse(&start), pprs.inverse(&desired)) {
+            (Err(e), _) => Some(PoseError::StartUnreachable(e.into())),
+            (Ok(_), Err(e)) => Some(PoseError::DesiredUnreachable(e.into())),
             (Ok(_), Ok(ik)) => match m.check_limits(&ik.joints) {
                 Err(e) => Some(PoseError::DesiredBeyondLimits(e)),
-                Ok(()) => (!m.in_working_mode(&ik.joints, &ik.phi))
+                Ok(()) => (!pprs.in_working_mode(&ik.joints, &ik.phi))
                     .then_some(PoseError::DesiredBeyondSingularity),
             },
         };
@@ -152,17 +154,19 @@ proptest! {
 
 #[test]
 fn non_finite_poses_are_errors() {
-    let m = Mechanism::paper();
+    let pprs = Pprs::paper();
+    let m = Mechanism::Pprs(pprs);
+    let non_finite = losloc::mechanism::IkError::Pprs(IkError::NonFinite);
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         let p = Pose::new(0.0, 300.0, bad, 0.0, 0.0, 0.0);
-        assert_eq!(m.inverse(&p).err(), Some(IkError::NonFinite));
+        assert_eq!(pprs.inverse(&p).err(), Some(IkError::NonFinite));
         assert_eq!(
             TrialInput::new(&m, &m.home_pose(), &p).err(),
-            Some(PoseError::DesiredUnreachable(IkError::NonFinite))
+            Some(PoseError::DesiredUnreachable(non_finite))
         );
         assert_eq!(
             TrialInput::new(&m, &p, &m.home_pose()).err(),
-            Some(PoseError::StartUnreachable(IkError::NonFinite))
+            Some(PoseError::StartUnreachable(non_finite))
         );
     }
 }
@@ -197,7 +201,7 @@ fn estimators_on_noisy_readings_succeed_or_fail_as_expected() {
         any::<bool>(),
     );
     let result = runner.run(&cases, |(desired, dx, sigma_mm, seed, exhaustive)| {
-        let m = Mechanism::paper();
+        let m = Pprs::paper();
         let actual = Pose(std::array::from_fn(|i| desired.0[i] + dx[i]));
         let s = Sensing {
             noise: SensorNoise {

@@ -10,7 +10,7 @@ use common::estimate_all;
 use losloc::estimation::{picks_mirror, EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::streams;
 use losloc::fisher;
-use losloc::kinematics::Mechanism;
+use losloc::kinematics::Pprs;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use rand::RngExt;
@@ -34,7 +34,7 @@ struct Draws {
 }
 
 fn draw(pose: &Pose, sensing: &Sensing, draws: u64, seed: u64) -> Draws {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     let psd = m.world_from_psd(&pose.to_isometry());
     let aim = sensing.aim(&psd);
     let cfg = EstimatorConfig {
@@ -76,7 +76,7 @@ fn draw(pose: &Pose, sensing: &Sensing, draws: u64, seed: u64) -> Draws {
 }
 
 fn bound(pose: &Pose, sensing: &Sensing) -> [f64; 6] {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     let psd = m.world_from_psd(&pose.to_isometry());
     let aim = sensing.aim(&psd);
     fisher::crlb(&aim, &sensing.noise, pose, &psd).unwrap().std
@@ -84,7 +84,7 @@ fn bound(pose: &Pose, sensing: &Sensing) -> [f64; 6] {
 
 #[test]
 fn exact_readings_every_estimator_is_exact() {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     let desired = TABLE1_DESIRED;
     let actual = Pose::new(9.19, 306.12, -10.23, -5.12, 7.15, -2.05);
     for targets in [
@@ -159,7 +159,7 @@ fn ml_reaches_the_bound_and_the_paper_estimator_does_not() {
 
 #[test]
 fn ml_rarely_picks_the_mirror_over_random_cases() {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     let mut rng = streams::pose_rng(7, 0);
     let s = Sensing {
         noise: noise_um(1.0),
@@ -300,7 +300,7 @@ fn a_noisy_experiment_is_deterministic_across_threads_and_shards() {
 /// unchanged; every hit moves by that fraction).
 #[test]
 fn averaged_quantized_readings_have_the_modelled_covariance() {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     let psd = m.world_from_psd(&TABLE1_DESIRED.to_isometry());
     let n = 20_000;
     let sigma_mm = 1e-3;

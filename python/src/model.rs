@@ -5,7 +5,6 @@ use losloc::estimation::{EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::spec::MechanismSpec;
 use losloc::experiment::ExperimentSpec;
 use losloc::fisher;
-use losloc::kinematics;
 use losloc::sensing::{Readings, Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use numpy::{PyArray1, PyArray2};
@@ -36,7 +35,7 @@ pub fn check_kind(kind: &str) -> PyResult<()> {
 pub struct Mechanism {
     kind: String,
     spec: MechanismSpec,
-    inner: kinematics::Mechanism,
+    inner: losloc::mechanism::Mechanism,
 }
 
 fn array6<'py>(py: Python<'py>, v: [f64; 6]) -> Bound<'py, PyArray1<f64>> {
@@ -144,19 +143,20 @@ impl Mechanism {
         guess: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = convert::pose("joints", joints)?;
-        let phi = match guess.filter(|g| !g.is_none()) {
-            None => self.inner.home_phi(),
+        let mut warm = match guess.filter(|g| !g.is_none()) {
+            None => self.inner.cold_start(),
             Some(g) => {
                 let p = convert::pose("guess", g)?;
                 self.inner
                     .inverse(&Pose(p))
                     .map_err(|e| value_error(format!("guess={p:?}: no inverse kinematics: {e}")))?
-                    .phi
+                    .warm
             }
         };
-        let (pose, _) = self
+        let pose = self
             .inner
-            .forward_pose(&q, &mut losloc::kinematics::FkWarm::at(phi))
+            .forward(&q, &mut warm)
+            .map(|s| s.pose)
             .map_err(|e| value_error(format!("joints={q:?}: forward kinematics failed: {e}")))?;
         Ok(array6(py, pose.0))
     }
@@ -345,7 +345,7 @@ pub fn estimate<'py>(
         },
         ..EstimatorConfig::default()
     };
-    let pfp = a.mechanism.inner.platform_from_psd;
+    let pfp = a.mechanism.inner.platform_from_psd();
     let estimator = losloc::estimation::Estimator {
         method,
         config: cfg,

@@ -13,7 +13,8 @@
 use rand::{Rng, RngExt};
 
 use crate::geometry::Pose;
-use crate::kinematics::{Admissibility, Extent, Mechanism};
+use crate::kinematics::Extent;
+use crate::mechanism::{Admissibility, Mechanism};
 
 /// A box around a centre pose: half-widths in mm (position) and degrees (angles).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,6 +100,9 @@ mod tests {
     /// branch, every joint within `limit - margin`, the working assembly mode, and the cold-start
     /// FK round trip.
     fn parts(m: &Mechanism, pose: &Pose, margin_mm: f64) -> [bool; 4] {
+        let Mechanism::Pprs(m) = m else {
+            panic!("the 3xPPRS's parts")
+        };
         let Ok(ik) = m.inverse(pose) else {
             return [false; 4];
         };

@@ -30,8 +30,9 @@ pub use error::{Location, SpecError};
 use crate::actuation::Actuation;
 use crate::estimation::{Eq9Mode, EstimatorConfig, Method};
 use crate::geometry::Pose;
-use crate::kinematics::{Geometry, Mechanism};
+use crate::kinematics::{Geometry, Pprs};
 use crate::localization::{BoundMode, Localizer, LoopConfig, StartMode, Study};
+use crate::mechanism::Mechanism;
 use crate::sensing::{Sensing, SensorNoise, Targets, DEFAULT_PSD_HALF_SIZE_MM, DEFAULT_TARGETS_MM};
 
 /// The shipped default experiment (`experiments/default.toml`).
@@ -496,7 +497,7 @@ impl ExperimentSpec {
             base_radius_mm: m.base_radius_mm,
             source_distance_mm: m.source_distance_mm,
         };
-        Mechanism::new(geometry, m.joint_limit_mm)
+        Mechanism::Pprs(Pprs::new(geometry, m.joint_limit_mm))
     }
 
     /// Everything a trial needs besides its poses and its random stream.

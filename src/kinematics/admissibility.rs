@@ -4,12 +4,12 @@
 //! connected to home (not beyond a direct-kinematic singularity), and a cold-start forward
 //! kinematics from home that returns the pose within [`ROUND_TRIP_TOL`].
 //!
-//! # The round trip without the pose (why [`Mechanism::admissibility`] decides as the cold-FK criterion)
+//! # The round trip without the pose (why [`Pprs::admissibility`] decides as the cold-FK criterion)
 //!
 //! The criterion as first written ([`admissible_cold_fk`], kept for the tests and the bench) runs the cold FK
 //! to a world pose and compares it with the drawn pose `P` within [`ROUND_TRIP_TOL`] (1e-6 mm and
-//! deg). [`Mechanism::admissibility`] runs the same Newton (the same iterates, failures and working-mode check,
-//! [`Mechanism::forward_angles`]) and skips the frame, the two frame products, the Euler
+//! deg). [`Pprs::admissibility`] runs the same Newton (the same iterates, failures and working-mode check,
+//! [`Pprs::forward_angles`]) and skips the frame, the two frame products, the Euler
 //! angles and the comparison when the root `phi` is within `DELTA = 1e-11` rad of the IK's
 //! angles `phi*` (max norm) and `|beta| <= 60 deg`. Those imply a round trip within 1e-6:
 //!
@@ -36,7 +36,7 @@
 //! `tests/admissibility.rs` checks it on 10^5 draws in the default box and in a wider box where the
 //! round trip does reject.
 
-use super::{IkError, IkSolution, JointLimitError, Mechanism};
+use super::{IkError, IkSolution, JointLimitError, Pprs};
 use crate::geometry::Pose;
 
 /// Tolerance of the cold-start FK round trip (mm and deg).
@@ -49,7 +49,7 @@ const DELTA_RAD: f64 = 1e-11;
 /// Largest `|beta|` (deg) of the pose at which the shortcut is taken (`cos beta >= 1/2`).
 const SHORTCUT_BETA_DEG: f64 = 60.0;
 
-/// How far [`Mechanism::admissibility`] goes.
+/// How far [`Pprs::admissibility`] goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Extent {
     /// Stop at the first check that rejects (the sampler: a draw beyond the limits costs no FK).
@@ -74,7 +74,7 @@ pub enum RoundTrip {
     Compared(bool),
 }
 
-/// What [`Mechanism::admissibility`] found for a pose with an inverse kinematics.
+/// What [`Pprs::admissibility`] found for a pose with an inverse kinematics.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Admissibility {
     /// The inverse kinematics (the trial starts from it; nothing computes it again).
@@ -101,7 +101,7 @@ impl Admissibility {
     }
 }
 
-impl Mechanism {
+impl Pprs {
     /// The admissibility of `pose` with a joint margin (mm): the IK, the limits, the working mode
     /// and the cold FK round trip, as far as `extent` says; an error when the IK fails.
     pub fn admissibility(
@@ -170,10 +170,10 @@ fn round_trips(back: &Pose, pose: &Pose) -> bool {
 }
 
 /// The admissibility criterion as first written: the cold-start FK to a world pose and its
-/// comparison with `pose`. [`Mechanism::admissibility`] decides the same way at less cost
+/// comparison with `pose`. [`Pprs::admissibility`] decides the same way at less cost
 /// (module docs); this one is kept for the test of that claim and for the bench.
 #[doc(hidden)]
-pub fn admissible_cold_fk(m: &Mechanism, pose: &Pose, margin_mm: f64) -> bool {
+pub fn admissible_cold_fk(m: &Pprs, pose: &Pose, margin_mm: f64) -> bool {
     let Ok(ik) = m.inverse(pose) else {
         return false;
     };

@@ -7,7 +7,7 @@ use losloc::estimation::{
     Estimate, EstimationError, Estimator, EstimatorConfig, EstimatorWarm, Method,
 };
 use losloc::geometry::Isometry;
-use losloc::kinematics::Mechanism;
+use losloc::kinematics::Pprs;
 use losloc::sensing::{Aim, Readings, SensorNoise};
 use losloc::Pose;
 use proptest::prelude::*;
@@ -53,7 +53,7 @@ pub fn pose_in_box(half_mm: f64, half_deg: f64) -> impl Strategy<Value = Pose> {
 
 /// True when the pose is reachable: IK on the working branch, joints within the limits, on the
 /// working assembly mode, and cold-start FK returns it (the library's test, margin 0).
-pub fn admissible(m: &Mechanism, p: &Pose) -> bool {
+pub fn admissible(m: &Pprs, p: &Pose) -> bool {
     m.admissible(p, 0.0)
 }
 
@@ -101,7 +101,7 @@ pub fn estimate(
 
 /// An admissible pose in home +- (20 mm, 15 deg).
 pub fn admissible_pose() -> impl Strategy<Value = Pose> {
-    let m = Mechanism::paper();
+    let m = Pprs::paper();
     pose_in_box(20.0, 15.0).prop_filter("admissible", move |p| admissible(&m, p))
 }
 

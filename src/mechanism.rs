@@ -1,0 +1,457 @@
+//! The seam between the LOS method and a parallel mechanism.
+//!
+//! The source, the rays, the PSD readings, the estimator and the correction rule
+//! `dq = IK(P_d) - IK(P_est)` never look inside the mechanism (`MECHANISMS.md`): they need a home
+//! pose, six joints with a stroke, a closed-form IK, an FK warm-started from the previous pose
+//! (cold from home), the admissibility test and the PSD's mounting. [`Kinematics`] is that
+//! contract; [`Mechanism`] is the closed set of shipped implementations (the paper's 3xPPRS,
+//! [`crate::kinematics`], and the 6-UPS hexapod, [`crate::hexapod`]) that the loop, the sampler,
+//! the spec and the reports hold by value.
+//!
+//! Why an enum over the implementations rather than a generic parameter or a trait object: the
+//! experiment spec, the runner, the trial report and the Python package all hold "the mechanism
+//! of this experiment" as one `Copy` value, chosen at run time from a file, without a type
+//! parameter through every layer above; a `match` per call dispatches statically (no vtable, no
+//! allocation), and a new mechanism is one more [`Kinematics`] implementation and one more variant.
+
+use crate::geometry::{Isometry, Pose};
+use crate::hexapod::{HexFkError, HexIkError, Hexapod};
+use crate::kinematics::{self, Extent, FkError, JointLimitError, JointsMm, Pprs, RoundTrip};
+
+/// What the method needs of a parallel mechanism with six actuated joints (`MECHANISMS.md`).
+pub trait Kinematics {
+    /// What one forward solve hands the next (a warm start).
+    type Warm: Copy + std::fmt::Debug + PartialEq;
+    /// The `kind` of the experiment file's `[mechanism]`.
+    const KIND: &'static str;
+    /// The home pose (`q = 0`).
+    fn home_pose(&self) -> Pose;
+    /// Every joint is limited to `[-limit, limit]` (mm).
+    fn joint_limit_mm(&self) -> f64;
+    /// The PSD's frame in the platform frame.
+    fn platform_from_psd(&self) -> Isometry;
+    /// Closed-form IK (on the working branch, where the mechanism has branches), with the warm
+    /// start an FK of those joints starts from.
+    fn inverse(&self, pose: &Pose) -> Result<(JointsMm, Self::Warm), IkError>;
+    /// The warm start of a cold FK (from home).
+    fn cold_start(&self) -> Self::Warm;
+    /// FK of `q` from `warm`, which it updates for the next solve.
+    fn forward(&self, q: &JointsMm, warm: &mut Self::Warm) -> Result<ForwardSolution, FkError>;
+    /// The admissibility of `pose` with a joint margin (mm), as far as `extent` says.
+    fn admissibility(
+        &self,
+        pose: &Pose,
+        margin_mm: f64,
+        extent: Extent,
+    ) -> Result<Admissibility, IkError>;
+}
+
+/// The shipped mechanisms.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mechanism {
+    /// The paper's 3xPPRS (`MODEL.md`).
+    Pprs(Pprs),
+    /// The 6-UPS Gough-Stewart hexapod (`MECHANISMS.md`).
+    Hexapod(Hexapod),
+}
+
+/// The warm start of a forward solve, per mechanism.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Warm {
+    /// The 3xPPRS: revolute angles and the last Jacobian's factors.
+    Pprs(kinematics::FkWarm),
+    /// The hexapod: the pose to start Newton from.
+    Hexapod(Pose),
+}
+
+/// An inverse-kinematics solution: the joints and the warm start at that pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkSolution {
+    /// The joints (mm).
+    pub joints: JointsMm,
+    /// Where an FK of these joints starts (the pose's own branch values).
+    pub warm: Warm,
+}
+
+/// A forward-kinematics solution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForwardSolution {
+    /// The platform pose.
+    pub pose: Pose,
+    /// Newton iterations used.
+    pub iterations: usize,
+}
+
+/// Why inverse kinematics has no solution.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum IkError {
+    /// The 3xPPRS's.
+    #[error(transparent)]
+    Pprs(#[from] kinematics::IkError),
+    /// The hexapod's.
+    #[error(transparent)]
+    Hexapod(#[from] HexIkError),
+}
+
+/// What the admissibility test found for a pose with an inverse kinematics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Admissibility {
+    /// The inverse kinematics (the trial starts from it; nothing computes it again).
+    pub ik: IkSolution,
+    /// The first joint beyond the limit minus the margin, if any.
+    pub beyond_limits: Option<JointLimitError>,
+    /// The singularity side and the cold-start FK round trip.
+    pub round_trip: RoundTrip,
+}
+
+impl Admissibility {
+    /// True when the pose is not on home's side: beyond a singularity, or the cold FK failed or
+    /// came back elsewhere (or was not tried).
+    pub fn beyond_singularity(&self) -> bool {
+        !matches!(
+            self.round_trip,
+            RoundTrip::NearIk | RoundTrip::Compared(true)
+        )
+    }
+
+    /// True when every check passed.
+    pub fn admissible(&self) -> bool {
+        self.beyond_limits.is_none() && !self.beyond_singularity()
+    }
+}
+
+/// Dispatches a [`Kinematics`] call to the variant's implementation, wrapping its warm start.
+macro_rules! dispatch {
+    ($self:expr, $m:ident => $body:expr) => {
+        match $self {
+            Mechanism::Pprs($m) => $body,
+            Mechanism::Hexapod($m) => $body,
+        }
+    };
+}
+
+impl Mechanism {
+    /// The paper's 3xPPRS with joints limited to +-30 mm.
+    pub fn paper() -> Mechanism {
+        Mechanism::Pprs(Pprs::paper())
+    }
+
+    /// The `kind` of `[mechanism]`: `"3xPPRS"` or `"6-UPS"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Mechanism::Pprs(_) => Pprs::KIND,
+            Mechanism::Hexapod(_) => Hexapod::KIND,
+        }
+    }
+
+    /// The home pose (`q = 0`).
+    pub fn home_pose(&self) -> Pose {
+        dispatch!(self, m => Kinematics::home_pose(m))
+    }
+
+    /// Every joint is limited to `[-limit, limit]` (mm).
+    pub fn joint_limit_mm(&self) -> f64 {
+        dispatch!(self, m => Kinematics::joint_limit_mm(m))
+    }
+
+    /// The PSD's frame in the platform frame.
+    pub fn platform_from_psd(&self) -> Isometry {
+        dispatch!(self, m => Kinematics::platform_from_psd(m))
+    }
+
+    /// `world_from_psd` for a given `world_from_platform`.
+    pub fn world_from_psd(&self, world_from_platform: &Isometry) -> Isometry {
+        world_from_platform.compose(&self.platform_from_psd())
+    }
+
+    /// Closed-form inverse kinematics with the warm start at the pose. Joint limits are not
+    /// checked here: see [`Mechanism::check_limits`].
+    pub fn inverse(&self, pose: &Pose) -> Result<IkSolution, IkError> {
+        match self {
+            Mechanism::Pprs(m) => {
+                let (joints, warm) = m.inverse_with_warm(pose)?;
+                Ok(IkSolution {
+                    joints,
+                    warm: Warm::Pprs(warm),
+                })
+            }
+            Mechanism::Hexapod(m) => {
+                let (joints, warm) = Kinematics::inverse(m, pose)?;
+                Ok(IkSolution {
+                    joints,
+                    warm: Warm::Hexapod(warm),
+                })
+            }
+        }
+    }
+
+    /// Checks every joint against `[-limit, limit]`; reports the first one beyond (or NaN).
+    pub fn check_limits(&self, q: &JointsMm) -> Result<(), JointLimitError> {
+        self.check_limits_with_margin(q, 0.0)
+    }
+
+    /// Checks every joint against `[-(limit - margin), limit - margin]`.
+    pub fn check_limits_with_margin(
+        &self,
+        q: &JointsMm,
+        margin_mm: f64,
+    ) -> Result<(), JointLimitError> {
+        let limit_mm = self.joint_limit_mm() - margin_mm;
+        match q.iter().position(|v| !(v.abs() <= limit_mm)) {
+            Some(joint) => Err(JointLimitError {
+                joint,
+                value_mm: q[joint],
+                limit_mm,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// The warm start of a cold FK (from home).
+    pub fn cold_start(&self) -> Warm {
+        match self {
+            Mechanism::Pprs(m) => Warm::Pprs(m.cold_start()),
+            Mechanism::Hexapod(m) => Warm::Hexapod(Kinematics::cold_start(m)),
+        }
+    }
+
+    /// Forward kinematics of `q` from `warm`, which it updates for the next solve. A warm start
+    /// of another mechanism is replaced by a cold start.
+    pub fn forward(&self, q: &JointsMm, warm: &mut Warm) -> Result<ForwardSolution, FkError> {
+        match (self, warm) {
+            (Mechanism::Pprs(m), Warm::Pprs(w)) => Kinematics::forward(m, q, w),
+            (Mechanism::Hexapod(m), Warm::Hexapod(w)) => Kinematics::forward(m, q, w),
+            (m, warm) => {
+                *warm = m.cold_start();
+                m.forward(q, warm)
+            }
+        }
+    }
+
+    /// The admissibility of `pose` (`MECHANISMS.md`): the IK, the limits minus `margin_mm`, the
+    /// singularity side and the cold FK round trip, as far as `extent` says; an error when the IK
+    /// fails.
+    pub fn admissibility(
+        &self,
+        pose: &Pose,
+        margin_mm: f64,
+        extent: Extent,
+    ) -> Result<Admissibility, IkError> {
+        dispatch!(self, m => Kinematics::admissibility(m, pose, margin_mm, extent))
+    }
+
+    /// True when `pose` is admissible with the joint margin (mm).
+    pub fn admissible(&self, pose: &Pose, margin_mm: f64) -> bool {
+        self.admissibility(pose, margin_mm, Extent::UntilRejected)
+            .is_ok_and(|a| a.admissible())
+    }
+}
+
+impl Kinematics for Pprs {
+    type Warm = kinematics::FkWarm;
+    const KIND: &'static str = "3xPPRS";
+
+    fn home_pose(&self) -> Pose {
+        Pprs::home_pose(self)
+    }
+
+    fn joint_limit_mm(&self) -> f64 {
+        self.joint_limit_mm
+    }
+
+    fn platform_from_psd(&self) -> Isometry {
+        self.platform_from_psd
+    }
+
+    fn inverse(&self, pose: &Pose) -> Result<(JointsMm, Self::Warm), IkError> {
+        Ok(self.inverse_with_warm(pose)?)
+    }
+
+    fn cold_start(&self) -> Self::Warm {
+        Pprs::cold_start(self)
+    }
+
+    fn forward(&self, q: &JointsMm, warm: &mut Self::Warm) -> Result<ForwardSolution, FkError> {
+        let (pose, sol) = self.forward_pose(q, warm)?;
+        Ok(ForwardSolution {
+            pose,
+            iterations: sol.iterations,
+        })
+    }
+
+    fn admissibility(
+        &self,
+        pose: &Pose,
+        margin_mm: f64,
+        extent: Extent,
+    ) -> Result<Admissibility, IkError> {
+        let a = Pprs::admissibility(self, pose, margin_mm, extent)?;
+        Ok(Admissibility {
+            ik: IkSolution {
+                joints: a.ik.joints,
+                warm: Warm::Pprs(kinematics::FkWarm::at(a.ik.phi)),
+            },
+            beyond_limits: a.beyond_limits,
+            round_trip: a.round_trip,
+        })
+    }
+}
+
+impl Kinematics for Hexapod {
+    type Warm = Pose;
+    const KIND: &'static str = "6-UPS";
+
+    fn home_pose(&self) -> Pose {
+        Hexapod::home_pose(self)
+    }
+
+    fn joint_limit_mm(&self) -> f64 {
+        Hexapod::joint_limit_mm(self)
+    }
+
+    fn platform_from_psd(&self) -> Isometry {
+        // The reported platform frame is the PSD frame (MECHANISMS.md).
+        Isometry::IDENTITY
+    }
+
+    fn inverse(&self, pose: &Pose) -> Result<(JointsMm, Pose), IkError> {
+        Ok((Hexapod::inverse(self, pose)?, *pose))
+    }
+
+    fn cold_start(&self) -> Pose {
+        Hexapod::home_pose(self)
+    }
+
+    /// Newton from `warm`; a root on the other side of a singularity from home is
+    /// [`FkError::WrongAssembly`], as for the 3xPPRS. The hexapod's degenerate iterates (a leg
+    /// shorter than 1 mm, a non-finite residual) count as [`FkError::Singular`] at that
+    /// iteration; its residual is in mm of leg length.
+    fn forward(&self, q: &JointsMm, warm: &mut Pose) -> Result<ForwardSolution, FkError> {
+        let sol = Hexapod::forward(self, q, warm).map_err(fk_error)?;
+        let det = self.determinant(&sol.pose).map_err(|_| FkError::Singular {
+            iteration: sol.iterations,
+        })?;
+        if !(det * self.home_det() > 0.0) {
+            return Err(FkError::WrongAssembly { phi: [0.0; 3], det });
+        }
+        *warm = sol.pose;
+        Ok(ForwardSolution {
+            pose: sol.pose,
+            iterations: sol.iterations,
+        })
+    }
+
+    fn admissibility(
+        &self,
+        pose: &Pose,
+        margin_mm: f64,
+        extent: Extent,
+    ) -> Result<Admissibility, IkError> {
+        let joints = Hexapod::inverse(self, pose)?;
+        let ik = IkSolution {
+            joints,
+            warm: Warm::Hexapod(*pose),
+        };
+        let limit_mm = Kinematics::joint_limit_mm(self) - margin_mm;
+        let beyond_limits = joints
+            .iter()
+            .position(|v| !(v.abs() <= limit_mm))
+            .map(|joint| JointLimitError {
+                joint,
+                value_mm: joints[joint],
+                limit_mm,
+            });
+        let round_trip = if beyond_limits.is_some() && extent == Extent::UntilRejected {
+            RoundTrip::NotTried
+        } else {
+            self.round_trip(pose, &joints)
+        };
+        Ok(Admissibility {
+            ik,
+            beyond_limits,
+            round_trip,
+        })
+    }
+}
+
+impl Hexapod {
+    /// The singularity side of `pose` and the cold FK round trip of its joints `q`.
+    fn round_trip(&self, pose: &Pose, q: &JointsMm) -> RoundTrip {
+        match self.determinant(pose) {
+            Ok(det) if det * self.home_det() > 0.0 => {}
+            _ => return RoundTrip::WrongMode,
+        }
+        match self.forward_cold(q) {
+            Err(_) => RoundTrip::FkFailed,
+            Ok(sol) => {
+                let offset = sol.pose.offset_from(pose);
+                RoundTrip::Compared(
+                    offset
+                        .iter()
+                        .all(|d| d.abs() <= crate::hexapod::ROUND_TRIP_TOL),
+                )
+            }
+        }
+    }
+}
+
+/// The hexapod's FK failure as the shared [`FkError`].
+fn fk_error(e: HexFkError) -> FkError {
+    match e {
+        HexFkError::NotConverged {
+            iterations,
+            residual_mm,
+        } => FkError::NotConverged {
+            iterations,
+            residual: residual_mm,
+        },
+        HexFkError::Singular { iteration } | HexFkError::NonFinite { iteration } => {
+            FkError::Singular { iteration }
+        }
+        HexFkError::ShortLeg { iteration, .. } => FkError::Singular {
+            iteration: iteration.unwrap_or(0),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_mechanisms_round_trip_through_the_seam() {
+        for m in [
+            Mechanism::paper(),
+            Mechanism::Hexapod(Hexapod::default_geometry()),
+        ] {
+            let home = m.home_pose();
+            let off = home.offset_from(&Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0));
+            assert!(off.iter().all(|d| d.abs() < 1e-12), "{}: {home:?}", m.kind());
+            let pose = Pose::new(3.0, 302.0, -2.0, 1.5, -2.0, 1.0);
+            let ik = m.inverse(&pose).unwrap();
+            let mut warm = m.cold_start();
+            let sol = m.forward(&ik.joints, &mut warm).unwrap();
+            let off = sol.pose.offset_from(&pose);
+            assert!(off.iter().all(|d| d.abs() < 1e-9), "{}: {off:?}", m.kind());
+            let a = m.admissibility(&pose, 0.5, Extent::Complete).unwrap();
+            assert!(a.admissible(), "{}: {a:?}", m.kind());
+            // Beyond the stroke: rejected by the limits, every check still run when asked.
+            let far = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 60.0);
+            if let Ok(a) = m.admissibility(&far, 0.0, Extent::Complete) {
+                assert!(!a.admissible(), "{}", m.kind());
+            }
+        }
+    }
+
+    #[test]
+    fn a_warm_start_of_another_mechanism_starts_cold() {
+        let m = Mechanism::Hexapod(Hexapod::default_geometry());
+        let pose = Pose::new(1.0, 301.0, 1.0, 1.0, 1.0, 1.0);
+        let ik = m.inverse(&pose).unwrap();
+        let mut warm = Mechanism::paper().cold_start();
+        let sol = m.forward(&ik.joints, &mut warm).unwrap();
+        assert!(sol.pose.offset_from(&pose).iter().all(|d| d.abs() < 1e-9));
+        assert_eq!(warm, Warm::Hexapod(sol.pose));
+    }
+}
