@@ -47,6 +47,9 @@ pub trait Kinematics {
 }
 
 /// The shipped mechanisms.
+// One value per localizer, read on every call of a trial: kept inline (`Copy`, no indirection),
+// whatever the size difference of the variants.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Mechanism {
     /// The paper's 3xPPRS (`MODEL.md`).
