@@ -430,7 +430,11 @@ mod tests {
         ] {
             let home = m.home_pose();
             let off = home.offset_from(&Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0));
-            assert!(off.iter().all(|d| d.abs() < 1e-12), "{}: {home:?}", m.kind());
+            assert!(
+                off.iter().all(|d| d.abs() < 1e-12),
+                "{}: {home:?}",
+                m.kind()
+            );
             let pose = Pose::new(3.0, 302.0, -2.0, 1.5, -2.0, 1.0);
             let ik = m.inverse(&pose).unwrap();
             let mut warm = m.cold_start();

@@ -2,7 +2,7 @@
 //! readings, and the estimators (with the Fisher-information covariance for `ml`).
 
 use losloc::estimation::{EstimatorConfig, EstimatorWarm, Method};
-use losloc::experiment::spec::MechanismSpec;
+use losloc::experiment::spec::{MechanismSpec, PprsSpec};
 use losloc::experiment::ExperimentSpec;
 use losloc::fisher;
 use losloc::sensing::{Readings, Sensing, SensorNoise, Targets};
@@ -34,7 +34,7 @@ pub fn check_kind(kind: &str) -> PyResult<()> {
 #[derive(Clone)]
 pub struct Mechanism {
     kind: String,
-    spec: MechanismSpec,
+    spec: PprsSpec,
     inner: losloc::mechanism::Mechanism,
 }
 
@@ -44,7 +44,7 @@ fn array6<'py>(py: Python<'py>, v: [f64; 6]) -> Bound<'py, PyArray1<f64>> {
 
 impl Mechanism {
     fn paper() -> Mechanism {
-        let spec = MechanismSpec::default();
+        let spec = PprsSpec::default();
         let inner = ExperimentSpec::default_experiment().mechanism();
         Mechanism {
             kind: KINDS[0].into(),
@@ -73,18 +73,20 @@ impl Mechanism {
     ) -> PyResult<Mechanism> {
         check_kind(kind)?;
         let mut e = ExperimentSpec::default_experiment();
-        let m = &mut e.mechanism;
+        let mut spec = PprsSpec::default();
+        let m = &mut spec;
         let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
         set(&mut m.link_mm, link_mm);
         set(&mut m.platform_radius_mm, platform_radius_mm);
         set(&mut m.base_radius_mm, base_radius_mm);
         set(&mut m.source_distance_mm, source_distance_mm);
         set(&mut m.joint_limit_mm, joint_limit_mm);
+        e.mechanism = MechanismSpec::Pprs(spec.clone());
         e.validate_as("Mechanism()")
             .map_err(|err| value_error(err.to_string()))?;
         Ok(Mechanism {
             kind: kind.into(),
-            spec: e.mechanism.clone(),
+            spec,
             inner: e.mechanism(),
         })
     }

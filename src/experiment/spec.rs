@@ -16,6 +16,7 @@
 //! [`ExperimentSpec::from_file`].
 
 mod error;
+mod mechanism;
 mod raw;
 pub mod sweep;
 mod validate;
@@ -26,11 +27,11 @@ use serde::{Deserialize, Serialize};
 
 pub(crate) use error::closest;
 pub use error::{Location, SpecError};
+pub use mechanism::{MechanismSpec, PprsSpec, KINDS as MECHANISM_KINDS};
 
 use crate::actuation::Actuation;
 use crate::estimation::{Eq9Mode, EstimatorConfig, Method};
 use crate::geometry::Pose;
-use crate::kinematics::{Geometry, Pprs};
 use crate::localization::{BoundMode, Localizer, LoopConfig, StartMode, Study};
 use crate::mechanism::Mechanism;
 use crate::sensing::{Sensing, SensorNoise, Targets, DEFAULT_PSD_HALF_SIZE_MM, DEFAULT_TARGETS_MM};
@@ -76,35 +77,6 @@ pub struct ExperimentSpec {
     /// Parameters to sweep (absent: a single run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<sweep::SweepSpec>,
-}
-
-/// `[mechanism]`: dimensions (mm) and joint stroke.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MechanismSpec {
-    /// Link length L (mm).
-    pub link_mm: f64,
-    /// Platform radius Rp (mm).
-    pub platform_radius_mm: f64,
-    /// Base radius Rb (mm).
-    pub base_radius_mm: f64,
-    /// Distance of the LOS source from the PSD at home (mm).
-    pub source_distance_mm: f64,
-    /// Every joint is limited to `[-limit, limit]` (mm).
-    pub joint_limit_mm: f64,
-}
-
-impl Default for MechanismSpec {
-    fn default() -> Self {
-        let g = Geometry::PAPER;
-        MechanismSpec {
-            link_mm: g.link_mm,
-            platform_radius_mm: g.platform_radius_mm,
-            base_radius_mm: g.base_radius_mm,
-            source_distance_mm: g.source_distance_mm,
-            joint_limit_mm: 30.0,
-        }
-    }
 }
 
 /// `[actuation]`: every move executes as `(1 + eta) dq + N(0, sigma)` per joint.
@@ -488,16 +460,9 @@ impl ExperimentSpec {
         }
     }
 
-    /// The mechanism of `[mechanism]`.
+    /// The mechanism of `[mechanism]` (see [`MechanismSpec::mechanism`]).
     pub fn mechanism(&self) -> Mechanism {
-        let m = &self.mechanism;
-        let geometry = Geometry {
-            link_mm: m.link_mm,
-            platform_radius_mm: m.platform_radius_mm,
-            base_radius_mm: m.base_radius_mm,
-            source_distance_mm: m.source_distance_mm,
-        };
-        Mechanism::Pprs(Pprs::new(geometry, m.joint_limit_mm))
+        self.mechanism.mechanism()
     }
 
     /// Everything a trial needs besides its poses and its random stream.
@@ -514,7 +479,7 @@ impl ExperimentSpec {
                 // The loop refines this with the aimed ray lengths (`Localizer::run`).
                 noise_mm: sensing
                     .noise
-                    .reading_sigma_mm(self.mechanism.source_distance_mm),
+                    .reading_sigma_mm(self.mechanism.source_distance_mm()),
             },
             method: e.method,
             actuation: Actuation {
@@ -535,7 +500,7 @@ impl ExperimentSpec {
     /// The home pose `(0, source_distance_mm, 0, 0, 0, 0)`: by construction of the world frame,
     /// the pose at `q = 0` (the centre of the random boxes).
     pub fn home_pose(&self) -> Pose {
-        Pose::new(0.0, self.mechanism.source_distance_mm, 0.0, 0.0, 0.0, 0.0)
+        Pose::new(0.0, self.mechanism.source_distance_mm(), 0.0, 0.0, 0.0, 0.0)
     }
 
     /// Number of trials.

@@ -149,6 +149,16 @@ pub enum SpecError {
         /// Where, when known.
         location: Option<Location>,
     },
+    /// `[mechanism]` that makes no mechanism of its kind (the message names the key and value).
+    #[error("{origin}: {message}")]
+    Mechanism {
+        /// The file.
+        origin: String,
+        /// Key path of the first key the message names.
+        path: String,
+        /// What is wrong, starting with the key path and its value.
+        message: String,
+    },
     /// A value of the right type outside its allowed range.
     #[error("{origin}: {path} = {value}: {reason}")]
     Invalid {
@@ -164,6 +174,20 @@ pub enum SpecError {
 }
 
 impl SpecError {
+    /// A `[mechanism]` error whose message starts with the key path (`mechanism.x = ...`).
+    pub(crate) fn mechanism(origin: &str, message: String) -> SpecError {
+        let path = message
+            .split([' ', ',', ':', '='])
+            .next()
+            .unwrap_or("mechanism")
+            .to_string();
+        SpecError::Mechanism {
+            origin: origin.to_string(),
+            path,
+            message,
+        }
+    }
+
     /// The origin (file path or `<embedded default>`) the error refers to.
     pub fn origin(&self) -> &str {
         match self {
@@ -173,7 +197,8 @@ impl SpecError {
             | SpecError::UnknownVariant { origin, .. }
             | SpecError::Missing { origin, .. }
             | SpecError::Type { origin, .. }
-            | SpecError::Invalid { origin, .. } => origin,
+            | SpecError::Invalid { origin, .. }
+            | SpecError::Mechanism { origin, .. } => origin,
         }
     }
 
@@ -185,7 +210,8 @@ impl SpecError {
             | SpecError::UnknownVariant { path, .. }
             | SpecError::Missing { path, .. }
             | SpecError::Type { path, .. }
-            | SpecError::Invalid { path, .. } => Some(path),
+            | SpecError::Invalid { path, .. }
+            | SpecError::Mechanism { path, .. } => Some(path),
         }
     }
 }

@@ -6,9 +6,8 @@
 use serde::Deserialize;
 
 use super::{
-    validate, ActuationSpec, Case, CasesSpec, EstimatorSpec, ExperimentSpec, LoopSpec,
-    MechanismSpec, PoseSource, RandomPoses, SensingSpec, SpecError, DEFAULT_REPEATS, DEFAULT_SEED,
-    DEFAULT_TRIALS,
+    validate, ActuationSpec, Case, CasesSpec, EstimatorSpec, ExperimentSpec, LoopSpec, PoseSource,
+    RandomPoses, SensingSpec, SpecError, DEFAULT_REPEATS, DEFAULT_SEED, DEFAULT_TRIALS,
 };
 use crate::sensing::Targets;
 
@@ -21,7 +20,7 @@ pub(super) struct RawSpec {
     seed: Option<u64>,
     trials: Option<u64>,
     #[serde(default)]
-    mechanism: MechanismSpec,
+    mechanism: super::mechanism::RawMechanism,
     #[serde(default)]
     actuation: ActuationSpec,
     #[serde(default)]
@@ -204,7 +203,7 @@ pub(super) fn resolve(
         name,
         seed: raw.seed.unwrap_or(DEFAULT_SEED),
         trials,
-        mechanism: raw.mechanism,
+        mechanism: super::mechanism::resolve(raw.mechanism, origin)?,
         actuation: raw.actuation,
         sensing,
         estimator: raw.estimator,

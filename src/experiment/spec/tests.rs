@@ -209,7 +209,10 @@ fn integers_are_accepted_as_floats_and_options_parse() {
         ORIGIN,
     )
     .unwrap();
-    assert_eq!(spec.mechanism.link_mm, 170.0);
+    let MechanismSpec::Pprs(m) = &spec.mechanism else {
+        panic!("a 3xPPRS")
+    };
+    assert_eq!(m.link_mm, 170.0);
     assert_eq!(spec.estimator.eq9, Eq9Mode::LeastSquares);
     assert_eq!(spec.r#loop.start_mode, StartMode::FromHome);
     assert_eq!(spec.localizer().actuation.sigma_mm, 0.0);

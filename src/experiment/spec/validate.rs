@@ -2,8 +2,8 @@
 //! after command-line overrides. The first violation is reported with its key path and value.
 
 use super::{
-    CasesSpec, ExperimentSpec, PoseSource, RandomPoses, SensingSpec, SpecError,
-    MAX_READINGS_PER_RAY, MAX_TOML_INTEGER,
+    CasesSpec, ExperimentSpec, MechanismSpec, PoseSource, PprsSpec, RandomPoses, SensingSpec,
+    SpecError, MAX_READINGS_PER_RAY, MAX_TOML_INTEGER,
 };
 use crate::sensing::{Targets, MAX_RAYS, MIN_RAYS};
 
@@ -96,7 +96,7 @@ pub(crate) fn spec(spec: &ExperimentSpec, origin: &str) -> Result<(), SpecError>
     estimator_and_loop(&c, spec)?;
     match &spec.poses {
         PoseSource::Random(r) => {
-            random(&c, r, spec.mechanism.joint_limit_mm)?;
+            random(&c, r, spec.mechanism.joint_limit_mm())?;
             c.count("trials", spec.trials, MAX_TOML_INTEGER)
         }
         PoseSource::Cases(cs) => cases(&c, cs, spec.trials),
@@ -117,7 +117,17 @@ fn name(c: &Checker, name: &str) -> Result<(), SpecError> {
 }
 
 fn mechanism(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
-    let m = &spec.mechanism;
+    match &spec.mechanism {
+        MechanismSpec::Pprs(m) => pprs(c, m),
+        MechanismSpec::Hexapod(h) => match crate::hexapod::Hexapod::new(*h) {
+            Ok(_) => Ok(()),
+            Err(e) => Err(SpecError::mechanism(c.origin, e.to_string())),
+        },
+    }
+}
+
+/// The 3xPPRS's dimensions: positive, with a home pose, the stroke within reach.
+fn pprs(c: &Checker, m: &PprsSpec) -> Result<(), SpecError> {
     c.positive("mechanism.link_mm", m.link_mm)?;
     c.positive("mechanism.platform_radius_mm", m.platform_radius_mm)?;
     c.positive("mechanism.base_radius_mm", m.base_radius_mm)?;
