@@ -24,6 +24,8 @@ pub trait Kinematics {
     type Warm: Copy + std::fmt::Debug + PartialEq;
     /// The `kind` of the experiment file's `[mechanism]`.
     const KIND: &'static str;
+    /// The joints' names, in the order of [`JointsMm`].
+    const JOINT_NAMES: [&'static str; 6];
     /// The home pose (`q = 0`).
     fn home_pose(&self) -> Pose;
     /// Every joint is limited to `[-limit, limit]` (mm).
@@ -37,6 +39,10 @@ pub trait Kinematics {
     fn cold_start(&self) -> Self::Warm;
     /// FK of `q` from `warm`, which it updates for the next solve.
     fn forward(&self, q: &JointsMm, warm: &mut Self::Warm) -> Result<ForwardSolution, FkError>;
+    /// True when the pose of the joints `q`, whose FK would start from `warm` (an IK's own warm
+    /// start), lies on home's side of every direct-kinematic singularity: the FK Jacobian's
+    /// determinant has its sign at home.
+    fn home_side(&self, q: &JointsMm, warm: &Self::Warm) -> bool;
     /// The admissibility of `pose` with a joint margin (mm), as far as `extent` says.
     fn admissibility(
         &self,
@@ -148,6 +154,24 @@ impl Mechanism {
         }
     }
 
+    /// The joints' names, in the order of [`JointsMm`] (`s1 .. u3`; `l1 .. l6` for the hexapod).
+    pub fn joint_names(&self) -> [&'static str; 6] {
+        match self {
+            Mechanism::Pprs(_) => Pprs::JOINT_NAMES,
+            Mechanism::Hexapod(_) => Hexapod::JOINT_NAMES,
+        }
+    }
+
+    /// True when the joints `q` of the IK solution `ik` put the platform on home's side of every
+    /// direct-kinematic singularity (the FK Jacobian's determinant has its sign at home).
+    pub fn home_side(&self, ik: &IkSolution) -> bool {
+        match (self, &ik.warm) {
+            (Mechanism::Pprs(m), Warm::Pprs(w)) => m.home_side(&ik.joints, w),
+            (Mechanism::Hexapod(m), Warm::Hexapod(w)) => m.home_side(&ik.joints, w),
+            _ => false,
+        }
+    }
+
     /// The home pose (`q = 0`).
     pub fn home_pose(&self) -> Pose {
         dispatch!(self, m => Kinematics::home_pose(m))
@@ -254,6 +278,11 @@ impl Mechanism {
 impl Kinematics for Pprs {
     type Warm = kinematics::FkWarm;
     const KIND: &'static str = "3xPPRS";
+    const JOINT_NAMES: [&'static str; 6] = kinematics::JOINT_NAMES;
+
+    fn home_side(&self, q: &JointsMm, warm: &Self::Warm) -> bool {
+        self.in_working_mode(q, &warm.phi)
+    }
 
     fn home_pose(&self) -> Pose {
         Pprs::home_pose(self)
@@ -304,6 +333,12 @@ impl Kinematics for Pprs {
 impl Kinematics for Hexapod {
     type Warm = Pose;
     const KIND: &'static str = "6-UPS";
+    const JOINT_NAMES: [&'static str; 6] = ["l1", "l2", "l3", "l4", "l5", "l6"];
+
+    fn home_side(&self, _q: &JointsMm, pose: &Pose) -> bool {
+        self.determinant(pose)
+            .is_ok_and(|det| det * self.home_det() > 0.0)
+    }
 
     fn home_pose(&self) -> Pose {
         Hexapod::home_pose(self)
@@ -381,9 +416,8 @@ impl Kinematics for Hexapod {
 impl Hexapod {
     /// The singularity side of `pose` and the cold FK round trip of its joints `q`.
     fn round_trip(&self, pose: &Pose, q: &JointsMm) -> RoundTrip {
-        match self.determinant(pose) {
-            Ok(det) if det * self.home_det() > 0.0 => {}
-            _ => return RoundTrip::WrongMode,
+        if !self.home_side(q, pose) {
+            return RoundTrip::WrongMode;
         }
         match self.forward_cold(q) {
             Err(_) => RoundTrip::FkFailed,
@@ -449,6 +483,27 @@ mod tests {
                 assert!(!a.admissible(), "{}", m.kind());
             }
         }
+    }
+
+    #[test]
+    fn home_is_on_home_side_and_names_are_per_kind() {
+        for m in [
+            Mechanism::paper(),
+            Mechanism::Hexapod(Hexapod::default_geometry()),
+        ] {
+            let ik = m.inverse(&m.home_pose()).unwrap();
+            assert!(m.home_side(&ik), "{}", m.kind());
+        }
+        assert_eq!(Mechanism::paper().joint_names()[3], "u1");
+        let hex = Mechanism::Hexapod(Hexapod::default_geometry());
+        assert_eq!(hex.joint_names()[5], "l6");
+        // A warm start of the other mechanism says nothing about the side: not home's.
+        let ik = hex.inverse(&hex.home_pose()).unwrap();
+        let foreign = IkSolution {
+            warm: Mechanism::paper().cold_start(),
+            ..ik
+        };
+        assert!(!hex.home_side(&foreign));
     }
 
     #[test]
