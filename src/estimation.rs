@@ -740,7 +740,7 @@ fn combine(a: &[f64; 3], b: &[f64; 3]) -> [f64; RAYS] {
 }
 
 /// Disagreement of the shared `(d_1, d_3)`: in both triangles d_1 is the first unknown and d_3
-/// is rays[2] of Eq. 6, rays[1] of Eq. 7.
+/// is `rays[2]` of Eq. 6, `rays[1]` of Eq. 7.
 fn mismatch(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     (a[0] - b[0]).abs().max((a[2] - b[1]).abs())
 }

@@ -19,13 +19,13 @@ fn num(v: f64) -> String {
     }
 }
 
+/// The width of a column headed `header` over `cells`: the longest of them all.
+fn width<'a>(header: &str, cells: impl Iterator<Item = &'a str>) -> usize {
+    cells.map(str::len).fold(header.len(), usize::max)
+}
+
 fn table(rows: &[&Row], out: &mut String) {
-    let width = rows
-        .iter()
-        .map(|r| r.statistic.len())
-        .max()
-        .unwrap_or(9)
-        .max(9);
+    let width = width("statistic", rows.iter().map(|r| r.statistic.as_str()));
     let _ = writeln!(
         out,
         "  {:width$}  {:>12}  {:>12}  {:>12}  {:>12}  {:>10}  result",
@@ -59,13 +59,7 @@ fn identical(report: &Report, out: &mut String) {
         return;
     }
     let _ = writeln!(out, "FAIL: {n} fields differ (golden -> summary)");
-    let width = report
-        .differences
-        .iter()
-        .map(|d| d.path.len())
-        .max()
-        .unwrap_or(5)
-        .max(5);
+    let width = width("field", report.differences.iter().map(|d| d.path.as_str()));
     let _ = writeln!(
         out,
         "  {:width$}  {:>40}  {:>40}",

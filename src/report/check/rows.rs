@@ -199,16 +199,28 @@ fn moments_rows(
         out.push(mean(format!("{name}.mean"), mg, ms, tol.sigmas));
     }
     let (qs, qg) = (|p| s.quantile(p), |p| g.quantile(p));
+    quantile_rows(name, (&qg, g.count()), (&qs, s.count()), rel, tol.z, out);
+}
+
+/// The rows of the [`QUANTILES`] of statistic `name`: `(golden quantile, count)` against
+/// `(summary quantile, count)`.
+fn quantile_rows(
+    name: &str,
+    golden: (&dyn Fn(f64) -> Option<f64>, u64),
+    summary: (&dyn Fn(f64) -> Option<f64>, u64),
+    rel: f64,
+    z: f64,
+    out: &mut Vec<Row>,
+) {
     for (p, label) in QUANTILES {
-        let row = quantile(
+        out.extend(quantile(
             format!("{name}.{label}"),
             p,
-            (&qg, g.count()),
-            (&qs, s.count()),
+            golden,
+            summary,
             rel,
-            tol.z,
-        );
-        out.extend(row);
+            z,
+        ));
     }
 }
 
@@ -271,17 +283,14 @@ fn iteration_rows(s: &Histogram, g: &Histogram, tol: Tolerances, rel: f64, out: 
     out.push(mean("iterations.mean".into(), mg, ms, tol.sigmas));
     let qs = |p| s.quantile(p).map(f64::from);
     let qg = |p| g.quantile(p).map(f64::from);
-    for (p, label) in QUANTILES {
-        let row = quantile(
-            format!("iterations.{label}"),
-            p,
-            (&qg, g.count()),
-            (&qs, s.count()),
-            rel,
-            tol.z,
-        );
-        out.extend(row);
-    }
+    quantile_rows(
+        "iterations",
+        (&qg, g.count()),
+        (&qs, s.count()),
+        rel,
+        tol.z,
+        out,
+    );
 }
 
 /// Every statistical comparison of `s` against the golden `g`.

@@ -85,17 +85,10 @@ pub(crate) fn sci(v: f64) -> String {
     format!("{v:.1e}")
 }
 
-/// An integer with thousands separators: `20,000`.
+/// An integer with thousands separators: `20,000` (indicatif's grouping, as the progress line
+/// prints counts).
 pub(crate) fn int(n: u64) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
+    indicatif::HumanCount(n).to_string()
 }
 
 /// The element of rank `floor(q (n - 1))` of `sorted` (ascending), the rank convention of the
