@@ -10,8 +10,8 @@ fuzz_target!(|data: &[u8]| {
         // Rebuilding the derived statistics from the state never panics and never writes NaN.
         let mut acc = s.state.clone();
         acc.merge(&s.state);
-        let rebuilt = Summary::build(s.experiment.clone(), s.trial_range, acc, true);
-        let json = rebuilt.to_json();
+        let rebuilt = Summary::build(s.experiment.clone(), s.trial_range, acc, true).expect("builds");
+        let json = rebuilt.to_json().expect("serializes");
         assert!(!json.contains("NaN") && !json.contains("inf"));
     }
 });
