@@ -78,15 +78,47 @@ fn paths_after(code: &str, prefix: &str) -> BTreeSet<String> {
         if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
             continue;
         }
-        let ident: String = rest
-            .chars()
-            .take_while(|c| c.is_alphanumeric() || *c == '_')
-            .collect();
+        if let Some(group) = rest.strip_prefix('{') {
+            // `crate::{a, b::X, c::{..}}`: the first identifier of every top-level item.
+            out.extend(group_heads(group));
+            continue;
+        }
+        let ident = leading_ident(rest);
         if !ident.is_empty() {
             out.insert(ident);
         }
     }
     out
+}
+
+fn leading_ident(s: &str) -> String {
+    s.trim_start()
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect()
+}
+
+/// The first identifier of each comma-separated item of a `{ ... }` group (`group` starts
+/// after its `{`), nested groups skipped.
+fn group_heads(group: &str) -> Vec<String> {
+    let (mut heads, mut depth, mut start) = (Vec::new(), 0usize, true);
+    for (i, c) in group.char_indices() {
+        match c {
+            '{' => depth += 1,
+            '}' if depth == 0 => break,
+            '}' => depth -= 1,
+            ',' if depth == 0 => start = true,
+            c if start && !c.is_whitespace() => {
+                start = false;
+                let ident = leading_ident(&group[i..]);
+                if !ident.is_empty() && ident != "self" {
+                    heads.push(ident);
+                }
+            }
+            _ => {}
+        }
+    }
+    heads
 }
 
 /// (top-level module, submodule inside it if any) of a file under `src/`.
