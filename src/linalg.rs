@@ -108,6 +108,56 @@ fn factor_checked(
     Ok((perm, perm_inv))
 }
 
+/// An `N x N` LU factorization by faer (partial pivoting, `Par::Seq`), factored once and kept to
+/// solve many right-hand sides: a chord (simplified) Newton method reuses the factors of an earlier
+/// Jacobian for several steps. `N` is at most [`MAX_ORDER`]; nothing is allocated (the factors live
+/// in the value, which is `Copy`). [`LuFactors::factor`] then [`LuFactors::solve`] is
+/// [`solve_in_place`] in two parts: the same pivot checks, the same faer calls, the same bits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LuFactors<const N: usize> {
+    /// L (unit lower, below the diagonal) and U (on and above it), column by column.
+    lu: [[f64; N]; N],
+    /// `perm[i]`: the original row of row `i`; `perm_inv` its inverse.
+    perm: [usize; N],
+    perm_inv: [usize; N],
+}
+
+impl<const N: usize> LuFactors<N> {
+    /// Factors the column-major `a` (`a[j]` is column `j`) and checks every pivot of U against
+    /// [`PIVOT_RTOL`] times the largest entry of `a`, as [`solve_in_place`] does.
+    pub fn factor(a: &[[f64; N]; N]) -> Result<LuFactors<N>, SingularPivot> {
+        const { assert!(N > 0 && N <= MAX_ORDER) };
+        let mut lu = *a;
+        let (perm, perm_inv) = factor_checked(lu.as_flattened_mut(), N)?;
+        Ok(LuFactors {
+            lu,
+            perm: std::array::from_fn(|i| perm[i]),
+            perm_inv: std::array::from_fn(|i| perm_inv[i]),
+        })
+    }
+
+    /// Solves `A x = b` over the factors with faer's triangular solves. A result that is not
+    /// finite (an overflow) is reported as [`solve_in_place`] reports it.
+    pub fn solve(&self, b: &[f64; N]) -> Result<[f64; N], SingularPivot> {
+        let mut x = *b;
+        let p = PermRef::new_checked(&self.perm, &self.perm_inv, N);
+        let mut buf = [MaybeUninit::<u8>::uninit(); 1024];
+        let stack = MemStack::new(&mut buf);
+        let lu = MatRef::from_column_major_slice(self.lu.as_flattened(), N, N);
+        let rhs = MatMut::from_column_major_slice_mut(&mut x, N, 1);
+        solve::solve_in_place_with_conj(lu, lu, p, Conj::No, rhs, Par::Seq, stack);
+        if x.iter().all(|v| v.is_finite()) {
+            Ok(x)
+        } else {
+            Err(SingularPivot {
+                index: N - 1,
+                pivot: f64::NAN,
+                scale: f64::NAN,
+            })
+        }
+    }
+}
+
 /// A 3x3 LU factorization by faer, kept to solve several right-hand sides.
 #[derive(Clone, Copy, Debug)]
 pub struct Lu3 {
@@ -365,6 +415,91 @@ mod tests {
             [1.0; 3]
         )
         .is_err());
+    }
+
+    /// A deterministic "random" matrix: entries in [-1, 1) from a linear congruential sequence.
+    fn pseudo_random<const N: usize>(seed: u64) -> [[f64; N]; N] {
+        let mut s = seed;
+        std::array::from_fn(|_| {
+            std::array::from_fn(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            })
+        })
+    }
+
+    #[test]
+    fn lu_factors_match_solve_in_place() {
+        for seed in 0..200 {
+            let a = pseudo_random::<6>(seed);
+            let b: [f64; 6] = std::array::from_fn(|i| (i as f64) - 2.5 + seed as f64 * 0.01);
+            let lu = LuFactors::factor(&a).unwrap();
+            let x = lu.solve(&b).unwrap();
+            let (mut flat, mut x2) = (a.as_flattened().to_vec(), b);
+            solve_in_place(&mut flat, 6, &mut x2, 1).unwrap();
+            assert_eq!(x, x2, "seed {seed}: not solve_in_place's bits");
+            for i in 0..6 {
+                // A x = b
+                let r: f64 = (0..6).map(|j| a[j][i] * x[j]).sum();
+                assert!(
+                    (r - b[i]).abs() < 1e-9,
+                    "seed {seed} row {i}: {r} vs {}",
+                    b[i]
+                );
+            }
+            // Many right-hand sides from one factorization.
+            let y = lu.solve(&[1.0; 6]).unwrap();
+            assert_ne!(x, y);
+        }
+        // Other orders, including the largest.
+        let a = pseudo_random::<8>(7);
+        let x = LuFactors::factor(&a).unwrap().solve(&[1.0; 8]).unwrap();
+        for i in 0..8 {
+            let r: f64 = (0..8).map(|j| a[j][i] * x[j]).sum();
+            assert!((r - 1.0).abs() < 1e-10);
+        }
+        let one = LuFactors::factor(&[[4.0]]).unwrap();
+        assert_eq!(one.solve(&[2.0]), Ok([0.5]));
+    }
+
+    #[test]
+    fn lu_factors_pivot_checks_agree_with_solve_in_place() {
+        // Exactly singular, nearly singular (a pivot of 1e-15 relative), zero, non-finite.
+        let mut near = pseudo_random::<6>(3);
+        near[5] = near[4];
+        near[5][0] += 1e-15;
+        let mut singular = pseudo_random::<6>(4);
+        singular[2] = singular[1].map(|v| 2.0 * v);
+        let mut nan = pseudo_random::<6>(5);
+        nan[3][3] = f64::NAN;
+        let ok = pseudo_random::<6>(6);
+        for (name, a) in [
+            ("near", near),
+            ("singular", singular),
+            ("zero", [[0.0; 6]; 6]),
+            ("nan", nan),
+            ("ok", ok),
+        ] {
+            let ours = LuFactors::factor(&a).map(|_| ());
+            let mut flat = a.as_flattened().to_vec();
+            let theirs = solve_in_place(&mut flat, 6, &mut [1.0; 6], 1);
+            match (ours, theirs) {
+                (Ok(()), Ok(())) => assert_eq!(name, "ok"),
+                (Err(e), Err(f)) => {
+                    assert_ne!(name, "ok");
+                    assert_eq!(e.index, f.index, "{name}");
+                }
+                (o, t) => panic!("{name}: LuFactors {o:?}, solve_in_place {t:?}"),
+            }
+        }
+        // An overflowing solution is reported, not returned.
+        let mut tiny = [[0.0; 2]; 2];
+        tiny[0][0] = 1e-300;
+        tiny[1][1] = 1e-300;
+        let lu = LuFactors::factor(&tiny).unwrap();
+        assert_eq!(lu.solve(&[1e300, 1.0]).unwrap_err().index, 1);
     }
 
     #[test]

@@ -3,6 +3,9 @@
 //! default geometry, the workspace facts, the one-axis limits, every validation error's key path,
 //! and no allocation in IK, FK and admissibility.
 
+// `!(x >= y)` rejects NaN as well, as the library's checks do (its reference copies below).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -13,8 +16,10 @@ use losloc::experiment::sampling::{self, PoseBox};
 use losloc::experiment::streams;
 use losloc::geometry::{Isometry, Rot3};
 use losloc::hexapod::{
-    HexFkError, HexVerdict, Hexapod, HexapodError, HexapodGeometry, HexapodParams, FK_TOL_MM,
+    HexFkError, HexFkSolution, HexVerdict, HexWarm, Hexapod, HexapodError, HexapodGeometry,
+    HexapodParams, FK_MAX_ITERATIONS, FK_TOL_MM, ROUND_TRIP_TOL,
 };
+use losloc::linalg::solve_in_place;
 use losloc::Pose;
 use proptest::prelude::*;
 
@@ -474,6 +479,296 @@ fn key_paths_of_a_file() {
     );
 }
 
+/// The FK as first written (before the chord steps): Newton on the Euler angles from `start`,
+/// factoring the Jacobian at every iterate with `linalg::solve_in_place`, from the public API
+/// (IK's residual, the twist Jacobian times `E`), kept as the reference of the faster FK.
+fn reference_forward(h: &Hexapod, q: &[f64; 6], start: &Pose) -> Result<HexFkSolution, HexFkError> {
+    if !(q.iter().all(|v| v.is_finite()) && start.is_finite()) {
+        return Err(HexFkError::NonFinite { iteration: 0 });
+    }
+    let home = h.home_lengths_mm();
+    if let Some(leg) = (0..6).find(|&i| !(home[i] + q[i] >= 1.0)) {
+        let length_mm = home[leg] + q[leg];
+        return Err(HexFkError::ShortLeg {
+            iteration: None,
+            leg,
+            length_mm,
+        });
+    }
+    let mut pose = *start;
+    let mut residual_mm = f64::INFINITY;
+    for it in 0..=FK_MAX_ITERATIONS {
+        let ik = match h.inverse(&pose) {
+            Ok(ik) => ik,
+            Err(losloc::hexapod::HexIkError::ShortLeg { leg, length_mm }) => {
+                return Err(HexFkError::ShortLeg {
+                    iteration: Some(it),
+                    leg,
+                    length_mm,
+                })
+            }
+            Err(_) => return Err(HexFkError::NonFinite { iteration: it }),
+        };
+        let f: [f64; 6] = std::array::from_fn(|i| ik[i] - q[i]);
+        residual_mm = max_abs(&f);
+        if !residual_mm.is_finite() {
+            return Err(HexFkError::NonFinite { iteration: it });
+        }
+        if residual_mm <= FK_TOL_MM {
+            return Ok(HexFkSolution {
+                pose,
+                iterations: it,
+                factorizations: it,
+                residual_mm,
+            });
+        }
+        if it == FK_MAX_ITERATIONS {
+            break;
+        }
+        let jac = h.jacobian(&pose).unwrap();
+        let (sa, ca) = pose.0[5].to_radians().sin_cos();
+        let axes = [
+            pose.to_isometry().rot.column(0),
+            losloc::geometry::Vec3::new(-sa, ca, 0.0),
+            losloc::geometry::Vec3::new(0.0, 0.0, 1.0),
+        ];
+        let mut a = [0.0; 36];
+        for (i, row) in jac.iter().enumerate() {
+            let m = losloc::geometry::Vec3::new(row[3], row[4], row[5]);
+            for k in 0..3 {
+                a[i + 6 * k] = row[k];
+                a[i + 6 * (3 + k)] = m.dot(axes[k]);
+            }
+        }
+        let mut step = f;
+        if solve_in_place(&mut a, 6, &mut step, 1).is_err() {
+            return Err(HexFkError::Singular { iteration: it });
+        }
+        for k in 0..3 {
+            pose.0[k] -= step[k];
+            pose.0[3 + k] -= step[3 + k].to_degrees();
+        }
+    }
+    Err(HexFkError::NotConverged {
+        iterations: FK_MAX_ITERATIONS,
+        residual_mm,
+    })
+}
+
+/// `MECHANISMS.md`'s admissibility as first written, on [`reference_forward`] cold from home.
+fn reference_admissibility(h: &Hexapod, pose: &Pose, margin_mm: f64) -> HexVerdict {
+    let q = match h.inverse(pose) {
+        Ok(q) => q,
+        Err(e) => return HexVerdict::NoIk(e),
+    };
+    let limit_mm = h.joint_limit_mm() - margin_mm;
+    if let Some(joint) = q.iter().position(|v| !(v.abs() <= limit_mm)) {
+        return HexVerdict::BeyondLimits {
+            joint,
+            value_mm: q[joint],
+            limit_mm,
+        };
+    }
+    let det = h.determinant(pose).unwrap();
+    if !(det * h.home_det() > 0.0) {
+        return HexVerdict::OtherSide { det };
+    }
+    match reference_forward(h, &q, &h.home_pose()) {
+        Err(e) => HexVerdict::ColdFkFailed(e),
+        Ok(sol) => {
+            let offset = max_abs(&sol.pose.offset_from(pose));
+            if offset <= ROUND_TRIP_TOL {
+                HexVerdict::Admissible
+            } else {
+                HexVerdict::ColdFkElsewhere { offset }
+            }
+        }
+    }
+}
+
+/// The verdict's kind: which test decided. The payloads of the cold FK's verdicts are its
+/// diagnostics (the offset it converged to, or how a failing Newton run ended), which two Newton
+/// implementations differing in rounding only may give differently where the run wanders far.
+fn verdict_kind(v: &HexVerdict) -> String {
+    let text = format!("{v:?}");
+    text.split(['{', '(', ' ']).next().unwrap_or("").to_string()
+}
+
+#[test]
+fn admissibility_decisions_match_the_newton_fk_as_first_written() {
+    // 10^4 draws of the default start box on the default hexapod (accepted or beyond the limits),
+    // and 10^4 of a wide box on a long-stroke hexapod, where every test of admissibility rejects
+    // some draws (the other side, cold FK failures, cold FK elsewhere).
+    let long = Hexapod::new(HexapodParams {
+        joint_limit_mm: 200.0,
+        ..HexapodParams::default()
+    })
+    .unwrap();
+    let cases = [
+        (Hexapod::default_geometry(), 20.0, 15.0, 0.5),
+        (long, 80.0, 60.0, 0.0),
+    ];
+    for (k, (h, mm, deg, margin)) in cases.into_iter().enumerate() {
+        let bx = PoseBox {
+            half_width_mm: mm,
+            half_width_deg: deg,
+        };
+        let mut rng = streams::pose_rng(11 + k as u64, 0);
+        let mut kinds = std::collections::BTreeMap::<String, u32>::new();
+        for n in 0..10_000 {
+            let p = sampling::draw(&mut rng, &h.home_pose(), &bx);
+            let (new, old) = (
+                h.admissibility(&p, margin),
+                reference_admissibility(&h, &p, margin),
+            );
+            // The same verdict, payloads included: the cold FK takes the same Newton steps.
+            assert_eq!(new, old, "draw {n} of box {k}: {p:?}");
+            let kind = verdict_kind(&new);
+            *kinds.entry(kind).or_default() += 1;
+        }
+        eprintln!("box {k}: {kinds:?}");
+        let expect: &[&str] = if k == 0 {
+            &["Admissible", "BeyondLimits"]
+        } else {
+            &["Admissible", "ColdFkElsewhere", "ColdFkFailed", "OtherSide"]
+        };
+        assert_eq!(kinds.keys().map(String::as_str).collect::<Vec<_>>(), expect);
+    }
+}
+
+#[test]
+fn warm_fk_matches_the_newton_fk_as_first_written() {
+    // Admissible poses, each solved from a nearby pose without factors, then a correction step
+    // (up to 0.2 mm, 0.1 deg) further on the factors carried from that solve, as the loop does.
+    let h = Hexapod::default_geometry();
+    let bx = PoseBox {
+        half_width_mm: 15.0,
+        half_width_deg: 10.0,
+    };
+    let near_box = PoseBox {
+        half_width_mm: 0.5,
+        half_width_deg: 0.25,
+    };
+    let step = PoseBox {
+        half_width_mm: 0.2,
+        half_width_deg: 0.1,
+    };
+    let mut rng = streams::pose_rng(5, 0);
+    let (mut solves, mut factorizations) = (0usize, 0usize);
+    for _ in 0..2000 {
+        let p = sampling::draw(&mut rng, &h.home_pose(), &bx);
+        let next = sampling::draw(&mut rng, &p, &step);
+        if !(h.admissible(&p, 0.5) && h.admissible(&next, 0.5)) {
+            continue;
+        }
+        let q = h.inverse(&p).unwrap();
+        let near = sampling::draw(&mut rng, &p, &near_box);
+        let new = h.forward(&q, &near).unwrap();
+        let old = reference_forward(&h, &q, &near).unwrap();
+        assert!(
+            max_abs(&new.pose.offset_from(&old.pose)) < 1e-10,
+            "{new:?}\n{old:?}"
+        );
+        assert!(new.residual_mm <= FK_TOL_MM, "{new:?}");
+        assert!(
+            (1..=old.iterations).contains(&new.factorizations),
+            "{new:?}\n{old:?}"
+        );
+        // The correction step, on the carried factors.
+        let mut warm = HexWarm::at(near);
+        h.forward_warm(&q, &mut warm).unwrap();
+        assert_eq!((warm.pose, warm.has_factors()), (new.pose, true));
+        let q_next = h.inverse(&next).unwrap();
+        let carried = h.forward_warm(&q_next, &mut warm).unwrap();
+        let old = reference_forward(&h, &q_next, &new.pose).unwrap();
+        assert!(
+            max_abs(&carried.pose.offset_from(&old.pose)) < 1e-10,
+            "{carried:?}\n{old:?}"
+        );
+        assert!(max_abs(&carried.pose.offset_from(&next)) < 1e-9);
+        assert_eq!(warm.pose, carried.pose);
+        solves += 1;
+        factorizations += carried.factorizations;
+    }
+    eprintln!("{solves} correction steps on carried factors: {factorizations} factorizations");
+    assert!(solves > 1500, "{solves}");
+    // The carried factors do the work: hardly any step needs a new factorization.
+    assert!(factorizations * 10 < solves, "{factorizations} of {solves}");
+}
+
+#[test]
+fn a_failed_warm_solve_leaves_the_warm_state_as_it_was() {
+    let h = Hexapod::default_geometry();
+    let p = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+    let mut warm = h.cold_start();
+    let sol = h.forward_warm(&h.inverse(&p).unwrap(), &mut warm).unwrap();
+    assert_eq!(warm.pose, sol.pose);
+    let before = warm;
+    // Leg 0 400 mm long and leg 1 108 mm: no pose has them.
+    let e = h.forward_warm(&[192.0, -100.0, 0.0, 0.0, 0.0, 0.0], &mut warm);
+    assert_eq!(
+        e,
+        h.forward(&[192.0, -100.0, 0.0, 0.0, 0.0, 0.0], &before.pose)
+    );
+    assert!(e.is_err() && warm == before, "{e:?}");
+    // The cold start carries the home factors: its first step factors nothing.
+    let near_home = h
+        .inverse(&Pose::new(0.01, 300.0, 0.0, 0.0, 0.0, 0.0))
+        .unwrap();
+    let cold = h.forward_cold(&near_home).unwrap();
+    let newton = reference_forward(&h, &near_home, &h.home_pose()).unwrap();
+    assert!(newton.iterations >= 2, "{newton:?}");
+    assert_eq!(
+        (cold.iterations, cold.factorizations),
+        (newton.iterations, newton.iterations - 1),
+        "{cold:?} {newton:?}"
+    );
+    assert!(h.cold_start().has_factors() && !HexWarm::at(p).has_factors());
+}
+
+#[test]
+fn a_stroke_that_takes_a_leg_below_1_mm_is_an_error() {
+    // Home legs are 208.06008755 mm: a limit of 207.06 leaves 1.0000875 mm, 207.07 leaves less.
+    let ok = HexapodParams {
+        joint_limit_mm: 207.06,
+        ..HexapodParams::default()
+    };
+    assert!(Hexapod::new(ok).is_ok());
+    let too_long = HexapodParams {
+        joint_limit_mm: 207.07,
+        ..HexapodParams::default()
+    };
+    let msg = error_of(too_long);
+    assert!(
+        msg.starts_with("mechanism.joint_limit_mm = 207.07: leg 0 (0-based) is 208.0600875")
+            && msg.contains("mm long at home and would be 0.99")
+            && msg.contains("legs must be at least 1 mm, so the limit must be at most 207.0600875"),
+        "{msg}"
+    );
+    assert!(matches!(
+        Hexapod::new(HexapodParams {
+            joint_limit_mm: 500.0,
+            ..HexapodParams::default()
+        }),
+        Err(HexapodError::StrokeTooLong {
+            leg: 0,
+            value: 500.0,
+            ..
+        })
+    ));
+    // A user's geometry whose leg 3 is 30 mm long at home (platform joint 150 mm in front of its
+    // base joint) names that leg: a 30 mm stroke would take it to 0.
+    let short = joints(|b, p| p[3] = [b[3][0], b[3][1], -150.0]);
+    let msg = error_of(HexapodParams {
+        joint_limit_mm: 30.0,
+        ..short
+    });
+    assert!(
+        msg.starts_with("mechanism.joint_limit_mm = 30: leg 3 (0-based) is "),
+        "{msg}"
+    );
+}
+
 struct Counting;
 
 thread_local! {
@@ -518,6 +813,10 @@ fn ik_fk_and_admissibility_allocate_nothing() {
         let q = h.inverse(&p).unwrap();
         std::hint::black_box(h.forward(&q, &near).unwrap());
         std::hint::black_box(h.forward_cold(&q).unwrap());
+        let mut warm = h.cold_start();
+        std::hint::black_box(h.forward_warm(&q, &mut warm).unwrap());
+        warm.pose = near;
+        std::hint::black_box(h.forward_warm(&q, &mut warm).unwrap());
         std::hint::black_box(h.admissibility(&p, 0.5));
         std::hint::black_box(h.admissibility(&far, 0.5));
         std::hint::black_box(h.forward(&[192.0, -100.0, 0.0, 0.0, 0.0, 0.0], &near).err());
