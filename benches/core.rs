@@ -287,11 +287,12 @@ fn admissibility(c: &mut Criterion) {
 
 /// The 6-UPS hexapod (MECHANISMS.md) on 256 seeded admissible poses of the desired box
 /// +-(15 mm, 10 deg) (margin 0.5 mm), per pose: closed-form IK, FK warm-started from a pose up to
-/// (0.2 mm, 0.1 deg) away (a correction step), FK cold from home. Inputs are built outside the
-/// timing.
+/// (0.2 mm, 0.1 deg) away (a correction step) without factors (`fk_warm`) and on the factors
+/// carried from the solve before it (`fk_warm_carried`, as the correction loop's warm state
+/// does), FK cold from home. Inputs and warm states are built outside the timing.
 fn hexapod(c: &mut Criterion) {
     use losloc::experiment::sampling::{self, PoseBox};
-    use losloc::hexapod::Hexapod;
+    use losloc::hexapod::{HexWarm, Hexapod};
     let h = Hexapod::default_geometry();
     let home = h.home_pose();
     let desired_box = PoseBox {
@@ -311,6 +312,20 @@ fn hexapod(c: &mut Criterion) {
             cases.push((p, q, sampling::draw(&mut rng, &p, &step)));
         }
     }
+    // The pose each case's solve above lands on, with its factors, and the joints of the next
+    // correction step from there.
+    let carried: Vec<(HexWarm, [f64; 6])> = cases
+        .iter()
+        .map(|(p, q, warm)| {
+            let mut state = HexWarm::at(*warm);
+            h.forward_warm(q, &mut state).unwrap();
+            let next = (0..)
+                .map(|_| sampling::draw(&mut rng, p, &step))
+                .find(|n| h.admissible(n, 0.5))
+                .unwrap();
+            (state, h.inverse(&next).unwrap())
+        })
+        .collect();
     let mut g = c.benchmark_group("hexapod");
     g.throughput(criterion::Throughput::Elements(cases.len() as u64));
     g.bench_function("ik", |b| {
@@ -324,6 +339,14 @@ fn hexapod(c: &mut Criterion) {
         b.iter(|| {
             for (_, q, warm) in black_box(&cases) {
                 black_box(h.forward(q, warm)).ok();
+            }
+        })
+    });
+    g.bench_function("fk_warm_carried", |b| {
+        b.iter(|| {
+            for (state, q) in black_box(&carried) {
+                let mut state = *state;
+                black_box(h.forward_warm(q, &mut state)).ok();
             }
         })
     });
