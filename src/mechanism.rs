@@ -15,7 +15,7 @@
 //! allocation), and a new mechanism is one more [`Kinematics`] implementation and one more variant.
 
 use crate::geometry::{Isometry, Pose};
-use crate::hexapod::{HexFkError, HexIkError, Hexapod};
+use crate::hexapod::{HexFkError, HexIkError, HexWarm, Hexapod};
 use crate::kinematics::{self, Extent, FkError, JointLimitError, JointsMm, Pprs, RoundTrip};
 
 /// What the method needs of a parallel mechanism with six actuated joints (`MECHANISMS.md`).
@@ -69,8 +69,8 @@ pub enum Mechanism {
 pub enum Warm {
     /// The 3xPPRS: revolute angles and the last Jacobian's factors.
     Pprs(kinematics::FkWarm),
-    /// The hexapod: the pose to start Newton from.
-    Hexapod(Pose),
+    /// The hexapod: the pose to start Newton from and the last Jacobian's factors.
+    Hexapod(HexWarm),
 }
 
 /// An inverse-kinematics solution: the joints and the warm start at that pose.
@@ -331,12 +331,12 @@ impl Kinematics for Pprs {
 }
 
 impl Kinematics for Hexapod {
-    type Warm = Pose;
+    type Warm = HexWarm;
     const KIND: &'static str = "6-UPS";
     const JOINT_NAMES: [&'static str; 6] = ["l1", "l2", "l3", "l4", "l5", "l6"];
 
-    fn home_side(&self, _q: &JointsMm, pose: &Pose) -> bool {
-        self.determinant(pose)
+    fn home_side(&self, _q: &JointsMm, warm: &HexWarm) -> bool {
+        self.determinant(&warm.pose)
             .is_ok_and(|det| det * self.home_det() > 0.0)
     }
 
@@ -353,27 +353,26 @@ impl Kinematics for Hexapod {
         Isometry::IDENTITY
     }
 
-    fn inverse(&self, pose: &Pose) -> Result<(JointsMm, Pose), IkError> {
-        Ok((Hexapod::inverse(self, pose)?, *pose))
+    fn inverse(&self, pose: &Pose) -> Result<(JointsMm, HexWarm), IkError> {
+        Ok((Hexapod::inverse(self, pose)?, HexWarm::at(*pose)))
     }
 
-    fn cold_start(&self) -> Pose {
-        Hexapod::home_pose(self)
+    fn cold_start(&self) -> HexWarm {
+        Hexapod::cold_start(self)
     }
 
     /// Newton from `warm`; a root on the other side of a singularity from home is
     /// [`FkError::WrongAssembly`], as for the 3xPPRS. The hexapod's degenerate iterates (a leg
     /// shorter than 1 mm, a non-finite residual) count as [`FkError::Singular`] at that
     /// iteration; its residual is in mm of leg length.
-    fn forward(&self, q: &JointsMm, warm: &mut Pose) -> Result<ForwardSolution, FkError> {
-        let sol = Hexapod::forward(self, q, warm).map_err(fk_error)?;
+    fn forward(&self, q: &JointsMm, warm: &mut HexWarm) -> Result<ForwardSolution, FkError> {
+        let sol = self.forward_warm(q, warm).map_err(fk_error)?;
         let det = self.determinant(&sol.pose).map_err(|_| FkError::Singular {
             iteration: sol.iterations,
         })?;
         if !(det * self.home_det() > 0.0) {
             return Err(FkError::WrongAssembly { phi: [0.0; 3], det });
         }
-        *warm = sol.pose;
         Ok(ForwardSolution {
             pose: sol.pose,
             iterations: sol.iterations,
@@ -389,7 +388,7 @@ impl Kinematics for Hexapod {
         let joints = Hexapod::inverse(self, pose)?;
         let ik = IkSolution {
             joints,
-            warm: Warm::Hexapod(*pose),
+            warm: Warm::Hexapod(HexWarm::at(*pose)),
         };
         let limit_mm = Kinematics::joint_limit_mm(self) - margin_mm;
         let beyond_limits = joints
@@ -416,7 +415,7 @@ impl Kinematics for Hexapod {
 impl Hexapod {
     /// The singularity side of `pose` and the cold FK round trip of its joints `q`.
     fn round_trip(&self, pose: &Pose, q: &JointsMm) -> RoundTrip {
-        if !self.home_side(q, pose) {
+        if !self.home_side(q, &HexWarm::at(*pose)) {
             return RoundTrip::WrongMode;
         }
         match self.forward_cold(q) {
@@ -514,6 +513,6 @@ mod tests {
         let mut warm = Mechanism::paper().cold_start();
         let sol = m.forward(&ik.joints, &mut warm).unwrap();
         assert!(sol.pose.offset_from(&pose).iter().all(|d| d.abs() < 1e-9));
-        assert_eq!(warm, Warm::Hexapod(sol.pose));
+        assert!(matches!(warm, Warm::Hexapod(w) if w.pose == sol.pose));
     }
 }
