@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use losloc::estimation::Method;
 use losloc::experiment::shard::Shard;
+use losloc::experiment::spec::MECHANISM_KINDS;
 use losloc::sensing::Targets;
 
 /// Monte Carlo studies of line-of-sight localization of a 3xPPRS parallel kinematic mechanism.
@@ -202,11 +203,18 @@ pub struct TrialArgs {
           required_unless_present = "from_experiment")]
     pub desired: Option<[f64; 6]>,
     /// Replay trial --index of this experiment exactly (its poses, noise stream and settings).
-    #[arg(long, value_name = "FILE", requires = "index", conflicts_with_all = ["start", "desired", "eta", "sigma_um", "seed", "start_mode", "tolerance_mm", "tolerance_deg", "max_iterations", "estimator", "psd_noise_um", "psd_resolution_um", "pointing_noise_urad", "readings_per_ray", "targets"])]
+    #[arg(long, value_name = "FILE", requires = "index", conflicts_with_all = ["mechanism", "start", "desired", "eta", "sigma_um", "seed", "start_mode", "tolerance_mm", "tolerance_deg", "max_iterations", "estimator", "psd_noise_um", "psd_resolution_um", "pointing_noise_urad", "readings_per_ray", "targets"])]
     pub from_experiment: Option<PathBuf>,
     /// Trial index to replay with --from-experiment.
     #[arg(long, requires = "from_experiment")]
     pub index: Option<u64>,
+    /// The mechanism, in its default geometry (MECHANISMS.md): the paper's 3xPPRS or the 6-UPS
+    /// hexapod. A mechanism of other dimensions (your own hexapod's joints): describe it in an
+    /// experiment's [mechanism] table and replay a trial of it with --from-experiment, which
+    /// takes the experiment's mechanism (so the two flags exclude each other).
+    #[arg(long, value_name = "KIND", default_value = MECHANISM_KINDS[0],
+          value_parser = clap::builder::PossibleValuesParser::new(MECHANISM_KINDS))]
+    pub mechanism: String,
     /// Systematic actuator error per mm of move (> -1).
     #[arg(long, default_value_t = 0.02, allow_hyphen_values = true, value_parser = parse_eta)]
     pub eta: f64,

@@ -501,3 +501,35 @@ fn trial_sensor_flags() {
         refused_with_output(dir.path(), &trial(flag, value), &[flag, value, why]);
     }
 }
+
+#[test]
+fn trial_bad_mechanism() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = |extra: &[&str]| {
+        let mut a = vec!["trial", "--desired", "9,306,-10,-5,7,-2"];
+        a.extend_from_slice(extra);
+        a.into_iter().map(str::to_owned).collect::<Vec<_>>()
+    };
+    refused_with_output(
+        dir.path(),
+        &args(&["--mechanism", "6UPS"]),
+        &["--mechanism", "6UPS", "possible values: 3xPPRS, 6-UPS"],
+    );
+    refused_with_output(
+        dir.path(),
+        &args(&["--mechanism", ""]),
+        &["--mechanism", "possible values: 3xPPRS, 6-UPS"],
+    );
+    // --from-experiment takes the experiment's mechanism: giving both is an error.
+    let replay = [
+        "trial",
+        "--from-experiment",
+        "experiments/paper-table1.toml",
+        "--index",
+        "0",
+        "--mechanism",
+        "6-UPS",
+    ]
+    .map(str::to_owned);
+    refused_with_output(dir.path(), &replay, &["--mechanism", "--from-experiment"]);
+}

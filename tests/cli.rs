@@ -460,6 +460,91 @@ fn from_experiment_replays_a_trial_reproducibly() {
     assert_eq!(rel, a);
 }
 
+/// `losloc trial --mechanism KIND` of the Table 1 motion without noise, five measurements, with
+/// `extra` flags.
+fn table1_on(kind: &str, extra: &[&str]) -> String {
+    let mut args = vec![
+        "trial",
+        "--mechanism",
+        kind,
+        "--start",
+        HOME,
+        "--desired",
+        TABLE1_DESIRED,
+        "--sigma-um",
+        "0",
+        "--iterations",
+        "5",
+    ];
+    args.extend_from_slice(extra);
+    losloc_ok(&args)
+}
+
+#[test]
+fn trial_on_either_mechanism_prints_the_table_and_json_as_before() {
+    // --mechanism 3xPPRS is the default, byte for byte.
+    let default = |extra: &[&str]| {
+        let mut args = vec![
+            "trial",
+            "--start",
+            HOME,
+            "--desired",
+            TABLE1_DESIRED,
+            "--sigma-um",
+            "0",
+            "--iterations",
+            "5",
+        ];
+        args.extend_from_slice(extra);
+        losloc_ok(&args)
+    };
+    assert_eq!(table1_on("3xPPRS", &["--json"]), default(&["--json"]));
+    assert_eq!(table1_on("3xPPRS", &[]), default(&[]));
+    let pprs = table1_on("3xPPRS", &[]);
+    let hex = table1_on("6-UPS", &[]);
+    assert_ne!(hex, pprs, "--mechanism 6-UPS ran the 3xPPRS");
+    // The same table: the same header line, five rows, converged at 3.
+    let header = |t: &str| t.lines().next().unwrap_or_default().to_string();
+    assert_eq!(header(&hex), header(&pprs));
+    assert_eq!(hex.lines().count(), pprs.lines().count(), "{hex}\n{pprs}");
+    assert!(hex.contains("<- converged"), "{hex}");
+    // The same JSON keys.
+    let (h, p) = (
+        parse_json(&table1_on("6-UPS", &["--json"])),
+        parse_json(&table1_on("3xPPRS", &["--json"])),
+    );
+    let keys = |v: &Value| v.as_object().unwrap().keys().cloned().collect::<Vec<_>>();
+    assert_eq!(keys(&h), keys(&p));
+    assert_eq!(offsets(&h).len(), 5);
+    assert_ne!(offsets(&h)[0], offsets(&p)[0]);
+}
+
+#[test]
+fn from_experiment_takes_the_experiments_mechanism() {
+    // Trial 0 of the hexapod's Table 1 experiment is the flags' trial on the hexapod (seed 1,
+    // index 0, the paper's noise), not the 3xPPRS's.
+    let replay = losloc_ok(&[
+        "trial",
+        "--from-experiment",
+        "experiments/hexapod-table1-noise.toml",
+        "--index",
+        "0",
+        "--json",
+    ]);
+    let flags = |kind: &str| {
+        losloc_ok(&[
+            "trial",
+            "--mechanism",
+            kind,
+            "--desired",
+            TABLE1_DESIRED,
+            "--json",
+        ])
+    };
+    assert_eq!(replay, flags("6-UPS"));
+    assert_ne!(replay, flags("3xPPRS"));
+}
+
 #[test]
 fn from_experiment_index_beyond_the_trials_is_an_error() {
     for (file, index) in [

@@ -525,6 +525,7 @@ pub fn trial<'py>(
             ">= 0",
         )?,
         readings_per_ray: check_count("readings_per_ray", readings_per_ray)?,
+        mechanism: Default::default(),
     };
     let setup =
         losloc::report::trial::setup(&opts, "trial()").map_err(|e| match (&e, &targets) {

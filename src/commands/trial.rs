@@ -1,5 +1,6 @@
-//! `losloc trial`: one localization trial, from flags or replayed from an experiment, printed as
-//! the paper's Table 1 (or JSON), optionally drawn.
+//! `losloc trial`: one localization trial, from flags (on either mechanism's default geometry) or
+//! replayed from an experiment (on its mechanism), printed as the paper's Table 1 (or JSON),
+//! optionally drawn.
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -27,8 +28,16 @@ struct Trial {
 }
 
 /// The trial options of `losloc trial`'s flags.
-fn trial_options(args: &TrialArgs) -> TrialOptions {
-    TrialOptions {
+fn trial_options(args: &TrialArgs) -> Result<TrialOptions, Failure> {
+    // clap's value parser admits only the kinds of `MECHANISM_KINDS`; each has a default.
+    let mechanism = trials::default_mechanism(&args.mechanism).ok_or_else(|| {
+        Failure::Usage(format!(
+            "--mechanism {}: no default geometry for this kind",
+            args.mechanism
+        ))
+    })?;
+    Ok(TrialOptions {
+        mechanism,
         eta: args.eta,
         sigma_um: args.sigma_um,
         max_iterations: args.max_iterations,
@@ -45,7 +54,7 @@ fn trial_options(args: &TrialArgs) -> TrialOptions {
         psd_resolution_um: args.psd_resolution_um,
         pointing_noise_urad: args.pointing_noise_urad,
         readings_per_ray: args.readings_per_ray,
-    }
+    })
 }
 
 /// The sensing set-up and estimator of `losloc trial`'s flags, as the keys of an experiment (so
@@ -96,7 +105,7 @@ fn from_experiment(path: &Path, index: u64) -> Result<Trial, Failure> {
 
 /// The trial of the flags: trial 0 of an experiment of seed `--seed`.
 fn from_flags(args: &TrialArgs) -> Result<Trial, Failure> {
-    let opts = trial_options(args);
+    let opts = trial_options(args)?;
     let spec = trial_setup(args, &opts)?;
     let loc = trials::localizer(&opts, &spec);
     let start = args

@@ -35,6 +35,8 @@ use std::fmt;
 
 use serde_json::Value;
 
+use crate::kinematics::Pprs;
+use crate::mechanism::Kinematics;
 use crate::report::read::{self, Document};
 use crate::summary::Summary;
 
@@ -251,7 +253,17 @@ fn mode(s: &Summary<Value>, g: &Summary<Value>, statistical: bool) -> Mode {
     }
 }
 
-/// Checks `summary` against `golden`; `statistical` forces the statistical comparison.
+/// The `kind` of an experiment's `mechanism` echo: a 3xPPRS echoes none.
+fn mechanism_kind(experiment: &Value) -> &str {
+    experiment
+        .get("mechanism")
+        .and_then(|m| m.get("kind"))
+        .and_then(Value::as_str)
+        .unwrap_or(<Pprs as Kinematics>::KIND)
+}
+
+/// Checks `summary` against `golden`; `statistical` forces the statistical comparison; summaries
+/// of different mechanisms (kinds) are refused.
 pub fn check(
     summary: &Loaded,
     golden: &Loaded,
@@ -263,6 +275,14 @@ pub fn check(
         return Err(CheckError::Incomparable(format!(
             "{} was written by {}, {} by {}",
             summary.name, s.engine.name, golden.name, g.engine.name
+        )));
+    }
+    let (kind, golden_kind) = (mechanism_kind(&s.experiment), mechanism_kind(&g.experiment));
+    if kind != golden_kind {
+        return Err(CheckError::Incomparable(format!(
+            "mechanism differs: {kind} in {}, {golden_kind} in {}: a summary is checked against \
+             one of the same mechanism",
+            summary.name, golden.name
         )));
     }
     let mode = mode(s, g, statistical);

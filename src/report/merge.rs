@@ -79,6 +79,21 @@ pub enum MergeError {
         /// Where their experiments differ (a few).
         differences: Vec<JsonDifference>,
     },
+    /// Two files summarize experiments on different mechanisms (kinds).
+    #[error(
+        "{other} is a different experiment from {first}: mechanism differs: {first_kind} in \
+         {first}, {other_kind} in {other} (a merge sums the trials of one experiment)"
+    )]
+    DifferentMechanism {
+        /// The first file.
+        first: String,
+        /// Its mechanism's kind.
+        first_kind: &'static str,
+        /// The other file.
+        other: String,
+        /// Its mechanism's kind.
+        other_kind: &'static str,
+    },
     /// The same file was given twice.
     #[error("{file} is given twice")]
     SameFileTwice {
@@ -344,6 +359,18 @@ impl Merger {
         };
         if p.summary.experiment_hash == r.hash {
             return Ok(());
+        }
+        let (first_kind, other_kind) = (
+            r.experiment.mechanism.kind(),
+            p.summary.experiment.mechanism.kind(),
+        );
+        if first_kind != other_kind {
+            return Err(MergeError::DifferentMechanism {
+                first: r.name.clone(),
+                first_kind,
+                other: p.name.clone(),
+                other_kind,
+            });
         }
         let a = serde_json::to_value(&r.experiment).unwrap_or(Value::Null);
         let b = serde_json::to_value(&p.summary.experiment).unwrap_or(Value::Null);
@@ -643,6 +670,25 @@ mod tests {
             before_timing(&whole),
             before_timing(&part_text(&s, 0, 300, None))
         );
+    }
+
+    #[test]
+    fn another_mechanism_is_refused_naming_both_kinds() {
+        let s = spec(300, 7);
+        let mut hex = s.clone();
+        hex.mechanism = crate::experiment::spec::MechanismSpec::Hexapod(Default::default());
+        let a = part(&s, "a.json", 0, 100, Some("0/3"));
+        let b = part(&hex, "b.json", 100, 200, Some("1/3"));
+        for (first, other, kinds) in [
+            (&a, &b, ["3xPPRS in a.json", "6-UPS in b.json"]),
+            (&b, &a, ["6-UPS in b.json", "3xPPRS in a.json"]),
+        ] {
+            let e = merge(&[first.clone(), other.clone()], false)
+                .unwrap_err()
+                .to_string();
+            let want = format!("mechanism differs: {}, {}", kinds[0], kinds[1]);
+            assert!(e.contains(&want), "{e}");
+        }
     }
 
     #[test]

@@ -1,12 +1,17 @@
-//! One trial as `losloc trial` runs it (the CLI and the Python package share it): its sensing
-//! set-up and estimator checked as an experiment's `[sensing]` and `[estimator]` keys, its
-//! localizer, and its report ([`TrialReport`]) from the batch's streams of trial 0 of `seed`.
+//! One trial as `losloc trial` runs it (the CLI and the Python package share it): its mechanism,
+//! sensing set-up and estimator checked as an experiment's `[mechanism]`, `[sensing]` and
+//! `[estimator]` keys, its localizer, and its report ([`TrialReport`]) from the batch's streams of
+//! trial 0 of `seed`.
 
 use crate::actuation::Actuation;
 use crate::estimation::Method;
+use crate::experiment::spec::{MechanismSpec, PprsSpec};
 use crate::experiment::streams;
 use crate::experiment::{ExperimentSpec, SpecError};
+use crate::hexapod::{Hexapod, HexapodParams};
+use crate::kinematics::Pprs;
 use crate::localization::{BoundMode, LoopConfig, PoseError, StartMode, Study, TrialInput};
+use crate::mechanism::Kinematics;
 use crate::{Localizer, Pose};
 
 mod table;
@@ -16,6 +21,8 @@ pub use table::{TrialReport, TrialSetup};
 /// The options of one trial (the flags of `losloc trial`), in their units.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrialOptions {
+    /// The mechanism (checked with the experiment's rules by [`setup`]); see [`default_mechanism`].
+    pub mechanism: MechanismSpec,
     /// Systematic actuator error per mm of move.
     pub eta: f64,
     /// Joint noise standard deviation per move (micrometres).
@@ -49,6 +56,7 @@ impl Default for TrialOptions {
     fn default() -> Self {
         let l = LoopConfig::default();
         TrialOptions {
+            mechanism: MechanismSpec::default(),
             eta: Actuation::PAPER.eta,
             sigma_um: 0.0333,
             max_iterations: l.max_iterations as u32,
@@ -66,10 +74,22 @@ impl Default for TrialOptions {
     }
 }
 
-/// The sensing set-up and estimator of `opts` as the keys of an experiment, checked by the
-/// experiment's rules (errors name `origin` and the key, e.g. `sensing.psd_noise_um`).
+/// The mechanism of `kind` (one of [`crate::experiment::spec::MECHANISM_KINDS`]) in its default
+/// geometry (`MECHANISMS.md`): the paper's 3xPPRS, or the default 6-UPS hexapod; `None` for
+/// another kind.
+pub fn default_mechanism(kind: &str) -> Option<MechanismSpec> {
+    match kind {
+        Pprs::KIND => Some(MechanismSpec::Pprs(PprsSpec::default())),
+        Hexapod::KIND => Some(MechanismSpec::Hexapod(HexapodParams::default())),
+        _ => None,
+    }
+}
+
+/// The mechanism, sensing set-up and estimator of `opts` as the keys of an experiment, checked by
+/// the experiment's rules (errors name `origin` and the key, e.g. `sensing.psd_noise_um`).
 pub fn setup(opts: &TrialOptions, origin: &str) -> Result<ExperimentSpec, SpecError> {
     let mut spec = ExperimentSpec::default_experiment();
+    spec.mechanism = opts.mechanism.clone();
     if let Some(t) = &opts.targets_mm {
         spec.sensing.targets_mm = t.clone();
     }
@@ -93,11 +113,12 @@ pub fn report_setup(spec: &ExperimentSpec) -> Option<TrialSetup> {
     })
 }
 
-/// The paper's mechanism with the sensing and estimator of `setup` and the actuation and loop of
+/// The mechanism, sensing and estimator of `setup` (from [`setup`]) with the actuation and loop of
 /// `opts`.
 pub fn localizer(opts: &TrialOptions, setup: &ExperimentSpec) -> Localizer {
     let mut loc = Localizer::paper();
     let from_setup = setup.localizer();
+    loc.mechanism = from_setup.mechanism;
     loc.sensing = from_setup.sensing;
     loc.estimator.noise_mm = from_setup.estimator.noise_mm;
     loc.method = from_setup.method;
