@@ -528,3 +528,29 @@ fn user_joints_equal_to_the_symmetric_default_give_its_statistics() {
         "{v}"
     );
 }
+
+#[test]
+fn the_default_joints_documented_in_hexapod_default_toml_are_the_default_geometry() {
+    // hexapod-default.toml documents the default geometry as joint lists (commented out): they
+    // must read back as the symmetric keys' joints, to the bit.
+    let text = std::fs::read_to_string(common::repo_path(HEXAPOD_DEFAULT)).unwrap();
+    let from = text
+        .find("#   base_joints_mm = ")
+        .expect("documented joints");
+    let block: String = text[from..]
+        .lines()
+        .take_while(|l| l.starts_with("#   ") || l.starts_with("#         "))
+        .map(|l| &l[1..])
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(block.contains("platform_joints_mm"), "{block}");
+    let toml = format!("name = \"doc\"\n[mechanism]\nkind = \"6-UPS\"\n{block}\n");
+    let spec = ExperimentSpec::from_toml_str(&toml, "documented").unwrap();
+    let Mechanism::Hexapod(h) = spec.mechanism() else {
+        panic!("a hexapod: {:?}", spec.mechanism);
+    };
+    let d = Hexapod::default_geometry();
+    assert_eq!(h.base_joints(), d.base_joints());
+    assert_eq!(h.platform_joints(), d.platform_joints());
+    assert_eq!(h.home_lengths_mm(), d.home_lengths_mm());
+}
