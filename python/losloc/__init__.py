@@ -1,10 +1,12 @@
-"""losloc: Monte Carlo studies of line-of-sight (LOS) localization of a 3xPPRS parallel kinematic
-mechanism carrying a position-sensitive detector (PSD), from Python.
+"""losloc: Monte Carlo studies of line-of-sight (LOS) localization of a parallel kinematic
+mechanism carrying a position-sensitive detector (PSD), from Python: the paper's 3xPPRS or a
+6-UPS Gough-Stewart hexapod (``Mechanism("6-UPS", ...)``, ``[mechanism] kind = "6-UPS"``).
 
 The engine is the Rust crate of this repository; this package calls it directly (no CLI, no
 JSON files). Units are those of the CLI and the experiment files everywhere: poses are
-``(x, y, z, gamma, beta, alpha)`` in mm and degrees, joints ``(s1, s2, s3, u1, u2, u3)`` in mm,
-PSD readings ``(x, z)`` in mm on the PSD.
+``(x, y, z, gamma, beta, alpha)`` in mm and degrees, joints in mm (``(s1, s2, s3, u1, u2, u3)``
+for the 3xPPRS, the six legs' length changes ``(q1, ..., q6)`` for the hexapod), PSD readings
+``(x, z)`` in mm on the PSD.
 
 Batches: :func:`run` (the summary of ``losloc run``), :func:`trials` (the per-trial rows of
 ``losloc run --trials-out`` as numpy columns), :func:`trial` (``losloc trial --json``).
@@ -113,7 +115,7 @@ def trial(
     start: Any = None,
     desired: Any = None,
     *,
-    mechanism: str = "3xPPRS",
+    mechanism: Union[str, Mechanism] = "3xPPRS",
     eta: float = 0.02,
     sigma_um: float = 0.0333,
     seed: int = 1,
@@ -131,8 +133,10 @@ def trial(
 ) -> Dict[str, Any]:
     """Run one localization trial; the result is the same as ``losloc trial --json``.
 
-    ``start`` (default: home) and ``desired`` are poses (6 numbers, mm and degrees). The keywords
-    are the CLI's flags (``--sigma-um`` is ``sigma_um``, ``--estimator`` is ``estimator``, ...):
+    ``start`` (default: the mechanism's home) and ``desired`` are poses (6 numbers, mm and
+    degrees). ``mechanism`` is a kind, ``"3xPPRS"`` or ``"6-UPS"`` (its default geometry, as
+    ``--mechanism``), or a :class:`Mechanism` of any geometry. The other keywords are the CLI's
+    flags (``--sigma-um`` is ``sigma_um``, ``--estimator`` is ``estimator``, ...):
     ``iterations`` runs exactly that many measurements; ``start_mode`` is ``"exact"`` or
     ``"from-home"``; ``targets`` is a pattern (``"square:4"``, ``"ring:8:4"``, ``"list:..."``) or
     an ``(N, 2)`` array of points (mm). The noise streams are those of trial 0 of an experiment
@@ -163,7 +167,8 @@ def aim(desired_pose: Any, targets: Any = None, *, mechanism: Optional[Mechanism
     """Aim one ray at each target for the PSD at ``desired_pose`` (the paper's aiming step).
 
     ``targets``: ``None`` (the paper's four, ``square:4``), a pattern, or an ``(N, 2)`` array of
-    points (mm, 4 to 64). ``mechanism`` defaults to the paper's ``Mechanism("3xPPRS")``.
+    points (mm, 4 to 64). ``mechanism`` (any kind) carries the PSD: its mounting on the platform
+    places the targets; it defaults to the paper's ``Mechanism("3xPPRS")``.
     """
     return _losloc.aim(desired_pose, targets, mechanism=mechanism)
 

@@ -17,6 +17,10 @@ PoseLike = Union[Sequence[float], npt.NDArray[np.float64]]
 PointsLike = Union[Sequence[Sequence[float]], npt.NDArray[np.float64]]
 """(N, 2) points (x, z) in mm on the PSD."""
 Method = Literal["paper", "paper-lsq", "ml"]
+Kind = Literal["3xPPRS", "6-UPS"]
+"""The mechanism kinds: the paper's 3xPPRS and the 6-UPS Gough-Stewart hexapod."""
+JointsLike = Union[Sequence[Sequence[float]], npt.NDArray[np.float64]]
+"""(6, 3) datasheet points [x, y, z] (mm) of a hexapod's joints."""
 
 class EstimationError(ArithmeticError):
     """The estimator found no pose from these readings (the message says why)."""
@@ -51,7 +55,7 @@ def trial(
     start: Optional[PoseLike] = None,
     desired: Optional[PoseLike] = None,
     *,
-    mechanism: str = "3xPPRS",
+    mechanism: Union[Kind, Mechanism] = "3xPPRS",
     eta: float = 0.02,
     sigma_um: float = 0.0333,
     seed: int = 1,
@@ -70,11 +74,14 @@ def trial(
     """One trial, as ``losloc trial --json`` reports it."""
 
 class Mechanism:
-    """A mechanism of a kind (``"3xPPRS"``) and geometry (mm); unknown kinds are a ValueError."""
+    """A mechanism of a kind and geometry: the keys of an experiment's ``[mechanism]``, checked as
+    the experiment file's are (ValueError naming the key path and the value; a key of the other
+    kind is an error naming it). Equal when kind and geometry are."""
 
+    @overload
     def __init__(
         self,
-        kind: str = "3xPPRS",
+        kind: Literal["3xPPRS"] = "3xPPRS",
         *,
         link_mm: Optional[float] = None,
         platform_radius_mm: Optional[float] = None,
@@ -82,20 +89,40 @@ class Mechanism:
         source_distance_mm: Optional[float] = None,
         joint_limit_mm: Optional[float] = None,
     ) -> None: ...
+    @overload
+    def __init__(
+        self,
+        kind: Literal["6-UPS"],
+        *,
+        base_radius_mm: Optional[float] = None,
+        platform_radius_mm: Optional[float] = None,
+        base_half_angle_deg: Optional[float] = None,
+        platform_half_angle_deg: Optional[float] = None,
+        base_joints_mm: Optional[JointsLike] = None,
+        platform_joints_mm: Optional[JointsLike] = None,
+        home_height_mm: Optional[float] = None,
+        source_distance_mm: Optional[float] = None,
+        joint_limit_mm: Optional[float] = None,
+    ) -> None: ...
     @property
-    def kind(self) -> str: ...
+    def kind(self) -> Kind: ...
     @property
-    def geometry(self) -> Dict[str, float]: ...
+    def geometry(self) -> Dict[str, Union[float, npt.NDArray[np.float64]]]:
+        """The kind's keys, defaults filled in: ``Mechanism(m.kind, **m.geometry) == m``."""
     @property
     def home_pose(self) -> npt.NDArray[np.float64]: ...
     def ik(self, pose: PoseLike) -> npt.NDArray[np.float64]:
-        """Joints s1 s2 s3 u1 u2 u3 (mm) of a pose; ValueError if it has none."""
+        """Joints (mm) of a pose (3xPPRS: s1 s2 s3 u1 u2 u3; 6-UPS: legs q1 .. q6); ValueError if
+        it has none."""
     def fk(
-        self, joints: PoseLike, guess: Optional[PoseLike] = None
+        self,
+        joints: Union[Sequence[float], npt.NDArray[np.float64]],
+        guess: Optional[PoseLike] = None,
     ) -> npt.NDArray[np.float64]:
         """The pose of joints (mm), Newton from ``guess`` (default home); ValueError on failure."""
-    def within_limits(self, joints: PoseLike) -> bool:
+    def within_limits(self, joints: Union[Sequence[float], npt.NDArray[np.float64]]) -> bool:
         """Whether every joint is within +-joint_limit_mm."""
+    def __eq__(self, other: object) -> bool: ...
 
 class Aim:
     """Rays aimed at the targets of the PSD at a desired pose (from :func:`aim`)."""

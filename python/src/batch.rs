@@ -450,7 +450,7 @@ fn check_count(name: &str, v: u32) -> PyResult<u32> {
 
 /// One trial, as `losloc trial --json` reports it.
 #[pyfunction]
-#[pyo3(signature = (start=None, desired=None, *, mechanism="3xPPRS", eta=0.02, sigma_um=0.0333, seed=1,
+#[pyo3(signature = (start=None, desired=None, *, mechanism=None, eta=0.02, sigma_um=0.0333, seed=1,
     max_iterations=10, iterations=None, start_mode="exact", tolerance_mm=0.00012, tolerance_deg=0.00035,
     estimator="paper", targets=None, psd_noise_um=0.0, psd_resolution_um=0.0, pointing_noise_urad=0.0,
     readings_per_ray=1))]
@@ -459,7 +459,7 @@ pub fn trial<'py>(
     py: Python<'py>,
     start: Option<&Bound<'py, PyAny>>,
     desired: Option<&Bound<'py, PyAny>>,
-    mechanism: &str,
+    mechanism: Option<&Bound<'py, PyAny>>,
     eta: f64,
     sigma_um: f64,
     seed: u64,
@@ -475,7 +475,10 @@ pub fn trial<'py>(
     pointing_noise_urad: f64,
     readings_per_ray: u32,
 ) -> PyResult<Bound<'py, PyAny>> {
-    crate::model::check_kind(mechanism)?;
+    let mechanism = mechanism
+        .filter(|m| !m.is_none())
+        .map(|m| crate::model::Mechanism::of_arg("mechanism", m))
+        .transpose()?;
     let desired = desired
         .filter(|d| !d.is_none())
         .ok_or_else(|| value_error("desired: required (x,y,z,gamma,beta,alpha in mm, deg)"))
@@ -544,7 +547,10 @@ pub fn trial<'py>(
             }
             _ => value_error(e.to_string()),
         })?;
-    let loc = losloc::report::trial::localizer(&opts, &setup);
+    let mut loc = losloc::report::trial::localizer(&opts, &setup);
+    if let Some(m) = &mechanism {
+        loc.mechanism = *m.inner();
+    }
     let start = start.map(Pose).unwrap_or_else(|| loc.mechanism.home_pose());
     let desired = Pose(desired);
     let report = py.detach(|| losloc::report::trial::run(&loc, &start, &desired, seed, 0));

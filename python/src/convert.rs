@@ -29,12 +29,9 @@ pub fn experiment(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Loaded> {
         });
     };
     let spec_error = |e: losloc::experiment::SpecError| value_error(e.to_string());
-    if obj.is_instance_of::<PyDict>() {
+    if let Ok(d) = obj.cast::<PyDict>() {
         let origin = "<dict>".to_string();
-        let value = toml_value(obj, "")?;
-        let text = toml::to_string(&value)
-            .map_err(|e| value_error(format!("{origin}: cannot be written as TOML: {e}")))?;
-        let spec = ExperimentSpec::from_toml_str(&text, &origin).map_err(spec_error)?;
+        let spec = experiment_of_dict(d, &origin)?;
         return Ok(Loaded { spec, origin });
     }
     if let Ok(text) = obj.extract::<String>() {
@@ -55,6 +52,15 @@ pub fn experiment(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Loaded> {
         spec,
         origin: path.display().to_string(),
     })
+}
+
+/// The experiment of a dict with the TOML's structure, read and validated as a file named
+/// `origin` is (the same messages, naming `origin` and the key path).
+pub fn experiment_of_dict(d: &Bound<'_, PyDict>, origin: &str) -> PyResult<ExperimentSpec> {
+    let value = toml_value(d.as_any(), "")?;
+    let text = toml::to_string(&value)
+        .map_err(|e| value_error(format!("{origin}: cannot be written as TOML: {e}")))?;
+    ExperimentSpec::from_toml_str(&text, origin).map_err(|e| value_error(e.to_string()))
 }
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {

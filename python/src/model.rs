@@ -2,9 +2,11 @@
 //! readings, and the estimators (with the Fisher-information covariance for `ml`).
 
 use losloc::estimation::{EstimatorConfig, EstimatorWarm, Method};
-use losloc::experiment::spec::{MechanismSpec, PprsSpec};
+use losloc::experiment::spec::{MechanismSpec, PprsSpec, MECHANISM_KINDS};
 use losloc::experiment::ExperimentSpec;
 use losloc::fisher;
+use losloc::hexapod::HexapodGeometry;
+use losloc::kinematics::JointsMm;
 use losloc::sensing::{Readings, Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use numpy::{PyArray1, PyArray2};
@@ -14,28 +16,32 @@ use pyo3::types::PyDict;
 use crate::convert::{self, value_error};
 use crate::EstimationError;
 
-/// The mechanism kinds this build knows.
-pub const KINDS: [&str; 1] = ["3xPPRS"];
-
-/// `Ok` for a known mechanism kind, else a `ValueError` naming it.
-pub fn check_kind(kind: &str) -> PyResult<()> {
-    if KINDS.contains(&kind) {
-        Ok(())
-    } else {
-        Err(value_error(format!(
-            "mechanism kind {kind:?}: unknown; known kinds: {}",
-            KINDS.map(|k| format!("{k:?}")).join(", ")
-        )))
-    }
+/// A parallel mechanism: `Mechanism(kind="3xPPRS", **geometry)`, the keys of an experiment's
+/// `[mechanism]` table, read and checked as the experiment file's are (a `ValueError` with the
+/// CLI's message, naming the key path and the value).
+///
+/// `"3xPPRS"` (the paper's): `link_mm`, `platform_radius_mm`, `base_radius_mm`,
+/// `source_distance_mm`, `joint_limit_mm`; joints s1 s2 s3 u1 u2 u3 (mm).
+///
+/// `"6-UPS"` (a Gough-Stewart hexapod, MECHANISMS.md): `base_radius_mm`, `platform_radius_mm`,
+/// `base_half_angle_deg`, `platform_half_angle_deg` (the symmetric design), or a user's own
+/// `base_joints_mm` and `platform_joints_mm` (six [x, y, z] datasheet points each, (6, 3)
+/// arrays), with `home_height_mm`, `source_distance_mm`, `joint_limit_mm`; joints: the six legs'
+/// length changes q1 .. q6 (mm).
+///
+/// A key left out (or `None`) takes its default; a key of the other kind is a `ValueError`
+/// naming it. Two mechanisms are equal when their kind and geometry are.
+#[pyclass(module = "losloc", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct Mechanism {
+    spec: MechanismSpec,
+    inner: losloc::mechanism::Mechanism,
 }
 
-/// A mechanism of a kind and geometry (mm).
-#[pyclass(module = "losloc", frozen)]
-#[derive(Clone)]
-pub struct Mechanism {
-    kind: String,
-    spec: PprsSpec,
-    inner: losloc::mechanism::Mechanism,
+/// The value of one geometry key: a number or six datasheet points.
+enum Key {
+    Number(f64),
+    Joints([[f64; 3]; 6]),
 }
 
 fn array6<'py>(py: Python<'py>, v: [f64; 6]) -> Bound<'py, PyArray1<f64>> {
@@ -44,69 +50,156 @@ fn array6<'py>(py: Python<'py>, v: [f64; 6]) -> Bound<'py, PyArray1<f64>> {
 
 impl Mechanism {
     fn paper() -> Mechanism {
-        let spec = PprsSpec::default();
-        let inner = ExperimentSpec::default_experiment().mechanism();
-        Mechanism {
-            kind: KINDS[0].into(),
-            spec,
-            inner,
+        let spec = MechanismSpec::Pprs(PprsSpec::default());
+        let inner = spec.mechanism();
+        Mechanism { spec, inner }
+    }
+
+    /// The mechanism of `[mechanism] kind = kind` with the keys of `geometry` (a key set to
+    /// `None` takes its default), read and validated as an experiment file is: every error is
+    /// the CLI's message, naming `origin` and the key path (`mechanism.base_joints_mm`).
+    pub fn from_keys(
+        py: Python<'_>,
+        kind: &str,
+        geometry: Option<&Bound<'_, PyDict>>,
+        origin: &str,
+    ) -> PyResult<Mechanism> {
+        let table = PyDict::new(py);
+        table.set_item("kind", kind)?;
+        if let Some(g) = geometry {
+            for (k, v) in g.iter() {
+                table.set_item(k, v)?;
+            }
         }
+        // The experiment around it: only its mechanism is read. A joint margin of 0 keeps the
+        // random poses' `joint_margin_mm < joint_limit_mm` rule from speaking for the stroke.
+        let experiment = PyDict::new(py);
+        experiment.set_item("name", "mechanism")?;
+        experiment.set_item("mechanism", table)?;
+        let poses = PyDict::new(py);
+        poses.set_item("joint_margin_mm", 0.0)?;
+        experiment.set_item("poses", poses)?;
+        let spec = convert::experiment_of_dict(&experiment, origin)?.mechanism;
+        let inner = spec.mechanism();
+        Ok(Mechanism { spec, inner })
+    }
+
+    /// The mechanism an argument names: a `Mechanism`, or a kind (its default geometry).
+    pub fn of_arg(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Mechanism> {
+        if let Ok(m) = obj.cast::<Mechanism>() {
+            return Ok(m.get().clone());
+        }
+        let kind: String = obj.extract().map_err(|_| {
+            value_error(format!(
+                "{name}: expected a kind ({}) or a Mechanism",
+                MECHANISM_KINDS.map(|k| format!("{k:?}")).join(", ")
+            ))
+        })?;
+        if !MECHANISM_KINDS.contains(&kind.as_str()) {
+            return Err(value_error(format!(
+                "{name}={kind:?}: must be one of {}",
+                MECHANISM_KINDS.map(|k| format!("{k:?}")).join(", ")
+            )));
+        }
+        Mechanism::from_keys(obj.py(), &kind, None, name)
     }
 
     fn of(m: Option<&Bound<'_, Mechanism>>) -> Mechanism {
         m.map_or_else(Mechanism::paper, |m| m.get().clone())
     }
+
+    /// The engine's mechanism.
+    pub fn inner(&self) -> &losloc::mechanism::Mechanism {
+        &self.inner
+    }
+
+    /// The kind's keys in the order summaries echo them.
+    fn keys(&self) -> Vec<(&'static str, Key)> {
+        use Key::{Joints, Number};
+        match &self.spec {
+            MechanismSpec::Pprs(s) => vec![
+                ("link_mm", Number(s.link_mm)),
+                ("platform_radius_mm", Number(s.platform_radius_mm)),
+                ("base_radius_mm", Number(s.base_radius_mm)),
+                ("source_distance_mm", Number(s.source_distance_mm)),
+                ("joint_limit_mm", Number(s.joint_limit_mm)),
+            ],
+            MechanismSpec::Hexapod(h) => {
+                let mut keys = match h.geometry {
+                    HexapodGeometry::Symmetric {
+                        base_radius_mm,
+                        platform_radius_mm,
+                        base_half_angle_deg,
+                        platform_half_angle_deg,
+                    } => vec![
+                        ("base_radius_mm", Number(base_radius_mm)),
+                        ("platform_radius_mm", Number(platform_radius_mm)),
+                        ("base_half_angle_deg", Number(base_half_angle_deg)),
+                        ("platform_half_angle_deg", Number(platform_half_angle_deg)),
+                    ],
+                    HexapodGeometry::Joints {
+                        base_joints_mm,
+                        platform_joints_mm,
+                    } => vec![
+                        ("base_joints_mm", Joints(base_joints_mm)),
+                        ("platform_joints_mm", Joints(platform_joints_mm)),
+                    ],
+                };
+                keys.extend([
+                    ("home_height_mm", Number(h.home_height_mm)),
+                    ("joint_limit_mm", Number(h.joint_limit_mm)),
+                    ("source_distance_mm", Number(h.source_distance_mm)),
+                ]);
+                keys
+            }
+        }
+    }
+}
+
+fn joints_of_pose(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<JointsMm> {
+    convert::numbers(name, obj).and_then(|v| {
+        v.as_slice().try_into().map_err(|_| {
+            value_error(format!(
+                "{name}: expected 6 joint values (mm), got {}",
+                v.len()
+            ))
+        })
+    })
 }
 
 #[pymethods]
 impl Mechanism {
+    /// `Mechanism(kind="3xPPRS", **geometry)`: the keys of an experiment's `[mechanism]` table.
     #[new]
-    #[pyo3(signature = (kind="3xPPRS", *, link_mm=None, platform_radius_mm=None, base_radius_mm=None,
-        source_distance_mm=None, joint_limit_mm=None))]
+    #[pyo3(signature = (kind="3xPPRS", **geometry))]
     fn new(
+        py: Python<'_>,
         kind: &str,
-        link_mm: Option<f64>,
-        platform_radius_mm: Option<f64>,
-        base_radius_mm: Option<f64>,
-        source_distance_mm: Option<f64>,
-        joint_limit_mm: Option<f64>,
+        geometry: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Mechanism> {
-        check_kind(kind)?;
-        let mut e = ExperimentSpec::default_experiment();
-        let mut spec = PprsSpec::default();
-        let m = &mut spec;
-        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
-        set(&mut m.link_mm, link_mm);
-        set(&mut m.platform_radius_mm, platform_radius_mm);
-        set(&mut m.base_radius_mm, base_radius_mm);
-        set(&mut m.source_distance_mm, source_distance_mm);
-        set(&mut m.joint_limit_mm, joint_limit_mm);
-        e.mechanism = MechanismSpec::Pprs(spec.clone());
-        e.validate_as("Mechanism()")
-            .map_err(|err| value_error(err.to_string()))?;
-        Ok(Mechanism {
-            kind: kind.into(),
-            spec,
-            inner: e.mechanism(),
-        })
+        Mechanism::from_keys(py, kind, geometry, "Mechanism()")
     }
 
-    /// The kind (`"3xPPRS"`).
+    /// The kind (`"3xPPRS"` or `"6-UPS"`).
     #[getter]
-    fn kind(&self) -> &str {
-        &self.kind
+    fn kind(&self) -> &'static str {
+        self.spec.kind()
     }
 
-    /// The geometry (mm) as keyword arguments of the constructor.
+    /// The geometry as keyword arguments of the constructor: the kind's keys, every default
+    /// filled in (numbers; a hexapod's joint lists as (6, 3) arrays).
     #[getter]
     fn geometry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        let s = &self.spec;
-        d.set_item("link_mm", s.link_mm)?;
-        d.set_item("platform_radius_mm", s.platform_radius_mm)?;
-        d.set_item("base_radius_mm", s.base_radius_mm)?;
-        d.set_item("source_distance_mm", s.source_distance_mm)?;
-        d.set_item("joint_limit_mm", s.joint_limit_mm)?;
+        for (key, value) in self.keys() {
+            match value {
+                Key::Number(v) => d.set_item(key, v)?,
+                Key::Joints(rows) => {
+                    let rows: Vec<Vec<f64>> = rows.iter().map(|r| r.to_vec()).collect();
+                    d.set_item(key, PyArray2::from_vec2(py, &rows)?)?
+                }
+            }
+        }
         Ok(d)
     }
 
@@ -116,7 +209,8 @@ impl Mechanism {
         array6(py, self.inner.home_pose().0)
     }
 
-    /// Joints s1 s2 s3 u1 u2 u3 (mm) of a platform pose; limits are not checked.
+    /// The joints (mm) of a platform pose: s1 s2 s3 u1 u2 u3 for the 3xPPRS, the six legs'
+    /// length changes q1 .. q6 for the 6-UPS; limits are not checked.
     fn ik<'py>(
         &self,
         py: Python<'py>,
@@ -132,7 +226,7 @@ impl Mechanism {
 
     /// Whether joints (mm) are within the stroke `+-joint_limit_mm`.
     fn within_limits(&self, joints: &Bound<'_, PyAny>) -> PyResult<bool> {
-        let q = convert::pose("joints", joints)?;
+        let q = joints_of_pose("joints", joints)?;
         Ok(self.inner.check_limits(&q).is_ok())
     }
 
@@ -144,7 +238,10 @@ impl Mechanism {
         joints: &Bound<'py, PyAny>,
         guess: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = convert::pose("joints", joints)?;
+        let q = joints_of_pose("joints", joints)?;
+        if let Some(bad) = q.iter().find(|v| !v.is_finite()) {
+            return Err(value_error(format!("joints: {bad} is not finite")));
+        }
         let mut warm = match guess.filter(|g| !g.is_none()) {
             None => self.inner.cold_start(),
             Some(g) => {
@@ -164,11 +261,13 @@ impl Mechanism {
     }
 
     fn __repr__(&self) -> String {
-        let s = &self.spec;
-        format!(
-            "Mechanism({:?}, link_mm={}, platform_radius_mm={}, base_radius_mm={}, source_distance_mm={}, joint_limit_mm={})",
-            self.kind, s.link_mm, s.platform_radius_mm, s.base_radius_mm, s.source_distance_mm, s.joint_limit_mm
-        )
+        let keys = self.keys().into_iter().map(|(key, value)| match value {
+            Key::Number(v) => format!("{key}={v:?}"),
+            Key::Joints(rows) => format!("{key}={rows:?}"),
+        });
+        let mut parts = vec![format!("{:?}", self.spec.kind())];
+        parts.extend(keys);
+        format!("Mechanism({})", parts.join(", "))
     }
 }
 

@@ -54,10 +54,10 @@ def test_a_missing_file_is_a_value_error_naming_it(tmp_path):
 
 
 def test_unknown_mechanism_kinds_name_the_value():
-    with pytest.raises(ValueError, match="'6-UPS'|\"6-UPS\""):
-        losloc.Mechanism("6-UPS")
-    with pytest.raises(ValueError, match="6-UPS"):
-        losloc.trial(desired=[0, 300, 0, 0, 0, 0], mechanism="6-UPS")
+    with pytest.raises(ValueError, match=r"^Mechanism\(\): mechanism\.kind = \"6-UPX\": must be one of"):
+        losloc.Mechanism("6-UPX")
+    with pytest.raises(ValueError, match=r"^mechanism=\"6-UPX\": must be one of \"3xPPRS\", \"6-UPS\""):
+        losloc.trial(desired=[0, 300, 0, 0, 0, 0], mechanism="6-UPX")
     with pytest.raises(ValueError, match=r"mechanism\.joint_limit_mm"):
         losloc.Mechanism(joint_limit_mm=-1.0)
 
