@@ -32,11 +32,18 @@ def rotation(gamma, beta, alpha):
 
 
 def symmetric_datasheet(rb=150.0, rp=75.0, bb=10.0, bp=10.0):
-    """MECHANISMS.md's symmetric design as datasheet points (base frame, platform frame)."""
-    theta = np.radians([-bb, bb, 120 - bb, 120 + bb, 240 - bb, 240 + bb])
-    psi = np.radians([-60 + bp, 60 - bp, 60 + bp, 180 - bp, 180 + bp, 300 - bp])
-    base = np.stack([rb * np.cos(theta), rb * np.sin(theta), np.zeros(6)], axis=1)
-    platform = np.stack([rp * np.cos(psi), rp * np.sin(psi), np.zeros(6)], axis=1)
+    """MECHANISMS.md's symmetric design as datasheet points (base frame, platform frame): base
+    (Rb cos theta_i, Rb sin theta_i, 0), platform (Rp cos psi_i, Rp sin psi_i, 0). (math's sin and
+    cos are the C library's, as the engine's are: the points come out bit for bit the same.)"""
+    theta = [-bb, bb, 120 - bb, 120 + bb, 240 - bb, 240 + bb]
+    psi = [-60 + bp, 60 - bp, 60 + bp, 180 - bp, 180 + bp, 300 - bp]
+
+    def on_circle(r, deg):
+        rad = math.radians(deg)
+        return [r * math.cos(rad), r * math.sin(rad), 0.0]
+
+    base = np.array([on_circle(rb, t) for t in theta])
+    platform = np.array([on_circle(rp, p) for p in psi])
     return base, platform
 
 
@@ -127,7 +134,12 @@ def test_a_users_joints_equal_to_the_symmetric_design_give_the_same_hexapod():
                                     "joint_limit_mm", "source_distance_mm"}
     assert np.array_equal(joints.geometry["base_joints_mm"], base)
     for p in POSES:
-        assert np.allclose(joints.ik(p), symmetric.ik(p), rtol=0, atol=1e-12)
+        assert np.array_equal(joints.ik(p), symmetric.ik(p))
+    # The same points make the same trials, bit for bit (noisy, ml: every path of the loop).
+    noisy = dict(desired=TABLE1_DESIRED, seed=9, sigma_um=0.1, psd_noise_um=0.01, estimator="ml")
+    report = losloc.trial(mechanism=joints, **noisy)
+    assert report == losloc.trial(mechanism=symmetric, **noisy)
+    assert report["iterations"][0]["offset"] != losloc.trial(**noisy)["iterations"][0]["offset"]
 
 
 @pytest.mark.parametrize(
@@ -193,7 +205,7 @@ BAD_MECHANISMS = {
     "a singular home": (
         dict(kind="6-UPS", base_joints_mm=USER_BASE * [1, 1, 0],
              platform_joints_mm=USER_BASE * [1, 1, 0]),
-        "mechanism.",
+        "the home pose is at a direct-kinematic singularity",
     ),
     "a negative stroke": (dict(kind="6-UPS", joint_limit_mm=-1.0), "mechanism.joint_limit_mm"),
     "a negative radius": (dict(kind="6-UPS", platform_radius_mm=-5.0), "mechanism.platform_radius_mm"),
@@ -239,7 +251,7 @@ def test_a_bad_mechanism_is_the_clis_error(cli, tmp_path, case):
 @pytest.mark.parametrize("kind", ["3xPPRS", "6-UPS"])
 def test_ik_beyond_reach_and_fk_of_impossible_joints_are_value_errors(kind):
     m = losloc.Mechanism(kind)
-    with pytest.raises(ValueError, match=r"pose=\[0\.0, 300\.0, 0\.0, 0\.0, 0\.0, 0\.0\]|joints="):
+    with pytest.raises(ValueError, match=r"^joints=\[500\.0, -500\.0, .*forward kinematics failed"):
         # Joints far beyond any leg's reach: FK fails (typed), never a NaN pose.
         m.fk([500.0, -500.0, 500.0, -500.0, 500.0, -500.0])
     with pytest.raises(ValueError, match="pose: inf is not finite"):
