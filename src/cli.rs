@@ -9,7 +9,8 @@ use losloc::experiment::shard::Shard;
 use losloc::experiment::spec::MECHANISM_KINDS;
 use losloc::sensing::Targets;
 
-/// Monte Carlo studies of line-of-sight localization of a 3xPPRS parallel kinematic mechanism.
+/// Monte Carlo studies of line-of-sight localization of parallel kinematic mechanisms (the paper's
+/// 3xPPRS, a 6-UPS Gough-Stewart hexapod).
 #[derive(Debug, Parser)]
 #[command(name = "losloc", version, about, propagate_version = true)]
 pub struct Cli {

@@ -77,12 +77,15 @@ fn every_shipped_experiment_parses() {
     let expected = [
         "ci-small",
         "default",
+        "hexapod-default",
+        "hexapod-table1-noise",
         "monte-carlo-1m",
         "paper-b1",
         "paper-table1",
         "paper-table1-noise",
         "sweep-eta-sigma",
         "sweep-psd-noise",
+        "sweep-psd-noise-hexapod",
     ];
     assert_eq!(names, expected);
 }
