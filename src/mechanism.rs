@@ -65,6 +65,8 @@ pub enum Mechanism {
 }
 
 /// The warm start of a forward solve, per mechanism.
+// Carried on the stack through a trial's measurements: inline, never boxed.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Warm {
     /// The 3xPPRS: revolute angles and the last Jacobian's factors.

@@ -469,8 +469,6 @@ fn singular_home() {
 }
 
 #[test]
-#[ignore = "needs Hexapod::new's stroke check (branch hexfast: a stroke leaving a leg under 1 mm \
-            is an error of mechanism.joint_limit_mm); un-ignore once it is merged"]
 fn a_stroke_that_leaves_a_leg_under_one_millimetre() {
     // Home legs about 21 mm long (H = 20 mm, each platform joint 5 deg from its base joint at
     // radius 75 mm), a stroke of 30 mm: a leg would be -9 mm at the end of its stroke.

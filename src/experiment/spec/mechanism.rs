@@ -31,6 +31,8 @@ const HEXAPOD_ONLY: [&str; 5] = [
 ];
 
 /// `[mechanism]`, resolved: the kind and its parameters.
+// Held once per spec, cloned with it: inline, whatever the variants' sizes.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum MechanismSpec {
     /// `kind = "3xPPRS"`.
