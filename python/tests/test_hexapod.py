@@ -332,13 +332,7 @@ def test_a_users_hexapod_trial_equals_the_clis_replay(cli, tmp_path):
     assert got != losloc.trial(desired=TABLE1_DESIRED, mechanism="6-UPS", seed=3)
 
 
-def cli_has_mechanism_flag(cli):
-    return "--mechanism" in cli("trial", "--help").stdout
-
-
 def test_a_hexapod_trial_equals_trial_mechanism_json(cli):
-    if not cli_has_mechanism_flag(cli):
-        pytest.skip("this losloc binary has no `trial --mechanism` (issue 12's CLI part)")
     desired = ",".join(str(v) for v in TABLE1_DESIRED)
     expected = json.loads(
         cli("trial", "--desired", desired, "--mechanism", "6-UPS", "--seed", "4", "--json").stdout
