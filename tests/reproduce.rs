@@ -12,9 +12,14 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use losloc::experiment::runner::{self, RunOptions};
+use losloc::experiment::spec::MechanismSpec;
 use losloc::experiment::{ExperimentSpec, PoseSource};
+use losloc::hexapod::HexapodParams;
 use losloc::localization::StartMode;
-use losloc::report::reproduce::{self, paper, run_all, ReportFiles, FIGURES_DIR, REPORT_FILE};
+use losloc::report::reproduce::{
+    self, paper, run_all, ReportFiles, FIGURES_DIR, HEXAPOD_TABLE1_NOISE_TOML, HEXAPOD_TABLE1_TOML,
+    REPORT_FILE,
+};
 use losloc::summary::TrialRange;
 
 const REGENERATE: &str = "regenerate it: cargo run --release -- reproduce --out docs \
@@ -237,4 +242,60 @@ fn transcribed_tables_match_the_shipped_experiments() {
     };
     assert_eq!(c.cases[0].start, paper::TABLE1_START);
     assert_eq!(c.cases[0].desired, paper::TABLE1_DESIRED);
+}
+
+#[test]
+fn hexapod_experiments_are_the_papers_on_the_default_hexapod() {
+    for (embedded, file) in [
+        (HEXAPOD_TABLE1_TOML, "paper-table1.toml"),
+        (HEXAPOD_TABLE1_NOISE_TOML, "paper-table1-noise.toml"),
+    ] {
+        let paper = ExperimentSpec::from_file(&root().join("experiments").join(file)).unwrap();
+        let mut hex = ExperimentSpec::from_toml_str(embedded, "embedded").unwrap();
+        assert_eq!(
+            hex.mechanism,
+            MechanismSpec::Hexapod(HexapodParams::default()),
+            "{file}: the default hexapod"
+        );
+        assert_eq!(
+            hex.name,
+            format!("hexapod-{}", paper.name.trim_start_matches("paper-"))
+        );
+        // Nothing but the mechanism and the name differs from the paper's experiment.
+        hex.mechanism = paper.mechanism.clone();
+        hex.name = paper.name.clone();
+        assert_eq!(hex, paper, "{file}");
+    }
+}
+
+#[test]
+fn hexapod_section_is_added_last_and_states_what_the_numbers_give() {
+    let md = &fresh().1.markdown;
+    let method = md
+        .find("\n## 4. How this report is made\n")
+        .expect("section 4");
+    let hex = md
+        .find("\n## 5. The Table 1 motion on the 6-UPS hexapod (no paper numbers)\n")
+        .expect("section 5");
+    assert!(method < hex, "the hexapod section follows the others");
+    let section = &md[hex..];
+    assert!(!section[1..].contains("\n## "), "section 5 is the last");
+    assert!(section.contains("has no numbers for any other mechanism"));
+    assert!(section.contains("[mechanism] kind = \"6-UPS\""));
+    // MECHANISMS.md's facts, from the computed numbers: the offsets shrink by about -eta per
+    // measurement on both mechanisms (the sentence's condition: every ratio of measurements 2-4
+    // within 1%), and with noise most seeds converge at 3 and the rest at 4.
+    assert!(
+        section.contains("within 1% of -eta = -0.02 on both mechanisms."),
+        "row ratios"
+    );
+    assert!(
+        section.contains(
+            "the same shape on both mechanisms (on the hexapod: most seeds at measurement 3, the rest at 4)"
+        ),
+        "convergence shape"
+    );
+    // Both mechanisms, row by row: 5 measurements, 4 ratios, and the statistics table's header.
+    assert_eq!(section.matches("| 6-UPS |").count(), 5 + 4 + 1);
+    assert_eq!(section.matches("| 3xPPRS |").count(), 5 + 4 + 1);
 }

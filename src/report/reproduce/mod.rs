@@ -7,11 +7,15 @@
 //! only variations are views of the same trials: the noise case measured eight times without
 //! stopping (Figure 5), Table B1 also with `loop.start_mode = "from-home"`, and Table B1 without
 //! noise (which explains its iteration counts). Nothing is tuned to the paper's printed numbers.
+//! A last section runs the Table 1 motion on the default 6-UPS hexapod (`MECHANISMS.md`): the two
+//! Table 1 experiments with `[mechanism] kind = "6-UPS"` ([`HEXAPOD_TABLE1_TOML`],
+//! [`HEXAPOD_TABLE1_NOISE_TOML`]), beside the 3xPPRS; the paper has no numbers for it.
 //! Every trial is seeded, figures are deterministic, and the text has no dates or timings, so the
 //! same code gives the same bytes: `tests/reproduce.rs` checks `docs/REPRODUCTION.md` and
 //! `docs/figures/` against a fresh run.
 
 mod b1;
+mod hexapod;
 mod markdown;
 pub mod paper;
 mod run;
@@ -25,6 +29,7 @@ use crate::experiment::{ExperimentSpec, SpecError};
 use crate::localization::StartMode;
 use crate::report::plot::{self, PlotError};
 
+pub use hexapod::{HEXAPOD_TABLE1_NOISE_TOML, HEXAPOD_TABLE1_TOML};
 pub use run::{run_all, RunRecord, TrialRecord};
 
 /// File name of the report in its folder.
@@ -76,6 +81,7 @@ pub(crate) struct Reproduction {
     pub noise: table1::Table1Noise,
     pub exact: b1::B1Mode,
     pub home: b1::B1Mode,
+    pub hexapod: hexapod::HexapodTable1,
 }
 
 impl Reproduction {
@@ -88,6 +94,7 @@ impl Reproduction {
             noise: table1::Table1Noise::compute(&t1n)?,
             exact: b1::B1Mode::compute(&b1, StartMode::Exact)?,
             home: b1::B1Mode::compute(&b1, StartMode::FromHome)?,
+            hexapod: hexapod::HexapodTable1::compute()?,
         })
     }
 }
@@ -149,6 +156,14 @@ fn figures(r: &Reproduction) -> Result<Vec<(String, String)>, ReproduceError> {
             plot::summary_svg(&mode.run.summary)?,
         ));
     }
+    out.push((
+        "hexapod-table1.svg".to_string(),
+        plot::trial_svg_with_tolerance(&r.hexapod.table1.report, tol)?,
+    ));
+    out.push((
+        "hexapod-table1-noise-iterations.svg".to_string(),
+        plot::iterations_svg(&r.hexapod.noise.stop.summary)?,
+    ));
     Ok(out)
 }
 

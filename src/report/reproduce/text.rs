@@ -2,6 +2,7 @@
 //! so the text stays true when the numbers change.
 
 mod b1_text;
+mod hexapod_text;
 
 use std::fmt::Write as _;
 
@@ -35,6 +36,7 @@ pub(crate) fn render(r: &Reproduction) -> String {
     s.push_str(&b1_text::why(r));
     s.push_str(&b1_text::offsets(r));
     s.push_str(&method(r));
+    s.push_str(&hexapod_text::hexapod(r));
     s
 }
 
