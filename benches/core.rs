@@ -160,6 +160,36 @@ fn trial(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
+    // The same trial (poses, streams, loop) on the default 6-UPS hexapod (MECHANISMS.md).
+    let hex = Localizer {
+        mechanism: losloc::mechanism::Mechanism::Hexapod(
+            losloc::hexapod::Hexapod::default_geometry(),
+        ),
+        ..Localizer::paper()
+    };
+    let hex_home = hex.mechanism.home_pose();
+    let mut index = 0u64;
+    g.bench_function("hexapod_table1_with_noise", |b| {
+        b.iter_batched(
+            || {
+                index += 1;
+                (
+                    streams::actuation_rng(1, index),
+                    streams::sensing_rng(1, index),
+                )
+            },
+            |(mut rng, mut sensing)| {
+                let input = TrialInput::new(&hex.mechanism, &hex_home, black_box(&DESIRED))?;
+                Ok::<_, losloc::localization::PoseError>(hex.trial(
+                    &input,
+                    &mut rng,
+                    &mut sensing,
+                    &mut (),
+                ))
+            },
+            BatchSize::SmallInput,
+        )
+    });
     g.finish();
 }
 
