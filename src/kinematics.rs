@@ -308,15 +308,7 @@ impl Pprs {
         q: &JointsMm,
         margin_mm: f64,
     ) -> Result<(), JointLimitError> {
-        let limit_mm = self.joint_limit_mm - margin_mm;
-        match q.iter().position(|v| !(v.abs() <= limit_mm)) {
-            Some(joint) => Err(JointLimitError {
-                joint,
-                value_mm: q[joint],
-                limit_mm,
-            }),
-            None => Ok(()),
-        }
+        joints_within(q, self.joint_limit_mm - margin_mm)
     }
 
     /// Spherical joint `i` in the root frame for joints `q` and revolute angle `phi` (Eq. A7), with
@@ -455,6 +447,19 @@ impl FkWarm {
     /// A start from `phi` without factors.
     pub fn at(phi: [f64; 3]) -> FkWarm {
         FkWarm { phi, lu: None }
+    }
+}
+
+/// Checks every joint against `[-limit_mm, limit_mm]`; reports the first one beyond (or NaN).
+/// Any mechanism's stroke check (`crate::mechanism`).
+pub fn joints_within(q: &JointsMm, limit_mm: f64) -> Result<(), JointLimitError> {
+    match q.iter().position(|v| !(v.abs() <= limit_mm)) {
+        Some(joint) => Err(JointLimitError {
+            joint,
+            value_mm: q[joint],
+            limit_mm,
+        }),
+        None => Ok(()),
     }
 }
 

@@ -105,32 +105,9 @@ pub enum IkError {
     Hexapod(#[from] HexIkError),
 }
 
-/// What the admissibility test found for a pose with an inverse kinematics.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Admissibility {
-    /// The inverse kinematics (the trial starts from it; nothing computes it again).
-    pub ik: IkSolution,
-    /// The first joint beyond the limit minus the margin, if any.
-    pub beyond_limits: Option<JointLimitError>,
-    /// The singularity side and the cold-start FK round trip.
-    pub round_trip: RoundTrip,
-}
-
-impl Admissibility {
-    /// True when the pose is not on home's side: beyond a singularity, or the cold FK failed or
-    /// came back elsewhere (or was not tried).
-    pub fn beyond_singularity(&self) -> bool {
-        !matches!(
-            self.round_trip,
-            RoundTrip::NearIk | RoundTrip::Compared(true)
-        )
-    }
-
-    /// True when every check passed.
-    pub fn admissible(&self) -> bool {
-        self.beyond_limits.is_none() && !self.beyond_singularity()
-    }
-}
+/// What the admissibility test found for a pose: its IK (with the warm start), the first joint
+/// beyond the limit minus the margin, the singularity side and the cold FK round trip.
+pub type Admissibility = kinematics::Admissibility<IkSolution>;
 
 /// Dispatches a [`Kinematics`] call to the variant's implementation, wrapping its warm start.
 macro_rules! dispatch {
@@ -226,15 +203,7 @@ impl Mechanism {
         q: &JointsMm,
         margin_mm: f64,
     ) -> Result<(), JointLimitError> {
-        let limit_mm = self.joint_limit_mm() - margin_mm;
-        match q.iter().position(|v| !(v.abs() <= limit_mm)) {
-            Some(joint) => Err(JointLimitError {
-                joint,
-                value_mm: q[joint],
-                limit_mm,
-            }),
-            None => Ok(()),
-        }
+        kinematics::joints_within(q, self.joint_limit_mm() - margin_mm)
     }
 
     /// The warm start of a cold FK (from home).
@@ -392,15 +361,8 @@ impl Kinematics for Hexapod {
             joints,
             warm: Warm::Hexapod(HexWarm::at(*pose)),
         };
-        let limit_mm = Kinematics::joint_limit_mm(self) - margin_mm;
-        let beyond_limits = joints
-            .iter()
-            .position(|v| !(v.abs() <= limit_mm))
-            .map(|joint| JointLimitError {
-                joint,
-                value_mm: joints[joint],
-                limit_mm,
-            });
+        let beyond_limits =
+            kinematics::joints_within(&joints, Kinematics::joint_limit_mm(self) - margin_mm).err();
         let round_trip = if beyond_limits.is_some() && extent == Extent::UntilRejected {
             RoundTrip::NotTried
         } else {

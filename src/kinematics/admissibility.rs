@@ -76,16 +76,16 @@ pub enum RoundTrip {
 
 /// What [`Pprs::admissibility`] found for a pose with an inverse kinematics.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Admissibility {
+pub struct Admissibility<Ik = IkSolution> {
     /// The inverse kinematics (the trial starts from it; nothing computes it again).
-    pub ik: IkSolution,
+    pub ik: Ik,
     /// The first joint beyond the limit minus the margin, if any.
     pub beyond_limits: Option<JointLimitError>,
     /// The cold-start FK round trip.
     pub round_trip: RoundTrip,
 }
 
-impl Admissibility {
+impl<Ik> Admissibility<Ik> {
     /// True when the pose is not on home's side: wrong assembly mode, or the cold FK failed or
     /// came back elsewhere (or was not tried).
     pub fn beyond_singularity(&self) -> bool {
