@@ -26,7 +26,12 @@ const TABLE1_ROW1: [f64; 6] = [
 
 /// The Table 1 case without noise, five measurements, as JSON.
 fn table1_json() -> Value {
-    parse_json(&losloc_ok(&[
+    parse_json(&table1_trial(&["--json"]))
+}
+
+/// `losloc trial` of the Table 1 case without noise, five measurements, with `extra` flags.
+fn table1_trial(extra: &[&str]) -> String {
+    let mut args = vec![
         "trial",
         "--start",
         HOME,
@@ -36,8 +41,9 @@ fn table1_json() -> Value {
         "0",
         "--iterations",
         "5",
-        "--json",
-    ]))
+    ];
+    args.extend_from_slice(extra);
+    losloc_ok(&args)
 }
 
 /// The offsets of every iteration of a trial report.
@@ -463,41 +469,15 @@ fn from_experiment_replays_a_trial_reproducibly() {
 /// `losloc trial --mechanism KIND` of the Table 1 motion without noise, five measurements, with
 /// `extra` flags.
 fn table1_on(kind: &str, extra: &[&str]) -> String {
-    let mut args = vec![
-        "trial",
-        "--mechanism",
-        kind,
-        "--start",
-        HOME,
-        "--desired",
-        TABLE1_DESIRED,
-        "--sigma-um",
-        "0",
-        "--iterations",
-        "5",
-    ];
+    let mut args = vec!["--mechanism", kind];
     args.extend_from_slice(extra);
-    losloc_ok(&args)
+    table1_trial(&args)
 }
 
 #[test]
 fn trial_on_either_mechanism_prints_the_table_and_json_as_before() {
     // --mechanism 3xPPRS is the default, byte for byte.
-    let default = |extra: &[&str]| {
-        let mut args = vec![
-            "trial",
-            "--start",
-            HOME,
-            "--desired",
-            TABLE1_DESIRED,
-            "--sigma-um",
-            "0",
-            "--iterations",
-            "5",
-        ];
-        args.extend_from_slice(extra);
-        losloc_ok(&args)
-    };
+    let default = table1_trial;
     assert_eq!(table1_on("3xPPRS", &["--json"]), default(&["--json"]));
     assert_eq!(table1_on("3xPPRS", &[]), default(&[]));
     let pprs = table1_on("3xPPRS", &[]);
