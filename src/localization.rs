@@ -544,7 +544,10 @@ impl Localizer {
         sensing: &mut S,
         observer: &mut O,
     ) -> TrialResult {
-        let (setup, mut result) = self.setup(input);
+        // The aim (2 KiB) stays in this frame; the loop borrows it.
+        let desired_psd = self.mechanism.world_from_psd(&input.desired.to_isometry());
+        let aim = self.sensing.aim(&desired_psd);
+        let (setup, mut result) = self.setup(input, &aim, &desired_psd);
         let streams = (actuation, sensing);
         let ended = if !self.sensing.noise.is_exact() && self.study.per_measurement() {
             let mut study = StudyObserver::new(self.study, observer);
@@ -557,13 +560,16 @@ impl Localizer {
         result
     }
 
-    /// What a trial fixes before move 1: the aim at the desired pose, the loop's estimator (its
-    /// noise level from the aimed ray lengths), and with a sensor model on the bound at the
-    /// desired pose.
-    fn setup(&self, input: &TrialInput) -> (Setup, TrialResult) {
+    /// What a trial fixes before move 1, given the aim at the desired pose (`desired_psd`): the
+    /// loop's estimator (its noise level from the aimed ray lengths), and with a sensor model on
+    /// the bound at the desired pose.
+    fn setup<'a>(
+        &self,
+        input: &TrialInput,
+        aim: &'a Aim,
+        desired_psd: &Isometry,
+    ) -> (Setup<'a>, TrialResult) {
         let m = &self.mechanism;
-        let desired_psd = m.world_from_psd(&input.desired.to_isometry());
-        let aim = self.sensing.aim(&desired_psd);
         let noise = self.sensing.noise;
         let noisy = !noise.is_exact();
         let config = EstimatorConfig {
@@ -581,7 +587,7 @@ impl Localizer {
             platform_from_psd: m.platform_from_psd(),
         };
         let desired_crlb_std = if noisy {
-            fisher::crlb(&aim, &noise, &input.desired, &desired_psd).map(|b| b.std)
+            fisher::crlb(aim, &noise, &input.desired, desired_psd).map(|b| b.std)
         } else {
             None
         };
@@ -606,7 +612,7 @@ impl Localizer {
     fn correct<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
         input: &TrialInput,
-        setup: &Setup,
+        setup: &Setup<'_>,
         result: &mut TrialResult,
         (actuation, sensing): (&mut A, &mut S),
         observer: &mut O,
@@ -620,6 +626,8 @@ impl Localizer {
         let mut fk = input.desired_ik.warm;
         let mut warm = EstimatorWarm::default();
         let mut believed = input.start_ik.joints;
+        // One readings buffer per trial (1 KiB), filled in place by each measurement.
+        let mut readings = Readings::zeros(setup.aim.len());
         for k in 1..=cfg.max_iterations.max(1) {
             // Command: IK(P_d) - IK(P_est), executed with the actuation error.
             self.command(&mut q, &input.desired_ik.joints, &believed, actuation)
@@ -628,15 +636,13 @@ impl Localizer {
                     error,
                 })?;
             // Measurement.
-            let truth = self.measure(&q, &mut fk, &setup.aim, sensing, k)?;
+            let truth = self.measure(&q, &mut fk, setup.aim, sensing, k, &mut readings)?;
             // Estimation.
-            let estimates = setup
-                .estimator
-                .estimate(&setup.aim, &truth.readings, &mut warm);
+            let estimates = setup.estimator.estimate(setup.aim, &readings, &mut warm);
             observer.measurement(&Measurement {
                 iteration: k,
-                aim: &setup.aim,
-                readings: &truth.readings,
+                aim: setup.aim,
+                readings: &readings,
                 true_pose: &truth.pose,
                 true_psd: &truth.psd,
                 estimator: &setup.estimator,
@@ -684,7 +690,8 @@ impl Localizer {
         self.mechanism.check_limits(q)
     }
 
-    /// The true pose of the joints `q` (FK from `fk`, which carries on) and the PSD readings there.
+    /// The true pose of the joints `q` (FK from `fk`, which carries on), and the PSD readings there
+    /// written into `readings`.
     fn measure<S: Rng + ?Sized>(
         &self,
         q: &JointsMm,
@@ -692,6 +699,7 @@ impl Localizer {
         aim: &Aim,
         sensing: &mut S,
         k: usize,
+        readings: &mut Readings,
     ) -> Result<Truth, Outcome> {
         let m = &self.mechanism;
         let pose = m
@@ -702,15 +710,10 @@ impl Localizer {
                 error,
             })?;
         let psd = m.world_from_psd(&pose.to_isometry());
-        let readings = self
-            .sensing
-            .read_noisy(aim, &psd, sensing)
+        self.sensing
+            .read_noisy_into(aim, &psd, sensing, readings)
             .map_err(|miss| Outcome::PsdMiss { iteration: k, miss })?;
-        Ok(Truth {
-            pose,
-            psd,
-            readings,
-        })
+        Ok(Truth { pose, psd })
     }
 }
 
@@ -730,16 +733,16 @@ impl LoopConfig {
 }
 
 /// What a trial fixes before move 1.
-struct Setup {
-    aim: Aim,
+struct Setup<'a> {
+    aim: &'a Aim,
     estimator: Estimator,
 }
 
-/// The truth at a measurement: the true pose, its PSD frame, and the readings there.
+/// The truth at a measurement: the true pose and its PSD frame (the readings there are in the
+/// loop's buffer).
 struct Truth {
     pose: Pose,
     psd: Isometry,
-    readings: Readings,
 }
 
 /// Records measurement `k`'s estimate in `result` and tells `observer`; returns the offset.

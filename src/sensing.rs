@@ -377,6 +377,18 @@ pub struct Readings {
 }
 
 impl Readings {
+    /// `len` readings of `(0, 0)`: a buffer for [`Sensing::read_into`].
+    ///
+    /// # Panics
+    /// When `len` is above [`MAX_RAYS`] (a caller bug: an [`Aim`] never has more rays).
+    pub fn zeros(len: usize) -> Readings {
+        assert!(len <= MAX_RAYS, "{len} readings: at most {MAX_RAYS}");
+        Readings {
+            len,
+            xz: [[0.0; 2]; MAX_RAYS],
+        }
+    }
+
     /// Readings from a list (`MIN_RAYS..=MAX_RAYS` entries).
     pub fn from_slice(v: &[[f64; 2]]) -> Result<Readings, TargetsError> {
         let t = Targets::new(v)?;
@@ -459,14 +471,26 @@ impl Sensing {
     /// PSD frame. A ray parallel to the plane, hitting behind the source, or landing outside the
     /// active area is a miss.
     pub fn read(&self, aim: &Aim, world_from_psd: &Isometry) -> Result<Readings, PsdMiss> {
-        let mut out = Readings {
-            len: aim.len(),
-            xz: [[0.0; 2]; MAX_RAYS],
-        };
+        let mut out = Readings::zeros(aim.len());
+        self.read_into(aim, world_from_psd, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Sensing::read`] into `out` (the correction loop's buffer, reused from one measurement
+    /// to the next: a [`Readings`] is 1 KiB, so moving one per measurement costs more than the
+    /// four ray-plane intersections). `out` has `aim.len()` readings after an `Ok`; after a miss
+    /// its contents are unspecified.
+    pub fn read_into(
+        &self,
+        aim: &Aim,
+        world_from_psd: &Isometry,
+        out: &mut Readings,
+    ) -> Result<(), PsdMiss> {
+        out.len = aim.len();
         for (ray, u) in aim.directions().iter().enumerate() {
             out.xz[ray] = self.on_psd(world_from_psd, *u, ray)?;
         }
-        Ok(out)
+        Ok(())
     }
 
     fn on_psd(&self, world_from_psd: &Isometry, u: Vec3, ray: usize) -> Result<[f64; 2], PsdMiss> {
@@ -488,15 +512,26 @@ impl Sensing {
         world_from_psd: &Isometry,
         rng: &mut R,
     ) -> Result<Readings, PsdMiss> {
+        let mut out = Readings::zeros(aim.len());
+        self.read_noisy_into(aim, world_from_psd, rng, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Sensing::read_noisy`] into `out` (see [`Sensing::read_into`]): the same draws, the same
+    /// readings.
+    pub fn read_noisy_into<R: Rng + ?Sized>(
+        &self,
+        aim: &Aim,
+        world_from_psd: &Isometry,
+        rng: &mut R,
+        out: &mut Readings,
+    ) -> Result<(), PsdMiss> {
         let n = &self.noise;
         if n.is_exact() {
-            return self.read(aim, world_from_psd);
+            return self.read_into(aim, world_from_psd, out);
         }
         let repeats = n.readings_per_ray.max(1);
-        let mut out = Readings {
-            len: aim.len(),
-            xz: [[0.0; 2]; MAX_RAYS],
-        };
+        out.len = aim.len();
         for (ray, u) in aim.directions().iter().enumerate() {
             let basis = perpendicular_basis(*u);
             let mut sum = [0.0; 2];
@@ -527,7 +562,7 @@ impl Sensing {
             let m = f64::from(repeats);
             out.xz[ray] = [sum[0] / m, sum[1] / m];
         }
-        Ok(out)
+        Ok(())
     }
 }
 
