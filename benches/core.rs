@@ -193,6 +193,49 @@ fn trial(c: &mut Criterion) {
     g.finish();
 }
 
+#[path = "support/floor.rs"]
+mod floor_trial;
+
+/// The floor (issue 13): the same noisy Table 1 trial hand-written with fixed-size arrays
+/// (`support/floor.rs`; `tests/floor.rs` shows it matches `Localizer::trial`), set up as
+/// `trial/table1_with_noise` (fresh streams per index, outside the timing), so
+/// `cargo bench --bench core -- trial/` gives library / floor in one run. Beside it the library's
+/// trial with its `TrialInput` (two IKs and two admissibility round trips) built outside the
+/// timing, as the floor has no such checks: the share of the ratio that is the input's.
+fn floor(c: &mut Criterion) {
+    let loc = Localizer::paper();
+    let home = loc.mechanism.home_pose();
+    let fl = floor_trial::Floor::paper();
+    let mut g = c.benchmark_group("trial");
+    let mut index = 0u64;
+    g.bench_function("floor_table1_with_noise", |b| {
+        b.iter_batched(
+            || {
+                index += 1;
+                streams::actuation_rng(1, index)
+            },
+            |mut rng| fl.trial(&home.0, black_box(&DESIRED.0), &mut rng),
+            BatchSize::SmallInput,
+        )
+    });
+    let input = TrialInput::new(&loc.mechanism, &home, &DESIRED).unwrap();
+    let mut index = 0u64;
+    g.bench_function("table1_with_noise_input_outside", |b| {
+        b.iter_batched(
+            || {
+                index += 1;
+                (
+                    streams::actuation_rng(1, index),
+                    streams::sensing_rng(1, index),
+                )
+            },
+            |(mut rng, mut sensing)| loc.trial(black_box(&input), &mut rng, &mut sensing, &mut ()),
+            BatchSize::SmallInput,
+        )
+    });
+    g.finish();
+}
+
 /// The sensing extensions: the maximum-likelihood estimator and the Cramér-Rao bound on noisy
 /// readings (0.1 um), with the paper's four rays and a ring of 12.
 fn sensing(c: &mut Criterion) {
@@ -395,6 +438,7 @@ criterion_group!(
     estimator,
     solve3,
     trial,
+    floor,
     sensing,
     stats,
     admissibility,
