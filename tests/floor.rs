@@ -107,3 +107,67 @@ fn a_different_trial_is_told_apart() {
     let largest = (0..6).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max);
     assert!(largest > 1e3 * OFFSET_TOL, "{a:?} against {b:?}");
 }
+
+/// Beyond the Table 1 case: random trials of the default experiment's boxes (start within
+/// home +-(20 mm, 15 deg), desired within home +-(15 mm, 10 deg), margin 0.5 mm). Where the floor
+/// does not stop at a condition it leaves to the library (a search, repair or polish of the
+/// estimate), it agrees with `Localizer::trial` as on the Table 1 case.
+#[test]
+fn the_floor_agrees_on_random_trials_where_it_does_not_defer() {
+    use losloc::experiment::sampling::{draw_admissible, PoseBox};
+    let loc = Localizer::paper();
+    let m = loc.mechanism;
+    let home = m.home_pose();
+    let boxes = [(20.0, 15.0), (15.0, 10.0)].map(|(mm, deg)| PoseBox {
+        half_width_mm: mm,
+        half_width_deg: deg,
+    });
+    let fl = Floor::paper();
+    let (mut deferred, mut agreed, mut failures) = (0, 0, 0);
+    let mut reasons = Vec::new();
+    for index in 0..2_000u64 {
+        let mut poses = streams::pose_rng(1, index);
+        let [s, d] = boxes.map(|bx| draw_admissible(&mut poses, &m, &home, &bx, 0.5, 1000, "p"));
+        let (s, d) = (s.unwrap(), d.unwrap());
+        let input =
+            TrialInput::admitted(&s.pose, &s.admissibility, &d.pose, &d.admissibility).unwrap();
+        let lib = loc.trial(
+            &input,
+            &mut streams::actuation_rng(1, index),
+            &mut streams::sensing_rng(1, index),
+            &mut (),
+        );
+        let f = fl.trial(&s.pose.0, &d.pose.0, &mut streams::actuation_rng(1, index));
+        if let FloorOutcome::NeedsLibrary { why, .. } = f.outcome {
+            deferred += 1;
+            reasons.push(why);
+            continue;
+        }
+        assert_eq!(as_floor(&lib.outcome), Some(f.outcome), "trial {index}");
+        assert_eq!(lib.iterations, f.iterations, "trial {index}");
+        if !matches!(f.outcome, FloorOutcome::Converged { .. }) {
+            failures += 1;
+        }
+        if let (Some(a), Some(b)) = (lib.final_offset, f.final_offset) {
+            for k in 0..6 {
+                assert!(
+                    (a[k] - b[k]).abs() <= OFFSET_TOL,
+                    "trial {index}: {a:?} {b:?}"
+                );
+            }
+        }
+        agreed += 1;
+    }
+    let count = |b: floor::Bail| reasons.iter().filter(|r| **r == b).count();
+    println!(
+        "random trials: {agreed} agree ({failures} not converged), {deferred} deferred \
+         (cosine law {}, systems disagree {}, repair {}, polish {}, facing the source {})",
+        count(floor::Bail::CosineLaw),
+        count(floor::Bail::SystemsDisagree),
+        count(floor::Bail::Repair),
+        count(floor::Bail::Polish),
+        count(floor::Bail::FacesSource)
+    );
+    // About 8% defer (seed 1: 144 face the source, 13 need the search); most are compared.
+    assert!(agreed >= 1_700, "{agreed} agree, {deferred} deferred");
+}

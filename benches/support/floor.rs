@@ -90,9 +90,11 @@ pub enum Bail {
     /// Eq. 9 is singular or the estimate misses a reading by more than 1e-10 mm (library:
     /// repair from the complete root set).
     Repair,
-    /// The estimate faces the source within 3 deg or misses a reading by more than 1e-12 mm
-    /// (library: Gauss-Newton polish on the readings).
+    /// The estimate misses a reading by more than 1e-12 mm (library: Gauss-Newton polish on the
+    /// readings).
     Polish,
+    /// The estimate faces the source within 3 deg (library: the same polish).
+    FacesSource,
 }
 
 /// What a floor trial returns: its outcome, the measurements made and the last offset.
@@ -438,8 +440,11 @@ fn estimate(
         return Err(Bail::Repair);
     }
     let n = [rot[0][1], rot[1][1], rot[2][1]];
-    if residual > POLISH_RESIDUAL_MM || dot(&n, &aim.mean).abs() >= face_on_cos * norm(&n) {
+    if residual > POLISH_RESIDUAL_MM {
         return Err(Bail::Polish);
+    }
+    if dot(&n, &aim.mean).abs() >= face_on_cos * norm(&n) {
+        return Err(Bail::FacesSource);
     }
     let pose = [t[0], t[1], t[2], gamma, beta, alpha];
     let mut offset = [0.0; 6];
