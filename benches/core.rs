@@ -1,6 +1,6 @@
 //! Criterion benches of the per-trial hot functions: IK, FK, the estimator, one full trial, and
-//! faer's 3x3 solve against a hand-written one; the 6-UPS hexapod's IK and FK. Results and
-//! commands: BENCHMARKS.md.
+//! the 3x3 solve (linalg's fixed-size kernel, faer's LU, a hand-written elimination); the 6-UPS
+//! hexapod's IK and FK. Results and commands: BENCHMARKS.md.
 
 use std::hint::black_box;
 
@@ -10,7 +10,7 @@ use losloc::estimation::{
 };
 use losloc::experiment::streams;
 use losloc::kinematics::FkWarm;
-use losloc::linalg::{self, SingularPivot, PIVOT_RTOL};
+use losloc::linalg::{self, faer_reference, SingularPivot, PIVOT_RTOL};
 use losloc::localization::TrialInput;
 use losloc::sensing::{Sensing, Targets};
 use losloc::{Localizer, Pose};
@@ -108,13 +108,21 @@ fn estimator(c: &mut Criterion) {
 #[path = "support/solve3_hand.rs"]
 mod solve3_hand;
 
-/// `linalg::solve3` through faer's LU and faer's triangular solves (the general path).
-fn solve3_faer_general(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
+/// `solve_in_place`'s signature: the kernel's (`linalg::solve_in_place`) or faer's
+/// (`linalg::faer_reference::solve_in_place`).
+type SolveInPlace = fn(&mut [f64], usize, &mut [f64], usize) -> Result<(), SingularPivot>;
+
+/// A 3x3 solve through a `solve_in_place` (column-major copies).
+fn solve3_general(
+    solve: SolveInPlace,
+    a: &[[f64; 3]; 3],
+    b: [f64; 3],
+) -> Result<[f64; 3], SingularPivot> {
     let mut m = [
         a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
     ];
     let mut x = b;
-    linalg::solve_in_place(&mut m, 3, &mut x, 1)?;
+    solve(&mut m, 3, &mut x, 1)?;
     Ok(x)
 }
 
@@ -122,11 +130,18 @@ fn solve3(c: &mut Criterion) {
     let a = [[0.21, 1.6, 0.0], [0.0, 0.2, -1.1], [0.4, 0.0, 0.19]];
     let rhs = [1.0, -2.0, 0.5];
     let mut g = c.benchmark_group("solve3");
-    g.bench_function("faer_lu", |b| {
+    g.bench_function("kernel", |b| {
         b.iter(|| linalg::solve3(black_box(&a), black_box(rhs)))
     });
+    g.bench_function("kernel_general_solve", |b| {
+        b.iter(|| solve3_general(linalg::solve_in_place, black_box(&a), black_box(rhs)))
+    });
+    g.bench_function("faer_lu", |b| {
+        b.iter(|| faer_reference::solve3(black_box(&a), black_box(rhs)))
+    });
     g.bench_function("faer_lu_general_solve", |b| {
-        b.iter(|| solve3_faer_general(black_box(&a), black_box(rhs)))
+        let solve = faer_reference::solve_in_place;
+        b.iter(|| solve3_general(solve, black_box(&a), black_box(rhs)))
     });
     g.bench_function("hand", |b| {
         b.iter(|| solve3_hand::solve3_hand(black_box(&a), black_box(rhs)))

@@ -1,13 +1,30 @@
-//! Small dense linear solves on faer, without heap allocation.
+//! Small dense linear solves without heap allocation: faer for the general ones, a fixed-size
+//! kernel for the 3x3 systems of a trial.
 //!
-//! Every solve in a trial is tiny (3x3 Newton steps, Eq. 9's 3x3 system with three right-hand
-//! sides, a 3x3 normal-equation system for the least-squares variant). They go through faer's
-//! partial-pivoting LU (`faer::linalg::lu::partial_pivoting`) with `Par::Seq`, over column-major
-//! buffers and a `MemStack` that live on the caller's stack, so a solve allocates nothing.
-//! faer's LU reports no singular pivot, so [`solve_in_place`] checks the pivots of U itself.
+//! **faer** (`faer::linalg::lu::partial_pivoting`, `Par::Seq`, column-major buffers and a
+//! `MemStack` on the caller's stack) solves every system of order other than 3: the 4x4 and 6x6
+//! Levenberg-Marquardt steps, the Fisher-information inverse, the hexapod's 6x6 FK Newton
+//! ([`LuFactors`]), IPPE's 8x8. faer's LU reports no singular pivot, so this module checks the
+//! pivots of U itself (below [`PIVOT_RTOL`] times the largest entry, or not a number).
 //!
-//! The benches compare faer against a hand-written 3x3 Gaussian elimination
-//! (`benches/support/solve3_hand.rs`, also the reference of this module's tests).
+//! **The 3x3 kernel** (`linalg/kernel3.rs`) serves [`Lu3`] (so [`newton3`]: the 3xPPRS FK and the
+//! cosine-law Newton), [`solve3`] and [`solve_in_place`] with n = 3 (Eq. 9's system with three
+//! right-hand sides, IPPE's translation). For n = 3 faer's dispatch, checks and general loops cost
+//! more than the arithmetic (BENCHMARKS.md: `solve3/faer_lu` 147 ns against 40 ns by hand). The
+//! kernel is faer's algorithm written out: the same pivots (first largest `|a|`, strict `>`), the
+//! same row swaps, multiplication by the pivot's reciprocal, the rank-1 update with one fused
+//! multiply-add per entry where faer fuses (pulp's run-time dispatch, which the kernel asks the
+//! same way: fused on x86-64-v3/v4 and NEON, unfused on the scalar fallback), and faer's
+//! triangular-solve order for [`solve_in_place`]. So it gives faer's bits, and the same
+//! `SingularPivot` decisions: the golden summaries do not move.
+//!
+//! **Tests.** `tests/linalg.rs` compares the kernel with faer live (faer's paths stay in
+//! [`faer_reference`], hidden from the docs) on 2.4 * 10^5 pseudo-random matrices (several scales,
+//! huge-small mixes, subnormals, ties, near-singular, rank-deficient, zero, NaN and infinite
+//! entries): factors, permutations, solutions and errors equal bit for bit (NaN as NaN), and the
+//! kernel with the other fusion choice differs from faer, so agreement is not an accident of the
+//! data. The benches time the kernel, faer and a hand-written 3x3 elimination
+//! (`benches/support/solve3_hand.rs`, also a reference of this module's unit tests).
 
 use core::mem::MaybeUninit;
 
@@ -15,6 +32,8 @@ use faer::dyn_stack::MemStack;
 use faer::linalg::lu::partial_pivoting::{factor, solve};
 use faer::perm::PermRef;
 use faer::{Conj, MatMut, MatRef, Par};
+
+mod kernel3;
 
 /// Largest system order [`solve_in_place`] accepts.
 pub const MAX_ORDER: usize = 8;
@@ -39,6 +58,7 @@ pub struct SingularPivot {
 
 /// Solves `A X = B` in place for square `A` (`n x n`, column-major in `a`) and `nrhs` right-hand
 /// sides (`n x nrhs`, column-major in `b`). On success `b` holds `X`; `a` holds the LU factors.
+/// n = 3 runs the fixed-size kernel, every other order faer; both give faer's bits.
 ///
 /// # Panics
 /// Only on caller bugs: `n` of 0 or above [`MAX_ORDER`], or buffers of the wrong length.
@@ -49,6 +69,19 @@ pub fn solve_in_place(
     nrhs: usize,
 ) -> Result<(), SingularPivot> {
     assert!(n > 0 && n <= MAX_ORDER && a.len() == n * n && b.len() == n * nrhs);
+    match <&mut [f64; 9]>::try_from(&mut *a) {
+        Ok(a3) if n == 3 => kernel3::solve_in_place(a3, b),
+        _ => faer_solve_in_place(a, n, b, nrhs),
+    }
+}
+
+/// [`solve_in_place`] through faer for every order (the kernel's reference for n = 3).
+fn faer_solve_in_place(
+    a: &mut [f64],
+    n: usize,
+    b: &mut [f64],
+    nrhs: usize,
+) -> Result<(), SingularPivot> {
     let (perm, perm_inv) = factor_checked(a, n)?;
     let p = PermRef::new_checked(&perm[..n], &perm_inv[..n], n);
     // Scratch for the row permutation of B: n * nrhs values at most 8 x 8.
@@ -68,20 +101,44 @@ pub fn solve_in_place(
     }
 }
 
+/// The largest absolute entry of `a` (NaN entries are skipped, as `f64::max` does), or the error
+/// for a matrix that is zero or holds an infinity.
+fn scale_of(a: &[f64]) -> Result<f64, SingularPivot> {
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if scale.is_finite() && scale > 0.0 {
+        Ok(scale)
+    } else {
+        Err(SingularPivot {
+            index: 0,
+            pivot: 0.0,
+            scale,
+        })
+    }
+}
+
+/// Checks the pivots of U (the diagonal, in order) against [`PIVOT_RTOL`] times `scale`: the first
+/// that is below it or not a number is the error.
+fn check_pivots(diagonal: impl IntoIterator<Item = f64>, scale: f64) -> Result<(), SingularPivot> {
+    for (index, d) in diagonal.into_iter().enumerate() {
+        let pivot = d.abs();
+        if !(pivot > PIVOT_RTOL * scale) {
+            return Err(SingularPivot {
+                index,
+                pivot,
+                scale,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Factors `a` (column-major `n x n`) in place with faer's partial-pivoting LU and checks the
 /// pivots; returns the row permutation (`perm[i]` = original row of row i) and its inverse.
 fn factor_checked(
     a: &mut [f64],
     n: usize,
 ) -> Result<([usize; MAX_ORDER], [usize; MAX_ORDER]), SingularPivot> {
-    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if !(scale.is_finite() && scale > 0.0) {
-        return Err(SingularPivot {
-            index: 0,
-            pivot: 0.0,
-            scale,
-        });
-    }
+    let scale = scale_of(a)?;
     let mut perm = [0usize; MAX_ORDER];
     let mut perm_inv = [0usize; MAX_ORDER];
     let mut buf = [MaybeUninit::<u8>::uninit(); 256];
@@ -95,16 +152,7 @@ fn factor_checked(
         stack,
         Default::default(),
     );
-    for i in 0..n {
-        let pivot = lu[(i, i)].abs();
-        if !(pivot > PIVOT_RTOL * scale) {
-            return Err(SingularPivot {
-                index: i,
-                pivot,
-                scale,
-            });
-        }
-    }
+    check_pivots((0..n).map(|i| lu[(i, i)]), scale)?;
     Ok((perm, perm_inv))
 }
 
@@ -158,21 +206,28 @@ impl<const N: usize> LuFactors<N> {
     }
 }
 
-/// A 3x3 LU factorization by faer, kept to solve several right-hand sides.
+/// A 3x3 LU factorization by the fixed-size kernel (faer's operations, faer's bits), kept to
+/// solve several right-hand sides.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lu3 {
+    /// L (unit lower, below the diagonal) and U, column-major, as faer leaves them.
     lu: [f64; 9],
-    perm: [usize; MAX_ORDER],
+    /// `perm[i]`: the original row of row `i`.
+    perm: [usize; 3],
 }
 
 impl Lu3 {
-    /// Factors the row-major `a` with faer (partial pivoting) and checks the pivots.
+    /// Factors the row-major `a` (partial pivoting, faer's operations) and checks the pivots.
     pub fn factor(a: &[[f64; 3]; 3]) -> Result<Lu3, SingularPivot> {
-        let mut lu = [
-            a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
-        ];
-        let (perm, _) = factor_checked(&mut lu, 3)?;
+        let mut lu = column_major3(a);
+        let perm = kernel3::factor(&mut lu)?;
         Ok(Lu3 { lu, perm })
+    }
+
+    /// The factors (column-major L and U) and the row permutation, for the tests against faer.
+    #[doc(hidden)]
+    pub fn factors(&self) -> ([f64; 9], [usize; 3]) {
+        (self.lu, self.perm)
     }
 
     /// Solves `A x = b` by substitution over the factors.
@@ -216,7 +271,7 @@ pub struct NewtonRoot {
     pub x: [f64; 3],
     /// Iterations (residual evaluations).
     pub iterations: usize,
-    /// LU factorizations (faer) used.
+    /// LU factorizations ([`Lu3::factor`]) used.
     pub factorizations: usize,
     /// Largest residual component at the root.
     pub residual: f64,
@@ -229,7 +284,7 @@ pub struct NewtonRoot {
 /// correction loop; `None` for a cold start) and leaving the last factors there. The factors are
 /// reused while they work (a residual that shrank by less than [`CHORD_CONTRACTION`] since the
 /// last step triggers a fresh factorization), so a stale factorization costs at most one extra
-/// residual evaluation; from a warm start a solve costs one faer factorization and a few
+/// residual evaluation; from a warm start a solve costs one 3x3 factorization and a few
 /// substitutions. Stops when the residual is at most `residual_floor` (its rounding level) or a
 /// step is at most `step_tol`.
 pub fn newton3(
@@ -295,8 +350,8 @@ pub fn newton3(
     })
 }
 
-/// Solves the 3x3 system `A x = b` (row-major `a`): faer's LU, then substitution over the
-/// factors (for n = 3 a plain substitution beats faer's general triangular solves); returns `x`.
+/// Solves the 3x3 system `A x = b` (row-major `a`): [`Lu3::factor`] (the kernel, faer's bits),
+/// then [`Lu3::solve`]'s substitution over the factors; returns `x`.
 pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
     let x = Lu3::factor(a)?.solve(b);
     if x.iter().all(|v| v.is_finite()) {
@@ -307,6 +362,72 @@ pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot>
             pivot: f64::NAN,
             scale: f64::NAN,
         })
+    }
+}
+
+/// Column-major copy of the row-major 3x3 `a`.
+fn column_major3(a: &[[f64; 3]; 3]) -> [f64; 9] {
+    [
+        a[0][0], a[1][0], a[2][0], a[0][1], a[1][1], a[2][1], a[0][2], a[1][2], a[2][2],
+    ]
+}
+
+/// faer's own paths for the 3x3 systems that the kernel now solves, kept so that the tests
+/// compare the kernel with faer live (never with stored numbers) and the benches time both. Not
+/// part of the interface.
+#[doc(hidden)]
+pub mod faer_reference {
+    use super::{column_major3, factor_checked, faer_solve_in_place, kernel3, Lu3, SingularPivot};
+
+    /// [`Lu3::factor`] through faer's `lu_in_place`: the factors (column-major) and the row
+    /// permutation, after the same pivot checks.
+    pub fn lu3_factor(a: &[[f64; 3]; 3]) -> Result<([f64; 9], [usize; 3]), SingularPivot> {
+        let mut lu = column_major3(a);
+        let (perm, _) = factor_checked(&mut lu, 3)?;
+        Ok((lu, [perm[0], perm[1], perm[2]]))
+    }
+
+    /// The kernel's [`Lu3::factor`] with the other fusion of the update than faer's on this CPU
+    /// (unfused where faer fuses): the tests show that it is not faer's bits, so that agreement
+    /// with faer is evidence of the same operations.
+    pub fn lu3_factor_other_fusion(
+        a: &[[f64; 3]; 3],
+    ) -> Result<([f64; 9], [usize; 3]), SingularPivot> {
+        let mut lu = column_major3(a);
+        let perm = kernel3::factor_as(&mut lu, !kernel3::faer_fuses())?;
+        Ok((lu, perm))
+    }
+
+    /// Whether faer's LU update fuses its multiply-adds on this CPU (pulp's dispatch).
+    pub fn fuses() -> bool {
+        kernel3::faer_fuses()
+    }
+
+    /// [`super::solve3`] with faer's factors and [`Lu3::solve`]'s substitution (the path before
+    /// the kernel).
+    pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
+        let (lu, perm) = lu3_factor(a)?;
+        let x = Lu3 { lu, perm }.solve(b);
+        if x.iter().all(|v| v.is_finite()) {
+            Ok(x)
+        } else {
+            Err(SingularPivot {
+                index: 2,
+                pivot: f64::NAN,
+                scale: f64::NAN,
+            })
+        }
+    }
+
+    /// [`super::solve_in_place`] through faer at every order, n = 3 included.
+    pub fn solve_in_place(
+        a: &mut [f64],
+        n: usize,
+        b: &mut [f64],
+        nrhs: usize,
+    ) -> Result<(), SingularPivot> {
+        assert!(n > 0 && n <= super::MAX_ORDER && a.len() == n * n && b.len() == n * nrhs);
+        faer_solve_in_place(a, n, b, nrhs)
     }
 }
 
