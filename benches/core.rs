@@ -236,6 +236,23 @@ fn sensing(c: &mut Criterion) {
                 )
             })
         });
+        // The paper's estimate of the same readings, which `ml` starts from: the fit's own share
+        // is the difference.
+        g.bench_function(format!("paper_{label}"), |b| {
+            b.iter(|| {
+                let paper = Estimator {
+                    method: Method::Paper,
+                    config: cfg,
+                    noise,
+                    platform_from_psd: m.platform_from_psd(),
+                };
+                paper.estimate(
+                    black_box(&aim),
+                    black_box(&r),
+                    &mut EstimatorWarm::default(),
+                )
+            })
+        });
         g.bench_function(format!("crlb_{label}"), |b| {
             b.iter(|| fisher::crlb(black_box(&aim), &noise, black_box(&DESIRED), &psd))
         });

@@ -7,7 +7,7 @@
 mod common;
 
 use common::estimate_all;
-use losloc::estimation::{picks_mirror, EstimatorConfig, EstimatorWarm, Method};
+use losloc::estimation::{ml, picks_mirror, EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::streams;
 use losloc::fisher;
 use losloc::kinematics::Pprs;
@@ -199,6 +199,58 @@ fn ml_rarely_picks_the_mirror_over_random_cases() {
         picks as f64 <= 0.001 * draws as f64,
         "ml picked the mirror in {picks} of {draws} draws"
     );
+}
+
+/// The `ml` fit runs the planar-hypothesis starts only when the fit from the paper's estimate
+/// costs more than the chi-square gate: a paper's estimate in the mirror's basin (here the true
+/// pose mirrored about the line of sight, on the mirror's side) must still end at the true pose.
+#[test]
+fn ml_leaves_the_mirror_basin_of_a_bad_start() {
+    let m = Pprs::paper();
+    let mut rng = streams::pose_rng(23, 0);
+    let s = Sensing {
+        noise: noise_um(1.0),
+        ..Sensing::default()
+    };
+    let cfg = EstimatorConfig {
+        noise_mm: s.noise.psd_sigma_mm,
+        ..EstimatorConfig::default()
+    };
+    let (mut cases, mut draws) = (0, 0);
+    while cases < 50 {
+        let p = Pose::new(
+            rng.random_range(-15.0..15.0),
+            300.0 + rng.random_range(-15.0..15.0),
+            rng.random_range(-15.0..15.0),
+            rng.random_range(-10.0..10.0),
+            rng.random_range(-10.0..10.0),
+            rng.random_range(-10.0..10.0),
+        );
+        if !common::admissible(&m, &p) {
+            continue;
+        }
+        let psd = m.world_from_psd(&p.to_isometry());
+        let aim = s.aim(&psd);
+        let start = ml::mirror(&aim, &psd);
+        assert!(
+            picks_mirror(&aim, &psd, &start),
+            "case {cases}: start not mirrored"
+        );
+        let mut noisy = streams::sensing_rng(23, cases);
+        for _ in 0..20 {
+            let r = s.read_noisy(&aim, &psd, &mut noisy).expect("on the PSD");
+            let e = ml::estimate(&aim, &r, &m.platform_from_psd, &cfg, &s.noise, Some(&start))
+                .unwrap_or_else(|e| panic!("case {cases}: {e:?}"));
+            assert!(
+                !picks_mirror(&aim, &psd, &e.world_from_psd),
+                "case {cases}: ml stayed in the mirror's basin at {:?} (true {p:?})",
+                e.pose
+            );
+            draws += 1;
+        }
+        cases += 1;
+    }
+    assert_eq!(draws, 1000);
 }
 
 /// A small noisy experiment through the command line, comparing every estimator with the bound

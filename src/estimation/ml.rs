@@ -8,14 +8,18 @@
 //! analytic one of [`crate::fisher::local_jacobian`], the damped normal equations
 //! `(J^T J + lambda diag(J^T J)) delta = -J^T r` are solved with faer's LU (Marquardt 1963). The
 //! narrow bundle gives two nearby minima (the planar ambiguity: the true plane and its mirror
-//! about the line of sight), so the fit runs from the paper's estimate and from both planar-pose
-//! hypotheses of `estimation::ippe` (IPPE) and keeps the lowest cost.
+//! about the line of sight). The fit runs from the paper's estimate first; only when its cost is
+//! in the far tail of its distribution at the true minimum (chi-square with `2n - 6` degrees of
+//! freedom under Gaussian noise, [`MIRROR_GATE_ALPHA`]), or when the paper's estimate failed, does
+//! it also run from both planar-pose hypotheses of `estimation::ippe` (IPPE) and keep the lowest
+//! cost.
 
 use super::{Estimate, EstimationError, EstimatorConfig, RAYS};
 use crate::fisher::{inverse2, local_jacobian, reading_covariance};
 use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
-use crate::sensing::{Aim, Readings, SensorNoise, MAX_RAYS};
+use crate::sensing::{Aim, Readings, SensorNoise, MAX_RAYS, MIN_RAYS};
+use std::sync::OnceLock;
 
 /// Most Levenberg-Marquardt iterations per start.
 pub const MAX_ITERATIONS: usize = 60;
@@ -130,6 +134,20 @@ const ABANDON_AFTER: usize = 6;
 const ABANDON_FACTOR: f64 = 2.0;
 const ABANDON_MARGIN: f64 = 50.0;
 
+/// When a fit stops besides its step and cost tests.
+#[derive(Clone, Copy)]
+struct Stop {
+    /// Stop after an accepted step that lowers the cost by at most this much (whitened units: the
+    /// squared Mahalanobis length of the step, so the distance left to the minimum is far below
+    /// it). 0 for a fit in millimetres (exact readings), which runs to the rounding level.
+    decrease: f64,
+}
+
+/// Mahalanobis decrease below which a whitened fit has converged: a step of at most 1e-4
+/// standard deviations of the estimate (Gauss-Newton converges at least linearly here, so the
+/// distance left is smaller still), which changes no estimate's error statistics.
+const WHITENED_DECREASE_TOL: f64 = 1e-8;
+
 /// One Levenberg-Marquardt fit from `start`: the final pose and its cost (`None` when a ray
 /// misses the start's plane or the start is abandoned against `best`, the lowest cost so far).
 fn fit(
@@ -138,6 +156,7 @@ fn fit(
     w: &Whitening,
     start: &Isometry,
     best: Option<f64>,
+    stop: Stop,
 ) -> Option<(Isometry, f64)> {
     let mut at = *start;
     let mut cur = normal_equations(aim, readings, w, &at, true)?;
@@ -152,30 +171,29 @@ fn fit(
                 return None;
             }
         }
-        let mut a = [0.0; 36];
-        let mut b = [0.0; 6];
-        for p in 0..6 {
-            for q in 0..6 {
-                a[q * 6 + p] = cur.jtj[p][q];
-            }
-            a[p * 6 + p] += lambda * cur.jtj[p][p];
-            b[p] = -cur.jtr[p];
+        // Column-major `J^T J + lambda diag(J^T J)` (symmetric: rows and columns alike).
+        let mut a = cur.jtj;
+        for (p, col) in a.iter_mut().enumerate() {
+            col[p] += lambda * cur.jtj[p][p];
         }
-        if linalg::solve_in_place(&mut a, 6, &mut b, 1).is_err() {
+        let rhs = cur.jtr.map(|v| -v);
+        let Ok(b) = linalg::LuFactors::<6>::factor(&a).and_then(|lu| lu.solve(&rhs)) else {
             lambda *= 10.0;
             if lambda > 1e12 {
                 break;
             }
             continue;
-        }
+        };
         let small = b[..3].iter().all(|v| v.abs() <= STEP_TOL_MM)
             && b[3..].iter().all(|v| v.abs() <= STEP_TOL_MM * 1e-2);
         let cand = apply(&at, &b);
+        // A small step ends the fit whether or not it is accepted: its Jacobian is not needed.
         let improved =
-            normal_equations(aim, readings, w, &cand, true).filter(|n| n.cost <= cur.cost);
+            normal_equations(aim, readings, w, &cand, !small).filter(|n| n.cost <= cur.cost);
         match improved {
             Some(next) => {
-                let stalled = cur.cost - next.cost <= COST_RTOL * cur.cost;
+                let decrease = cur.cost - next.cost;
+                let stalled = decrease <= COST_RTOL * cur.cost || decrease <= stop.decrease;
                 at = cand;
                 cur = next;
                 lambda = (lambda / 3.0).max(1e-12);
@@ -204,7 +222,7 @@ pub(super) fn polish(aim: &Aim, readings: &Readings, start: &Isometry) -> Option
     let unit = Whitening {
         u: [[1.0, 0.0, 1.0]; MAX_RAYS],
     };
-    fit(aim, readings, &unit, start, None).map(|(at, _)| at)
+    fit(aim, readings, &unit, start, None, Stop { decrease: 0.0 }).map(|(at, _)| at)
 }
 
 /// The PSD pose mirrored about the line of sight: the plane tilted by the smallest rotation that
@@ -228,8 +246,85 @@ pub fn mirror(aim: &Aim, world_from_psd: &Isometry) -> Isometry {
     Isometry::new(rot, centre - rot.apply(local))
 }
 
-/// The maximum-likelihood estimate from up to three starts: the paper's estimate (when it
-/// succeeded) and the two planar-pose hypotheses.
+/// Share of fits at the true minimum whose cost exceeds [`mirror_gate`] under Gaussian noise
+/// (those also run the planar-hypothesis starts, at about three times the cost: on average 0.1%
+/// more work). A larger share runs the extra starts more often; a smaller one widens the gate
+/// towards the cost of the mirror's minimum (see [`mirror_gate`]).
+pub const MIRROR_GATE_ALPHA: f64 = 1e-3;
+
+/// Readings per coordinate that a fit to exact readings may miss (mm) and still be accepted
+/// without the planar-hypothesis starts: far above the rounding level of the readings, far below
+/// any mirror's misfit.
+const EXACT_GATE_MM: f64 = 1e-9;
+
+/// The largest cost of the first fit (from the paper's estimate) accepted without the
+/// planar-hypothesis starts, for `rays` rays.
+///
+/// With reading noise the whitened cost at the true minimum is chi-square with `2 rays - 6`
+/// degrees of freedom (Gaussian noise, to first order in it), so the gate is its upper
+/// [`MIRROR_GATE_ALPHA`] quantile (13.8 for 4 rays). The mirror's minimum costs that plus
+/// its misfit of the exact readings, whitened: a fixed geometric residual (the mirror plane
+/// reproduces the readings only to the bundle's perspective terms) over the noise variance. At
+/// 1 um on the paper's 4 rays the misfit is 118 to 3,300 (median 910) over 182 random poses
+/// that have a mirror minimum (test `the_mirror_minimum_costs_far_more_than_the_gate`), at least
+/// 8.5 times the gate: a noisy mirror cost falls to the gate only under noise 7 standard
+/// deviations against the misfit, so a fit of the paper's estimate that landed in the mirror's
+/// basin is caught and refitted from both hypotheses. The misfit scales as the inverse noise
+/// variance: at 3 um the worst pose's is about the gate, and beyond that the gate may keep a
+/// mirror that the hypotheses' fits would have beaten (where the two minima are close in cost
+/// whatever the starts). Exact readings: the fit must reproduce
+/// them to [`EXACT_GATE_MM`] per coordinate.
+fn mirror_gate(rays: usize, noise: &SensorNoise) -> f64 {
+    if noise.is_exact() {
+        return 2.0 * rays as f64 * EXACT_GATE_MM * EXACT_GATE_MM;
+    }
+    static GATES: OnceLock<[f64; MAX_RAYS + 1]> = OnceLock::new();
+    let gates = GATES.get_or_init(|| {
+        std::array::from_fn(|n| {
+            if n >= MIN_RAYS {
+                chi2_even_quantile(n - 3, MIRROR_GATE_ALPHA)
+            } else {
+                0.0
+            }
+        })
+    });
+    // Outside the table (no such aim): 0, every start runs.
+    gates.get(rays).copied().unwrap_or(0.0)
+}
+
+/// Upper tail of the chi-square distribution with `2 m` degrees of freedom at `x`:
+/// `exp(-x/2) sum_{j<m} (x/2)^j / j!` (Abramowitz & Stegun 26.4.21).
+fn chi2_even_survival(m: usize, x: f64) -> f64 {
+    let h = 0.5 * x;
+    let (mut term, mut sum) = (1.0, 1.0);
+    for j in 1..m {
+        term *= h / j as f64;
+        sum += term;
+    }
+    (-h).exp() * sum
+}
+
+/// The `x` with [`chi2_even_survival`]`(m, x) = alpha` (bisection to the last bits).
+fn chi2_even_quantile(m: usize, alpha: f64) -> f64 {
+    let mut hi = 2.0 * m as f64 + 10.0;
+    while chi2_even_survival(m, hi) > alpha {
+        hi *= 2.0;
+    }
+    let mut lo = 0.0;
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if chi2_even_survival(m, mid) > alpha {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+/// The maximum-likelihood estimate: the fit from the paper's estimate (when it succeeded), and
+/// from the two planar-pose hypotheses when that fit failed or its cost is above
+/// [`mirror_gate`] (the lowest cost wins).
 pub fn estimate(
     aim: &Aim,
     readings: &Readings,
@@ -241,29 +336,56 @@ pub fn estimate(
     if readings.len() != aim.len() || !readings.iter().flatten().all(|v| v.is_finite()) {
         return Err(EstimationError::NonFinite);
     }
-    let hyp = super::ippe::planar_hypotheses(aim, readings);
-    let mut starts = [None; 3];
-    starts[0] = paper.copied();
-    if let Some([a, b]) = hyp {
-        starts[1] = Some(a);
-        starts[2] = Some(b);
-    } else if let Some(p) = paper {
-        starts[1] = Some(mirror(aim, p));
-    }
-    let first = starts
-        .iter()
-        .flatten()
-        .next()
-        .ok_or(EstimationError::NoStart)?;
-    let w = Whitening::new(aim, noise, first).ok_or(EstimationError::NoStart)?;
+    let stop = Stop {
+        decrease: if noise.is_exact() {
+            0.0
+        } else {
+            WHITENED_DECREASE_TOL
+        },
+    };
     let mut best: Option<(Isometry, f64)> = None;
-    for s in starts.iter().flatten() {
-        if let Some((pose, cost)) = fit(aim, readings, &w, s, best.map(|b| b.1)) {
+    let mut weights = None;
+    if let Some(p) = paper {
+        let w = Whitening::new(aim, noise, p).ok_or(EstimationError::NoStart)?;
+        best = fit(aim, readings, &w, p, None, stop);
+        if best.is_some_and(|(_, cost)| cost <= mirror_gate(aim.len(), noise)) {
+            return finish(aim, readings, platform_from_psd, cfg, best);
+        }
+        weights = Some(w);
+    }
+    let others = match super::ippe::planar_hypotheses(aim, readings) {
+        Some([a, b]) => [Some(a), Some(b)],
+        None => [paper.map(|p| mirror(aim, p)), None],
+    };
+    let w = match weights {
+        Some(w) => w,
+        None => {
+            let first = others
+                .iter()
+                .flatten()
+                .next()
+                .ok_or(EstimationError::NoStart)?;
+            Whitening::new(aim, noise, first).ok_or(EstimationError::NoStart)?
+        }
+    };
+    for s in others.iter().flatten() {
+        if let Some((pose, cost)) = fit(aim, readings, &w, s, best.map(|b| b.1), stop) {
             if best.is_none_or(|(_, c)| cost < c) {
                 best = Some((pose, cost));
             }
         }
     }
+    finish(aim, readings, platform_from_psd, cfg, best)
+}
+
+/// The estimate of the best fit: checked against the readings, in platform terms.
+fn finish(
+    aim: &Aim,
+    readings: &Readings,
+    platform_from_psd: &Isometry,
+    cfg: &EstimatorConfig,
+    best: Option<(Isometry, f64)>,
+) -> Result<Estimate, EstimationError> {
     let (world_from_psd, _) = best.ok_or(EstimationError::NoStart)?;
     let residual_mm = super::reading_residual(aim, readings, &world_from_psd);
     if !(residual_mm <= cfg.consistency_tol_mm()) {
@@ -282,4 +404,118 @@ pub fn estimate(
         lengths_mm,
         mismatch_mm: 0.0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimation::picks_mirror;
+    use crate::experiment::streams;
+    use crate::kinematics::Pprs;
+    use crate::sensing::Sensing;
+    use rand::RngExt;
+
+    const WHITENED: Stop = Stop {
+        decrease: WHITENED_DECREASE_TOL,
+    };
+
+    fn noise_um(sigma_um: f64) -> SensorNoise {
+        SensorNoise {
+            psd_sigma_mm: sigma_um * 1e-3,
+            ..SensorNoise::EXACT
+        }
+    }
+
+    /// Random admissible PSD poses of the paper's mechanism in the box of `tests/sensing.rs`.
+    fn random_psd_poses(count: usize, seed: u64) -> Vec<Isometry> {
+        let m = Pprs::paper();
+        let mut rng = streams::pose_rng(seed, 0);
+        let mut out = Vec::new();
+        while out.len() < count {
+            let p = Pose::new(
+                rng.random_range(-15.0..15.0),
+                300.0 + rng.random_range(-15.0..15.0),
+                rng.random_range(-15.0..15.0),
+                rng.random_range(-10.0..10.0),
+                rng.random_range(-10.0..10.0),
+                rng.random_range(-10.0..10.0),
+            );
+            if m.admissible(&p, 0.0) {
+                out.push(m.world_from_psd(&p.to_isometry()));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_gate_is_the_chi_square_quantile() {
+        // 2 degrees of freedom: the tail is exp(-x/2), the quantile -2 ln(alpha).
+        let q4 = mirror_gate(4, &noise_um(1.0));
+        assert!(
+            (q4 - (-2.0 * MIRROR_GATE_ALPHA.ln())).abs() < 1e-12 * q4,
+            "{q4}"
+        );
+        // 18 and 122 degrees of freedom (12 and 64 rays), by mpmath's regularized incomplete
+        // gamma function (20 digits, rounded to f64).
+        for (rays, want) in [(12, 42.312_396_331_679_96), (64, 176.014_466_909_154_63)] {
+            let q = mirror_gate(rays, &noise_um(1.0));
+            assert!((q - want).abs() < 1e-12 * want, "{rays} rays: {q}");
+        }
+        for rays in MIN_RAYS..=MAX_RAYS {
+            let q = mirror_gate(rays, &noise_um(0.3));
+            let tail = chi2_even_survival(rays - 3, q);
+            assert!(
+                (tail / MIRROR_GATE_ALPHA - 1.0).abs() < 1e-9,
+                "{rays}: {tail}"
+            );
+        }
+        assert_eq!(mirror_gate(MAX_RAYS + 1, &noise_um(1.0)), 0.0);
+        let exact = mirror_gate(4, &SensorNoise::EXACT);
+        assert_eq!(exact, 8.0 * EXACT_GATE_MM * EXACT_GATE_MM);
+    }
+
+    /// The gate's premise: on exact readings, whitened as for 1 um noise, the mirror's minimum
+    /// (the fit from the planar hypothesis on the mirror's side) costs far more than the gate.
+    #[test]
+    fn the_mirror_minimum_costs_far_more_than_the_gate() {
+        let s = Sensing {
+            noise: noise_um(1.0),
+            ..Sensing::default()
+        };
+        let gate = mirror_gate(4, &s.noise);
+        let mut costs = Vec::new();
+        for psd in random_psd_poses(200, 11) {
+            let aim = s.aim(&psd);
+            let r = s.read(&aim, &psd).unwrap();
+            let w = Whitening::new(&aim, &s.noise, &psd).unwrap();
+            let hyp = crate::estimation::ippe::planar_hypotheses(&aim, &r).unwrap();
+            let mut found = None;
+            for h in hyp {
+                let (at, cost) = fit(&aim, &r, &w, &h, None, WHITENED).unwrap();
+                if picks_mirror(&aim, &psd, &at) {
+                    found = Some(cost);
+                } else {
+                    assert!(
+                        cost < 1e-6,
+                        "the true minimum of exact readings costs {cost}"
+                    );
+                }
+            }
+            // Both fits may reach the true minimum: no mirror minimum to mistake.
+            costs.extend(found);
+        }
+        assert!(costs.len() >= 100, "{} mirror minima of 200", costs.len());
+        costs.sort_by(f64::total_cmp);
+        let q = |p: f64| costs[((costs.len() - 1) as f64 * p) as usize];
+        eprintln!(
+            "mirror misfit at 1 um over the {} of 200 poses with a mirror minimum: min {:.1}, 1% {:.1}, median {:.1}, max {:.1} \
+             (gate {gate:.1})",
+            costs.len(),
+            q(0.0),
+            q(0.01),
+            q(0.5),
+            q(1.0)
+        );
+        assert!(q(0.0) > 5.0 * gate, "smallest mirror misfit {}", q(0.0));
+    }
 }
