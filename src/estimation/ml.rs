@@ -162,6 +162,11 @@ fn fit(
     let mut cur = normal_equations(aim, readings, w, &at, true)?;
     let floor = 2.0 * aim.len() as f64 * RESIDUAL_FLOOR * RESIDUAL_FLOOR;
     let mut lambda = 1e-3;
+    // Chord steps (whitened fits): the factors of an earlier damped matrix, kept while each
+    // accepted step lowers the cost at least ten times less than the one before.
+    let chord = stop.decrease > 0.0;
+    let mut kept: Option<linalg::LuFactors<6>> = None;
+    let mut last_decrease = f64::INFINITY;
     for it in 0..MAX_ITERATIONS {
         if cur.cost <= floor {
             break;
@@ -171,13 +176,19 @@ fn fit(
                 return None;
             }
         }
-        // Column-major `J^T J + lambda diag(J^T J)` (symmetric: rows and columns alike).
-        let mut a = cur.jtj;
-        for (p, col) in a.iter_mut().enumerate() {
-            col[p] += lambda * cur.jtj[p][p];
-        }
+        let factors = match kept.take() {
+            Some(lu) => Ok(lu),
+            None => {
+                // Column-major `J^T J + lambda diag(J^T J)` (symmetric: rows and columns alike).
+                let mut a = cur.jtj;
+                for (p, col) in a.iter_mut().enumerate() {
+                    col[p] += lambda * cur.jtj[p][p];
+                }
+                linalg::LuFactors::<6>::factor(&a)
+            }
+        };
         let rhs = cur.jtr.map(|v| -v);
-        let Ok(b) = linalg::LuFactors::<6>::factor(&a).and_then(|lu| lu.solve(&rhs)) else {
+        let Ok((lu, b)) = factors.and_then(|lu| lu.solve(&rhs).map(|b| (lu, b))) else {
             lambda *= 10.0;
             if lambda > 1e12 {
                 break;
@@ -200,6 +211,10 @@ fn fit(
                 if small || stalled {
                     break;
                 }
+                if chord && decrease <= 0.1 * last_decrease {
+                    kept = Some(lu);
+                }
+                last_decrease = decrease;
             }
             // A step this small that does not lower the cost: the minimum to rounding.
             None if small => break,
