@@ -353,7 +353,11 @@ pub fn newton3(
 /// Solves the 3x3 system `A x = b` (row-major `a`): [`Lu3::factor`] (the kernel, faer's bits),
 /// then [`Lu3::solve`]'s substitution over the factors; returns `x`.
 pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
-    let x = Lu3::factor(a)?.solve(b);
+    finite3(Lu3::factor(a)?.solve(b))
+}
+
+/// `x`, or the error [`solve3`] reports for a solution that is not finite (an overflow).
+fn finite3(x: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
     if x.iter().all(|v| v.is_finite()) {
         Ok(x)
     } else {
@@ -377,7 +381,9 @@ fn column_major3(a: &[[f64; 3]; 3]) -> [f64; 9] {
 /// part of the interface.
 #[doc(hidden)]
 pub mod faer_reference {
-    use super::{column_major3, factor_checked, faer_solve_in_place, kernel3, Lu3, SingularPivot};
+    use super::{
+        column_major3, factor_checked, faer_solve_in_place, finite3, kernel3, Lu3, SingularPivot,
+    };
 
     /// [`Lu3::factor`] through faer's `lu_in_place`: the factors (column-major) and the row
     /// permutation, after the same pivot checks.
@@ -407,16 +413,7 @@ pub mod faer_reference {
     /// the kernel).
     pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
         let (lu, perm) = lu3_factor(a)?;
-        let x = Lu3 { lu, perm }.solve(b);
-        if x.iter().all(|v| v.is_finite()) {
-            Ok(x)
-        } else {
-            Err(SingularPivot {
-                index: 2,
-                pivot: f64::NAN,
-                scale: f64::NAN,
-            })
-        }
+        finite3(Lu3 { lu, perm }.solve(b))
     }
 
     /// [`super::solve_in_place`] through faer at every order, n = 3 included.

@@ -157,6 +157,19 @@ fn ml_reaches_the_bound_and_the_paper_estimator_does_not() {
     );
 }
 
+/// A pose drawn from this file's box (+-15 mm about y = 300, +-10 deg), when admissible.
+fn random_admissible_pose(m: &Pprs, rng: &mut impl RngExt) -> Option<Pose> {
+    let p = Pose::new(
+        rng.random_range(-15.0..15.0),
+        300.0 + rng.random_range(-15.0..15.0),
+        rng.random_range(-15.0..15.0),
+        rng.random_range(-10.0..10.0),
+        rng.random_range(-10.0..10.0),
+        rng.random_range(-10.0..10.0),
+    );
+    common::admissible(m, &p).then_some(p)
+}
+
 #[test]
 fn ml_rarely_picks_the_mirror_over_random_cases() {
     let m = Pprs::paper();
@@ -167,17 +180,9 @@ fn ml_rarely_picks_the_mirror_over_random_cases() {
     };
     let (mut cases, mut picks, mut paper_picks, mut draws, mut ml_ok) = (0, 0, 0, 0, 0);
     while cases < 100 {
-        let p = Pose::new(
-            rng.random_range(-15.0..15.0),
-            300.0 + rng.random_range(-15.0..15.0),
-            rng.random_range(-15.0..15.0),
-            rng.random_range(-10.0..10.0),
-            rng.random_range(-10.0..10.0),
-            rng.random_range(-10.0..10.0),
-        );
-        if !common::admissible(&m, &p) {
+        let Some(p) = random_admissible_pose(&m, &mut rng) else {
             continue;
-        }
+        };
         let d = draw(&p, &s, 100, 1000 + cases);
         picks += d.mirror[2];
         paper_picks += d.mirror[0];
@@ -218,17 +223,9 @@ fn ml_leaves_the_mirror_basin_of_a_bad_start() {
     };
     let (mut cases, mut draws) = (0, 0);
     while cases < 50 {
-        let p = Pose::new(
-            rng.random_range(-15.0..15.0),
-            300.0 + rng.random_range(-15.0..15.0),
-            rng.random_range(-15.0..15.0),
-            rng.random_range(-10.0..10.0),
-            rng.random_range(-10.0..10.0),
-            rng.random_range(-10.0..10.0),
-        );
-        if !common::admissible(&m, &p) {
+        let Some(p) = random_admissible_pose(&m, &mut rng) else {
             continue;
-        }
+        };
         let psd = m.world_from_psd(&p.to_isometry());
         let aim = s.aim(&psd);
         let start = ml::mirror(&aim, &psd);
