@@ -107,13 +107,16 @@ pub enum FkError {
     /// Newton did not reach the tolerance within the iteration limit.
     #[error(
         "forward kinematics did not converge after {iterations} Newton steps \
-         (residual {residual:.1e} mm^2)"
+         (residual {residual:.1e} {unit})"
     )]
     NotConverged {
         /// Newton iterations done.
         iterations: usize,
-        /// Largest constraint residual `| |p_i - p_j|^2 - l^2 |` (mm^2) at the end.
+        /// Largest constraint residual at the end, in `unit`: for the 3xPPRS
+        /// `| |p_i - p_j|^2 - l^2 |` (mm^2), for the hexapod a leg-length error (mm).
         residual: f64,
+        /// The unit of `residual`: `"mm^2"` or `"mm"`.
+        unit: &'static str,
     },
     /// The constraint Jacobian became singular (a direct-kinematic singularity).
     #[error(
@@ -399,6 +402,7 @@ impl Pprs {
             }) => Err(FkError::NotConverged {
                 iterations,
                 residual,
+                unit: "mm^2",
             }),
         }
     }

@@ -405,6 +405,7 @@ fn fk_error(e: HexFkError) -> FkError {
         } => FkError::NotConverged {
             iterations,
             residual: residual_mm,
+            unit: "mm",
         },
         HexFkError::Singular { iteration } | HexFkError::NonFinite { iteration } => {
             FkError::Singular { iteration }
@@ -446,6 +447,18 @@ mod tests {
                 assert!(!a.admissible(), "{}", m.kind());
             }
         }
+    }
+
+    #[test]
+    fn fk_failures_name_their_residual_unit() {
+        let hex = fk_error(HexFkError::NotConverged {
+            iterations: 30,
+            residual_mm: 2.5e-3,
+        });
+        assert_eq!(
+            hex.to_string(),
+            "forward kinematics did not converge after 30 Newton steps (residual 2.5e-3 mm)"
+        );
     }
 
     #[test]

@@ -200,6 +200,7 @@ mod tests {
                     error: FkError::NotConverged {
                         iterations: 30,
                         residual: 1.2e-3,
+                        unit: "mm^2",
                     },
                 },
                 "measurement 3: forward kinematics did not converge after 30 Newton steps \
