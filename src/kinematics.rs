@@ -129,18 +129,30 @@ pub enum FkError {
     },
     /// Newton converged to an assembly mode not connected to home.
     #[error(
-        "forward kinematics converged to an assembly mode not connected to home \
-         (phi = {:.3}, {:.3}, {:.3} deg; det d(A10)/d(phi) = {det:.3e}, positive at home)",
-        .phi[0].to_degrees(),
-        .phi[1].to_degrees(),
-        .phi[2].to_degrees()
+        "forward kinematics converged to an assembly mode not connected to home ({})",
+        wrong_assembly_detail(.phi, *.det)
     )]
     WrongAssembly {
-        /// The solution's revolute angles (rad).
-        phi: [f64; 3],
-        /// Determinant of d(A10)/d(phi) there (home has a positive one).
+        /// The 3xPPRS solution's revolute angles (rad); `None` for the hexapod, whose FK solves
+        /// the pose itself.
+        phi: Option<[f64; 3]>,
+        /// The FK Jacobian's determinant there: for the 3xPPRS of d(A10)/d(phi), positive at
+        /// home; for the hexapod of its twist Jacobian, whose sign at home it does not have.
         det: f64,
     },
+}
+
+/// The diagnostics of [`FkError::WrongAssembly`], in words.
+fn wrong_assembly_detail(phi: &Option<[f64; 3]>, det: f64) -> String {
+    match phi {
+        Some(p) => format!(
+            "phi = {:.3}, {:.3}, {:.3} deg; det d(A10)/d(phi) = {det:.3e}, positive at home",
+            p[0].to_degrees(),
+            p[1].to_degrees(),
+            p[2].to_degrees()
+        ),
+        None => format!("Jacobian determinant {det:.3e}, of the other sign than at home"),
+    }
 }
 
 /// A forward-kinematics solution.
@@ -390,7 +402,10 @@ impl Pprs {
                     warm.phi = phi;
                     Ok(root)
                 } else {
-                    Err(FkError::WrongAssembly { phi, det })
+                    Err(FkError::WrongAssembly {
+                        phi: Some(phi),
+                        det,
+                    })
                 }
             }
             Err(linalg::NewtonFailure::Singular { iteration }) => {

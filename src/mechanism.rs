@@ -342,7 +342,7 @@ impl Kinematics for Hexapod {
             iteration: sol.iterations,
         })?;
         if !(det * self.home_det() > 0.0) {
-            return Err(FkError::WrongAssembly { phi: [0.0; 3], det });
+            return Err(FkError::WrongAssembly { phi: None, det });
         }
         Ok(ForwardSolution {
             pose: sol.pose,
@@ -458,6 +458,24 @@ mod tests {
         assert_eq!(
             hex.to_string(),
             "forward kinematics did not converge after 30 Newton steps (residual 2.5e-3 mm)"
+        );
+        let wrong = FkError::WrongAssembly {
+            phi: None,
+            det: -1.5e3,
+        };
+        assert_eq!(
+            wrong.to_string(),
+            "forward kinematics converged to an assembly mode not connected to home \
+             (Jacobian determinant -1.500e3, of the other sign than at home)"
+        );
+        let pprs = FkError::WrongAssembly {
+            phi: Some([0.5f64.to_radians(), 0.0, -1.0f64.to_radians()]),
+            det: -2.0,
+        };
+        assert_eq!(
+            pprs.to_string(),
+            "forward kinematics converged to an assembly mode not connected to home \
+             (phi = 0.500, 0.000, -1.000 deg; det d(A10)/d(phi) = -2.000e0, positive at home)"
         );
     }
 
