@@ -81,19 +81,24 @@ pub enum IkError {
 pub const JOINT_NAMES: [&str; 6] = ["s1", "s2", "s3", "u1", "u2", "u3"];
 
 /// The name of 0-based joint `joint` (`?` beyond the six).
-fn joint_name(joint: usize) -> &'static str {
-    JOINT_NAMES.get(joint).copied().unwrap_or("?")
+fn joint_name(names: &[&'static str; 6], joint: usize) -> &'static str {
+    names.get(joint).copied().unwrap_or("?")
 }
 
 /// A joint beyond its stroke.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[error(
     "joint {} = {value_mm:.6} mm beyond +-{limit_mm} mm",
-    joint_name(*.joint)
+    joint_name(.names, *.joint)
 )]
 pub struct JointLimitError {
-    /// 0-based joint index in `[s1, s2, s3, u1, u2, u3]`.
+    /// 0-based joint index in the mechanism's joint order (`names`): `[s1, s2, s3, u1, u2, u3]`
+    /// for the 3xPPRS. A summary counts it under the detail of that slot (`joint_limit_s1` ..
+    /// `joint_limit_u3`, whatever the mechanism).
     pub joint: usize,
+    /// The mechanism's joint names ([`JOINT_NAMES`] for the 3xPPRS, `l1..l6` for the hexapod),
+    /// for the message.
+    pub names: &'static [&'static str; 6],
     /// Its value in mm.
     pub value_mm: f64,
     /// The limit in mm.
@@ -323,7 +328,7 @@ impl Pprs {
         q: &JointsMm,
         margin_mm: f64,
     ) -> Result<(), JointLimitError> {
-        joints_within(q, self.joint_limit_mm - margin_mm)
+        joints_within(q, self.joint_limit_mm - margin_mm, &JOINT_NAMES)
     }
 
     /// Spherical joint `i` in the root frame for joints `q` and revolute angle `phi` (Eq. A7), with
@@ -471,10 +476,15 @@ impl FkWarm {
 
 /// Checks every joint against `[-limit_mm, limit_mm]`; reports the first one beyond (or NaN).
 /// Any mechanism's stroke check (`crate::mechanism`).
-pub fn joints_within(q: &JointsMm, limit_mm: f64) -> Result<(), JointLimitError> {
+pub fn joints_within(
+    q: &JointsMm,
+    limit_mm: f64,
+    names: &'static [&'static str; 6],
+) -> Result<(), JointLimitError> {
     match q.iter().position(|v| !(v.abs() <= limit_mm)) {
         Some(joint) => Err(JointLimitError {
             joint,
+            names,
             value_mm: q[joint],
             limit_mm,
         }),
@@ -567,6 +577,7 @@ mod tests {
             e,
             JointLimitError {
                 joint: 1,
+                names: &JOINT_NAMES,
                 value_mm: 30.5,
                 limit_mm: m.joint_limit_mm
             }

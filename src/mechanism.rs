@@ -203,7 +203,11 @@ impl Mechanism {
         q: &JointsMm,
         margin_mm: f64,
     ) -> Result<(), JointLimitError> {
-        kinematics::joints_within(q, self.joint_limit_mm() - margin_mm)
+        let names: &'static [&'static str; 6] = match self {
+            Mechanism::Pprs(_) => &Pprs::JOINT_NAMES,
+            Mechanism::Hexapod(_) => &Hexapod::JOINT_NAMES,
+        };
+        kinematics::joints_within(q, self.joint_limit_mm() - margin_mm, names)
     }
 
     /// The warm start of a cold FK (from home).
@@ -361,8 +365,12 @@ impl Kinematics for Hexapod {
             joints,
             warm: Warm::Hexapod(HexWarm::at(*pose)),
         };
-        let beyond_limits =
-            kinematics::joints_within(&joints, Kinematics::joint_limit_mm(self) - margin_mm).err();
+        let beyond_limits = kinematics::joints_within(
+            &joints,
+            Kinematics::joint_limit_mm(self) - margin_mm,
+            &Self::JOINT_NAMES,
+        )
+        .err();
         let round_trip = if beyond_limits.is_some() && extent == Extent::UntilRejected {
             RoundTrip::NotTried
         } else {
@@ -477,6 +485,19 @@ mod tests {
             "forward kinematics converged to an assembly mode not connected to home \
              (phi = 0.500, 0.000, -1.000 deg; det d(A10)/d(phi) = -2.000e0, positive at home)"
         );
+    }
+
+    #[test]
+    fn joint_limit_errors_name_the_mechanisms_joints() {
+        let q = [0.0, 0.0, -31.0, 0.0, 0.0, 0.0];
+        let pprs = Mechanism::paper().check_limits(&q).unwrap_err();
+        assert_eq!(pprs.to_string(), "joint s3 = -31.000000 mm beyond +-30 mm");
+        let hexapod = Mechanism::Hexapod(Hexapod::default_geometry());
+        let limit = hexapod.joint_limit_mm();
+        let q = [0.0, 0.0, 0.0, 0.0, limit + 1.0, 0.0];
+        let e = hexapod.check_limits(&q).unwrap_err();
+        assert_eq!((e.joint, *e.names), (4, Hexapod::JOINT_NAMES));
+        assert!(e.to_string().starts_with("joint l5 = "), "{e}");
     }
 
     #[test]

@@ -221,6 +221,7 @@ mod tests {
         for (joint, name) in JOINT_NAMES.iter().enumerate() {
             let error = JointLimitError {
                 joint,
+                names: &JOINT_NAMES,
                 value_mm: 31.0,
                 limit_mm: 30.0,
             };

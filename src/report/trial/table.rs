@@ -230,6 +230,7 @@ mod tests {
                     iteration: 4,
                     error: JointLimitError {
                         joint: 4,
+                        names: &crate::kinematics::JOINT_NAMES,
                         value_mm: 30.5,
                         limit_mm: 30.0,
                     },
