@@ -4,7 +4,8 @@
 
 use std::hint::black_box;
 
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkGroup, Criterion};
 use losloc::estimation::{
     estimate_without_repair, Estimator, EstimatorConfig, EstimatorWarm, Method,
 };
@@ -149,12 +150,12 @@ fn solve3(c: &mut Criterion) {
     g.finish();
 }
 
-fn trial(c: &mut Criterion) {
-    let loc = Localizer::paper();
+/// Times `Localizer::trial` of the noisy Table 1 motion from `loc`'s home on fresh streams per
+/// index (built outside the timing); the trial's `TrialInput` is built inside it.
+fn bench_trial(g: &mut BenchmarkGroup<'_, WallTime>, name: &str, loc: &Localizer) {
     let home = loc.mechanism.home_pose();
-    let mut g = c.benchmark_group("trial");
     let mut index = 0u64;
-    g.bench_function("table1_with_noise", |b| {
+    g.bench_function(name, |b| {
         b.iter_batched(
             || {
                 index += 1;
@@ -175,6 +176,11 @@ fn trial(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
+}
+
+fn trial(c: &mut Criterion) {
+    let mut g = c.benchmark_group("trial");
+    bench_trial(&mut g, "table1_with_noise", &Localizer::paper());
     // The same trial (poses, streams, loop) on the default 6-UPS hexapod (MECHANISMS.md).
     let hex = Localizer {
         mechanism: losloc::mechanism::Mechanism::Hexapod(
@@ -182,29 +188,7 @@ fn trial(c: &mut Criterion) {
         ),
         ..Localizer::paper()
     };
-    let hex_home = hex.mechanism.home_pose();
-    let mut index = 0u64;
-    g.bench_function("hexapod_table1_with_noise", |b| {
-        b.iter_batched(
-            || {
-                index += 1;
-                (
-                    streams::actuation_rng(1, index),
-                    streams::sensing_rng(1, index),
-                )
-            },
-            |(mut rng, mut sensing)| {
-                let input = TrialInput::new(&hex.mechanism, &hex_home, black_box(&DESIRED))?;
-                Ok::<_, losloc::localization::PoseError>(hex.trial(
-                    &input,
-                    &mut rng,
-                    &mut sensing,
-                    &mut (),
-                ))
-            },
-            BatchSize::SmallInput,
-        )
-    });
+    bench_trial(&mut g, "hexapod_table1_with_noise", &hex);
     g.finish();
 }
 
