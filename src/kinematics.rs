@@ -194,11 +194,15 @@ pub struct Pprs {
     /// Every joint is limited to `[-limit, limit]` mm.
     pub joint_limit_mm: f64,
     /// `world_from_root = [Rz(+90 deg) | (0, d + Rp/2, -z0)]`.
-    pub world_from_root: Isometry,
+    world_from_root: Isometry,
     /// `centroid_from_platform = [Rz(-90 deg) | (-Rp/2, 0, 0)]`.
-    pub centroid_from_platform: Isometry,
+    centroid_from_platform: Isometry,
     /// `platform_from_psd` (identity by default).
     pub platform_from_psd: Isometry,
+    /// `world_from_root.inverse()` and `centroid_from_platform.inverse()`, computed once (the IK
+    /// of every measurement needs both; the same expression gives the same bits).
+    root_from_world: Isometry,
+    platform_from_centroid: Isometry,
     cos_theta: [f64; 3],
     sin_theta: [f64; 3],
     home_det_sign: f64,
@@ -215,18 +219,20 @@ impl Pprs {
         let rp = geometry.platform_radius_mm;
         let z0 = geometry.home_height_mm();
         let theta = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
+        let world_from_root = Isometry::new(
+            Rot3::rz(FRAC_PI_2),
+            Vec3::new(0.0, geometry.source_distance_mm + rp / 2.0, -z0),
+        );
+        let centroid_from_platform =
+            Isometry::new(Rot3::rz(-FRAC_PI_2), Vec3::new(-rp / 2.0, 0.0, 0.0));
         let mut m = Pprs {
             geometry,
             joint_limit_mm,
-            world_from_root: Isometry::new(
-                Rot3::rz(FRAC_PI_2),
-                Vec3::new(0.0, geometry.source_distance_mm + rp / 2.0, -z0),
-            ),
-            centroid_from_platform: Isometry::new(
-                Rot3::rz(-FRAC_PI_2),
-                Vec3::new(-rp / 2.0, 0.0, 0.0),
-            ),
+            world_from_root,
+            centroid_from_platform,
             platform_from_psd: Isometry::IDENTITY,
+            root_from_world: world_from_root.inverse(),
+            platform_from_centroid: centroid_from_platform.inverse(),
             cos_theta: theta.map(f64::cos),
             sin_theta: theta.map(f64::sin),
             home_det_sign: 1.0,
@@ -254,6 +260,16 @@ impl Pprs {
         [self.geometry.home_phi(); 3]
     }
 
+    /// `world_from_root = [Rz(+90 deg) | (0, d + Rp/2, -z0)]` (`MODEL.md`).
+    pub fn world_from_root(&self) -> Isometry {
+        self.world_from_root
+    }
+
+    /// `centroid_from_platform = [Rz(-90 deg) | (-Rp/2, 0, 0)]` (`MODEL.md`).
+    pub fn centroid_from_platform(&self) -> Isometry {
+        self.centroid_from_platform
+    }
+
     /// `world_from_platform` for a given `root_from_centroid`.
     pub fn world_from_platform(&self, root_from_centroid: &Isometry) -> Isometry {
         self.world_from_root
@@ -263,10 +279,9 @@ impl Pprs {
 
     /// `root_from_centroid` for a given `world_from_platform`.
     pub fn root_from_centroid(&self, world_from_platform: &Isometry) -> Isometry {
-        self.world_from_root
-            .inverse()
+        self.root_from_world
             .compose(world_from_platform)
-            .compose(&self.centroid_from_platform.inverse())
+            .compose(&self.platform_from_centroid)
     }
 
     /// `world_from_psd` for a given `world_from_platform`.
@@ -350,6 +365,13 @@ impl Pprs {
 
     /// Residuals of Eq. A10 for pairs (1,2), (2,3), (1,3) and their Jacobian d/d(phi) (row-major).
     fn constraints(&self, q: &JointsMm, phi: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+        let (f, jac, _) = self.constraints_at(q, phi);
+        (f, jac)
+    }
+
+    /// [`Pprs::constraints`] with the spherical joints they were computed from.
+    #[inline]
+    fn constraints_at(&self, q: &JointsMm, phi: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3], [Vec3; 3]) {
         let l2 = self.geometry.edge_mm().powi(2);
         let pts = [0, 1, 2].map(|i| self.chain_point(q, i, phi[i]));
         let mut f = [0.0; 3];
@@ -360,7 +382,7 @@ impl Pprs {
             jac[row][i] = 2.0 * d.dot(pts[i].1);
             jac[row][j] = -2.0 * d.dot(pts[j].1);
         }
-        (f, jac)
+        (f, jac, pts.map(|p| p.0))
     }
 
     /// Analytic Jacobian of Eq. A10 with respect to `phi` (exposed for tests and diagnostics).
@@ -379,9 +401,11 @@ impl Pprs {
     /// Jacobian factors; a cold start is [`Pprs::cold_start`]), which it updates: the factors
     /// always, the angles on success. Accepts only the working assembly mode connected to home.
     pub fn forward(&self, q: &JointsMm, warm: &mut FkWarm) -> Result<FkSolution, FkError> {
-        let root = self.forward_angles(q, warm)?;
+        let (root, points) = self.solve_angles(q, warm)?;
         Ok(FkSolution {
-            root_from_centroid: self.centroid_frame(q, &root.x),
+            // The spherical joints at the root, from Newton's last evaluation (which is at the
+            // root): the frame `centroid_frame(q, &root.x)` builds, without recomputing them.
+            root_from_centroid: frame_of_points(&points, self.geometry.edge_mm()),
             phi: root.x,
             iterations: root.iterations,
             residual: root.residual,
@@ -396,16 +420,31 @@ impl Pprs {
         q: &JointsMm,
         warm: &mut FkWarm,
     ) -> Result<linalg::NewtonRoot, FkError> {
+        self.solve_angles(q, warm).map(|(root, _)| root)
+    }
+
+    /// [`Pprs::forward_angles`] with the spherical joints (Eq. A7) of Newton's last evaluation,
+    /// which is at the root (`newton3` returns only right after evaluating at its `x`).
+    fn solve_angles(
+        &self,
+        q: &JointsMm,
+        warm: &mut FkWarm,
+    ) -> Result<(linalg::NewtonRoot, [Vec3; 3]), FkError> {
         // Residuals are differences of squared lengths near l^2: their rounding level.
         let floor = 8.0 * f64::EPSILON * self.geometry.edge_mm().powi(2);
-        let eval = |phi: &[f64; 3]| self.constraints(q, phi);
+        let mut points = [Vec3::ZERO; 3];
+        let eval = |phi: &[f64; 3]| {
+            let (f, jac, p) = self.constraints_at(q, phi);
+            points = p;
+            (f, jac)
+        };
         let lu = &mut warm.lu;
         match linalg::newton3(warm.phi, eval, floor, FK_STEP_TOL, FK_MAX_ITERATIONS, lu) {
             Ok(root) => {
                 let (phi, det) = (root.x, det3(&root.jacobian));
                 if phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det * self.home_det_sign > 0.0 {
                     warm.phi = phi;
-                    Ok(root)
+                    Ok((root, points))
                 } else {
                     Err(FkError::WrongAssembly {
                         phi: Some(phi),
@@ -435,12 +474,7 @@ impl Pprs {
     /// `root_from_centroid` from the joints and solved revolute angles (Eq. A11-A15).
     pub fn centroid_frame(&self, q: &JointsMm, phi: &[f64; 3]) -> Isometry {
         let p = [0, 1, 2].map(|i| self.chain_point(q, i, phi[i]).0);
-        let l = self.geometry.edge_mm();
-        let centroid = (p[0] + p[1] + p[2]) * (1.0 / 3.0); // Eq. A11
-        let r1 = (p[0] - centroid) * (3f64.sqrt() / l); // Eq. A12
-        let r2 = (p[1] - p[2]) * (1.0 / l); // Eq. A13
-        let r3 = r1.cross(r2); // Eq. A14
-        Isometry::new(Rot3::from_columns(r1, r2, r3), centroid) // Eq. A15
+        frame_of_points(&p, self.geometry.edge_mm())
     }
 
     /// Forward kinematics straight to the world pose of the platform frame.
@@ -455,6 +489,16 @@ impl Pprs {
             sol,
         ))
     }
+}
+
+/// `root_from_centroid` from the three spherical joints `p` (root frame) of a platform of edge `l`
+/// (Eq. A11-A15).
+fn frame_of_points(p: &[Vec3; 3], l: f64) -> Isometry {
+    let centroid = (p[0] + p[1] + p[2]) * (1.0 / 3.0); // Eq. A11
+    let r1 = (p[0] - centroid) * (3f64.sqrt() / l); // Eq. A12
+    let r2 = (p[1] - p[2]) * (1.0 / l); // Eq. A13
+    let r3 = r1.cross(r2); // Eq. A14
+    Isometry::new(Rot3::from_columns(r1, r2, r3), centroid) // Eq. A15
 }
 
 /// What a forward solve carries to the next (a warm start): the revolute angles to start from

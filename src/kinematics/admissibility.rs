@@ -135,7 +135,7 @@ impl Pprs {
         if !self.in_working_mode(&ik.joints, &ik.phi) {
             return RoundTrip::WrongMode;
         }
-        let Ok(root) = self.forward_angles(&ik.joints, &mut self.cold_start()) else {
+        let Ok((root, points)) = self.solve_angles(&ik.joints, &mut self.cold_start()) else {
             return RoundTrip::FkFailed;
         };
         let near = root
@@ -146,7 +146,7 @@ impl Pprs {
         if near && pose.0[4].abs() <= SHORTCUT_BETA_DEG && self.shortcut_bounds_hold() {
             return RoundTrip::NearIk;
         }
-        let frame = self.centroid_frame(&ik.joints, &root.x);
+        let frame = super::frame_of_points(&points, self.geometry.edge_mm());
         let back = Pose::from_isometry(&self.world_from_platform(&frame));
         RoundTrip::Compared(round_trips(&back, pose))
     }
