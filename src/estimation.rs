@@ -476,21 +476,21 @@ fn paper(
     let recipe = ray_lengths(&quad, &quad_readings, cfg, warm)
         .and_then(|(d, m)| finish(aim, &quad, readings, platform_from_psd, cfg, d, m));
     let repaired = || repair(aim, &quad, &quad_readings, readings, platform_from_psd, cfg);
+    // Each estimate comes with its reading residual (`finish` computed it on its frame).
     let found = match recipe {
-        Err(e) if e.is_repairable() => repaired().map_or(Err(e), |(r, _)| Ok(r)),
+        Err(e) if e.is_repairable() => repaired().ok_or(e),
         // Exact readings reproduced only loosely: a root polished where two roots nearly merge.
         Ok((e, loose)) if cfg.noise_mm == 0.0 && loose > LOOSE_EXACT_RESIDUAL_MM => {
             match repaired() {
-                Some((r, tight)) if tight < loose => Ok(r),
-                _ => Ok(e),
+                Some((r, tight)) if tight < loose => Ok((r, tight)),
+                _ => Ok((e, loose)),
             }
         }
-        done => done.map(|(e, _)| e),
+        done => done,
     };
-    found.map(|e| {
+    found.map(|(e, residual_mm)| {
         if cfg.noise_mm == 0.0
-            && (faces_the_source(aim, &e.world_from_psd)
-                || reading_residual(aim, readings, &e.world_from_psd) > POLISH_RESIDUAL_MM)
+            && (faces_the_source(aim, &e.world_from_psd) || residual_mm > POLISH_RESIDUAL_MM)
         {
             polished(aim, readings, platform_from_psd, e)
         } else {
