@@ -2,7 +2,8 @@
 //! aggregated into an exact [`Accumulator`].
 //!
 //! Trial indices are cut into chunks of [`CHUNK_SIZE`] aligned to multiples of it (so shards of
-//! whole chunks line up). Chunks run in waves of a few per worker; each worker adds its chunks into
+//! whole chunks line up). Chunks run in waves of a few per worker, each chunk as tasks of
+//! `TASK_SIZE` trials (so the workers end a wave together); each worker adds its chunks into
 //! its own accumulator, kept for the whole batch (no allocation per trial once its sketches have
 //! their buckets), and the accumulators merge exactly, so the result
 //! does not depend on scheduling or on the number of threads. Trial CSV rows of a wave are written
@@ -11,7 +12,7 @@
 use std::fmt::Write as _;
 use std::io::Write;
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 
 use rayon::prelude::*;
@@ -25,6 +26,12 @@ use crate::summary::{Accumulator, TrialRange};
 
 /// Trials per chunk.
 pub const CHUNK_SIZE: u64 = 1024;
+
+/// Trials per task of a wave: each chunk is run as `CHUNK_SIZE / TASK_SIZE` tasks, so the workers
+/// end a wave at most one task apart (about 0.6 ms of the default experiment's trials, where whole
+/// chunks left one worker idle for up to a chunk, 10 ms, at every wave's end). The statistics do
+/// not depend on it: the workers' accumulators merge exactly.
+const TASK_SIZE: u64 = 64;
 
 /// Why a batch stopped.
 #[derive(Debug, thiserror::Error)]
@@ -213,7 +220,9 @@ impl<'a> TrialContext<'a> {
 pub struct RunOptions<'a> {
     /// Worker threads (0: all cores).
     pub threads: usize,
-    /// Called after each chunk with the number of trials it completed (from worker threads).
+    /// Called from worker threads each time the trials completed pass a multiple of
+    /// [`CHUNK_SIZE`] (and at the end of the range), with the number of trials since the last
+    /// call: 1024, 1024, ..., then the rest.
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
     /// Trial rows, CSV, in index order.
     pub trials_out: Option<&'a mut dyn Write>,
@@ -269,6 +278,20 @@ fn next_wave(range: &Range<u64>, next: &mut u64, end: u64, wave: u64, out: &mut 
     *next = stop;
 }
 
+/// `chunks` cut into consecutive tasks of at most [`TASK_SIZE`] trials, in order, into `out`
+/// (cleared first).
+fn tasks_of(chunks: &[Range<u64>], out: &mut Vec<Range<u64>>) {
+    out.clear();
+    for c in chunks {
+        let mut start = c.start;
+        while start < c.end {
+            let end = start.saturating_add(TASK_SIZE).min(c.end);
+            out.push(start..end);
+            start = end;
+        }
+    }
+}
+
 /// Runs trials `range` of `spec`.
 pub fn run(
     spec: &ExperimentSpec,
@@ -293,6 +316,7 @@ pub fn run(
     let (mut next, end_chunk) = chunk_span(&span);
     let wave = 8 * pool.current_num_threads().max(1);
     let mut batch: Vec<Range<u64>> = Vec::with_capacity(wave);
+    let mut tasks: Vec<Range<u64>> = Vec::with_capacity(wave * (CHUNK_SIZE / TASK_SIZE) as usize);
     // One accumulator per worker, reused across chunks: no allocation per trial once warm.
     let workers: Vec<Mutex<Accumulator>> = (0..pool.current_num_threads().max(1))
         .map(|_| Mutex::new(Accumulator::default()))
@@ -302,6 +326,10 @@ pub fn run(
         w.write_all(CSV_HEADER.as_bytes()).map_err(RunError::Io)?;
     }
     let want_rows = trials_out.is_some();
+    // Trials completed, for the progress callback's chunk-sized steps.
+    let completed = AtomicU64::new(0);
+    let total = range.end - range.start;
+    let progress_step = |c: u64| if c == total { c } else { c - c % CHUNK_SIZE };
     let mut done_until = range.start;
     while next < end_chunk {
         next_wave(&span, &mut next, end_chunk, wave as u64, &mut batch);
@@ -314,21 +342,27 @@ pub fn run(
                 accumulator: Box::new(merge_workers(workers)),
             });
         }
+        tasks_of(&batch, &mut tasks);
         let rows: Vec<Result<String, RunError>> = pool.install(|| {
-            batch
+            tasks
                 .par_iter()
-                .map(|chunk| {
+                .map(|task| {
                     let worker = rayon::current_thread_index().unwrap_or(0) % workers.len();
                     let mut acc = workers[worker].lock().unwrap_or_else(|p| p.into_inner());
                     let mut rows = String::new();
-                    for i in chunk.clone() {
+                    for i in task.clone() {
                         let (p, r) = ctx.run_trial(i, &mut acc, &mut ())?;
                         if want_rows {
                             csv_row(&mut rows, i, &p, &r);
                         }
                     }
                     if let Some(cb) = opts.progress {
-                        cb(chunk.end - chunk.start);
+                        let before = completed.fetch_add(task.end - task.start, Ordering::Relaxed);
+                        let after = before + (task.end - task.start);
+                        let step = progress_step(after) - progress_step(before);
+                        if step > 0 {
+                            cb(step);
+                        }
                     }
                     Ok(rows)
                 })
@@ -386,6 +420,22 @@ mod tests {
             vec![vec![1000..1024, 1024..2048], vec![2048..2100]]
         );
         assert_eq!(waves(2048..3072, 8), vec![vec![2048..3072]]);
+    }
+
+    #[test]
+    fn tasks_cover_the_wave_in_order() {
+        let mut tasks = Vec::new();
+        tasks_of(&[1000..1024, 1024..2048, 2048..2100], &mut tasks);
+        assert_eq!(tasks.first(), Some(&(1000..1024)));
+        assert_eq!(tasks[1], 1024..1088);
+        assert_eq!(tasks.last(), Some(&(2048..2100)));
+        assert_eq!(tasks.len(), 1 + 16 + 1);
+        assert!(tasks.windows(2).all(|w| w[0].end == w[1].start));
+        assert!(tasks
+            .iter()
+            .all(|t| t.end - t.start <= TASK_SIZE && t.start < t.end));
+        tasks_of(&[], &mut tasks);
+        assert!(tasks.is_empty());
     }
 
     #[test]
