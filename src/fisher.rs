@@ -29,7 +29,8 @@ use crate::linalg;
 use crate::sensing::{perpendicular_basis, Aim, SensorNoise};
 
 /// The PSD-frame geometry of one ray's hit.
-struct Hit {
+#[derive(Clone, Copy)]
+pub(crate) struct Hit {
     /// `w = hit - o` (mm).
     w: Vec3,
     /// `t`: distance along the ray (mm).
@@ -38,6 +39,7 @@ struct Hit {
     nu: f64,
 }
 
+#[inline(always)]
 fn hit(world_from_psd: &Isometry, u: Vec3) -> Option<Hit> {
     let n = world_from_psd.rot.column(1);
     let o = world_from_psd.trans;
@@ -53,23 +55,37 @@ fn hit(world_from_psd: &Isometry, u: Vec3) -> Option<Hit> {
     })
 }
 
-/// Reading of ray `u` and its derivative with respect to a perturbation `(d, omega)` of the PSD
-/// frame (2 x 6, columns `d_x, d_y, d_z, omega_x, omega_y, omega_z`). `None` when the ray misses
-/// the plane.
-pub fn local_jacobian(world_from_psd: &Isometry, u: Vec3) -> Option<([f64; 2], [[f64; 6]; 2])> {
+/// Reading of ray `u` at `world_from_psd` and the geometry of its hit, the first half of
+/// [`local_jacobian`] (the same arithmetic): `None` when the ray misses the plane.
+#[inline(always)]
+pub(crate) fn local_reading(world_from_psd: &Isometry, u: Vec3) -> Option<([f64; 2], Hit)> {
     let h = hit(world_from_psd, u)?;
     let r = &world_from_psd.rot;
+    Some(([r.column(0).dot(h.w), r.column(2).dot(h.w)], h))
+}
+
+/// The derivative of ray `u`'s reading at its hit `h` ([`local_reading`]), the second half of
+/// [`local_jacobian`] (the same arithmetic).
+#[inline(always)]
+pub(crate) fn local_derivative(world_from_psd: &Isometry, u: Vec3, h: &Hit) -> [[f64; 6]; 2] {
+    let r = &world_from_psd.rot;
     let n = r.column(1);
-    let mut reading = [0.0; 2];
     let mut jac = [[0.0; 6]; 2];
     for (row, c) in [r.column(0), r.column(2)].into_iter().enumerate() {
-        reading[row] = c.dot(h.w);
         let k = c.dot(u) / h.nu;
         let dd = n * k - c;
         let dw = c.cross(h.w) - n.cross(h.w) * k;
         jac[row] = [dd.0[0], dd.0[1], dd.0[2], dw.0[0], dw.0[1], dw.0[2]];
     }
-    Some((reading, jac))
+    jac
+}
+
+/// Reading of ray `u` and its derivative with respect to a perturbation `(d, omega)` of the PSD
+/// frame (2 x 6, columns `d_x, d_y, d_z, omega_x, omega_y, omega_z`). `None` when the ray misses
+/// the plane.
+pub fn local_jacobian(world_from_psd: &Isometry, u: Vec3) -> Option<([f64; 2], [[f64; 6]; 2])> {
+    let (reading, h) = local_reading(world_from_psd, u)?;
+    Some((reading, local_derivative(world_from_psd, u, &h)))
 }
 
 /// `(d, omega)` of the PSD frame per unit of each platform pose component (mm, deg).

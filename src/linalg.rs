@@ -82,7 +82,9 @@ fn faer_solve_in_place(
     b: &mut [f64],
     nrhs: usize,
 ) -> Result<(), SingularPivot> {
-    let (perm, perm_inv) = factor_checked(a, n)?;
+    let mut perm = [0usize; MAX_ORDER];
+    let mut perm_inv = [0usize; MAX_ORDER];
+    factor_checked(a, n, &mut perm, &mut perm_inv)?;
     let p = PermRef::new_checked(&perm[..n], &perm_inv[..n], n);
     // Scratch for the row permutation of B: n * nrhs values at most 8 x 8.
     let mut buf = [MaybeUninit::<u8>::uninit(); 1024];
@@ -104,7 +106,31 @@ fn faer_solve_in_place(
 /// The largest absolute entry of `a` (NaN entries are skipped, as `f64::max` does), or the error
 /// for a matrix that is zero or holds an infinity.
 fn scale_of(a: &[f64]) -> Result<f64, SingularPivot> {
-    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    checked_scale(a.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+}
+
+/// [`scale_of`] with four running maxima instead of one (the general solves' matrices: 16 to 64
+/// entries, where one chain of dependent maxima is most of the check's time). The same value: the
+/// entries' absolute values are `+0.0` or above (or NaN, which `f64::max` skips on both sides), so
+/// their largest is the same in any grouping.
+fn scale_of_wide(a: &[f64]) -> Result<f64, SingularPivot> {
+    let mut lanes = [0.0f64; 4];
+    let chunks = a.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (m, v) in lanes.iter_mut().zip(c) {
+            *m = m.max(v.abs());
+        }
+    }
+    for (m, v) in lanes.iter_mut().zip(rest) {
+        *m = m.max(v.abs());
+    }
+    checked_scale(lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3])))
+}
+
+/// `scale` when it is finite and positive, else the error of a matrix that is zero or holds an
+/// infinity.
+fn checked_scale(scale: f64) -> Result<f64, SingularPivot> {
     if scale.is_finite() && scale > 0.0 {
         Ok(scale)
     } else {
@@ -133,14 +159,16 @@ fn check_pivots(diagonal: impl IntoIterator<Item = f64>, scale: f64) -> Result<(
 }
 
 /// Factors `a` (column-major `n x n`) in place with faer's partial-pivoting LU and checks the
-/// pivots; returns the row permutation (`perm[i]` = original row of row i) and its inverse.
+/// pivots; writes the row permutation (`perm[i]` = original row of row i) and its inverse into
+/// the first `n` entries of `perm` and `perm_inv` (faer writes them in full before the pivots are
+/// checked, so they hold a valid permutation on an error after the scale check too).
 fn factor_checked(
     a: &mut [f64],
     n: usize,
-) -> Result<([usize; MAX_ORDER], [usize; MAX_ORDER]), SingularPivot> {
-    let scale = scale_of(a)?;
-    let mut perm = [0usize; MAX_ORDER];
-    let mut perm_inv = [0usize; MAX_ORDER];
+    perm: &mut [usize],
+    perm_inv: &mut [usize],
+) -> Result<(), SingularPivot> {
+    let scale = scale_of_wide(a)?;
     let mut buf = [MaybeUninit::<u8>::uninit(); 256];
     let stack = MemStack::new(&mut buf);
     let mut lu = MatMut::from_column_major_slice_mut(a, n, n);
@@ -152,8 +180,7 @@ fn factor_checked(
         stack,
         Default::default(),
     );
-    check_pivots((0..n).map(|i| lu[(i, i)]), scale)?;
-    Ok((perm, perm_inv))
+    check_pivots((0..n).map(|i| lu[(i, i)]), scale)
 }
 
 /// An `N x N` LU factorization by faer (partial pivoting, `Par::Seq`), factored once and kept to
@@ -174,14 +201,23 @@ impl<const N: usize> LuFactors<N> {
     /// Factors the column-major `a` (`a[j]` is column `j`) and checks every pivot of U against
     /// [`PIVOT_RTOL`] times the largest entry of `a`, as [`solve_in_place`] does.
     pub fn factor(a: &[[f64; N]; N]) -> Result<LuFactors<N>, SingularPivot> {
+        let mut f = LuFactors::default();
+        f.refactor(a)?;
+        Ok(f)
+    }
+
+    /// [`LuFactors::factor`] of `a` into `self`, whose buffers it reuses (the same faer calls,
+    /// the same checks, the same bits; nothing is moved). On an error `self` holds no usable
+    /// factors (a valid permutation, so solving over them is wrong but cannot fail otherwise).
+    pub fn refactor(&mut self, a: &[[f64; N]; N]) -> Result<(), SingularPivot> {
         const { assert!(N > 0 && N <= MAX_ORDER) };
-        let mut lu = *a;
-        let (perm, perm_inv) = factor_checked(lu.as_flattened_mut(), N)?;
-        Ok(LuFactors {
-            lu,
-            perm: std::array::from_fn(|i| perm[i]),
-            perm_inv: std::array::from_fn(|i| perm_inv[i]),
-        })
+        self.lu = *a;
+        factor_checked(
+            self.lu.as_flattened_mut(),
+            N,
+            &mut self.perm,
+            &mut self.perm_inv,
+        )
     }
 
     /// Solves `A x = b` over the factors with faer's triangular solves. A result that is not
@@ -202,6 +238,17 @@ impl<const N: usize> LuFactors<N> {
                 pivot: f64::NAN,
                 scale: f64::NAN,
             })
+        }
+    }
+}
+
+impl<const N: usize> Default for LuFactors<N> {
+    /// The factors of the identity (`L = U = I`, no row exchange).
+    fn default() -> Self {
+        LuFactors {
+            lu: std::array::from_fn(|j| std::array::from_fn(|i| if i == j { 1.0 } else { 0.0 })),
+            perm: std::array::from_fn(|i| i),
+            perm_inv: std::array::from_fn(|i| i),
         }
     }
 }
@@ -389,8 +436,9 @@ pub mod faer_reference {
     /// permutation, after the same pivot checks.
     pub fn lu3_factor(a: &[[f64; 3]; 3]) -> Result<([f64; 9], [usize; 3]), SingularPivot> {
         let mut lu = column_major3(a);
-        let (perm, _) = factor_checked(&mut lu, 3)?;
-        Ok((lu, [perm[0], perm[1], perm[2]]))
+        let (mut perm, mut perm_inv) = ([0usize; 3], [0usize; 3]);
+        factor_checked(&mut lu, 3, &mut perm, &mut perm_inv)?;
+        Ok((lu, perm))
     }
 
     /// The kernel's [`Lu3::factor`] with the other fusion of the update than faer's on this CPU
@@ -580,6 +628,81 @@ mod tests {
         }
         let one = LuFactors::factor(&[[4.0]]).unwrap();
         assert_eq!(one.solve(&[2.0]), Ok([0.5]));
+    }
+
+    #[test]
+    fn the_wide_scale_is_the_scale() {
+        // Every length of a general solve's matrix, entries of every kind: signed zeros,
+        // subnormals, NaN, infinities, ties and ordinary values, bit for bit and error for error.
+        let kinds = [
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE / 8.0,
+            -3.5,
+            3.5,
+            1e300,
+            -1e-300,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.25,
+        ];
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut errors = 0;
+        for trial in 0..20_000 {
+            let len = 1 + trial % 64;
+            let a: Vec<f64> = (0..len)
+                .map(|_| {
+                    let r = next();
+                    if r % 3 == 0 {
+                        kinds[(r >> 8) as usize % kinds.len()]
+                    } else {
+                        ((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((r % 7) as i32)
+                    }
+                })
+                .collect();
+            let (one, wide) = (scale_of(&a), scale_of_wide(&a));
+            match (one, wide) {
+                (Ok(x), Ok(y)) => assert_eq!(x.to_bits(), y.to_bits(), "{a:?}"),
+                (Err(x), Err(y)) => {
+                    assert_eq!(x.scale.to_bits(), y.scale.to_bits(), "{a:?}");
+                    errors += 1;
+                }
+                _ => panic!("{a:?}: {one:?} against {wide:?}"),
+            }
+        }
+        assert!(
+            errors > 100,
+            "only {errors} matrices rejected: the errors went untested"
+        );
+    }
+
+    #[test]
+    fn refactoring_over_earlier_factors_is_factoring_afresh() {
+        let mut lu = LuFactors::<6>::default();
+        assert_eq!(
+            lu.solve(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]),
+            Ok([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+        );
+        let mut singular = pseudo_random::<6>(4);
+        singular[2] = singular[1].map(|v| 2.0 * v);
+        for seed in 0..50 {
+            let a = pseudo_random::<6>(seed);
+            lu.refactor(&a).unwrap();
+            assert_eq!(lu, LuFactors::factor(&a).unwrap(), "seed {seed}");
+            // An error leaves no factors to use, and the next factorization is whole again.
+            assert_eq!(
+                lu.refactor(&singular),
+                LuFactors::factor(&singular).map(|_| ())
+            );
+            assert!(lu.refactor(&[[0.0; 6]; 6]).is_err());
+        }
     }
 
     #[test]

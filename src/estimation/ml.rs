@@ -15,7 +15,7 @@
 //! cost.
 
 use super::{Estimate, EstimationError, EstimatorConfig, RAYS};
-use crate::fisher::{inverse2, local_jacobian, reading_covariance};
+use crate::fisher::{inverse2, local_derivative, local_reading, reading_covariance, Hit};
 use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
 use crate::sensing::{Aim, Readings, SensorNoise, MAX_RAYS, MIN_RAYS};
@@ -41,67 +41,119 @@ struct Whitening {
 }
 
 impl Whitening {
-    fn new(aim: &Aim, noise: &SensorNoise, at: &Isometry) -> Option<Whitening> {
-        let mut u = [[1.0, 0.0, 1.0]; MAX_RAYS];
+    /// Unit weights (exact readings: the fit runs in millimetres).
+    const UNIT: Whitening = Whitening {
+        u: [[1.0, 0.0, 1.0]; MAX_RAYS],
+    };
+
+    /// The whitening of `aim`'s readings under `noise`, their covariance evaluated at `at`,
+    /// written into `self` (unit weights for exact readings); `None` when a ray misses or a
+    /// covariance is not positive definite.
+    fn fill(&mut self, aim: &Aim, noise: &SensorNoise, at: &Isometry) -> Option<()> {
         if noise.is_exact() {
-            return Some(Whitening { u });
+            *self = Whitening::UNIT;
+            return Some(());
         }
         for (k, dir) in aim.directions().iter().enumerate() {
             let w = inverse2(&reading_covariance(noise, at, *dir)?)?;
             let a = w[0][0].sqrt();
             let b = w[0][1] / a;
             let c = (w[1][1] - b * b).max(0.0).sqrt();
-            u[k] = [a, b, c];
+            self.u[k] = [a, b, c];
         }
-        Some(Whitening { u })
+        Some(())
+    }
+
+    #[cfg(test)]
+    fn new(aim: &Aim, noise: &SensorNoise, at: &Isometry) -> Option<Whitening> {
+        let mut w = Whitening::UNIT;
+        w.fill(aim, noise, at).map(|()| w)
     }
 }
 
-/// Cost, `J^T J` and `J^T r` at a PSD pose (`None` when a ray misses its plane).
+/// Ray `k`'s hit at `at` and its whitened residual `U_k (h_k(at) - reading_k)` (`None` when the
+/// ray misses its plane). Both passes below evaluate it by this one expression.
+#[inline(always)]
+fn whitened_residual(
+    at: &Isometry,
+    dir: Vec3,
+    reading: &[f64; 2],
+    u: &[f64; 3],
+) -> Option<(Hit, [f64; 2])> {
+    let (pred, h) = local_reading(at, dir)?;
+    let [a, b, c] = *u;
+    let r = [pred[0] - reading[0], pred[1] - reading[1]];
+    Some((h, [a * r[0] + b * r[1], c * r[1]]))
+}
+
+/// The whitened cost `sum_i |U_i r_i|^2` at a PSD pose (`None` when a ray misses its plane or the
+/// cost is not finite).
+fn cost_at(aim: &Aim, readings: &Readings, w: &Whitening, at: &Isometry) -> Option<f64> {
+    let mut cost = 0.0;
+    for (k, dir) in aim.directions().iter().enumerate() {
+        let (_, rw) = whitened_residual(at, *dir, &readings[k], &w.u[k])?;
+        cost += rw[0] * rw[0] + rw[1] * rw[1];
+    }
+    cost.is_finite().then_some(cost)
+}
+
+/// `J^T r` and (when asked) `J^T J` at a PSD pose, whitened.
 struct Normal {
-    cost: f64,
     jtj: [[f64; 6]; 6],
     jtr: [f64; 6],
 }
 
-fn normal_equations(
+/// How much of [`Normal`] holds the values at the current pose of a fit: the cost pass alone
+/// evaluates each candidate step, and the Jacobian's terms are summed only where a step needs
+/// them (a rejected step or the last one needs neither; a chord step needs `J^T r` alone).
+#[derive(Clone, Copy, PartialEq, PartialOrd)]
+enum Terms {
+    Stale,
+    Gradient,
+    Full,
+}
+
+/// Sums `J^T r` (and `J^T J` with `with_jtj`) at `at` into `n`, ray by ray in order, each ray's
+/// terms in the order of one combined pass (the cost pass at `at` found every ray's hit).
+fn accumulate(
     aim: &Aim,
     readings: &Readings,
     w: &Whitening,
     at: &Isometry,
-    with_jacobian: bool,
-) -> Option<Normal> {
-    let mut n = Normal {
-        cost: 0.0,
-        jtj: [[0.0; 6]; 6],
-        jtr: [0.0; 6],
-    };
+    n: &mut Normal,
+    with_jtj: bool,
+) -> Option<()> {
+    n.jtr = [0.0; 6];
+    if with_jtj {
+        n.jtj = [[0.0; 6]; 6];
+    }
     for (k, dir) in aim.directions().iter().enumerate() {
-        let (pred, j) = local_jacobian(at, *dir)?;
+        let (h, rw) = whitened_residual(at, *dir, &readings[k], &w.u[k])?;
+        let j = local_derivative(at, *dir, &h);
         let [a, b, c] = w.u[k];
-        let r = [pred[0] - readings[k][0], pred[1] - readings[k][1]];
-        let rw = [a * r[0] + b * r[1], c * r[1]];
-        n.cost += rw[0] * rw[0] + rw[1] * rw[1];
-        if !with_jacobian {
-            continue;
-        }
         let jw: [[f64; 6]; 2] = [
             std::array::from_fn(|q| a * j[0][q] + b * j[1][q]),
             std::array::from_fn(|q| c * j[1][q]),
         ];
         for p in 0..6 {
             n.jtr[p] += jw[0][p] * rw[0] + jw[1][p] * rw[1];
-            for q in p..6 {
-                n.jtj[p][q] += jw[0][p] * jw[0][q] + jw[1][p] * jw[1][q];
+        }
+        if with_jtj {
+            for p in 0..6 {
+                for q in p..6 {
+                    n.jtj[p][q] += jw[0][p] * jw[0][q] + jw[1][p] * jw[1][q];
+                }
             }
         }
     }
-    for p in 0..6 {
-        for q in 0..p {
-            n.jtj[p][q] = n.jtj[q][p];
+    if with_jtj {
+        for p in 0..6 {
+            for q in 0..p {
+                n.jtj[p][q] = n.jtj[q][p];
+            }
         }
     }
-    n.cost.is_finite().then_some(n)
+    Some(())
 }
 
 /// `exp([omega]x)` (Rodrigues).
@@ -159,36 +211,46 @@ fn fit(
     stop: Stop,
 ) -> Option<(Isometry, f64)> {
     let mut at = *start;
-    let mut cur = normal_equations(aim, readings, w, &at, true)?;
+    let mut cost = cost_at(aim, readings, w, &at)?;
+    let mut normal = Normal {
+        jtj: [[0.0; 6]; 6],
+        jtr: [0.0; 6],
+    };
+    let mut terms = Terms::Stale;
     let floor = 2.0 * aim.len() as f64 * RESIDUAL_FLOOR * RESIDUAL_FLOOR;
     let mut lambda = 1e-3;
     // Chord steps (whitened fits): the factors of an earlier damped matrix, kept while each
     // accepted step lowers the cost at least ten times less than the one before.
     let chord = stop.decrease > 0.0;
-    let mut kept: Option<linalg::LuFactors<6>> = None;
+    let mut lu = linalg::LuFactors::<6>::default();
+    let mut kept = false;
     let mut last_decrease = f64::INFINITY;
     for it in 0..MAX_ITERATIONS {
-        if cur.cost <= floor {
+        if cost <= floor {
             break;
         }
         if let Some(b) = best {
-            if it >= ABANDON_AFTER && cur.cost > ABANDON_FACTOR * b + ABANDON_MARGIN {
+            if it >= ABANDON_AFTER && cost > ABANDON_FACTOR * b + ABANDON_MARGIN {
                 return None;
             }
         }
-        let factors = match kept.take() {
-            Some(lu) => Ok(lu),
-            None => {
-                // Column-major `J^T J + lambda diag(J^T J)` (symmetric: rows and columns alike).
-                let mut a = cur.jtj;
-                for (p, col) in a.iter_mut().enumerate() {
-                    col[p] += lambda * cur.jtj[p][p];
-                }
-                linalg::LuFactors::<6>::factor(&a)
+        let reuse = std::mem::take(&mut kept);
+        let need = if reuse { Terms::Gradient } else { Terms::Full };
+        if terms < need {
+            accumulate(aim, readings, w, &at, &mut normal, need == Terms::Full)?;
+            terms = need;
+        }
+        let factored = reuse || {
+            // Column-major `J^T J + lambda diag(J^T J)` (symmetric: rows and columns alike).
+            let mut a = normal.jtj;
+            for (p, col) in a.iter_mut().enumerate() {
+                col[p] += lambda * normal.jtj[p][p];
             }
+            lu.refactor(&a).is_ok()
         };
-        let rhs = cur.jtr.map(|v| -v);
-        let Ok((lu, b)) = factors.and_then(|lu| lu.solve(&rhs).map(|b| (lu, b))) else {
+        let rhs = normal.jtr.map(|v| -v);
+        let solved = if factored { lu.solve(&rhs).ok() } else { None };
+        let Some(b) = solved else {
             lambda *= 10.0;
             if lambda > 1e12 {
                 break;
@@ -198,22 +260,18 @@ fn fit(
         let small = b[..3].iter().all(|v| v.abs() <= STEP_TOL_MM)
             && b[3..].iter().all(|v| v.abs() <= STEP_TOL_MM * 1e-2);
         let cand = apply(&at, &b);
-        // A small step ends the fit whether or not it is accepted: its Jacobian is not needed.
-        let improved =
-            normal_equations(aim, readings, w, &cand, !small).filter(|n| n.cost <= cur.cost);
-        match improved {
+        match cost_at(aim, readings, w, &cand).filter(|&c| c <= cost) {
             Some(next) => {
-                let decrease = cur.cost - next.cost;
-                let stalled = decrease <= COST_RTOL * cur.cost || decrease <= stop.decrease;
+                let decrease = cost - next;
+                let stalled = decrease <= COST_RTOL * cost || decrease <= stop.decrease;
                 at = cand;
-                cur = next;
+                cost = next;
+                terms = Terms::Stale;
                 lambda = (lambda / 3.0).max(1e-12);
                 if small || stalled {
                     break;
                 }
-                if chord && decrease <= 0.1 * last_decrease {
-                    kept = Some(lu);
-                }
+                kept = chord && decrease <= 0.1 * last_decrease;
                 last_decrease = decrease;
             }
             // A step this small that does not lower the cost: the minimum to rounding.
@@ -226,7 +284,7 @@ fn fit(
             }
         }
     }
-    Some((at, cur.cost))
+    Some((at, cost))
 }
 
 /// Gauss-Newton (Levenberg-Marquardt) on exact readings from `start`, unit weights: the PSD pose
@@ -234,10 +292,15 @@ fn fit(
 /// readings where the PSD nearly faces the source ([`super::FACE_ON_POLISH_RAD`]); `None` when a
 /// ray misses the start's plane.
 pub(super) fn polish(aim: &Aim, readings: &Readings, start: &Isometry) -> Option<Isometry> {
-    let unit = Whitening {
-        u: [[1.0, 0.0, 1.0]; MAX_RAYS],
-    };
-    fit(aim, readings, &unit, start, None, Stop { decrease: 0.0 }).map(|(at, _)| at)
+    fit(
+        aim,
+        readings,
+        &Whitening::UNIT,
+        start,
+        None,
+        Stop { decrease: 0.0 },
+    )
+    .map(|(at, _)| at)
 }
 
 /// The PSD pose mirrored about the line of sight: the plane tilted by the smallest rotation that
@@ -359,30 +422,28 @@ pub fn estimate(
         },
     };
     let mut best: Option<(Isometry, f64)> = None;
-    let mut weights = None;
+    let mut w = Whitening::UNIT;
+    let mut weighted = false;
     if let Some(p) = paper {
-        let w = Whitening::new(aim, noise, p).ok_or(EstimationError::NoStart)?;
+        w.fill(aim, noise, p).ok_or(EstimationError::NoStart)?;
+        weighted = true;
         best = fit(aim, readings, &w, p, None, stop);
         if best.is_some_and(|(_, cost)| cost <= mirror_gate(aim.len(), noise)) {
             return finish(aim, readings, platform_from_psd, cfg, best);
         }
-        weights = Some(w);
     }
     let others = match super::ippe::planar_hypotheses(aim, readings) {
         Some([a, b]) => [Some(a), Some(b)],
         None => [paper.map(|p| mirror(aim, p)), None],
     };
-    let w = match weights {
-        Some(w) => w,
-        None => {
-            let first = others
-                .iter()
-                .flatten()
-                .next()
-                .ok_or(EstimationError::NoStart)?;
-            Whitening::new(aim, noise, first).ok_or(EstimationError::NoStart)?
-        }
-    };
+    if !weighted {
+        let first = others
+            .iter()
+            .flatten()
+            .next()
+            .ok_or(EstimationError::NoStart)?;
+        w.fill(aim, noise, first).ok_or(EstimationError::NoStart)?;
+    }
     for s in others.iter().flatten() {
         if let Some((pose, cost)) = fit(aim, readings, &w, s, best.map(|b| b.1), stop) {
             if best.is_none_or(|(_, c)| cost < c) {
@@ -427,7 +488,7 @@ mod tests {
     use crate::estimation::picks_mirror;
     use crate::experiment::streams;
     use crate::kinematics::Pprs;
-    use crate::sensing::Sensing;
+    use crate::sensing::{Sensing, Targets};
     use rand::RngExt;
 
     const WHITENED: Stop = Stop {
@@ -460,6 +521,107 @@ mod tests {
             }
         }
         out
+    }
+
+    /// The one-pass normal equations of the fit before its passes were split (cost, `J^T J` and
+    /// `J^T r` from one `local_jacobian` per ray): the reference that the split passes must
+    /// reproduce bit for bit.
+    fn one_pass(
+        aim: &Aim,
+        readings: &Readings,
+        w: &Whitening,
+        at: &Isometry,
+    ) -> Option<(f64, Normal)> {
+        let mut n = Normal {
+            jtj: [[0.0; 6]; 6],
+            jtr: [0.0; 6],
+        };
+        let mut cost = 0.0;
+        for (k, dir) in aim.directions().iter().enumerate() {
+            let (pred, j) = crate::fisher::local_jacobian(at, *dir)?;
+            let [a, b, c] = w.u[k];
+            let r = [pred[0] - readings[k][0], pred[1] - readings[k][1]];
+            let rw = [a * r[0] + b * r[1], c * r[1]];
+            cost += rw[0] * rw[0] + rw[1] * rw[1];
+            let jw: [[f64; 6]; 2] = [
+                std::array::from_fn(|q| a * j[0][q] + b * j[1][q]),
+                std::array::from_fn(|q| c * j[1][q]),
+            ];
+            for p in 0..6 {
+                n.jtr[p] += jw[0][p] * rw[0] + jw[1][p] * rw[1];
+                for q in p..6 {
+                    n.jtj[p][q] += jw[0][p] * jw[0][q] + jw[1][p] * jw[1][q];
+                }
+            }
+        }
+        for p in 0..6 {
+            for q in 0..p {
+                n.jtj[p][q] = n.jtj[q][p];
+            }
+        }
+        cost.is_finite().then_some((cost, n))
+    }
+
+    #[test]
+    fn the_split_passes_give_the_one_pass_bits() {
+        for (sigma_um, rays) in [
+            (0.003, Targets::PAPER),
+            (1.0, Targets::ring(12, 6.0).unwrap()),
+        ] {
+            let s = Sensing {
+                noise: noise_um(sigma_um),
+                targets: rays,
+                ..Sensing::default()
+            };
+            let mut rng = streams::sensing_rng(5, 0);
+            for (i, psd) in random_psd_poses(100, 7).iter().enumerate() {
+                let aim = s.aim(psd);
+                let r = s.read_noisy(&aim, psd, &mut rng).unwrap();
+                let w = Whitening::new(&aim, &s.noise, psd).unwrap();
+                // Off the readings' pose, as a fit's iterates are.
+                let at = apply(
+                    psd,
+                    &[0.01 * i as f64, -0.02, 0.005, 1e-4, -2e-4 * i as f64, 3e-5],
+                );
+                let (cost, want) = one_pass(&aim, &r, &w, &at).unwrap();
+                assert_eq!(
+                    cost_at(&aim, &r, &w, &at).map(f64::to_bits),
+                    Some(cost.to_bits())
+                );
+                let mut got = Normal {
+                    jtj: [[f64::NAN; 6]; 6],
+                    jtr: [f64::NAN; 6],
+                };
+                accumulate(&aim, &r, &w, &at, &mut got, false).unwrap();
+                assert_eq!(
+                    got.jtr.map(f64::to_bits),
+                    want.jtr.map(f64::to_bits),
+                    "pose {i}"
+                );
+                assert!(got.jtj[0][0].is_nan(), "J^T J summed though not asked for");
+                accumulate(&aim, &r, &w, &at, &mut got, true).unwrap();
+                assert_eq!(
+                    got.jtr.map(f64::to_bits),
+                    want.jtr.map(f64::to_bits),
+                    "pose {i}"
+                );
+                for p in 0..6 {
+                    assert_eq!(
+                        got.jtj[p].map(f64::to_bits),
+                        want.jtj[p].map(f64::to_bits),
+                        "pose {i}"
+                    );
+                }
+            }
+        }
+        // A ray that misses: no cost, as before.
+        let s = Sensing::default();
+        let psd = random_psd_poses(1, 3)[0];
+        let aim = s.aim(&psd);
+        let r = s.read(&aim, &psd).unwrap();
+        let away = Isometry::new(psd.rot, psd.trans * -1.0);
+        assert!(one_pass(&aim, &r, &Whitening::UNIT, &away).is_none());
+        assert!(cost_at(&aim, &r, &Whitening::UNIT, &away).is_none());
     }
 
     #[test]
