@@ -169,6 +169,13 @@ pub fn reading_covariance(
     Some(s)
 }
 
+/// True when [`reading_covariance`] is the same for every ray and every pose under `noise` (no
+/// pointing error: PSD noise and quantization alone), so one evaluation serves every ray.
+pub fn reading_covariance_is_uniform(noise: &SensorNoise) -> bool {
+    // The negation of `reading_covariance`'s own test for its pointing term.
+    !(noise.pointing_sigma_rad > 0.0)
+}
+
 /// Inverse of a symmetric positive definite 2x2 matrix, or `None`.
 pub fn inverse2(s: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
     let det = s[0][0] * s[1][1] - s[0][1] * s[1][0];

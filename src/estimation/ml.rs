@@ -15,7 +15,10 @@
 //! cost.
 
 use super::{Estimate, EstimationError, EstimatorConfig, RAYS};
-use crate::fisher::{inverse2, local_derivative, local_reading, reading_covariance, Hit};
+use crate::fisher::{
+    inverse2, local_derivative, local_reading, reading_covariance, reading_covariance_is_uniform,
+    Hit,
+};
 use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
 use crate::sensing::{Aim, Readings, SensorNoise, MAX_RAYS, MIN_RAYS};
@@ -34,17 +37,27 @@ const COST_RTOL: f64 = 1e-12;
 /// exact readings): the rounding level of the readings.
 const RESIDUAL_FLOOR: f64 = 1e-12;
 
-/// Whitening of each ray's residual: upper-triangular `U_i` with `U_i^T U_i = S_i^-1`.
+/// Whitening of each ray's residual: upper-triangular `U_i` with `U_i^T U_i = S_i^-1`, as
+/// `[a, b, c]` for `U_i = [[a, b], [0, c]]`.
+///
+/// Boxing the large variant (clippy's advice) would allocate per estimate; it is built in place
+/// (the fit reads it by reference) and only with pointing error on, so its size costs nothing
+/// in the uniform case.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy)]
-struct Whitening {
-    u: [[f64; 3]; MAX_RAYS],
+enum Whitening {
+    /// The same for every ray: exact readings (unit weights), or a sensor model whose reading
+    /// covariance depends on neither the ray nor the pose ([`reading_covariance_is_uniform`]),
+    /// evaluated once instead of once per ray (the same expression on the same inputs: the same
+    /// bits).
+    Uniform([f64; 3]),
+    /// One per ray (pointing error on).
+    PerRay([[f64; 3]; MAX_RAYS]),
 }
 
 impl Whitening {
     /// Unit weights (exact readings: the fit runs in millimetres).
-    const UNIT: Whitening = Whitening {
-        u: [[1.0, 0.0, 1.0]; MAX_RAYS],
-    };
+    const UNIT: Whitening = Whitening::Uniform([1.0, 0.0, 1.0]);
 
     /// The whitening of `aim`'s readings under `noise`, their covariance evaluated at `at`,
     /// written into `self` (unit weights for exact readings); `None` when a ray misses or a
@@ -54,14 +67,36 @@ impl Whitening {
             *self = Whitening::UNIT;
             return Some(());
         }
-        for (k, dir) in aim.directions().iter().enumerate() {
-            let w = inverse2(&reading_covariance(noise, at, *dir)?)?;
+        let of = |dir: Vec3| -> Option<[f64; 3]> {
+            let w = inverse2(&reading_covariance(noise, at, dir)?)?;
             let a = w[0][0].sqrt();
             let b = w[0][1] / a;
             let c = (w[1][1] - b * b).max(0.0).sqrt();
-            self.u[k] = [a, b, c];
+            Some([a, b, c])
+        };
+        if reading_covariance_is_uniform(noise) {
+            *self = match aim.directions().first() {
+                Some(dir) => Whitening::Uniform(of(*dir)?),
+                None => Whitening::UNIT,
+            };
+            return Some(());
+        }
+        *self = Whitening::PerRay([[1.0, 0.0, 1.0]; MAX_RAYS]);
+        if let Whitening::PerRay(u) = self {
+            for (k, dir) in aim.directions().iter().enumerate() {
+                u[k] = of(*dir)?;
+            }
         }
         Some(())
+    }
+
+    /// Ray `k`'s `[a, b, c]`.
+    #[inline(always)]
+    fn ray(&self, k: usize) -> &[f64; 3] {
+        match self {
+            Whitening::Uniform(u) => u,
+            Whitening::PerRay(u) => &u[k],
+        }
     }
 
     #[cfg(test)]
@@ -91,7 +126,7 @@ fn whitened_residual(
 fn cost_at(aim: &Aim, readings: &Readings, w: &Whitening, at: &Isometry) -> Option<f64> {
     let mut cost = 0.0;
     for (k, dir) in aim.directions().iter().enumerate() {
-        let (_, rw) = whitened_residual(at, *dir, &readings[k], &w.u[k])?;
+        let (_, rw) = whitened_residual(at, *dir, &readings[k], w.ray(k))?;
         cost += rw[0] * rw[0] + rw[1] * rw[1];
     }
     cost.is_finite().then_some(cost)
@@ -128,9 +163,9 @@ fn accumulate(
         n.jtj = [[0.0; 6]; 6];
     }
     for (k, dir) in aim.directions().iter().enumerate() {
-        let (h, rw) = whitened_residual(at, *dir, &readings[k], &w.u[k])?;
+        let (h, rw) = whitened_residual(at, *dir, &readings[k], w.ray(k))?;
         let j = local_derivative(at, *dir, &h);
-        let [a, b, c] = w.u[k];
+        let [a, b, c] = *w.ray(k);
         let jw: [[f64; 6]; 2] = [
             std::array::from_fn(|q| a * j[0][q] + b * j[1][q]),
             std::array::from_fn(|q| c * j[1][q]),
@@ -539,7 +574,7 @@ mod tests {
         let mut cost = 0.0;
         for (k, dir) in aim.directions().iter().enumerate() {
             let (pred, j) = crate::fisher::local_jacobian(at, *dir)?;
-            let [a, b, c] = w.u[k];
+            let [a, b, c] = *w.ray(k);
             let r = [pred[0] - readings[k][0], pred[1] - readings[k][1]];
             let rw = [a * r[0] + b * r[1], c * r[1]];
             cost += rw[0] * rw[0] + rw[1] * rw[1];
@@ -622,6 +657,47 @@ mod tests {
         let away = Isometry::new(psd.rot, psd.trans * -1.0);
         assert!(one_pass(&aim, &r, &Whitening::UNIT, &away).is_none());
         assert!(cost_at(&aim, &r, &Whitening::UNIT, &away).is_none());
+    }
+
+    #[test]
+    fn one_whitening_for_all_rays_is_each_ray_s_own() {
+        let models = [
+            noise_um(0.003),
+            SensorNoise {
+                resolution_mm: 2e-4,
+                readings_per_ray: 5,
+                ..noise_um(0.1)
+            },
+            SensorNoise {
+                pointing_sigma_rad: 1e-6,
+                ..noise_um(0.1)
+            },
+        ];
+        for (m, noise) in models.iter().enumerate() {
+            let s = Sensing {
+                noise: *noise,
+                targets: Targets::ring(12, 6.0).unwrap(),
+                ..Sensing::default()
+            };
+            assert_eq!(reading_covariance_is_uniform(noise), m < 2);
+            for psd in random_psd_poses(20, 13 + m as u64) {
+                let aim = s.aim(&psd);
+                let w = Whitening::new(&aim, noise, &psd).unwrap();
+                assert_eq!(matches!(w, Whitening::Uniform(_)), m < 2);
+                for (k, dir) in aim.directions().iter().enumerate() {
+                    // The per-ray evaluation of the fit before the uniform case was shared.
+                    let inv = inverse2(&reading_covariance(noise, &psd, *dir).unwrap()).unwrap();
+                    let a = inv[0][0].sqrt();
+                    let b = inv[0][1] / a;
+                    let c = (inv[1][1] - b * b).max(0.0).sqrt();
+                    assert_eq!(
+                        w.ray(k).map(f64::to_bits),
+                        [a, b, c].map(f64::to_bits),
+                        "model {m}, ray {k}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
