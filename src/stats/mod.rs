@@ -56,8 +56,9 @@ pub mod exact_sum;
 mod histogram;
 mod moments;
 pub mod sketch;
+mod store;
 
 pub use exact_sum::{ExactSum, ParseExactSumError};
 pub use histogram::Histogram;
 pub use moments::{Moments, ScalarSummary};
-pub use sketch::{LogSketch, SKETCH_GAMMA, SKETCH_RELATIVE_ACCURACY, SKETCH_ZERO_THRESHOLD};
+pub use sketch::{Keyed, LogSketch, SKETCH_GAMMA, SKETCH_RELATIVE_ACCURACY, SKETCH_ZERO_THRESHOLD};

@@ -24,22 +24,28 @@
 //! `x` (no logarithm), so bucket indices are bit-identical on every
 //! platform. Representatives invert `f` by Newton's method on the cubic,
 //! also with basic operations only. Smaller magnitudes (and zeros) go to a
-//! separate zero bucket, represented by 0. Counts are `u64`, so merging is
-//! exact, commutative and associative.
+//! separate zero bucket, represented by 0. Counts are exact integers (`u64`
+//! in every count a sketch reports), so merging is exact, commutative and
+//! associative.
 //!
-//! Storage is dense per sign: a `Vec<u64>` covering exactly the bucket
-//! range from the smallest to the largest index seen. Adding to a bucket
-//! inside the range is an index computation and an increment; only a value
-//! outside the range grows the vector (amortized, so allocation is rare
-//! once the range has been seen). Memory is 8 bytes per bucket of the
-//! range: ≈ 233 buckets (1.9 KiB) per factor of 10 between the smallest and
-//! largest magnitude of each sign, at most ≈ 141 000 buckets (1.1 MiB) for
-//! data spanning the whole range `1e-300 ..= f64::MAX`.
+//! Storage is dense per sign (a [`Store`](super::store)): a vector covering
+//! exactly the bucket range from the smallest to the largest index seen,
+//! with `u32` counts until a count needs more. Adding to a bucket inside the
+//! range is an index computation and an increment, without a branch on the
+//! sign (the two stores are indexed by the sign bit); only a value outside
+//! the range grows the vector (amortized, so allocation is rare once the
+//! range has been seen). Memory is 4 bytes per bucket of the range (8 past
+//! `u32` counts): ≈ 233 buckets (0.9 KiB) per factor of 10 between the
+//! smallest and largest magnitude of each sign, at most ≈ 141 000 buckets
+//! (0.55 MiB) for data spanning the whole range `1e-300 ..= f64::MAX`. When
+//! several sketches take the same value, its bucket is found once
+//! ([`Keyed`]).
 //!
 //! Serialized form (bucket indices as string keys, sorted numerically):
 //! `{"positive":{"-12":5,"230":1},"negative":{"0":2},"zero":3}`.
 
 use super::count_map;
+use super::store::Store;
 use serde::{de, Deserialize, Deserializer, Serialize, Serializer};
 use std::collections::BTreeMap;
 
@@ -118,6 +124,49 @@ const fn bucket_index(magnitude: f64) -> i32 {
     (if (t as f64) < r { t + 1 } else { t }) as i32
 }
 
+/// The key of the zero bucket in [`Keyed`] (below every bucket index).
+const ZERO_KEY: i32 = i32::MIN;
+
+/// A value together with the sketch bucket of its magnitude, found once ([`Keyed::new`]) for
+/// every sketch that takes the value or its magnitude ([`LogSketch::add_keyed`],
+/// `Moments::add_keyed`): the bucket index does not depend on the sign, so `x` and `|x|` share it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Keyed {
+    x: f64,
+    /// `bucket_index(|x|)`, or [`ZERO_KEY`] below the zero threshold (meaningless when `x` is
+    /// not finite: every add ignores such values).
+    key: i32,
+}
+
+impl Keyed {
+    /// `x` and the bucket of `|x|`.
+    #[inline]
+    pub fn new(x: f64) -> Keyed {
+        let magnitude = x.abs();
+        let key = if magnitude < SKETCH_ZERO_THRESHOLD {
+            ZERO_KEY
+        } else {
+            bucket_index(magnitude)
+        };
+        Keyed { x, key }
+    }
+
+    /// The value.
+    #[inline]
+    pub fn value(self) -> f64 {
+        self.x
+    }
+
+    /// `|x|` with the same bucket.
+    #[inline]
+    pub fn abs(self) -> Keyed {
+        Keyed {
+            x: self.x.abs(),
+            key: self.key,
+        }
+    }
+}
+
 /// `2^e` for `e` in `-1022 ..= 1023` (exact).
 fn pow2(e: i64) -> f64 {
     f64::from_bits(((e + 1023) as u64) << 52)
@@ -163,101 +212,13 @@ pub(super) fn quantile_rank(q: f64, n: u64) -> u64 {
     ((q * (n - 1) as f64).floor() as u64).min(n - 1)
 }
 
-/// Dense counts of the buckets `offset .. offset + counts.len()`.
-///
-/// Invariant: either `counts` is empty or its first and last entries are
-/// non-zero, so equal contents have equal representations.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-struct Store {
-    offset: i32,
-    counts: Vec<u64>,
-}
-
-impl Store {
-    /// An empty store.
-    const fn new() -> Self {
-        Store {
-            offset: 0,
-            counts: Vec::new(),
-        }
-    }
-
-    /// Adds `n > 0` to bucket `k`.
-    #[inline]
-    fn add(&mut self, k: i32, n: u64) {
-        let i = k.wrapping_sub(self.offset) as usize; // huge if k < offset
-        if i >= self.counts.len() {
-            self.cover(k);
-        }
-        let slot = &mut self.counts[(k - self.offset) as usize];
-        *slot = slot.saturating_add(n);
-    }
-
-    /// Grows the range to include bucket `k` (cold path).
-    #[cold]
-    fn cover(&mut self, k: i32) {
-        if self.counts.is_empty() {
-            self.offset = k;
-            self.counts.push(0);
-        } else if k < self.offset {
-            let extra = (self.offset - k) as usize;
-            self.counts.splice(0..0, std::iter::repeat_n(0, extra));
-            self.offset = k;
-        } else {
-            self.counts.resize((k - self.offset) as usize + 1, 0);
-        }
-    }
-
-    /// Adds all counts of `other`.
-    fn merge(&mut self, other: &Store) {
-        let Some(last) = other.last_index() else {
-            return;
-        };
-        self.cover_range(other.offset, last);
-        let start = (other.offset - self.offset) as usize;
-        for (mine, &theirs) in self.counts[start..].iter_mut().zip(&other.counts) {
-            *mine = mine.saturating_add(theirs);
-        }
-    }
-
-    /// Grows the range to include `first ..= last`.
-    fn cover_range(&mut self, first: i32, last: i32) {
-        for k in [first, last] {
-            if k.wrapping_sub(self.offset) as usize >= self.counts.len() {
-                self.cover(k);
-            }
-        }
-    }
-
-    /// Largest bucket index in the range, `None` if empty.
-    fn last_index(&self) -> Option<i32> {
-        let len = i32::try_from(self.counts.len()).ok()?;
-        (len > 0).then(|| self.offset + len - 1)
-    }
-
-    /// Non-empty buckets `(index, count)` in increasing index order.
-    fn iter(&self) -> impl DoubleEndedIterator<Item = (i32, u64)> + '_ {
-        let offset = self.offset;
-        self.counts
-            .iter()
-            .enumerate()
-            .filter(|&(_, &c)| c != 0)
-            .map(move |(i, &c)| (offset + i as i32, c)) // the range has < 2^31 buckets
-    }
-}
-
-impl Serialize for Store {
-    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.collect_map(self.iter())
-    }
-}
-
 /// Mergeable quantile sketch with relative accuracy [`SKETCH_RELATIVE_ACCURACY`].
 /// See the [module documentation](self). Min and max are not tracked.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct LogSketch {
-    positive: Store,
-    negative: Store,
+    /// The positive values' store (index 0) and the negative values' (index 1): indexed by the
+    /// sign bit, so that adding a value does not branch on its sign.
+    stores: [Store; 2],
     zero: u64,
     /// Total of all counts (derived, not serialized).
     count: u64,
@@ -267,8 +228,7 @@ impl LogSketch {
     /// An empty sketch.
     pub const fn new() -> Self {
         LogSketch {
-            positive: Store::new(),
-            negative: Store::new(),
+            stores: [Store::new(), Store::new()],
             zero: 0,
             count: 0,
         }
@@ -277,24 +237,31 @@ impl LogSketch {
     /// Adds one value. Non-finite values are ignored (not counted).
     #[inline]
     pub fn add(&mut self, x: f64) {
-        if !x.is_finite() {
+        self.add_keyed(Keyed::new(x));
+    }
+
+    /// Adds one value whose bucket was found before ([`Keyed::new`]); the same as
+    /// [`LogSketch::add`] of `value.value()`. Non-finite values are ignored (not counted).
+    #[inline]
+    pub fn add_keyed(&mut self, value: Keyed) {
+        if !value.x.is_finite() {
             return;
         }
-        let magnitude = x.abs();
-        if magnitude < SKETCH_ZERO_THRESHOLD {
+        if value.key == ZERO_KEY {
             self.zero = self.zero.saturating_add(1);
-        } else if x > 0.0 {
-            self.positive.add(bucket_index(magnitude), 1);
         } else {
-            self.negative.add(bucket_index(magnitude), 1);
+            // A magnitude at or above the threshold: positive exactly when the sign bit is clear.
+            let store = &mut self.stores[usize::from(value.x.is_sign_negative())];
+            store.increment(value.key);
         }
         self.count = self.count.saturating_add(1);
     }
 
     /// Adds all counts of `other` (exact; counts saturate at `u64::MAX`).
     pub fn merge(&mut self, other: &LogSketch) {
-        self.positive.merge(&other.positive);
-        self.negative.merge(&other.negative);
+        for (mine, theirs) in self.stores.iter_mut().zip(&other.stores) {
+            mine.merge(theirs);
+        }
         self.zero = self.zero.saturating_add(other.zero);
         self.count = self.count.saturating_add(other.count);
     }
@@ -316,7 +283,7 @@ impl LogSketch {
 
     /// Number of distinct non-empty buckets (excluding the zero bucket).
     pub fn bucket_count(&self) -> usize {
-        self.positive.iter().count() + self.negative.iter().count()
+        self.stores.iter().map(|s| s.iter().count()).sum()
     }
 
     /// Approximate value of the element of rank `floor(q (count - 1))`
@@ -330,7 +297,8 @@ impl LogSketch {
         }
         let rank = quantile_rank(q, self.count);
         let mut seen = 0u64;
-        for (k, c) in self.negative.iter().rev() {
+        let [positive, negative] = &self.stores;
+        for (k, c) in negative.iter().rev() {
             seen = seen.saturating_add(c);
             if rank < seen {
                 return Some(-representative(k));
@@ -340,7 +308,7 @@ impl LogSketch {
         if rank < seen {
             return Some(0.0);
         }
-        for (k, c) in self.positive.iter() {
+        for (k, c) in positive.iter() {
             seen = seen.saturating_add(c);
             if rank < seen {
                 return Some(representative(k));
@@ -372,8 +340,8 @@ struct SketchRepr {
 impl Serialize for LogSketch {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         SketchRef {
-            positive: &self.positive,
-            negative: &self.negative,
+            positive: &self.stores[0],
+            negative: &self.stores[1],
             zero: self.zero,
         }
         .serialize(serializer)
@@ -409,8 +377,10 @@ impl<'de> Deserialize<'de> for LogSketch {
         let values = repr.positive.values().chain(repr.negative.values());
         let count = count_map::checked_total(values.chain(&zero))?;
         Ok(LogSketch {
-            positive: store_from_map(&repr.positive),
-            negative: store_from_map(&repr.negative),
+            stores: [
+                store_from_map(&repr.positive),
+                store_from_map(&repr.negative),
+            ],
             zero: repr.zero,
             count,
         })
@@ -539,6 +509,67 @@ mod tests {
         assert_eq!(bucket_index(SKETCH_GAMMA * 1.000_000_1), 2);
         const { assert!(SKETCH_MIN_INDEX < -68_000 && SKETCH_MAX_INDEX > 70_000) };
         assert!(representative(SKETCH_MAX_INDEX) >= f64::MAX * (1.0 - SKETCH_RELATIVE_ACCURACY));
+    }
+
+    /// A value's bucket found once ([`Keyed`]) and added to the sketches of the value and of its
+    /// magnitude gives the same sketches as adding the values.
+    #[test]
+    fn keyed_adds_equal_plain_adds() {
+        let mut values: Vec<f64> = (-3000..3000)
+            .map(|i| f64::from(i) * 1.37e-4 * (f64::from(i) * 0.1).sin())
+            .collect();
+        values.extend([0.0, -0.0, 1e-310, -1e-300, f64::MAX, -f64::MAX, 5e-324]);
+        values.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+        let (mut plain, mut keyed) = (LogSketch::new(), LogSketch::new());
+        let (mut plain_abs, mut keyed_abs) = (LogSketch::new(), LogSketch::new());
+        for &v in &values {
+            let k = Keyed::new(v);
+            assert_eq!(k.value().to_bits(), v.to_bits());
+            assert_eq!(k.abs().value().to_bits(), v.abs().to_bits());
+            plain.add(v);
+            keyed.add_keyed(k);
+            plain_abs.add(v.abs());
+            keyed_abs.add_keyed(k.abs());
+        }
+        assert_eq!(keyed, plain);
+        assert_eq!(keyed_abs, plain_abs);
+        assert_eq!(plain.count(), values.len() as u64 - 3);
+        assert_eq!(
+            serde_json::to_string(&keyed).unwrap(),
+            serde_json::to_string(&plain).unwrap()
+        );
+        assert_eq!(
+            serde_json::to_string(&keyed_abs).unwrap(),
+            serde_json::to_string(&plain_abs).unwrap()
+        );
+        // Both signs were exercised; the magnitudes all went to the positive store.
+        let [positive, negative] = &plain.stores;
+        assert!(positive.iter().count() > 100 && negative.iter().count() > 100);
+        assert_eq!(plain_abs.stores[1].iter().count(), 0);
+    }
+
+    /// Counts past `u32::MAX` (held wide inside the stores) read, merge and serialize exactly.
+    #[test]
+    fn counts_past_u32_are_exact() {
+        let big = u64::from(u32::MAX);
+        let json = format!(r#"{{"positive":{{"0":{big}}},"negative":{{"70":{big}}},"zero":0}}"#);
+        let mut s: LogSketch = serde_json::from_str(&json).unwrap();
+        s.add(1.0);
+        s.add(-2.0);
+        s.add(-2.0);
+        let mut merged = s.clone();
+        merged.merge(&s);
+        assert_eq!(
+            serde_json::to_string(&merged).unwrap(),
+            format!(
+                r#"{{"positive":{{"0":{}}},"negative":{{"70":{}}},"zero":0}}"#,
+                2 * (big + 1),
+                2 * (big + 2)
+            )
+        );
+        assert_eq!(merged.count(), 2 * (2 * big + 3));
+        assert_eq!(merged.quantile(0.0), Some(-representative(70)));
+        assert_eq!(merged.quantile(1.0), Some(representative(0)));
     }
 
     #[test]
