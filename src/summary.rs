@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::localization::{IterationRecord, Observer, Outcome, OutcomeKind, TrialResult};
-use crate::stats::{Histogram, LogSketch, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
+use crate::stats::{Histogram, Keyed, LogSketch, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
 
 pub mod detail;
 pub mod sensing;
@@ -41,9 +41,16 @@ pub struct OffsetStats {
 impl OffsetStats {
     /// Adds one 6-vector.
     pub fn add(&mut self, v: &[f64; 6]) {
+        self.add_keyed(&v.map(Keyed::new));
+    }
+
+    /// Adds one 6-vector whose sketch buckets were found before (e.g. by the observer that
+    /// sketched the same offsets per iteration); the same as [`OffsetStats::add`] of the values.
+    pub fn add_keyed(&mut self, v: &[Keyed; 6]) {
         for (m, x) in self.axes.iter_mut().zip(v) {
-            m.add(*x);
+            m.add_keyed(*x);
         }
+        let v = v.map(Keyed::value);
         self.translation_norm_mm
             .add((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
         self.rotation_norm_deg
@@ -162,6 +169,11 @@ impl Accumulator {
 
     /// Records a finished trial.
     pub fn record(&mut self, r: &TrialResult) {
+        self.record_known(r, &KnownOffsets::default());
+    }
+
+    /// [`Accumulator::record`], reusing the sketch buckets of offsets seen before.
+    fn record_known(&mut self, r: &TrialResult, known: &KnownOffsets) {
         self.trials += 1;
         self.outcomes[r.outcome.kind() as usize] += 1;
         if let Some(d) = Detail::of(&r.outcome) {
@@ -174,11 +186,11 @@ impl Accumulator {
         if let Outcome::Converged { at } = r.outcome {
             self.converged_at.add(at as u32);
             if let Some(o) = &r.final_offset {
-                self.final_offset.add(o);
+                self.final_offset.add_keyed(&keyed(o, known.last.as_ref()));
             }
         }
         if let Some(o) = &r.first_offset {
-            self.first_offset.add(o);
+            self.first_offset.add_keyed(&keyed(o, known.first.as_ref()));
         }
         if let Some(e) = &r.final_estimation_error {
             self.estimation_error.add(e);
@@ -191,7 +203,10 @@ impl Accumulator {
     /// a study's comparisons and bounds, and the finished trial ([`Accumulator::record`]) all
     /// reach the accumulator through it.
     pub fn observer(&mut self) -> IterationObserver<'_> {
-        IterationObserver { acc: self }
+        IterationObserver {
+            acc: self,
+            known: KnownOffsets::default(),
+        }
     }
 
     /// Merges another accumulator into this one (exact: order and grouping do not matter).
@@ -230,10 +245,29 @@ impl Accumulator {
     }
 }
 
+/// The offsets of a trial's first and latest measurement with their sketch buckets, as the
+/// observer found them: the trial's first and final offset are the same values, so recording the
+/// trial reuses the buckets instead of finding them again.
+#[derive(Clone, Copy, Default)]
+struct KnownOffsets {
+    first: Option<[Keyed; 6]>,
+    last: Option<[Keyed; 6]>,
+}
+
+/// `v` with the sketch buckets of its values: those of `known` where it holds the same value (the
+/// same bits, hence the same bucket), found afresh otherwise.
+fn keyed(v: &[f64; 6], known: Option<&[Keyed; 6]>) -> [Keyed; 6] {
+    std::array::from_fn(|i| match known {
+        Some(k) if k[i].value().to_bits() == v[i].to_bits() => k[i],
+        _ => Keyed::new(v[i]),
+    })
+}
+
 /// Records the absolute offsets of every measurement, per iteration (allocates only the first time
 /// a worker's accumulator sees iteration k).
 pub struct IterationObserver<'a> {
     acc: &'a mut Accumulator,
+    known: KnownOffsets,
 }
 
 impl Observer for IterationObserver<'_> {
@@ -243,9 +277,12 @@ impl Observer for IterationObserver<'_> {
         if per.len() < k {
             per.resize_with(k, Default::default);
         }
-        for (sketch, v) in per[k - 1].iter_mut().zip(&r.offset) {
-            sketch.add(v.abs());
+        let offset = r.offset.map(Keyed::new);
+        for (sketch, v) in per[k - 1].iter_mut().zip(&offset) {
+            sketch.add_keyed(v.abs());
         }
+        self.known.first.get_or_insert(offset);
+        self.known.last = Some(offset);
     }
     fn comparison(&mut self, c: &crate::localization::Comparison, crlb_std: Option<&[f64; 6]>) {
         self.acc
@@ -254,7 +291,7 @@ impl Observer for IterationObserver<'_> {
             .measurement(c, crlb_std);
     }
     fn finished(&mut self, result: &TrialResult) {
-        self.acc.record(result);
+        self.acc.record_known(result, &self.known);
     }
 }
 

@@ -153,9 +153,10 @@ impl ExactSum {
             ((wide >> 32) & 0xffff_ffff) as i64,
             (wide >> 64) as i64,
         ];
-        let negative = bits >> 63 == 1;
+        // -1 for a negative value, else 0: `(d ^ sign) - sign` is `-d` or `d` without a branch.
+        let sign = (bits as i64) >> 63;
         for (limb, d) in self.limbs[i..i + 3].iter_mut().zip(digits) {
-            *limb += if negative { -d } else { d };
+            *limb += (d ^ sign) - sign;
         }
     }
 

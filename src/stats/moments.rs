@@ -2,7 +2,7 @@
 
 use super::bignum;
 use super::exact_sum::ExactSum;
-use super::sketch::LogSketch;
+use super::sketch::{Keyed, LogSketch};
 use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::cmp::Ordering;
@@ -31,6 +31,20 @@ fn total_min(a: f64, b: f64) -> f64 {
     } else {
         a
     }
+}
+
+/// The IEEE total order of `f64` as the order of `i64` (the key `f64::total_cmp` compares):
+/// an involution on the bits, so the key gives back the value with [`total_order_value`].
+#[inline]
+const fn total_order_key(x: f64) -> i64 {
+    let bits = x.to_bits() as i64;
+    bits ^ (((bits >> 63) as u64) >> 1) as i64
+}
+
+/// The value of a [`total_order_key`].
+#[inline]
+const fn total_order_value(key: i64) -> f64 {
+    f64::from_bits((key ^ (((key >> 63) as u64) >> 1) as i64) as u64)
 }
 
 /// Larger of two values in the IEEE total order.
@@ -64,10 +78,11 @@ pub struct Moments {
     non_finite: u64,
     sum: ExactSum,
     sum_sq: ExactSum,
-    /// `+inf` when empty.
-    min: f64,
-    /// `-inf` when empty.
-    max: f64,
+    /// [`total_order_key`] of the smallest value, of `+inf` when empty (an integer, so that
+    /// adding a value takes its minimum without a branch).
+    min_key: i64,
+    /// [`total_order_key`] of the largest value, of `-inf` when empty.
+    max_key: i64,
     sketch: LogSketch,
 }
 
@@ -75,8 +90,8 @@ impl PartialEq for Moments {
     fn eq(&self, other: &Self) -> bool {
         self.count == other.count
             && self.non_finite == other.non_finite
-            && self.min.to_bits() == other.min.to_bits()
-            && self.max.to_bits() == other.max.to_bits()
+            && self.min_key == other.min_key
+            && self.max_key == other.max_key
             && self.sum == other.sum
             && self.sum_sq == other.sum_sq
             && self.sketch == other.sketch
@@ -97,14 +112,23 @@ impl Moments {
             non_finite: 0,
             sum: ExactSum::new(),
             sum_sq: ExactSum::new(),
-            min: f64::INFINITY,
-            max: f64::NEG_INFINITY,
+            min_key: total_order_key(f64::INFINITY),
+            max_key: total_order_key(f64::NEG_INFINITY),
             sketch: LogSketch::new(),
         }
     }
 
     /// Adds one value; a non-finite value only increments the non-finite count.
+    #[inline]
     pub fn add(&mut self, x: f64) {
+        self.add_keyed(Keyed::new(x));
+    }
+
+    /// Adds one value whose sketch bucket was found before ([`Keyed::new`], e.g. once for
+    /// several statistics of the same value); the same as [`Moments::add`] of `value.value()`.
+    #[inline]
+    pub fn add_keyed(&mut self, value: Keyed) {
+        let x = value.value();
         if !x.is_finite() {
             self.non_finite = self.non_finite.saturating_add(1);
             return;
@@ -116,9 +140,10 @@ impl Moments {
         if square.is_finite() {
             self.sum_sq.add(error);
         }
-        self.min = total_min(self.min, x);
-        self.max = total_max(self.max, x);
-        self.sketch.add(x);
+        let key = total_order_key(x);
+        self.min_key = self.min_key.min(key);
+        self.max_key = self.max_key.max(key);
+        self.sketch.add_keyed(value);
     }
 
     /// Adds everything accumulated in `other` (exact, order-independent).
@@ -127,8 +152,8 @@ impl Moments {
         self.non_finite = self.non_finite.saturating_add(other.non_finite);
         self.sum.merge(&other.sum);
         self.sum_sq.merge(&other.sum_sq);
-        self.min = total_min(self.min, other.min);
-        self.max = total_max(self.max, other.max);
+        self.min_key = self.min_key.min(other.min_key);
+        self.max_key = self.max_key.max(other.max_key);
         self.sketch.merge(&other.sketch);
     }
 
@@ -159,12 +184,12 @@ impl Moments {
 
     /// Smallest value, `None` if empty.
     pub fn min(&self) -> Option<f64> {
-        (self.count > 0).then_some(self.min)
+        (self.count > 0).then(|| total_order_value(self.min_key))
     }
 
     /// Largest value, `None` if empty.
     pub fn max(&self) -> Option<f64> {
-        (self.count > 0).then_some(self.max)
+        (self.count > 0).then(|| total_order_value(self.max_key))
     }
 
     /// Mean: the exact sum divided by the count, correctly rounded.
@@ -212,7 +237,11 @@ impl Moments {
     /// clamped to `[min, max]`. `None` if empty or `q` is not in `[0, 1]`.
     pub fn quantile(&self, q: f64) -> Option<f64> {
         let v = self.sketch.quantile(q)?;
-        Some(total_min(total_max(v, self.min), self.max))
+        let (min, max) = (
+            total_order_value(self.min_key),
+            total_order_value(self.max_key),
+        );
+        Some(total_min(total_max(v, min), max))
     }
 
     /// The JSON-friendly summary of this statistic.
@@ -362,8 +391,8 @@ impl MomentsRepr {
             non_finite: self.non_finite,
             sum: self.sum,
             sum_sq: self.sum_sq,
-            min,
-            max,
+            min_key: total_order_key(min),
+            max_key: total_order_key(max),
             sketch: self.sketch,
         })
     }
@@ -514,6 +543,36 @@ mod tests {
         assert_ne!(a, moments_of(&[0.0, 0.0]));
         assert_eq!(a.min().unwrap().to_bits(), (-0.0f64).to_bits());
         assert_eq!(a.max().unwrap().to_bits(), 0.0f64.to_bits());
+    }
+
+    /// The integer keys of min/max order values as `f64::total_cmp` does and give them back.
+    #[test]
+    fn total_order_keys_follow_total_cmp() {
+        let mut bits = 0x9e37_79b9_7f4a_7c15u64;
+        let mut values: Vec<f64> = (0..20_000)
+            .map(|_| {
+                bits ^= bits << 13;
+                bits ^= bits >> 7;
+                bits ^= bits << 17;
+                f64::from_bits(bits)
+            })
+            .collect();
+        values.extend([
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+        ]);
+        for w in values.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            assert_eq!(total_order_value(total_order_key(a)).to_bits(), a.to_bits());
+            assert_eq!(
+                total_order_key(a).cmp(&total_order_key(b)),
+                a.total_cmp(&b),
+                "{a:e} vs {b:e}"
+            );
+        }
     }
 
     #[test]
