@@ -5,24 +5,41 @@ use super::sketch::quantile_rank;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::collections::BTreeMap;
 
+/// Values below this are counted in a dense vector (an index and an increment per value), the
+/// others in a map.
+const DENSE: u32 = 64;
+
 /// Exact histogram of `u32` values (e.g. iteration counts).
 ///
 /// Serialized as a JSON object from value (as a string key, sorted
 /// numerically) to count, e.g. `{"3":10,"12":1}`; buckets with zero counts
-/// are never stored, so the form is canonical. Deserialization rejects
+/// are never serialized, so the form is canonical. Deserialization rejects
 /// duplicate keys, zero counts and totals overflowing `u64`.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default)]
 pub struct Histogram {
-    counts: BTreeMap<u32, u64>,
+    /// Counts of the values `0 .. dense.len()` (all below [`DENSE`]), zeros included.
+    dense: Vec<u64>,
+    /// Non-zero counts of the values from [`DENSE`] on.
+    sparse: BTreeMap<u32, u64>,
     /// Total of the counts (derived, not serialized).
     total: u64,
 }
+
+impl PartialEq for Histogram {
+    /// Equality of the counts (however they are stored).
+    fn eq(&self, other: &Self) -> bool {
+        self.total == other.total && self.iter().eq(other.iter())
+    }
+}
+
+impl Eq for Histogram {}
 
 impl Histogram {
     /// An empty histogram.
     pub const fn new() -> Self {
         Histogram {
-            counts: BTreeMap::new(),
+            dense: Vec::new(),
+            sparse: BTreeMap::new(),
             total: 0,
         }
     }
@@ -37,14 +54,22 @@ impl Histogram {
         if n == 0 {
             return;
         }
-        let slot = self.counts.entry(value).or_insert(0);
+        let slot = if value < DENSE {
+            let i = value as usize;
+            if i >= self.dense.len() {
+                self.dense.resize(i + 1, 0);
+            }
+            &mut self.dense[i]
+        } else {
+            self.sparse.entry(value).or_insert(0)
+        };
         *slot = slot.saturating_add(n);
         self.total = self.total.saturating_add(n);
     }
 
     /// Adds all counts of `other`.
     pub fn merge(&mut self, other: &Histogram) {
-        for (&v, &n) in &other.counts {
+        for (v, n) in other.iter() {
             self.add_n(v, n);
         }
     }
@@ -61,22 +86,29 @@ impl Histogram {
 
     /// Number of occurrences of `value`.
     pub fn get(&self, value: u32) -> u64 {
-        self.counts.get(&value).copied().unwrap_or(0)
+        if value < DENSE {
+            self.dense.get(value as usize).copied().unwrap_or(0)
+        } else {
+            self.sparse.get(&value).copied().unwrap_or(0)
+        }
     }
 
-    /// `(value, count)` pairs in increasing value order.
+    /// `(value, count)` pairs with non-zero counts, in increasing value order.
     pub fn iter(&self) -> impl Iterator<Item = (u32, u64)> + '_ {
-        self.counts.iter().map(|(&v, &n)| (v, n))
+        let dense = self.dense.iter().enumerate();
+        let dense = dense.filter(|&(_, &n)| n != 0).map(|(v, &n)| (v as u32, n)); // v < DENSE
+        dense.chain(self.sparse.iter().map(|(&v, &n)| (v, n)))
     }
 
     /// Smallest value, `None` if empty.
     pub fn min(&self) -> Option<u32> {
-        self.counts.keys().next().copied()
+        self.iter().next().map(|(v, _)| v)
     }
 
     /// Largest value, `None` if empty.
     pub fn max(&self) -> Option<u32> {
-        self.counts.keys().next_back().copied()
+        let last_dense = || self.dense.iter().rposition(|&n| n != 0).map(|v| v as u32);
+        self.sparse.keys().next_back().copied().or_else(last_dense)
     }
 
     /// Mean value: the exact integer total (as `u128`) divided by the count,
@@ -86,9 +118,8 @@ impl Histogram {
             return None;
         }
         let sum: u128 = self
-            .counts
             .iter()
-            .map(|(&v, &n)| u128::from(v) * u128::from(n))
+            .map(|(v, n)| u128::from(v) * u128::from(n))
             .sum();
         Some(sum as f64 / self.total as f64)
     }
@@ -101,7 +132,7 @@ impl Histogram {
         }
         let rank = quantile_rank(q, self.total);
         let mut seen = 0u64;
-        self.counts.iter().find_map(|(&v, &n)| {
+        self.iter().find_map(|(v, n)| {
             seen = seen.saturating_add(n);
             (rank < seen).then_some(v)
         })
@@ -110,15 +141,17 @@ impl Histogram {
 
 impl Serialize for Histogram {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        self.counts.serialize(serializer)
+        serializer.collect_map(self.iter())
     }
 }
 
 impl<'de> Deserialize<'de> for Histogram {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
         let counts: BTreeMap<u32, u64> = count_map::deserialize(deserializer)?;
-        let total = count_map::checked_total(counts.values())?;
-        Ok(Histogram { counts, total })
+        count_map::checked_total::<D::Error>(counts.values())?; // so that no count saturates
+        let mut h = Histogram::new();
+        counts.into_iter().for_each(|(v, n)| h.add_n(v, n));
+        Ok(h)
     }
 }
 
@@ -179,6 +212,28 @@ mod tests {
                 "accepted {bad}"
             );
         }
+        // Dense and sparse values together, merged across the boundary.
+        let (c, d) = (hist_of(&[63, 64, 1, 1000]), hist_of(&[64, 63, 0]));
+        let mut cd = c.clone();
+        cd.merge(&d);
+        assert_eq!(
+            serde_json::to_string(&cd).unwrap(),
+            r#"{"0":1,"1":1,"63":2,"64":2,"1000":1}"#
+        );
+        assert_eq!(
+            (cd.min(), cd.max(), cd.get(63), cd.get(64)),
+            (Some(0), Some(1000), 2, 2)
+        );
+        assert_eq!(hist_of(&[5, 2]).max(), Some(5));
+        assert_eq!(
+            (Histogram::new().min(), Histogram::new().max()),
+            (None, None)
+        );
+        assert_eq!(
+            cd,
+            serde_json::from_str(&serde_json::to_string(&cd).unwrap()).unwrap()
+        );
+        assert_ne!(cd, c);
         let overflow = format!(r#"{{"1":{},"2":1}}"#, u64::MAX);
         assert!(serde_json::from_str::<Histogram>(&overflow).is_err());
     }
