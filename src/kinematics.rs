@@ -347,7 +347,10 @@ impl Pprs {
     }
 
     /// Spherical joint `i` in the root frame for joints `q` and revolute angle `phi` (Eq. A7), with
-    /// its derivative with respect to `phi`.
+    /// its derivative with respect to `phi`. Always inlined: FK evaluates it three times per Newton
+    /// step, and left to the inliner it was sometimes an out-of-line closure call (10-20% slower
+    /// FK depending on how unrelated code split into codegen units).
+    #[inline(always)]
     fn chain_point(&self, q: &JointsMm, i: usize, phi: f64) -> (Vec3, Vec3) {
         let g = &self.geometry;
         let (sp, cp) = phi.sin_cos();
@@ -373,7 +376,11 @@ impl Pprs {
     #[inline]
     fn constraints_at(&self, q: &JointsMm, phi: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3], [Vec3; 3]) {
         let l2 = self.geometry.edge_mm().powi(2);
-        let pts = [0, 1, 2].map(|i| self.chain_point(q, i, phi[i]));
+        let pts = [
+            self.chain_point(q, 0, phi[0]),
+            self.chain_point(q, 1, phi[1]),
+            self.chain_point(q, 2, phi[2]),
+        ];
         let mut f = [0.0; 3];
         let mut jac = [[0.0; 3]; 3];
         for (row, (i, j)) in [(0, 1), (1, 2), (0, 2)].into_iter().enumerate() {
