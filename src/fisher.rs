@@ -145,7 +145,7 @@ pub fn reading_covariance(
     let mut s = [[v, 0.0], [0.0, v]];
     // Pointing variance of one reading, per coordinate.
     let mut pointing = [0.0; 2];
-    if noise.pointing_sigma_rad > 0.0 {
+    if !reading_covariance_is_uniform(noise) {
         let h = hit(world_from_psd, u)?;
         let r = &world_from_psd.rot;
         let n = r.column(1);
@@ -172,7 +172,7 @@ pub fn reading_covariance(
 /// True when [`reading_covariance`] is the same for every ray and every pose under `noise` (no
 /// pointing error: PSD noise and quantization alone), so one evaluation serves every ray.
 pub fn reading_covariance_is_uniform(noise: &SensorNoise) -> bool {
-    // The negation of `reading_covariance`'s own test for its pointing term.
+    // `reading_covariance` adds its pointing term exactly when this is false.
     !(noise.pointing_sigma_rad > 0.0)
 }
 

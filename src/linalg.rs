@@ -201,16 +201,9 @@ impl<const N: usize> LuFactors<N> {
     /// Factors the column-major `a` (`a[j]` is column `j`) and checks every pivot of U against
     /// [`PIVOT_RTOL`] times the largest entry of `a`, as [`solve_in_place`] does.
     pub fn factor(a: &[[f64; N]; N]) -> Result<LuFactors<N>, SingularPivot> {
-        const { assert!(N > 0 && N <= MAX_ORDER) };
-        let mut lu = *a;
-        let mut perm = [0usize; MAX_ORDER];
-        let mut perm_inv = [0usize; MAX_ORDER];
-        factor_checked(lu.as_flattened_mut(), N, &mut perm, &mut perm_inv)?;
-        Ok(LuFactors {
-            lu,
-            perm: std::array::from_fn(|i| perm[i]),
-            perm_inv: std::array::from_fn(|i| perm_inv[i]),
-        })
+        let mut f = LuFactors::default();
+        f.refactor(a)?;
+        Ok(f)
     }
 
     /// [`LuFactors::factor`] of `a` into `self`, whose buffers it reuses (the same faer calls,
