@@ -10,21 +10,26 @@ use losloc::estimation::{
     estimate_without_repair, Estimator, EstimatorConfig, EstimatorWarm, Method,
 };
 use losloc::experiment::streams;
-use losloc::kinematics::FkWarm;
 use losloc::linalg::{self, faer_reference, SingularPivot, PIVOT_RTOL};
 use losloc::localization::TrialInput;
+use losloc::mechanism::Kinematics;
+use losloc::pprs::FkWarm;
 use losloc::sensing::{Sensing, Targets};
 use losloc::{Localizer, Pose};
 
 const DESIRED: Pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
 
 fn kinematics(c: &mut Criterion) {
-    let m = losloc::kinematics::Pprs::paper();
+    let m = losloc::pprs::Pprs::paper();
     let ik = m.inverse(&DESIRED).unwrap();
     let mut g = c.benchmark_group("kinematics");
     g.bench_function("ik", |b| b.iter(|| m.inverse(black_box(&DESIRED))));
     // Warm start as in the loop: from angles a correction step away.
-    let warm = [ik.phi[0] + 1e-4, ik.phi[1] - 1e-4, ik.phi[2] + 1e-4];
+    let warm = [
+        ik.warm.phi[0] + 1e-4,
+        ik.warm.phi[1] - 1e-4,
+        ik.warm.phi[2] + 1e-4,
+    ];
     g.bench_function("fk_warm", |b| {
         b.iter(|| m.forward(black_box(&ik.joints), &mut black_box(FkWarm::at(warm))))
     });
@@ -183,7 +188,7 @@ fn trial(c: &mut Criterion) {
     bench_trial(&mut g, "table1_with_noise", &Localizer::paper());
     // The same trial (poses, streams, loop) on the default 6-UPS hexapod (MECHANISMS.md).
     let hex = Localizer {
-        mechanism: losloc::mechanism::Mechanism::Hexapod(
+        mechanism: losloc::mechanisms::Mechanism::Hexapod(
             losloc::hexapod::Hexapod::default_geometry(),
         ),
         ..Localizer::paper()
@@ -341,7 +346,7 @@ fn stats(c: &mut Criterion) {
 /// provably at the IK's angles). The two decide every draw alike (tests/admissibility.rs).
 fn admissibility(c: &mut Criterion) {
     use losloc::experiment::sampling::{self, PoseBox};
-    use losloc::kinematics::Pprs;
+    use losloc::pprs::Pprs;
     let m = Pprs::paper();
     let home = m.home_pose();
     let bx = PoseBox {
@@ -358,7 +363,7 @@ fn admissibility(c: &mut Criterion) {
         b.iter(|| {
             black_box(&draws)
                 .iter()
-                .filter(|p| losloc::kinematics::admissible_cold_fk(&m, p, 0.5))
+                .filter(|p| losloc::pprs::admissible_cold_fk(&m, p, 0.5))
                 .count()
         })
     });

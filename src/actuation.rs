@@ -9,7 +9,7 @@
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::kinematics::JointsMm;
+use crate::mechanism::JointsMm;
 
 /// Systematic error rate and joint noise.
 #[derive(Clone, Copy, Debug, PartialEq)]

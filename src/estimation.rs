@@ -1109,7 +1109,7 @@ mod tests {
     /// solve all missed the shared root (`SystemsDisagree { mismatch_mm: 0.0240 }`).
     #[test]
     fn exact_readings_with_six_listed_targets_find_the_shared_root() {
-        use crate::kinematics::Pprs;
+        use crate::pprs::Pprs;
         use crate::sensing::Targets;
         let m = Pprs::paper();
         let desired = Pose::new(
@@ -1148,7 +1148,7 @@ mod tests {
     /// Under noise the recipe decides whenever it succeeds: the repair changes nothing there.
     #[test]
     fn under_noise_a_successful_recipe_is_the_answer() {
-        use crate::kinematics::Pprs;
+        use crate::pprs::Pprs;
         use crate::sensing::SensorNoise;
         let m = Pprs::paper();
         let s = Sensing {

@@ -270,7 +270,7 @@ pub fn crlb(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::Pprs;
+    use crate::pprs::Pprs;
     use crate::sensing::{Sensing, Targets};
 
     const TABLE1_DESIRED: Pose = Pose([9.0, 306.0, -10.0, -5.0, 7.0, -2.0]);

@@ -6,8 +6,9 @@
 #![allow(clippy::needless_range_loop)]
 
 // Layers, lowest first; a module imports only its own layer or lower ones (tests/layers.rs checks):
-// 1. the model, flat and named for the paper: geometry, linalg < kinematics, hexapod < mechanism, actuation, sensing <
-//    fisher < estimation < localization;
+// 1. the model, flat and named for the paper: geometry, linalg < mechanism (the seam) < pprs,
+//    hexapod (one folder per mechanism), actuation, sensing < mechanisms (the shipped list), fisher <
+//    estimation < localization;
 // 2. stats < summary;  3. experiment (the batch engine);  4. report (what is written for people).
 pub mod actuation;
 pub mod estimation;
@@ -15,10 +16,11 @@ pub mod experiment;
 pub mod fisher;
 pub mod geometry;
 pub mod hexapod;
-pub mod kinematics;
 pub mod linalg;
 pub mod localization;
 pub mod mechanism;
+pub mod mechanisms;
+pub mod pprs;
 pub mod report;
 pub mod sensing;
 pub mod stats;

@@ -15,8 +15,11 @@ use crate::estimation::{
 };
 use crate::fisher;
 use crate::geometry::{Isometry, Pose};
-use crate::kinematics::{Extent, FkError, JointLimitError, JointsMm, RoundTrip};
-use crate::mechanism::{Admissibility, IkError, IkSolution, Mechanism, Warm};
+use crate::mechanism::{
+    Admissibility, Extent, FkError, IkError, IkSolution, JointLimitError, JointsMm, Kinematics,
+    RoundTrip,
+};
+use crate::mechanisms::{Mechanism, Warm};
 use crate::sensing::{Aim, PsdMiss, Readings, Sensing};
 
 /// Default translation tolerance (mm), Table B1's heading.
@@ -81,11 +84,13 @@ impl LoopConfig {
     }
 }
 
-/// Everything a trial needs besides its poses and its random stream.
+/// Everything a trial needs besides its poses and its random stream. Generic over the
+/// mechanism (monomorphized: the shipped [`Mechanism`] by default, or a user's own
+/// [`Kinematics`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Localizer {
+pub struct Localizer<M = Mechanism> {
     /// The mechanism.
-    pub mechanism: Mechanism,
+    pub mechanism: M,
     /// Rays and PSD.
     pub sensing: Sensing,
     /// The estimator's settings.
@@ -439,26 +444,30 @@ pub struct TrialResult {
     pub bound_above_tolerance: Option<[bool; 6]>,
 }
 
-/// A trial's input: its two poses, each checked once ([`Mechanism::admissibility`]) with its IK
+/// A trial's input: its two poses, each checked once ([`Kinematics::admissibility`]) with its IK
 /// carried, and the start's flags. Built from the sampler's results ([`TrialInput::admitted`]) or
-/// from two poses ([`TrialInput::new`]).
+/// from two poses ([`TrialInput::new`]). `W` is the mechanism's warm start.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrialInput {
+pub struct TrialInput<W = Warm> {
     /// Start pose.
     pub start: Pose,
     /// Desired pose.
     pub desired: Pose,
     /// `IK(P_start)`.
-    pub start_ik: IkSolution,
+    pub start_ik: IkSolution<W>,
     /// `IK(P_d)`.
-    pub desired_ik: IkSolution,
+    pub desired_ik: IkSolution<W>,
     /// Flags of the start pose.
     pub start_flags: StartFlags,
 }
 
-impl TrialInput {
+impl<W: Copy> TrialInput<W> {
     /// Checks two poses (margin 0; every check of the start, for its flags).
-    pub fn new(m: &Mechanism, start: &Pose, desired: &Pose) -> Result<TrialInput, PoseError> {
+    pub fn new<M: Kinematics<Warm = W>>(
+        m: &M,
+        start: &Pose,
+        desired: &Pose,
+    ) -> Result<TrialInput<W>, PoseError> {
         let s = m
             .admissibility(start, 0.0, Extent::Complete)
             .map_err(PoseError::StartUnreachable)?;
@@ -474,10 +483,10 @@ impl TrialInput {
     /// admitted by the sampler has no flag set.
     pub fn admitted(
         start: &Pose,
-        start_admissibility: &Admissibility,
+        start_admissibility: &Admissibility<IkSolution<W>>,
         desired: &Pose,
-        desired_admissibility: &Admissibility,
-    ) -> Result<TrialInput, PoseError> {
+        desired_admissibility: &Admissibility<IkSolution<W>>,
+    ) -> Result<TrialInput<W>, PoseError> {
         if let Some(e) = desired_admissibility.beyond_limits {
             return Err(PoseError::DesiredBeyondLimits(e));
         }
@@ -515,8 +524,6 @@ pub enum PoseError {
     DesiredBeyondSingularity,
 }
 
-pub use crate::kinematics::JOINT_NAMES;
-
 impl Localizer {
     /// The paper's set-up: mechanism, default targets, estimator, eta and sigma, tolerances.
     pub fn paper() -> Localizer {
@@ -530,7 +537,25 @@ impl Localizer {
             study: Study::default(),
         }
     }
+}
 
+impl<M> Localizer<M> {
+    /// The same set-up on another mechanism (a user's own [`Kinematics`], or another shipped
+    /// one).
+    pub fn with_mechanism<N>(self, mechanism: N) -> Localizer<N> {
+        Localizer {
+            mechanism,
+            sensing: self.sensing,
+            estimator: self.estimator,
+            method: self.method,
+            actuation: self.actuation,
+            config: self.config,
+            study: self.study,
+        }
+    }
+}
+
+impl<M: Kinematics> Localizer<M> {
     /// The one trial loop: runs `input`, drawing actuation noise from `actuation` and sensing
     /// noise (with a sensor model on) from `sensing`, reporting each measurement to `observer`.
     /// Each step of a measurement is its own: command, measurement, estimation. The batch, the
@@ -539,7 +564,7 @@ impl Localizer {
     /// sensor model on, the study (`self.study`) observes beside `observer`.
     pub fn trial<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
-        input: &TrialInput,
+        input: &TrialInput<M::Warm>,
         actuation: &mut A,
         sensing: &mut S,
         observer: &mut O,
@@ -565,7 +590,7 @@ impl Localizer {
     /// the bound at the desired pose.
     fn setup<'a>(
         &self,
-        input: &TrialInput,
+        input: &TrialInput<M::Warm>,
         aim: &'a Aim,
         desired_psd: &Isometry,
     ) -> (Setup<'a>, TrialResult) {
@@ -611,7 +636,7 @@ impl Localizer {
     /// within tolerance or at the limit of measurements (`Ok`), or at a failure (`Err`).
     fn correct<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
-        input: &TrialInput,
+        input: &TrialInput<M::Warm>,
         setup: &Setup<'_>,
         result: &mut TrialResult,
         (actuation, sensing): (&mut A, &mut S),
@@ -695,7 +720,7 @@ impl Localizer {
     fn measure<S: Rng + ?Sized>(
         &self,
         q: &JointsMm,
-        fk: &mut Warm,
+        fk: &mut M::Warm,
         aim: &Aim,
         sensing: &mut S,
         k: usize,

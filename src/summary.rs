@@ -603,7 +603,7 @@ impl<E: Serialize> Summary<E> {
 mod tests {
     use super::*;
     use crate::estimation::EstimationError;
-    use crate::kinematics::FkError;
+    use crate::mechanism::FkError;
     use crate::sensing::PsdMiss;
 
     fn trial(outcome: Outcome) -> TrialResult {

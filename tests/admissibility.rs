@@ -1,12 +1,13 @@
-//! The admissibility (issue 13): `Mechanism::admissibility`, which skips building the cold
+//! The 3xPPRS's admissibility: `Kinematics::admissibility`, which skips building the cold
 //! FK's pose when its root is provably close to the IK's angles, decides every draw as the
-//! criterion as first written (`kinematics::admissible_cold_fk`: cold FK to a pose, then the round
+//! criterion as first written (`pprs::admissible_cold_fk`: cold FK to a pose, then the round
 //! trip) does: 10^5 draws in the default start box, and draws in a wider box where the cold FK
 //! does reject poses that pass every other check.
 
 use losloc::experiment::sampling::{self, PoseBox};
 use losloc::experiment::streams;
-use losloc::kinematics::{admissible_cold_fk, Extent, Pprs, RoundTrip};
+use losloc::mechanism::{Extent, Kinematics, RoundTrip};
+use losloc::pprs::{admissible_cold_fk, Pprs};
 
 /// Counts of each verdict over `n` draws of `bx` around home (seed `seed`), after checking that
 /// both criteria decide every draw alike.

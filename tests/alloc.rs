@@ -5,6 +5,7 @@ use std::cell::Cell;
 
 use losloc::experiment::streams;
 use losloc::localization::TrialInput;
+use losloc::mechanism::Kinematics;
 use losloc::{Localizer, Pose};
 
 struct Counting;

@@ -10,7 +10,7 @@ use common::{dir_entries, losloc_ok, losloc_output, parse_json, repo_path, same_
 use losloc::experiment::runner::TrialContext;
 use losloc::experiment::ExperimentSpec;
 use losloc::fisher;
-use losloc::kinematics::Pprs;
+use losloc::pprs::Pprs;
 use losloc::report::plot::AXIS_COLORS;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;

@@ -9,7 +9,7 @@ mod common;
 use common::admissible;
 use common::estimate_all;
 use losloc::estimation::{EstimatorConfig, EstimatorWarm, Method};
-use losloc::kinematics::Pprs;
+use losloc::pprs::Pprs;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use rand::{RngExt, SeedableRng};

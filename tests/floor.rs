@@ -8,6 +8,7 @@ mod floor;
 use floor::{Floor, FloorOutcome};
 use losloc::experiment::streams;
 use losloc::localization::{Outcome, TrialInput};
+use losloc::mechanism::Kinematics;
 use losloc::{Localizer, Pose};
 
 const DESIRED: Pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);

@@ -16,12 +16,51 @@ use losloc::experiment::sampling::{self, PoseBox};
 use losloc::experiment::streams;
 use losloc::geometry::{Isometry, Rot3};
 use losloc::hexapod::{
-    HexFkError, HexFkSolution, HexVerdict, HexWarm, Hexapod, HexapodError, HexapodGeometry,
-    HexapodParams, FK_MAX_ITERATIONS, FK_TOL_MM, ROUND_TRIP_TOL,
+    HexFkError, HexFkSolution, HexWarm, Hexapod, HexapodError, HexapodGeometry, HexapodParams,
+    FK_MAX_ITERATIONS, FK_TOL_MM, ROUND_TRIP_TOL,
 };
 use losloc::linalg::solve_in_place;
+use losloc::mechanism::{Extent, IkError, Kinematics, RoundTrip};
 use losloc::Pose;
 use proptest::prelude::*;
+
+/// Which admissibility test a pose failed (the first, in `MECHANISMS.md`'s order), or that it
+/// passed all: the library's [`Kinematics::admissibility`] read as one verdict.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Verdict {
+    Admissible,
+    NoIk(IkError),
+    BeyondLimits {
+        joint: usize,
+        value_mm: f64,
+        limit_mm: f64,
+    },
+    OtherSide,
+    ColdFkFailed,
+    ColdFkElsewhere,
+}
+
+/// The library's admissibility of `pose` as a [`Verdict`].
+fn verdict(h: &Hexapod, pose: &Pose, margin_mm: f64) -> Verdict {
+    let a = match Kinematics::admissibility(h, pose, margin_mm, Extent::UntilRejected) {
+        Ok(a) => a,
+        Err(e) => return Verdict::NoIk(e),
+    };
+    if let Some(e) = a.beyond_limits {
+        return Verdict::BeyondLimits {
+            joint: e.joint,
+            value_mm: e.value_mm,
+            limit_mm: e.limit_mm,
+        };
+    }
+    match a.round_trip {
+        RoundTrip::WrongMode => Verdict::OtherSide,
+        RoundTrip::FkFailed => Verdict::ColdFkFailed,
+        RoundTrip::Compared(true) => Verdict::Admissible,
+        RoundTrip::Compared(false) => Verdict::ColdFkElsewhere,
+        other => panic!("the hexapod decides every round trip by comparing: {other:?}"),
+    }
+}
 
 /// An admissible pose of the default hexapod (joint margin 0.5 mm) in home +-(20 mm, 15 deg).
 fn admissible_pose() -> impl Strategy<Value = Pose> {
@@ -127,7 +166,7 @@ proptest! {
         prop_assert_eq!(d.jacobian(&p), u.jacobian(&p));
         prop_assert_eq!(d.forward(&q, &start), u.forward(&q, &start));
         prop_assert_eq!(d.forward_cold(&q), u.forward_cold(&q));
-        prop_assert_eq!(d.admissibility(&start, 0.5), u.admissibility(&start, 0.5));
+        prop_assert_eq!(verdict(&d, &start, 0.5), verdict(&u, &start, 0.5));
     }
 }
 
@@ -173,13 +212,13 @@ fn workspace(bx: PoseBox, seed: u64, n: u32) -> ([u32; 3], usize) {
     let (mut counts, mut steps) = ([0u32; 3], 0);
     for _ in 0..n {
         let p = sampling::draw(&mut rng, &home, &bx);
-        match h.admissibility(&p, 0.5) {
-            HexVerdict::Admissible => {
+        match verdict(&h, &p, 0.5) {
+            Verdict::Admissible => {
                 counts[0] += 1;
                 let sol = h.forward_cold(&h.inverse(&p).unwrap()).unwrap();
                 steps = steps.max(sol.iterations);
             }
-            HexVerdict::BeyondLimits { .. } => counts[1] += 1,
+            Verdict::BeyondLimits { .. } => counts[1] += 1,
             v => {
                 eprintln!("{p:?}: {v:?}");
                 counts[2] += 1;
@@ -226,13 +265,13 @@ fn one_axis_workspace_limits() {
             let at = |v: f64| {
                 let mut p = h.home_pose();
                 p.0[axis] += v;
-                h.admissibility(&p, 0.0)
+                verdict(&h, &p, 0.0)
             };
             let inside = at(end + 0.1 * inward);
-            assert_eq!(inside, HexVerdict::Admissible, "axis {axis} at {end} - 0.1");
+            assert_eq!(inside, Verdict::Admissible, "axis {axis} at {end} - 0.1");
             let outside = at(end - 0.2 * inward);
             assert!(
-                matches!(outside, HexVerdict::BeyondLimits { .. }),
+                matches!(outside, Verdict::BeyondLimits { .. }),
                 "axis {axis} at {end} + 0.2: {outside:?}"
             );
         }
@@ -245,9 +284,9 @@ fn joint_limits_and_a_margin() {
     let p = Pose::new(61.9, 300.0, 0.0, 0.0, 0.0, 0.0);
     assert!(h.admissible(&p, 0.0));
     // Joint 2 is within 0.1 mm of its limit there: a margin of 0.5 mm rejects the pose.
-    let v = h.admissibility(&p, 0.5);
+    let v = verdict(&h, &p, 0.5);
     assert!(
-        matches!(v, HexVerdict::BeyondLimits { joint: 2, limit_mm, .. } if limit_mm == 29.5),
+        matches!(v, Verdict::BeyondLimits { joint: 2, limit_mm, .. } if limit_mm == 29.5),
         "{v:?}"
     );
     let p = Pose::new(62.2, 300.0, 0.0, 0.0, 0.0, 0.0);
@@ -271,15 +310,23 @@ fn the_other_tests_of_admissibility_reject() {
     let mut seen = [0u32; 4];
     for _ in 0..20_000 {
         let p = sampling::draw(&mut rng, &h.home_pose(), &bx);
-        match h.admissibility(&p, 0.0) {
-            HexVerdict::Admissible => seen[0] += 1,
-            HexVerdict::OtherSide { det } => {
+        match verdict(&h, &p, 0.0) {
+            Verdict::Admissible => seen[0] += 1,
+            Verdict::OtherSide => {
+                let det = h.determinant(&p).unwrap();
                 assert!(det > 0.0, "{det}");
                 seen[1] += 1;
             }
-            HexVerdict::ColdFkFailed(HexFkError::NotConverged { .. }) => seen[2] += 1,
-            HexVerdict::ColdFkElsewhere { offset } => {
-                assert!(offset > 1e-7);
+            Verdict::ColdFkFailed => {
+                let q = h.inverse(&p).unwrap();
+                if matches!(h.forward_cold(&q), Err(HexFkError::NotConverged { .. })) {
+                    seen[2] += 1;
+                }
+            }
+            Verdict::ColdFkElsewhere => {
+                let q = h.inverse(&p).unwrap();
+                let back = h.forward_cold(&q).unwrap().pose;
+                assert!(max_abs(&back.offset_from(&p)) > 1e-7);
                 seen[3] += 1;
             }
             _ => {}
@@ -555,41 +602,41 @@ fn reference_forward(h: &Hexapod, q: &[f64; 6], start: &Pose) -> Result<HexFkSol
     })
 }
 
-/// `MECHANISMS.md`'s admissibility as first written, on [`reference_forward`] cold from home.
-fn reference_admissibility(h: &Hexapod, pose: &Pose, margin_mm: f64) -> HexVerdict {
+/// `MECHANISMS.md`'s admissibility as first written, on [`reference_forward`] cold from home;
+/// with the cold FK's solution where it converged.
+fn reference_admissibility(
+    h: &Hexapod,
+    pose: &Pose,
+    margin_mm: f64,
+) -> (Verdict, Option<HexFkSolution>) {
     let q = match h.inverse(pose) {
         Ok(q) => q,
-        Err(e) => return HexVerdict::NoIk(e),
+        Err(e) => return (Verdict::NoIk(e.into()), None),
     };
     let limit_mm = h.joint_limit_mm() - margin_mm;
     if let Some(joint) = q.iter().position(|v| !(v.abs() <= limit_mm)) {
-        return HexVerdict::BeyondLimits {
+        let v = Verdict::BeyondLimits {
             joint,
             value_mm: q[joint],
             limit_mm,
         };
+        return (v, None);
     }
     let det = h.determinant(pose).unwrap();
     if !(det * h.home_det() > 0.0) {
-        return HexVerdict::OtherSide { det };
+        return (Verdict::OtherSide, None);
     }
     match reference_forward(h, &q, &h.home_pose()) {
-        Err(e) => HexVerdict::ColdFkFailed(e),
-        Ok(sol) => {
-            let offset = max_abs(&sol.pose.offset_from(pose));
-            if offset <= ROUND_TRIP_TOL {
-                HexVerdict::Admissible
-            } else {
-                HexVerdict::ColdFkElsewhere { offset }
-            }
+        Err(_) => (Verdict::ColdFkFailed, None),
+        Ok(sol) if max_abs(&sol.pose.offset_from(pose)) <= ROUND_TRIP_TOL => {
+            (Verdict::Admissible, Some(sol))
         }
+        Ok(sol) => (Verdict::ColdFkElsewhere, Some(sol)),
     }
 }
 
-/// The verdict's kind: which test decided. The payloads of the cold FK's verdicts are its
-/// diagnostics (the offset it converged to, or how a failing Newton run ended), which two Newton
-/// implementations differing in rounding only may give differently where the run wanders far.
-fn verdict_kind(v: &HexVerdict) -> String {
+/// The verdict's kind: which test decided.
+fn verdict_kind(v: &Verdict) -> String {
     let text = format!("{v:?}");
     text.split(['{', '(', ' ']).next().unwrap_or("").to_string()
 }
@@ -617,12 +664,21 @@ fn admissibility_decisions_match_the_newton_fk_as_first_written() {
         let mut kinds = std::collections::BTreeMap::<String, u32>::new();
         for n in 0..10_000 {
             let p = sampling::draw(&mut rng, &h.home_pose(), &bx);
-            let (new, old) = (
-                h.admissibility(&p, margin),
+            let (new, (old, old_fk)) = (
+                verdict(&h, &p, margin),
                 reference_admissibility(&h, &p, margin),
             );
-            // The same verdict, payloads included: the cold FK takes the same Newton steps.
             assert_eq!(new, old, "draw {n} of box {k}: {p:?}");
+            // Where the reference's cold FK converged, the library's takes the same Newton
+            // steps to the same pose.
+            if let Some(old_fk) = old_fk {
+                let new_fk = h.forward_cold(&h.inverse(&p).unwrap()).unwrap();
+                assert_eq!(
+                    (new_fk.pose, new_fk.iterations),
+                    (old_fk.pose, old_fk.iterations),
+                    "draw {n} of box {k}"
+                );
+            }
             let kind = verdict_kind(&new);
             *kinds.entry(kind).or_default() += 1;
         }
@@ -817,8 +873,8 @@ fn ik_fk_and_admissibility_allocate_nothing() {
         std::hint::black_box(h.forward_warm(&q, &mut warm).unwrap());
         warm.pose = near;
         std::hint::black_box(h.forward_warm(&q, &mut warm).unwrap());
-        std::hint::black_box(h.admissibility(&p, 0.5));
-        std::hint::black_box(h.admissibility(&far, 0.5));
+        std::hint::black_box(Kinematics::admissibility(&h, &p, 0.5, Extent::Complete).ok());
+        std::hint::black_box(Kinematics::admissibility(&h, &far, 0.5, Extent::Complete).ok());
         std::hint::black_box(h.forward(&[192.0, -100.0, 0.0, 0.0, 0.0, 0.0], &near).err());
         std::hint::black_box(h.jacobian(&p).unwrap());
         std::hint::black_box(h.determinant(&p).unwrap());

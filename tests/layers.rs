@@ -1,8 +1,9 @@
 //! The library's layers, checked from its source: a module imports only its own layer or lower
 //! ones, and no two modules import each other, directly or around a circle.
 //!
-//! Layers, lowest first (as `src/lib.rs` lists them): the model (geometry and linalg, kinematics,
-//! actuation and sensing, fisher, estimation, localization), stats, summary, the batch engine
+//! Layers, lowest first (as `src/lib.rs` lists them): the model (geometry and linalg, the
+//! mechanism seam, each mechanism's folder with actuation and sensing, the list of shipped
+//! mechanisms with fisher, estimation, localization), stats, summary, the batch engine
 //! (`experiment`), what is written for people (`report`). Inside `experiment/` and `report/` the
 //! submodules must import each other without circles too. Only the library's non-test code
 //! counts: comments, `#[cfg(test)]` modules and `tests.rs` files are left out.
@@ -15,11 +16,12 @@ use std::path::{Path, PathBuf};
 const RANKS: &[(&str, u32)] = &[
     ("geometry", 0),
     ("linalg", 0),
-    ("kinematics", 1),
-    ("hexapod", 1),
-    ("mechanism", 2),
+    ("mechanism", 1),
+    ("pprs", 2),
+    ("hexapod", 2),
     ("actuation", 2),
     ("sensing", 2),
+    ("mechanisms", 3),
     ("fisher", 3),
     ("estimation", 4),
     ("localization", 5),
@@ -207,7 +209,9 @@ fn submodules_of_a_folder_import_each_other_without_circles() {
     for ((top, sub), imports) in &lib.inner {
         folders.entry(top).or_default().insert(sub, imports);
     }
-    assert!(folders.contains_key("experiment") && folders.contains_key("report"));
+    for folder in ["experiment", "report", "mechanism", "pprs", "hexapod"] {
+        assert!(folders.contains_key(folder), "{folder}/ not read");
+    }
     for (folder, graph) in &folders {
         // Kahn's algorithm: a circle leaves nodes that never reach in-degree zero.
         let mut left: BTreeMap<&str, BTreeSet<&str>> = graph

@@ -8,9 +8,10 @@ use losloc::estimation::EstimationError;
 use losloc::estimation::{Eq9Mode, EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::streams;
 use losloc::geometry::Rot3;
-use losloc::kinematics::{FkWarm, IkError, Pprs};
 use losloc::localization::{Localizer, PoseError, TrialInput};
-use losloc::mechanism::Mechanism;
+use losloc::mechanism::Kinematics;
+use losloc::mechanisms::Mechanism;
+use losloc::pprs::{FkWarm, IkError, Pprs};
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use proptest::prelude::*;
@@ -26,7 +27,7 @@ proptest! {
         let d = back.offset_from(&p);
         prop_assert!(d.iter().all(|v| v.abs() < 1e-9), "{:?}", d);
         // Warm start from the IK angles converges at once to the same pose.
-        let (warm, sol) = m.forward_pose(&ik.joints, &mut FkWarm::at(ik.phi)).unwrap();
+        let (warm, sol) = m.forward_pose(&ik.joints, &mut FkWarm::at(ik.warm.phi)).unwrap();
         prop_assert!(sol.iterations <= 2);
         prop_assert!(warm.offset_from(&p).iter().all(|v| v.abs() < 1e-9));
     }
@@ -98,7 +99,7 @@ proptest! {
     fn fk_jacobian_matches_central_differences(p in admissible_pose(), dphi in prop::array::uniform3(-0.05f64..0.05)) {
         let m = Pprs::paper();
         let ik = m.inverse(&p).unwrap();
-        let phi = [ik.phi[0] + dphi[0], ik.phi[1] + dphi[1], ik.phi[2] + dphi[2]];
+        let phi = [ik.warm.phi[0] + dphi[0], ik.warm.phi[1] + dphi[1], ik.warm.phi[2] + dphi[2]];
         let (_, jac) = m.constraint_jacobian(&ik.joints, &phi);
         let h = 1e-6;
         for c in 0..3 {
@@ -128,7 +129,7 @@ proptest! {
             (Ok(_), Err(e)) => Some(PoseError::DesiredUnreachable(e.into())),
             (Ok(_), Ok(ik)) => match m.check_limits(&ik.joints) {
                 Err(e) => Some(PoseError::DesiredBeyondLimits(e)),
-                Ok(()) => (!pprs.in_working_mode(&ik.joints, &ik.phi))
+                Ok(()) => (!pprs.in_working_mode(&ik.joints, &ik.warm.phi))
                     .then_some(PoseError::DesiredBeyondSingularity),
             },
         };
@@ -156,7 +157,7 @@ proptest! {
 fn non_finite_poses_are_errors() {
     let pprs = Pprs::paper();
     let m = Mechanism::Pprs(pprs);
-    let non_finite = losloc::mechanism::IkError::Pprs(IkError::NonFinite);
+    let non_finite = losloc::mechanism::IkError::from(IkError::NonFinite);
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         let p = Pose::new(0.0, 300.0, bad, 0.0, 0.0, 0.0);
         assert_eq!(pprs.inverse(&p).err(), Some(IkError::NonFinite));

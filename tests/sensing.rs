@@ -10,7 +10,7 @@ use common::estimate_all;
 use losloc::estimation::{ml, picks_mirror, EstimatorConfig, EstimatorWarm, Method};
 use losloc::experiment::streams;
 use losloc::fisher;
-use losloc::kinematics::Pprs;
+use losloc::pprs::Pprs;
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use rand::RngExt;

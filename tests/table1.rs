@@ -5,6 +5,7 @@
 
 use losloc::actuation::Actuation;
 use losloc::localization::{IterationRecord, LoopConfig, Outcome, TrialInput};
+use losloc::mechanism::Kinematics;
 use losloc::{Localizer, Pose};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -13,6 +13,7 @@ use losloc::experiment::runner::{self, RunError, RunOptions};
 use losloc::experiment::shard::{self, Shard};
 use losloc::experiment::PoseSource;
 use losloc::localization::StartMode;
+use losloc::mechanism::Kinematics;
 use losloc::report::trial::TrialOptions;
 use losloc::summary::{Summary, Timing, TrialRange};
 use losloc::Pose;

@@ -6,7 +6,8 @@ use losloc::experiment::spec::{MechanismSpec, PprsSpec, MECHANISM_KINDS};
 use losloc::experiment::ExperimentSpec;
 use losloc::fisher;
 use losloc::hexapod::HexapodGeometry;
-use losloc::kinematics::JointsMm;
+use losloc::mechanism::JointsMm;
+use losloc::mechanism::Kinematics;
 use losloc::sensing::{Readings, Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use numpy::{PyArray1, PyArray2};
@@ -35,7 +36,7 @@ use crate::EstimationError;
 #[derive(Clone, PartialEq)]
 pub struct Mechanism {
     spec: MechanismSpec,
-    inner: losloc::mechanism::Mechanism,
+    inner: losloc::mechanisms::Mechanism,
 }
 
 /// The value of one geometry key: a number or six datasheet points.
@@ -109,7 +110,7 @@ impl Mechanism {
     }
 
     /// The engine's mechanism.
-    pub fn inner(&self) -> &losloc::mechanism::Mechanism {
+    pub fn inner(&self) -> &losloc::mechanisms::Mechanism {
         &self.inner
     }
 

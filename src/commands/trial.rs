@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use losloc::experiment::runner::TrialContext;
 use losloc::experiment::{ExperimentSpec, SpecError};
 use losloc::localization::{PoseError, StartMode};
+use losloc::mechanism::Kinematics;
 use losloc::report::trial::{self as trials, TrialOptions, TrialReport, TrialSetup};
 use losloc::{Localizer, Pose};
 

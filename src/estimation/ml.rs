@@ -522,7 +522,8 @@ mod tests {
     use super::*;
     use crate::estimation::picks_mirror;
     use crate::experiment::streams;
-    use crate::kinematics::Pprs;
+    use crate::mechanism::Kinematics;
+    use crate::pprs::Pprs;
     use crate::sensing::{Sensing, Targets};
     use rand::RngExt;
 

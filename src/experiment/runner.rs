@@ -22,6 +22,8 @@ use crate::experiment::spec::{ExperimentSpec, PoseSource};
 use crate::experiment::streams;
 use crate::geometry::Pose;
 use crate::localization::{Localizer, Observer, PoseError, TrialInput, TrialResult};
+use crate::mechanism::Kinematics;
+use crate::mechanisms::{Mechanism, Warm};
 use crate::summary::{Accumulator, TrialRange};
 
 /// Trials per chunk.
@@ -87,21 +89,23 @@ pub enum RunError {
     Json(#[from] serde_json::Error),
 }
 
-/// Everything a trial needs, resolved once per batch.
-pub struct TrialContext<'a> {
+/// Everything a trial needs, resolved once per batch. Generic over the mechanism: the
+/// experiment's own ([`TrialContext::new`]) or a user's [`Kinematics`]
+/// ([`TrialContext::with_mechanism`]), monomorphized.
+pub struct TrialContext<'a, M: Kinematics = Mechanism> {
     spec: &'a ExperimentSpec,
     /// The localizer of the experiment.
-    pub localizer: Localizer,
+    pub localizer: Localizer<M>,
     home: Pose,
     /// Per case of an explicit list: its input, checked once.
-    cases: Vec<Result<TrialInput, PoseError>>,
+    cases: Vec<Result<TrialInput<M::Warm>, PoseError>>,
 }
 
 /// A trial's input and the draws its poses cost.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrialPoses {
+pub struct TrialPoses<W = Warm> {
     /// The poses, their IK and the start's flags.
-    pub input: TrialInput,
+    pub input: TrialInput<W>,
     /// Rejected start draws.
     pub start_rejections: u64,
     /// Rejected desired draws.
@@ -109,9 +113,25 @@ pub struct TrialPoses {
 }
 
 impl<'a> TrialContext<'a> {
-    /// Resolves an experiment.
+    /// Resolves an experiment on its own mechanism.
     pub fn new(spec: &'a ExperimentSpec) -> Self {
-        let localizer = spec.localizer();
+        // The box's centre as the spec states it (`(0, D, 0, 0, 0, 0)`), which the shipped
+        // mechanisms' home equals to rounding.
+        TrialContext::with_localizer(spec, spec.localizer(), spec.home_pose())
+    }
+}
+
+impl<'a, M: Kinematics> TrialContext<'a, M> {
+    /// Resolves an experiment on another mechanism (a user's own [`Kinematics`]): everything
+    /// but the `[mechanism]` section is the experiment's (sensing, estimator, actuation, loop,
+    /// poses around the mechanism's home, seeds), and every draw is the same as on the
+    /// experiment's own mechanism up to the admissibility, which is `mechanism`'s.
+    pub fn with_mechanism(spec: &'a ExperimentSpec, mechanism: M) -> Self {
+        let home = mechanism.home_pose();
+        TrialContext::with_localizer(spec, spec.localizer().with_mechanism(mechanism), home)
+    }
+
+    fn with_localizer(spec: &'a ExperimentSpec, localizer: Localizer<M>, home: Pose) -> Self {
         let m = &localizer.mechanism;
         let cases = match &spec.poses {
             PoseSource::Cases(c) => c
@@ -123,15 +143,15 @@ impl<'a> TrialContext<'a> {
         };
         TrialContext {
             spec,
+            home,
             localizer,
-            home: spec.home_pose(),
             cases,
         }
     }
 
     /// The input of trial `index`: drawn from its pose stream (the sampler's admissibility
     /// carried), or its case's (checked once per case).
-    pub fn poses(&self, index: u64) -> Result<TrialPoses, RunError> {
+    pub fn poses(&self, index: u64) -> Result<TrialPoses<M::Warm>, RunError> {
         let pose_error = |error| RunError::Pose {
             trial: index,
             error,
@@ -160,7 +180,8 @@ impl<'a> TrialContext<'a> {
                         error,
                     })
                 };
-                let s: Admitted = draw(r.start_half_width_mm, r.start_half_width_deg, "start")?;
+                let s: Admitted<M::Warm> =
+                    draw(r.start_half_width_mm, r.start_half_width_deg, "start")?;
                 let d = draw(r.desired_half_width_mm, r.desired_half_width_deg, "desired")?;
                 let input =
                     TrialInput::admitted(&s.pose, &s.admissibility, &d.pose, &d.admissibility)
@@ -200,7 +221,7 @@ impl<'a> TrialContext<'a> {
         index: u64,
         acc: &mut Accumulator,
         observer: &mut O,
-    ) -> Result<(TrialPoses, TrialResult), RunError> {
+    ) -> Result<(TrialPoses<M::Warm>, TrialResult), RunError> {
         let poses = self.poses(index)?;
         let mut actuation = streams::actuation_rng(self.spec.seed, index);
         let mut sensing = streams::sensing_rng(self.spec.seed, index);
@@ -235,7 +256,7 @@ pub const CSV_HEADER: &str = "index,start_x_mm,start_y_mm,start_z_mm,start_gamma
 desired_x_mm,desired_y_mm,desired_z_mm,desired_gamma_deg,desired_beta_deg,desired_alpha_deg,outcome,converged_at,\
 measurements,final_x_mm,final_y_mm,final_z_mm,final_gamma_deg,final_beta_deg,final_alpha_deg\n";
 
-fn csv_row(out: &mut String, index: u64, p: &TrialPoses, r: &TrialResult) {
+fn csv_row<W>(out: &mut String, index: u64, p: &TrialPoses<W>, r: &TrialResult) {
     let _ = write!(out, "{index}");
     for v in p.input.start.0.iter().chain(&p.input.desired.0) {
         let _ = write!(out, ",{v}");
@@ -298,6 +319,28 @@ pub fn run(
     range: TrialRange,
     opts: RunOptions<'_>,
 ) -> Result<Accumulator, RunError> {
+    run_in(&TrialContext::new(spec), range, opts)
+}
+
+/// Runs trials `range` of `spec` on `mechanism` (a user's own [`Kinematics`]), as
+/// [`TrialContext::with_mechanism`] resolves it: the same chunks, streams and accumulators as
+/// [`run`], so the result is byte-identical at any thread count and merges across shards.
+pub fn run_with<M: Kinematics>(
+    spec: &ExperimentSpec,
+    mechanism: M,
+    range: TrialRange,
+    opts: RunOptions<'_>,
+) -> Result<Accumulator, RunError> {
+    run_in(&TrialContext::with_mechanism(spec, mechanism), range, opts)
+}
+
+/// Runs trials `range` of a resolved experiment.
+fn run_in<M: Kinematics>(
+    ctx: &TrialContext<'_, M>,
+    range: TrialRange,
+    opts: RunOptions<'_>,
+) -> Result<Accumulator, RunError> {
+    let spec = ctx.spec;
     if range.end > spec.trials() || range.start > range.end {
         return Err(RunError::Range {
             range,
@@ -311,7 +354,6 @@ pub fn run(
     let pool = builder
         .build()
         .map_err(|e| RunError::Threads(e.to_string()))?;
-    let ctx = TrialContext::new(spec);
     let span = range.start..range.end;
     let (mut next, end_chunk) = chunk_span(&span);
     let wave = 8 * pool.current_num_threads().max(1);

@@ -7,14 +7,14 @@
 //! draw takes six uniforms from the trial's pose stream, in the order x, y, z, gamma, beta, alpha;
 //! the start pose is drawn (and redrawn) first, then the desired pose.
 //!
-//! The test is [`Mechanism::admissibility`] (one function, for the sampler and the trial alike);
+//! The test is [`Kinematics::admissibility`] (one function, for the sampler and the trial alike);
 //! the sampler hands its result, IK included, to the trial.
 
 use rand::{Rng, RngExt};
 
 use crate::geometry::Pose;
-use crate::kinematics::Extent;
-use crate::mechanism::{Admissibility, Mechanism};
+use crate::mechanism::{Admissibility, Extent, IkSolution, Kinematics};
+use crate::mechanisms::Warm;
 
 /// A box around a centre pose: half-widths in mm (position) and degrees (angles).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -54,25 +54,25 @@ pub fn draw<R: Rng + ?Sized>(rng: &mut R, centre: &Pose, bx: &PoseBox) -> Pose {
 
 /// An admitted draw: the pose, its admissibility (IK included) and the draws rejected before it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Admitted {
+pub struct Admitted<W = Warm> {
     /// The pose.
     pub pose: Pose,
     /// Its admissibility, carried into the trial.
-    pub admissibility: Admissibility,
+    pub admissibility: Admissibility<IkSolution<W>>,
     /// Draws rejected before it.
     pub rejected: u64,
 }
 
 /// Draws until admissible, at most `max_draws` times.
-pub fn draw_admissible<R: Rng + ?Sized>(
+pub fn draw_admissible<R: Rng + ?Sized, M: Kinematics>(
     rng: &mut R,
-    m: &Mechanism,
+    m: &M,
     centre: &Pose,
     bx: &PoseBox,
     margin_mm: f64,
     max_draws: u64,
     which: &'static str,
-) -> Result<Admitted, SamplingExhausted> {
+) -> Result<Admitted<M::Warm>, SamplingExhausted> {
     for rejected in 0..max_draws {
         let pose = draw(rng, centre, bx);
         if let Ok(admissibility) = m.admissibility(&pose, margin_mm, Extent::UntilRejected) {
@@ -95,6 +95,7 @@ pub fn draw_admissible<R: Rng + ?Sized>(
 mod tests {
     use super::*;
     use crate::experiment::streams;
+    use crate::mechanisms::Mechanism;
 
     /// Which parts of admissibility `pose` passes, each checked on its own: IK on the working
     /// branch, every joint within `limit - margin`, the working assembly mode, and the cold-start
@@ -110,7 +111,7 @@ mod tests {
             .joints
             .iter()
             .all(|q| q.abs() <= m.joint_limit_mm - margin_mm);
-        let mode = m.in_working_mode(&ik.joints, &ik.phi);
+        let mode = m.in_working_mode(&ik.joints, &ik.warm.phi);
         let round_trip = m
             .forward_pose(&ik.joints, &mut m.cold_start())
             .is_ok_and(|(back, _)| back.offset_from(pose).iter().all(|d| d.abs() <= 1e-6));

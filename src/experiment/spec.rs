@@ -33,7 +33,7 @@ use crate::actuation::Actuation;
 use crate::estimation::{Eq9Mode, EstimatorConfig, Method};
 use crate::geometry::Pose;
 use crate::localization::{BoundMode, Localizer, LoopConfig, StartMode, Study};
-use crate::mechanism::Mechanism;
+use crate::mechanisms::Mechanism;
 use crate::sensing::{Sensing, SensorNoise, Targets, DEFAULT_PSD_HALF_SIZE_MM, DEFAULT_TARGETS_MM};
 
 /// The shipped default experiment (`experiments/default.toml`).

@@ -270,7 +270,7 @@ pub(super) fn factor_at(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hexapod::HexVerdict;
+    use crate::mechanism::{Extent, Kinematics};
 
     #[test]
     fn fk_failures() {
@@ -327,6 +327,7 @@ mod tests {
         );
         let d = sol.pose.offset_from(&desired);
         assert!(d.iter().all(|v| v.abs() < 1e-10), "{d:?}");
-        assert_eq!(h.admissibility(&desired, 0.5), HexVerdict::Admissible);
+        let a = Kinematics::admissibility(&h, &desired, 0.5, Extent::Complete).unwrap();
+        assert!(a.admissible(), "{a:?}");
     }
 }

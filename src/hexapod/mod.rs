@@ -1,5 +1,6 @@
 //! The 6-UPS Gough-Stewart hexapod of `MECHANISMS.md`: geometry, closed-form inverse kinematics,
-//! forward kinematics by Newton on faer, the twist Jacobian and the admissibility test.
+//! forward kinematics by Newton on faer, the twist Jacobian, and its implementation of the
+//! mechanism seam (`seam.rs`).
 //!
 //! Leg `i` joins the base joint `b_i` (world frame) and the platform joint `p_i` (reported platform
 //! frame); its length is `l_i(P) = |R(P) p_i + t(P) - b_i|` and its joint `q_i = l_i(P) - l_i(home)`.
@@ -18,17 +19,17 @@
 //! singular only at `|beta| = 90 deg`, far outside the workspace (`|beta| <= 40.1 deg` along its
 //! axis); a Newton step there reports [`HexFkError::Singular`].
 
-mod admissibility;
 mod forward;
 mod params;
+mod seam;
 
 use crate::geometry::{Isometry, Pose, Vec3};
 use crate::linalg::LuFactors;
 use params::{check_distinct, geometry_keys, leg_keys, validate_numbers, PREFIX};
 
-pub use admissibility::{HexVerdict, ROUND_TRIP_TOL};
 pub use forward::{HexFkError, HexFkSolution, HexWarm, FK_MAX_ITERATIONS, FK_TOL_MM};
 pub use params::{HexapodError, HexapodGeometry, HexapodParams, COINCIDENT_MM};
+pub use seam::{JOINT_NAMES, KIND, ROUND_TRIP_TOL};
 
 /// Shortest leg (mm) anywhere a leg is used: at home, in IK, in commanded FK joints.
 pub const MIN_LEG_MM: f64 = 1.0;

@@ -35,8 +35,6 @@ use std::fmt;
 
 use serde_json::Value;
 
-use crate::kinematics::Pprs;
-use crate::mechanism::Kinematics;
 use crate::report::read::{self, Document};
 use crate::summary::Summary;
 
@@ -259,7 +257,7 @@ fn mechanism_kind(experiment: &Value) -> &str {
         .get("mechanism")
         .and_then(|m| m.get("kind"))
         .and_then(Value::as_str)
-        .unwrap_or(<Pprs as Kinematics>::KIND)
+        .unwrap_or(crate::pprs::KIND)
 }
 
 /// Checks `summary` against `golden`; `statistical` forces the statistical comparison; summaries

@@ -8,10 +8,8 @@ use crate::estimation::Method;
 use crate::experiment::spec::{MechanismSpec, PprsSpec};
 use crate::experiment::streams;
 use crate::experiment::{ExperimentSpec, SpecError};
-use crate::hexapod::{Hexapod, HexapodParams};
-use crate::kinematics::Pprs;
+use crate::hexapod::HexapodParams;
 use crate::localization::{BoundMode, LoopConfig, PoseError, StartMode, Study, TrialInput};
-use crate::mechanism::Kinematics;
 use crate::{Localizer, Pose};
 
 mod table;
@@ -79,8 +77,8 @@ impl Default for TrialOptions {
 /// another kind.
 pub fn default_mechanism(kind: &str) -> Option<MechanismSpec> {
     match kind {
-        Pprs::KIND => Some(MechanismSpec::Pprs(PprsSpec::default())),
-        Hexapod::KIND => Some(MechanismSpec::Hexapod(HexapodParams::default())),
+        crate::pprs::KIND => Some(MechanismSpec::Pprs(PprsSpec::default())),
+        crate::hexapod::KIND => Some(MechanismSpec::Hexapod(HexapodParams::default())),
         _ => None,
     }
 }

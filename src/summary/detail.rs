@@ -3,8 +3,8 @@
 //! summaries count it (`outcome_details`).
 
 use crate::estimation::EstimationError;
-use crate::kinematics::FkError;
 use crate::localization::Outcome;
+use crate::mechanism::FkError;
 
 /// A failure detail of an [`Outcome`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -199,7 +199,8 @@ impl Detail {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{JointLimitError, JOINT_NAMES};
+    use crate::mechanism::JointLimitError;
+    use crate::pprs::JOINT_NAMES;
     use crate::sensing::PsdMiss;
 
     #[test]

@@ -7,7 +7,8 @@ use losloc::estimation::{
     Estimate, EstimationError, Estimator, EstimatorConfig, EstimatorWarm, Method,
 };
 use losloc::geometry::Isometry;
-use losloc::kinematics::Pprs;
+use losloc::mechanism::Kinematics;
+use losloc::pprs::Pprs;
 use losloc::sensing::{Aim, Readings, SensorNoise};
 use losloc::Pose;
 use proptest::prelude::*;

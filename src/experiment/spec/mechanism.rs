@@ -12,11 +12,11 @@ use serde::{Deserialize, Serialize};
 
 use super::SpecError;
 use crate::hexapod::{Hexapod, HexapodParams};
-use crate::kinematics::{Geometry, Pprs};
-use crate::mechanism::{Kinematics, Mechanism};
+use crate::mechanisms::Mechanism;
+use crate::pprs::{Geometry, Pprs};
 
 /// The kinds `[mechanism] kind` takes.
-pub const KINDS: [&str; 2] = [Pprs::KIND, Hexapod::KIND];
+pub use crate::mechanisms::KINDS;
 
 /// The keys only a 3xPPRS has.
 const PPRS_ONLY: [&str; 1] = ["link_mm"];
@@ -80,8 +80,8 @@ impl MechanismSpec {
     /// The `kind`.
     pub fn kind(&self) -> &'static str {
         match self {
-            MechanismSpec::Pprs(_) => Pprs::KIND,
-            MechanismSpec::Hexapod(_) => Hexapod::KIND,
+            MechanismSpec::Pprs(_) => crate::pprs::KIND,
+            MechanismSpec::Hexapod(_) => crate::hexapod::KIND,
         }
     }
 
@@ -137,7 +137,7 @@ impl Serialize for MechanismSpec {
         match self {
             MechanismSpec::Pprs(p) => p.serialize(s),
             MechanismSpec::Hexapod(params) => HexapodEcho {
-                kind: Hexapod::KIND,
+                kind: crate::hexapod::KIND,
                 params,
             }
             .serialize(s),
@@ -221,7 +221,7 @@ impl RawMechanism {
     /// The `kind` given (the default: the 3xPPRS).
     pub(super) fn kind(&self) -> Result<&'static str, RawMechanismError> {
         match self.kind.as_deref() {
-            None => Ok(Pprs::KIND),
+            None => Ok(crate::pprs::KIND),
             Some(k) => KINDS
                 .into_iter()
                 .find(|known| *known == k)
@@ -254,10 +254,10 @@ impl RawMechanism {
     /// The resolved spec: the kind's keys, defaults filled in; no range checks yet.
     pub(super) fn resolve(self) -> Result<MechanismSpec, RawMechanismError> {
         let kind = self.kind()?;
-        let (foreign, owner): (&[&str], _) = if kind == Pprs::KIND {
-            (&HEXAPOD_ONLY, Hexapod::KIND)
+        let (foreign, owner): (&[&str], _) = if kind == crate::pprs::KIND {
+            (&HEXAPOD_ONLY, crate::hexapod::KIND)
         } else {
-            (&PPRS_ONLY, Pprs::KIND)
+            (&PPRS_ONLY, crate::pprs::KIND)
         };
         if let Some((key, value)) = self.given().into_iter().find(|(k, _)| foreign.contains(k)) {
             return Err(RawMechanismError::OtherKind {
@@ -267,7 +267,7 @@ impl RawMechanism {
                 kind,
             });
         }
-        if kind == Pprs::KIND {
+        if kind == crate::pprs::KIND {
             let d = PprsSpec::default();
             return Ok(MechanismSpec::Pprs(PprsSpec {
                 link_mm: self.link_mm.unwrap_or(d.link_mm),

@@ -1,6 +1,7 @@
 //! Tests of the experiment format: the shipped files, the defaults, and every error message.
 
 use super::*;
+use crate::mechanism::Kinematics;
 
 const ORIGIN: &str = "experiments/x.toml";
 

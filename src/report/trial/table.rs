@@ -189,7 +189,7 @@ fn table_header() -> String {
 mod tests {
     use super::*;
     use crate::estimation::{EstimationError, System};
-    use crate::kinematics::{FkError, JointLimitError};
+    use crate::mechanism::{FkError, JointLimitError};
 
     #[test]
     fn outcome_details_are_sentences_with_units_not_debug_text() {
@@ -230,7 +230,7 @@ mod tests {
                     iteration: 4,
                     error: JointLimitError {
                         joint: 4,
-                        names: &crate::kinematics::JOINT_NAMES,
+                        names: &crate::pprs::JOINT_NAMES,
                         value_mm: 30.5,
                         limit_mm: 30.0,
                     },

@@ -1,5 +1,5 @@
 //! Inverse and forward kinematics of the 3xPPRS mechanism (the paper's Appendix A) and the frames
-//! of `MODEL.md`.
+//! of `MODEL.md`, and its implementation of the mechanism seam ([`crate::mechanism::Kinematics`]).
 //!
 //! Chain `i` (angle `theta_i = 2 pi (i-1) / 3`) puts its spherical joint at (Eq. A7)
 //! `p_i = Rz(theta_i) [Rb + u_i - L cos phi_i, s_i, L sin phi_i]` in the root frame; the platform
@@ -13,13 +13,17 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
+use crate::mechanism::{self, FkError, JointsMm};
 
 mod admissibility;
+mod seam;
 
-pub use admissibility::{admissible_cold_fk, Admissibility, Extent, RoundTrip, ROUND_TRIP_TOL};
+pub use admissibility::{admissible_cold_fk, ROUND_TRIP_TOL};
+pub use seam::KIND;
 
-/// Joint vector `q = [s1, s2, s3, u1, u2, u3]` in mm (tangential then radial prismatic joints).
-pub type JointsMm = [f64; 6];
+/// The seam's IK solution of the 3xPPRS: the joints and the FK warm start at the pose's own
+/// revolute angles (`warm.phi`).
+pub type IkSolution = mechanism::IkSolution<FkWarm>;
 
 /// Dimensions of the mechanism (mm).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -80,86 +84,6 @@ pub enum IkError {
 /// Joint names in the order of `[s1, s2, s3, u1, u2, u3]`.
 pub const JOINT_NAMES: [&str; 6] = ["s1", "s2", "s3", "u1", "u2", "u3"];
 
-/// The name of 0-based joint `joint` (`?` beyond the six).
-fn joint_name(names: &[&'static str; 6], joint: usize) -> &'static str {
-    names.get(joint).copied().unwrap_or("?")
-}
-
-/// A joint beyond its stroke.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[error(
-    "joint {} = {value_mm:.6} mm beyond +-{limit_mm} mm",
-    joint_name(.names, *.joint)
-)]
-pub struct JointLimitError {
-    /// 0-based joint index in the mechanism's joint order (`names`): `[s1, s2, s3, u1, u2, u3]`
-    /// for the 3xPPRS. A summary counts it under the detail of that slot (`joint_limit_s1` ..
-    /// `joint_limit_u3`, whatever the mechanism).
-    pub joint: usize,
-    /// The mechanism's joint names ([`JOINT_NAMES`] for the 3xPPRS, `l1..l6` for the hexapod),
-    /// for the message.
-    pub names: &'static [&'static str; 6],
-    /// Its value in mm.
-    pub value_mm: f64,
-    /// The limit in mm.
-    pub limit_mm: f64,
-}
-
-/// Why forward kinematics failed, with its diagnostics.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum FkError {
-    /// Newton did not reach the tolerance within the iteration limit.
-    #[error(
-        "forward kinematics did not converge after {iterations} Newton steps \
-         (residual {residual:.1e} {unit})"
-    )]
-    NotConverged {
-        /// Newton iterations done.
-        iterations: usize,
-        /// Largest constraint residual at the end, in `unit`: for the 3xPPRS
-        /// `| |p_i - p_j|^2 - l^2 |` (mm^2), for the hexapod a leg-length error (mm).
-        residual: f64,
-        /// The unit of `residual`: `"mm^2"` or `"mm"`.
-        unit: &'static str,
-    },
-    /// The constraint Jacobian became singular (a direct-kinematic singularity).
-    #[error(
-        "forward kinematics met a direct-kinematic singularity \
-         (singular constraint Jacobian at Newton step {iteration})"
-    )]
-    Singular {
-        /// Newton iteration at which it happened.
-        iteration: usize,
-    },
-    /// Newton converged to an assembly mode not connected to home.
-    #[error(
-        "forward kinematics converged to an assembly mode not connected to home ({})",
-        wrong_assembly_detail(.phi, *.det)
-    )]
-    WrongAssembly {
-        /// The 3xPPRS solution's revolute angles (rad); `None` for the hexapod, whose FK solves
-        /// the pose itself.
-        phi: Option<[f64; 3]>,
-        /// The FK Jacobian's determinant there: for the 3xPPRS of d(A10)/d(phi), positive at
-        /// home; for the hexapod of its twist Jacobian, whose sign at home it does not have.
-        det: f64,
-    },
-}
-
-/// The diagnostics of [`FkError::WrongAssembly`], in words.
-fn wrong_assembly_detail(phi: &Option<[f64; 3]>, det: f64) -> String {
-    match phi {
-        Some(p) => format!(
-            "phi = {:.3}, {:.3}, {:.3} deg; det d(A10)/d(phi) = {det:.3e}, positive at home",
-            p[0].to_degrees(),
-            p[1].to_degrees(),
-            p[2].to_degrees()
-        ),
-        None => format!("Jacobian determinant {det:.3e}, of the other sign than at home"),
-    }
-}
-
 /// A forward-kinematics solution.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FkSolution {
@@ -171,15 +95,6 @@ pub struct FkSolution {
     pub iterations: usize,
     /// Final largest constraint residual (mm^2).
     pub residual: f64,
-}
-
-/// An inverse-kinematics solution.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct IkSolution {
-    /// The joints (mm).
-    pub joints: JointsMm,
-    /// Revolute angles (rad).
-    pub phi: [f64; 3],
 }
 
 /// Newton settings for forward kinematics.
@@ -304,12 +219,6 @@ impl Pprs {
         self.inverse_iso(&pose.to_isometry())
     }
 
-    /// [`Pprs::inverse`] as the joints and the warm start of an FK at the pose (its angles).
-    pub fn inverse_with_warm(&self, pose: &Pose) -> Result<(JointsMm, FkWarm), IkError> {
-        let ik = self.inverse(pose)?;
-        Ok((ik.joints, FkWarm::at(ik.phi)))
-    }
-
     /// [`Pprs::inverse`] from a `world_from_platform` transform.
     pub fn inverse_iso(&self, world_from_platform: &Isometry) -> Result<IkSolution, IkError> {
         let rc = self.root_from_centroid(world_from_platform);
@@ -329,21 +238,10 @@ impl Pprs {
             joints[i] = loc[1];
             joints[3 + i] = loc[0] - g.base_radius_mm + g.link_mm * phi[i].cos();
         }
-        Ok(IkSolution { joints, phi })
-    }
-
-    /// Checks every joint against `[-limit, limit]`; reports the first one beyond (or NaN).
-    pub fn check_limits(&self, q: &JointsMm) -> Result<(), JointLimitError> {
-        self.check_limits_with_margin(q, 0.0)
-    }
-
-    /// Checks every joint against `[-(limit - margin), limit - margin]`.
-    pub fn check_limits_with_margin(
-        &self,
-        q: &JointsMm,
-        margin_mm: f64,
-    ) -> Result<(), JointLimitError> {
-        joints_within(q, self.joint_limit_mm - margin_mm, &JOINT_NAMES)
+        Ok(IkSolution {
+            joints,
+            warm: FkWarm::at(phi),
+        })
     }
 
     /// Spherical joint `i` in the root frame for joints `q` and revolute angle `phi` (Eq. A7), with
@@ -454,8 +352,9 @@ impl Pprs {
                     Ok((root, points))
                 } else {
                     Err(FkError::WrongAssembly {
-                        phi: Some(phi),
                         det,
+                        jacobian: "d(A10)/d(phi)",
+                        home_positive: self.home_det_sign > 0.0,
                     })
                 }
             }
@@ -525,24 +424,6 @@ impl FkWarm {
     }
 }
 
-/// Checks every joint against `[-limit_mm, limit_mm]`; reports the first one beyond (or NaN).
-/// Any mechanism's stroke check (`crate::mechanism`).
-pub fn joints_within(
-    q: &JointsMm,
-    limit_mm: f64,
-    names: &'static [&'static str; 6],
-) -> Result<(), JointLimitError> {
-    match q.iter().position(|v| !(v.abs() <= limit_mm)) {
-        Some(joint) => Err(JointLimitError {
-            joint,
-            names,
-            value_mm: q[joint],
-            limit_mm,
-        }),
-        None => Ok(()),
-    }
-}
-
 /// Determinant of a row-major 3x3 matrix.
 pub fn det3(m: &[[f64; 3]; 3]) -> f64 {
     m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
@@ -553,6 +434,7 @@ pub fn det3(m: &[[f64; 3]; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mechanism::{JointLimitError, Kinematics};
 
     #[test]
     fn home_is_the_papers_home() {

@@ -1,8 +1,7 @@
-//! Admissibility of a pose, decided once and carried (the sampler admits with it, the trial starts
-//! from its IK and takes the start's flags from it): inverse kinematics on the working branch,
-//! every joint within the limits minus a margin, the IK's angles on the working assembly mode
-//! connected to home (not beyond a direct-kinematic singularity), and a cold-start forward
-//! kinematics from home that returns the pose within [`ROUND_TRIP_TOL`].
+//! The 3xPPRS's part of the seam's admissibility rule ([`Kinematics::admissibility`]): the IK's
+//! angles on the working assembly mode connected to home (not beyond a direct-kinematic
+//! singularity), and a cold-start forward kinematics from home that returns the pose within
+//! [`ROUND_TRIP_TOL`].
 //!
 //! # The round trip without the pose (why [`Pprs::admissibility`] decides as the cold-FK criterion)
 //!
@@ -36,8 +35,9 @@
 //! `tests/admissibility.rs` checks it on 10^5 draws in the default box and in a wider box where the
 //! round trip does reject.
 
-use super::{IkError, IkSolution, JointLimitError, Pprs};
+use super::{IkSolution, Pprs};
 use crate::geometry::Pose;
+use crate::mechanism::{self, Kinematics, RoundTrip};
 
 /// Tolerance of the cold-start FK round trip (mm and deg).
 pub const ROUND_TRIP_TOL: f64 = 1e-6;
@@ -49,90 +49,10 @@ const DELTA_RAD: f64 = 1e-11;
 /// Largest `|beta|` (deg) of the pose at which the shortcut is taken (`cos beta >= 1/2`).
 const SHORTCUT_BETA_DEG: f64 = 60.0;
 
-/// How far [`Pprs::admissibility`] goes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Extent {
-    /// Stop at the first check that rejects (the sampler: a draw beyond the limits costs no FK).
-    UntilRejected,
-    /// Every check, whatever the earlier ones said (a start pose's flags).
-    Complete,
-}
-
-/// The cold-start FK round trip of a pose: whether it lies on home's side of every singularity.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum RoundTrip {
-    /// Not tried: the joints are beyond the limits and [`Extent::UntilRejected`] stopped there.
-    NotTried,
-    /// The IK's angles are not on the working assembly mode (the cold FK is not run).
-    WrongMode,
-    /// The cold FK failed (not converged, singular, or another assembly mode).
-    FkFailed,
-    /// The cold FK's root is within `DELTA` of the IK's angles: it returns the pose (module
-    /// docs), without building it.
-    NearIk,
-    /// The pose was built and compared; `true` when it came back within [`ROUND_TRIP_TOL`].
-    Compared(bool),
-}
-
-/// What [`Pprs::admissibility`] found for a pose with an inverse kinematics.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Admissibility<Ik = IkSolution> {
-    /// The inverse kinematics (the trial starts from it; nothing computes it again).
-    pub ik: Ik,
-    /// The first joint beyond the limit minus the margin, if any.
-    pub beyond_limits: Option<JointLimitError>,
-    /// The cold-start FK round trip.
-    pub round_trip: RoundTrip,
-}
-
-impl<Ik> Admissibility<Ik> {
-    /// True when the pose is not on home's side: wrong assembly mode, or the cold FK failed or
-    /// came back elsewhere (or was not tried).
-    pub fn beyond_singularity(&self) -> bool {
-        !matches!(
-            self.round_trip,
-            RoundTrip::NearIk | RoundTrip::Compared(true)
-        )
-    }
-
-    /// True when every check passed.
-    pub fn admissible(&self) -> bool {
-        self.beyond_limits.is_none() && !self.beyond_singularity()
-    }
-}
-
 impl Pprs {
-    /// The admissibility of `pose` with a joint margin (mm): the IK, the limits, the working mode
-    /// and the cold FK round trip, as far as `extent` says; an error when the IK fails.
-    pub fn admissibility(
-        &self,
-        pose: &Pose,
-        margin_mm: f64,
-        extent: Extent,
-    ) -> Result<Admissibility, IkError> {
-        let ik = self.inverse(pose)?;
-        let beyond_limits = self.check_limits_with_margin(&ik.joints, margin_mm).err();
-        let round_trip = if beyond_limits.is_some() && extent == Extent::UntilRejected {
-            RoundTrip::NotTried
-        } else {
-            self.round_trip(pose, &ik)
-        };
-        Ok(Admissibility {
-            ik,
-            beyond_limits,
-            round_trip,
-        })
-    }
-
-    /// True when `pose` is admissible with the joint margin (mm).
-    pub fn admissible(&self, pose: &Pose, margin_mm: f64) -> bool {
-        self.admissibility(pose, margin_mm, Extent::UntilRejected)
-            .is_ok_and(|a| a.admissible())
-    }
-
     /// The working-mode check and the cold FK round trip of `pose`, whose IK is `ik`.
-    fn round_trip(&self, pose: &Pose, ik: &IkSolution) -> RoundTrip {
-        if !self.in_working_mode(&ik.joints, &ik.phi) {
+    pub(super) fn round_trip(&self, pose: &Pose, ik: &IkSolution) -> RoundTrip {
+        if !self.in_working_mode(&ik.joints, &ik.warm.phi) {
             return RoundTrip::WrongMode;
         }
         let Ok((root, points)) = self.solve_angles(&ik.joints, &mut self.cold_start()) else {
@@ -141,7 +61,7 @@ impl Pprs {
         let near = root
             .x
             .iter()
-            .zip(ik.phi)
+            .zip(ik.warm.phi)
             .all(|(a, b)| (a - b).abs() <= DELTA_RAD);
         if near && pose.0[4].abs() <= SHORTCUT_BETA_DEG && self.shortcut_bounds_hold() {
             return RoundTrip::NearIk;
@@ -164,9 +84,7 @@ impl Pprs {
 }
 
 fn round_trips(back: &Pose, pose: &Pose) -> bool {
-    back.offset_from(pose)
-        .iter()
-        .all(|d| d.abs() <= ROUND_TRIP_TOL)
+    mechanism::round_trips(back, pose, ROUND_TRIP_TOL)
 }
 
 /// The admissibility criterion as first written: the cold-start FK to a world pose and its
@@ -178,7 +96,7 @@ pub fn admissible_cold_fk(m: &Pprs, pose: &Pose, margin_mm: f64) -> bool {
         return false;
     };
     if m.check_limits_with_margin(&ik.joints, margin_mm).is_err()
-        || !m.in_working_mode(&ik.joints, &ik.phi)
+        || !m.in_working_mode(&ik.joints, &ik.warm.phi)
     {
         return false;
     }

@@ -1,0 +1,163 @@
+//! The hexapod as a [`Kinematics`] (`docs/mechanisms.md`): its closed-form IK with the pose as
+//! the FK's warm start, its Newton FK with the singularity side checked at the root, the sign of
+//! the twist Jacobian's determinant as the singularity side, and a cold FK of its own (plain
+//! Newton from home) for the admissibility's round trip, within [`ROUND_TRIP_TOL`].
+
+use super::{HexFkError, HexIkError, HexWarm, Hexapod};
+use crate::geometry::Pose;
+use crate::mechanism::{self, FkError, ForwardSolution, IkSolution, JointsMm, Kinematics};
+
+/// The `kind` of `[mechanism]` for the hexapod.
+pub const KIND: &str = "6-UPS";
+
+/// The hexapod's joint names: leg `i`'s length change is `li`.
+pub const JOINT_NAMES: [&str; 6] = ["l1", "l2", "l3", "l4", "l5", "l6"];
+
+/// Admissibility's cold-FK round trip: every pose component within this (mm / deg).
+pub const ROUND_TRIP_TOL: f64 = 1e-7;
+
+impl From<HexIkError> for mechanism::IkError {
+    fn from(e: HexIkError) -> Self {
+        match e {
+            HexIkError::NonFinite => mechanism::IkError::NonFinite,
+            HexIkError::ShortLeg { leg, length_mm } => mechanism::IkError::Unreachable {
+                part: "leg",
+                index: leg,
+                quantity: "a length (mm)",
+                value: length_mm,
+                allowed: "legs of at least 1 mm",
+            },
+        }
+    }
+}
+
+impl Kinematics for Hexapod {
+    type Warm = HexWarm;
+
+    fn kind(&self) -> &'static str {
+        KIND
+    }
+
+    fn joint_names(&self) -> &'static [&'static str; 6] {
+        &JOINT_NAMES
+    }
+
+    fn home_pose(&self) -> Pose {
+        Hexapod::home_pose(self)
+    }
+
+    fn joint_limit_mm(&self) -> f64 {
+        Hexapod::joint_limit_mm(self)
+    }
+
+    fn inverse(&self, pose: &Pose) -> Result<IkSolution<HexWarm>, mechanism::IkError> {
+        Ok(IkSolution {
+            joints: Hexapod::inverse(self, pose)?,
+            warm: HexWarm::at(*pose),
+        })
+    }
+
+    fn cold_start(&self) -> HexWarm {
+        Hexapod::cold_start(self)
+    }
+
+    /// Newton from `warm`; a root on the other side of a singularity from home is
+    /// [`FkError::WrongAssembly`], as for the 3xPPRS. The hexapod's degenerate iterates (a leg
+    /// shorter than 1 mm, a non-finite residual) count as [`FkError::Singular`] at that
+    /// iteration; its residual is in mm of leg length.
+    fn forward(&self, q: &JointsMm, warm: &mut HexWarm) -> Result<ForwardSolution, FkError> {
+        let sol = self.forward_warm(q, warm).map_err(fk_error)?;
+        let det = self.determinant(&sol.pose).map_err(|_| FkError::Singular {
+            iteration: sol.iterations,
+        })?;
+        if !(det * self.home_det() > 0.0) {
+            return Err(FkError::WrongAssembly {
+                det,
+                jacobian: "J",
+                home_positive: self.home_det() > 0.0,
+            });
+        }
+        Ok(ForwardSolution {
+            pose: sol.pose,
+            iterations: sol.iterations,
+        })
+    }
+
+    fn home_side(&self, ik: &IkSolution<HexWarm>) -> bool {
+        self.determinant(&ik.warm.pose)
+            .is_ok_and(|det| det * self.home_det() > 0.0)
+    }
+
+    /// Plain Newton from home ([`Hexapod::forward_cold`]): from afar, chord steps would cost
+    /// more steps than they save.
+    fn forward_cold(&self, q: &JointsMm) -> Result<ForwardSolution, FkError> {
+        let sol = Hexapod::forward_cold(self, q).map_err(fk_error)?;
+        Ok(ForwardSolution {
+            pose: sol.pose,
+            iterations: sol.iterations,
+        })
+    }
+
+    fn round_trip_tol(&self) -> f64 {
+        ROUND_TRIP_TOL
+    }
+}
+
+/// The hexapod's FK failure as the shared [`FkError`].
+pub(crate) fn fk_error(e: HexFkError) -> FkError {
+    match e {
+        HexFkError::NotConverged {
+            iterations,
+            residual_mm,
+        } => FkError::NotConverged {
+            iterations,
+            residual: residual_mm,
+            unit: "mm",
+        },
+        HexFkError::Singular { iteration } | HexFkError::NonFinite { iteration } => {
+            FkError::Singular { iteration }
+        }
+        HexFkError::ShortLeg { iteration, .. } => FkError::Singular {
+            iteration: iteration.unwrap_or(0),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fk_failures_name_their_residual_unit() {
+        let hex = fk_error(HexFkError::NotConverged {
+            iterations: 30,
+            residual_mm: 2.5e-3,
+        });
+        assert_eq!(
+            hex.to_string(),
+            "forward kinematics did not converge after 30 Newton steps (residual 2.5e-3 mm)"
+        );
+        let wrong = FkError::WrongAssembly {
+            det: -1.5e3,
+            jacobian: "J",
+            home_positive: true,
+        };
+        assert_eq!(
+            wrong.to_string(),
+            "forward kinematics converged to an assembly mode not connected to home \
+             (det J = -1.500e3, positive at home)"
+        );
+    }
+
+    #[test]
+    fn ik_failures_name_the_leg() {
+        let e = mechanism::IkError::from(HexIkError::ShortLeg {
+            leg: 2,
+            length_mm: 0.5,
+        });
+        assert_eq!(
+            e.to_string(),
+            "leg 3 would need a length (mm) = 0.500000, outside legs of at least 1 mm"
+        );
+    }
+}

@@ -1,0 +1,160 @@
+//! The seam between the LOS method and a parallel mechanism.
+//!
+//! The source, the rays, the PSD readings, the estimator and the correction rule
+//! `dq = IK(P_d) - IK(P_est)` never look inside the mechanism (`docs/mechanisms.md`): they need a
+//! home pose, six joints with a stroke, a closed-form IK, an FK warm-started from the previous
+//! pose (cold from home), the admissibility test and the PSD's mounting. [`Kinematics`] is that
+//! contract, with the vocabulary every mechanism shares: the joint vector ([`JointsMm`]), the
+//! failures ([`IkError`], [`FkError`], [`JointLimitError`]) and the admissibility
+//! ([`Admissibility`], one rule with a tolerance per mechanism).
+//!
+//! The engine (the loop, the sampler, the runner) is generic over [`Kinematics`] and
+//! monomorphized for each implementation. The shipped ones are folders of their own (the
+//! paper's 3xPPRS, `crate::pprs`, and the 6-UPS hexapod, `crate::hexapod`), listed once in
+//! `crate::mechanisms`, whose enum is what an experiment file's `kind` picks; a mechanism of a
+//! user's own implements [`Kinematics`] outside the library (`examples/hexaglide.rs`).
+
+mod admissibility;
+mod error;
+mod joints;
+
+pub use admissibility::{round_trips, Admissibility, Extent, RoundTrip};
+pub use error::{FkError, IkError};
+pub use joints::{joints_within, JointLimitError, JointsMm};
+
+use crate::geometry::{Isometry, Pose};
+
+/// Tolerance of the cold-start FK round trip (mm and deg) of a mechanism that names none: every
+/// component within 1e-7.
+pub const ROUND_TRIP_TOL: f64 = 1e-7;
+
+/// An inverse-kinematics solution: the joints and the warm start of an FK at that pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkSolution<W> {
+    /// The joints (mm).
+    pub joints: JointsMm,
+    /// Where an FK of these joints starts (the pose's own branch values).
+    pub warm: W,
+}
+
+/// A forward-kinematics solution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForwardSolution {
+    /// The platform pose.
+    pub pose: Pose,
+    /// Newton iterations used.
+    pub iterations: usize,
+}
+
+/// What the method needs of a parallel mechanism with six actuated joints.
+///
+/// Required: the kind and joint names, the home pose, the stroke, the IK, the FK with its warm
+/// start and the singularity side. Everything else has a default: the PSD frame is the platform
+/// frame, the round-trip tolerance is [`ROUND_TRIP_TOL`], and the admissibility is the one rule
+/// of `crate::mechanism::Admissibility` (a mechanism may decide it faster, never differently).
+pub trait Kinematics: Sync {
+    /// What one forward solve hands the next (a warm start).
+    type Warm: Copy + std::fmt::Debug + PartialEq + Send + Sync;
+
+    /// The `kind` of the experiment file's `[mechanism]` (`"3xPPRS"`, `"6-UPS"`), or the name of
+    /// a user's own mechanism.
+    fn kind(&self) -> &'static str;
+    /// The joints' names, in the order of [`JointsMm`].
+    fn joint_names(&self) -> &'static [&'static str; 6];
+    /// The home pose (`q = 0`).
+    fn home_pose(&self) -> Pose;
+    /// Every joint is limited to `[-limit, limit]` (mm).
+    fn joint_limit_mm(&self) -> f64;
+    /// Closed-form IK (on the working branch, where the mechanism has branches), with the warm
+    /// start an FK of those joints starts from. Joint limits are not checked here.
+    fn inverse(&self, pose: &Pose) -> Result<IkSolution<Self::Warm>, IkError>;
+    /// The warm start of a cold FK (from home).
+    fn cold_start(&self) -> Self::Warm;
+    /// FK of `q` from `warm`, which it updates for the next solve; a root on the other side of
+    /// a singularity from home is [`FkError::WrongAssembly`].
+    fn forward(&self, q: &JointsMm, warm: &mut Self::Warm) -> Result<ForwardSolution, FkError>;
+    /// True when the IK solution `ik` lies on home's side of every direct-kinematic singularity
+    /// (the FK Jacobian's determinant has its sign at home).
+    fn home_side(&self, ik: &IkSolution<Self::Warm>) -> bool;
+
+    /// The PSD's frame in the platform frame (default: the platform frame is the PSD frame).
+    fn platform_from_psd(&self) -> Isometry {
+        Isometry::IDENTITY
+    }
+
+    /// FK of `q` cold-started from home (the admissibility's round trip). Default: [`Kinematics::forward`]
+    /// from [`Kinematics::cold_start`]; a mechanism may solve from afar its own way.
+    fn forward_cold(&self, q: &JointsMm) -> Result<ForwardSolution, FkError> {
+        self.forward(q, &mut self.cold_start())
+    }
+
+    /// The cold FK round trip's tolerance (mm and deg).
+    fn round_trip_tol(&self) -> f64 {
+        ROUND_TRIP_TOL
+    }
+
+    /// The admissibility of `pose` with a joint margin (mm), as far as `extent` says; an error
+    /// when the IK fails. The rule: the IK; every joint within `limit - margin_mm`; home's side
+    /// of every singularity ([`Kinematics::home_side`]); a cold FK from home that returns the
+    /// pose within [`Kinematics::round_trip_tol`]. With [`Extent::UntilRejected`] a pose beyond
+    /// the limits costs no FK.
+    fn admissibility(
+        &self,
+        pose: &Pose,
+        margin_mm: f64,
+        extent: Extent,
+    ) -> Result<Admissibility<IkSolution<Self::Warm>>, IkError> {
+        let ik = self.inverse(pose)?;
+        let beyond_limits = self.check_limits_with_margin(&ik.joints, margin_mm).err();
+        let round_trip = if beyond_limits.is_some() && extent == Extent::UntilRejected {
+            RoundTrip::NotTried
+        } else {
+            self.round_trip(pose, &ik)
+        };
+        Ok(Admissibility {
+            ik,
+            beyond_limits,
+            round_trip,
+        })
+    }
+
+    /// The singularity side and the cold FK round trip of `pose`, whose IK is `ik`: not on
+    /// home's side ([`Kinematics::home_side`]) is [`RoundTrip::WrongMode`]; otherwise
+    /// [`Kinematics::forward_cold`] and the comparison within [`Kinematics::round_trip_tol`].
+    /// A mechanism may decide it faster (the 3xPPRS proves some round trips without building
+    /// the pose), never differently.
+    fn round_trip(&self, pose: &Pose, ik: &IkSolution<Self::Warm>) -> RoundTrip {
+        if !self.home_side(ik) {
+            return RoundTrip::WrongMode;
+        }
+        match self.forward_cold(&ik.joints) {
+            Err(_) => RoundTrip::FkFailed,
+            Ok(sol) => RoundTrip::Compared(round_trips(&sol.pose, pose, self.round_trip_tol())),
+        }
+    }
+
+    /// True when `pose` is admissible with the joint margin (mm).
+    fn admissible(&self, pose: &Pose, margin_mm: f64) -> bool {
+        self.admissibility(pose, margin_mm, Extent::UntilRejected)
+            .is_ok_and(|a| a.admissible())
+    }
+
+    /// Checks every joint against `[-limit, limit]`; reports the first one beyond (or NaN).
+    fn check_limits(&self, q: &JointsMm) -> Result<(), JointLimitError> {
+        self.check_limits_with_margin(q, 0.0)
+    }
+
+    /// Checks every joint against `[-(limit - margin), limit - margin]`.
+    fn check_limits_with_margin(
+        &self,
+        q: &JointsMm,
+        margin_mm: f64,
+    ) -> Result<(), JointLimitError> {
+        joints_within(q, self.joint_limit_mm() - margin_mm, self.joint_names())
+    }
+
+    /// `world_from_psd` for a given `world_from_platform`.
+    fn world_from_psd(&self, world_from_platform: &Isometry) -> Isometry {
+        world_from_platform.compose(&self.platform_from_psd())
+    }
+}

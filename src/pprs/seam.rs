@@ -1,0 +1,77 @@
+//! The 3xPPRS as a [`Kinematics`]: its IK with the revolute angles as the FK's warm start, its
+//! FK to the world pose, its working mode as the singularity side, and its round trip with the
+//! shortcut of `admissibility.rs` (the same decisions as the seam's rule).
+
+use super::{FkWarm, IkError, IkSolution, Pprs, JOINT_NAMES};
+use crate::geometry::{Isometry, Pose};
+use crate::mechanism::{self, FkError, ForwardSolution, JointsMm, Kinematics, RoundTrip};
+
+/// The `kind` of `[mechanism]` for the 3xPPRS.
+pub const KIND: &str = "3xPPRS";
+
+impl From<IkError> for mechanism::IkError {
+    fn from(e: IkError) -> Self {
+        match e {
+            IkError::NonFinite => mechanism::IkError::NonFinite,
+            IkError::OffBranch { chain, sin_phi } => mechanism::IkError::Unreachable {
+                part: "chain",
+                index: chain,
+                quantity: "sin(phi)",
+                value: sin_phi,
+                allowed: "the working branch (0, 1)",
+            },
+        }
+    }
+}
+
+impl Kinematics for Pprs {
+    type Warm = FkWarm;
+
+    fn kind(&self) -> &'static str {
+        KIND
+    }
+
+    fn joint_names(&self) -> &'static [&'static str; 6] {
+        &JOINT_NAMES
+    }
+
+    fn home_pose(&self) -> Pose {
+        Pprs::home_pose(self)
+    }
+
+    fn joint_limit_mm(&self) -> f64 {
+        self.joint_limit_mm
+    }
+
+    fn platform_from_psd(&self) -> Isometry {
+        self.platform_from_psd
+    }
+
+    fn inverse(&self, pose: &Pose) -> Result<IkSolution, mechanism::IkError> {
+        Ok(Pprs::inverse(self, pose)?)
+    }
+
+    fn cold_start(&self) -> FkWarm {
+        Pprs::cold_start(self)
+    }
+
+    fn forward(&self, q: &JointsMm, warm: &mut FkWarm) -> Result<ForwardSolution, FkError> {
+        let (pose, sol) = self.forward_pose(q, warm)?;
+        Ok(ForwardSolution {
+            pose,
+            iterations: sol.iterations,
+        })
+    }
+
+    fn home_side(&self, ik: &IkSolution) -> bool {
+        self.in_working_mode(&ik.joints, &ik.warm.phi)
+    }
+
+    fn round_trip_tol(&self) -> f64 {
+        super::ROUND_TRIP_TOL
+    }
+
+    fn round_trip(&self, pose: &Pose, ik: &IkSolution) -> RoundTrip {
+        Pprs::round_trip(self, pose, ik)
+    }
+}
