@@ -7,12 +7,24 @@
 # CSVs byte for byte. A refactor must pass this: it changes no number. Exit 0 when every pair is
 # identical, 1 otherwise.
 #
-#   scripts/same-numbers.sh OLD_BIN NEW_BIN
+# Across a schema change (--old-schema-2: OLD_BIN writes schema 2, losloc 0.1), the old summaries
+# are rewritten in schema 3's terms by scripts/schema2to3.py (counts by name, the hexapod's own
+# joint names, the mechanism's kind echoed) and compared by value, every statistic and the whole
+# state, with the fields that name the engine (engine, schema_version, experiment_hash) left out;
+# trial rows still byte for byte.
+#
+#   scripts/same-numbers.sh [--old-schema-2] OLD_BIN NEW_BIN
 set -uo pipefail
+by_value=0
+if [ "${1:-}" = --old-schema-2 ]; then
+    by_value=1
+    shift
+fi
 if [ $# -ne 2 ]; then
-    echo "usage: $0 OLD_BIN NEW_BIN" >&2
+    echo "usage: $0 [--old-schema-2] OLD_BIN NEW_BIN" >&2
     exit 2
 fi
+S="$(cd "$(dirname "$0")" && pwd)"
 old=$1 new=$2
 for b in "$old" "$new"; do
     [ -x "$b" ] || { echo "$0: not an executable: $b" >&2; exit 2; }
@@ -72,7 +84,22 @@ pair() {
         fi
         [ $rows = 1 ] || : > "$d/$n.$w.csv"
     done
-    if [ $same = 1 ]; then
+    if [ $same = 1 ] && [ $by_value = 1 ]; then
+        python3 "$S/schema2to3.py" "$d/$n.old.json" "$d/$n.old3.json" || same=0
+        python3 - "$d/$n.old3.json" "$d/$n.new.json" <<'PY' || same=0
+import json, sys
+def strip(v):
+    if isinstance(v, dict):
+        return {k: strip(x) for k, x in v.items()
+                if k not in ("engine", "schema_version", "experiment_hash")}
+    if isinstance(v, list):
+        return [strip(x) for x in v]
+    return v
+a, b = (strip(json.load(open(p))) for p in sys.argv[1:3])
+sys.exit(0 if a == b else 1)
+PY
+        cmp -s "$d/$n.old.csv" "$d/$n.new.csv" || same=0
+    elif [ $same = 1 ]; then
         python3 - "$d/$n.old.json" "$d/$n.new.json" <<'PY' || same=0
 import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])

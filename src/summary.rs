@@ -16,13 +16,17 @@ use crate::stats::{Histogram, Keyed, LogSketch, Moments, ScalarSummary, SKETCH_R
 pub mod detail;
 pub mod sensing;
 
-pub use detail::Detail;
+pub use detail::{Counted, Detail, DetailCounts};
 pub use sensing::{EstimatorSummary, SensingStats, SensingSummary};
 
 /// Version of the summary's JSON layout and of the meaning of its mergeable state. 2: quantile
 /// sketches index buckets by the cubically interpolated mapping (`stats::sketch`), so bucket
-/// indices of version 1 summaries mean other buckets and the two never merge.
-pub const SCHEMA_VERSION: u32 = 2;
+/// indices of version 1 summaries mean other buckets and the two never merge. 3: the state
+/// counts outcomes and failure details by name (`outcomes` and `details` are maps, no positional
+/// slots and no `extra_details`), a joint's detail under the mechanism's own joint name
+/// (`joint_limit_l1` for the hexapod's first leg, not the 3xPPRS's `joint_limit_s1`), and the
+/// echoed `[mechanism]` always names its `kind`.
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// Names of the six offset axes, in the order of a pose vector.
 pub const AXES: [&str; 6] = ["x_mm", "y_mm", "z_mm", "gamma_deg", "beta_deg", "alpha_deg"];
@@ -105,11 +109,12 @@ pub struct OffsetSummary {
 pub struct Accumulator {
     /// Trials recorded.
     pub trials: u64,
-    /// Count per outcome, in the order of [`OutcomeKind::ALL`] (see [`Accumulator::outcome_count`]).
+    /// Count per outcome, in the order of [`OutcomeKind::ALL`] (see [`Accumulator::outcome_count`]),
+    /// written by name.
+    #[serde(with = "named_outcomes")]
     pub outcomes: [u64; 7],
-    /// Count per failure detail of the first layout, in the order of [`Detail::ALL`] (see
-    /// [`Accumulator::detail_count`]).
-    pub details: [u64; 21],
+    /// Count per failure detail, by name (non-zero only).
+    pub details: DetailCounts,
     /// Measurement at which converged trials converged.
     pub converged_at: Histogram,
     /// Measurements made per trial (all trials).
@@ -135,15 +140,37 @@ pub struct Accumulator {
     /// Sensing statistics (only with a sensor model on).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensing: Option<Box<SensingStats>>,
-    /// Counts per failure detail added after the first layout: those of [`Detail::ALL`] after
-    /// [`Detail::FIRST_LAYOUT`], in its order (left out while all zero, so summaries without them
-    /// keep their layout).
-    #[serde(default, skip_serializing_if = "all_zero")]
-    pub extra_details: [u64; 2],
 }
 
-fn all_zero(v: &[u64; 2]) -> bool {
-    v.iter().all(|c| *c == 0)
+/// The state's outcome counts as a map from [`OutcomeKind::name`] to the count (every kind, in
+/// name order); a kind missing from the map counts 0, an unknown name is an error.
+mod named_outcomes {
+    use std::collections::BTreeMap;
+
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use crate::localization::OutcomeKind;
+
+    pub fn serialize<S: Serializer>(counts: &[u64; 7], s: S) -> Result<S::Ok, S::Error> {
+        let map: BTreeMap<&str, u64> = OutcomeKind::ALL
+            .iter()
+            .map(|k| (k.name(), counts[*k as usize]))
+            .collect();
+        map.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[u64; 7], D::Error> {
+        let map = BTreeMap::<String, u64>::deserialize(d)?;
+        let mut counts = [0; 7];
+        for (name, c) in map {
+            let kind = OutcomeKind::ALL
+                .into_iter()
+                .find(|k| k.name() == name)
+                .ok_or_else(|| serde::de::Error::custom(format!("unknown outcome `{name}`")))?;
+            counts[kind as usize] = c;
+        }
+        Ok(counts)
+    }
 }
 
 impl Accumulator {
@@ -152,19 +179,9 @@ impl Accumulator {
         self.outcomes[kind as usize]
     }
 
-    /// Trials that failed with detail `detail`.
-    pub fn detail_count(&self, detail: Detail) -> u64 {
-        match detail.slot() {
-            detail::Slot::First(i) => self.details[i],
-            detail::Slot::Extra(i) => self.extra_details[i],
-        }
-    }
-
-    fn count_detail(&mut self, detail: Detail) {
-        match detail.slot() {
-            detail::Slot::First(i) => self.details[i] += 1,
-            detail::Slot::Extra(i) => self.extra_details[i] += 1,
-        }
+    /// Trials that failed with the detail named `name` (`joint_limit_l3`, `fk_singular`).
+    pub fn detail_count(&self, name: &str) -> u64 {
+        self.details.get(name)
     }
 
     /// Records a finished trial.
@@ -177,7 +194,7 @@ impl Accumulator {
         self.trials += 1;
         self.outcomes[r.outcome.kind() as usize] += 1;
         if let Some(d) = Detail::of(&r.outcome) {
-            self.count_detail(d);
+            self.details.count(d);
         }
         if r.bound_above_tolerance.is_some() {
             self.sensing.get_or_insert_with(Default::default).trial(r);
@@ -215,9 +232,7 @@ impl Accumulator {
         for (a, b) in self.outcomes.iter_mut().zip(&o.outcomes) {
             *a += b;
         }
-        for (a, b) in self.details.iter_mut().zip(&o.details) {
-            *a += b;
-        }
+        self.details.merge(&o.details);
         self.converged_at.merge(&o.converged_at);
         self.measurements.merge(&o.measurements);
         self.final_offset.merge(&o.final_offset);
@@ -227,9 +242,6 @@ impl Accumulator {
         self.start_beyond_singularity += o.start_beyond_singularity;
         self.start_rejections += o.start_rejections;
         self.desired_rejections += o.desired_rejections;
-        for (a, b) in self.extra_details.iter_mut().zip(&o.extra_details) {
-            *a += b;
-        }
         if let Some(os) = &o.sensing {
             self.sensing.get_or_insert_with(Default::default).merge(os);
         }
@@ -538,12 +550,7 @@ impl<E: Serialize> Summary<E> {
             .iter()
             .map(|k| (k.name().to_string(), acc.outcome_count(*k)))
             .collect();
-        let outcome_details = Detail::ALL
-            .iter()
-            .map(|d| (d.name(), acc.detail_count(*d)))
-            .filter(|(_, c)| *c > 0)
-            .map(|(n, c)| (n.to_string(), c))
-            .collect();
+        let outcome_details = acc.details.by_name();
         let h = &acc.converged_at;
         let converged = h.count();
         let iterations = IterationsSummary {
@@ -623,7 +630,7 @@ mod tests {
     }
 
     #[test]
-    fn details_are_counted_in_their_slots() {
+    fn details_are_counted_by_name() {
         let mut acc = Accumulator::default();
         let mut record = |outcome| acc.record(&trial(outcome));
         for e in [
@@ -645,25 +652,26 @@ mod tests {
             iteration: 1,
             miss: PsdMiss { ray: 7 },
         });
-        // Details of the first layout count under `details`, later ones under `extra_details`,
-        // never under a wrong first-layout name.
-        assert_eq!(acc.details[8], 1, "estimation_singular_eq9");
-        assert_eq!(acc.details[9], 1, "estimation_inconsistent");
-        assert_eq!(acc.details[10], 1, "estimation_non_finite");
-        assert_eq!(acc.details[1], 1, "fk_singular");
-        assert_eq!(acc.details.iter().sum::<u64>(), 4);
-        assert_eq!(acc.extra_details, [1, 1]);
         assert_eq!(acc.outcome_count(OutcomeKind::EstimationFailed), 4);
         assert_eq!(acc.outcomes[5], 4);
-        let s = Summary::build((), TrialRange { start: 0, end: 6 }, acc, true).unwrap();
-        for name in [
-            "estimation_singular_eq9",
+        let names = [
             "estimation_inconsistent",
-            "estimation_non_finite",
             "estimation_no_start",
+            "estimation_non_finite",
+            "estimation_singular_eq9",
             "fk_singular",
             "psd_miss_ray5_or_later",
-        ] {
+        ];
+        // The state writes both as maps by name, every outcome and the non-zero details.
+        let json = serde_json::to_value(&acc).unwrap();
+        assert_eq!(json["outcomes"]["estimation_failed"], 4);
+        assert_eq!(json["outcomes"]["converged"], 0);
+        let details = json["details"].as_object().unwrap();
+        assert_eq!(details.keys().collect::<Vec<_>>(), names);
+        let back: Accumulator = serde_json::from_value(json).unwrap();
+        assert_eq!(back, acc);
+        let s = Summary::build((), TrialRange { start: 0, end: 6 }, acc, true).unwrap();
+        for name in names {
             assert_eq!(s.outcome_details[name], 1, "{name}");
         }
         assert_eq!(s.outcome_details.len(), 6);
@@ -671,19 +679,14 @@ mod tests {
     }
 
     #[test]
-    fn extra_details_stay_out_of_the_state_while_zero_and_count_when_set() {
-        let mut acc = Accumulator::default();
-        let json = serde_json::to_string(&acc).unwrap();
+    fn a_state_with_an_unknown_outcome_is_refused() {
+        let mut json = serde_json::to_value(Accumulator::default()).unwrap();
+        json["outcomes"]["teleported"] = 1.into();
+        let e = serde_json::from_value::<Accumulator>(json).unwrap_err();
         assert!(
-            !json.contains("extra_details") && !json.contains("\"sensing\""),
-            "{json}"
+            e.to_string().contains("unknown outcome `teleported`"),
+            "{e}"
         );
-        acc.extra_details[1] = 2;
-        let back: Accumulator =
-            serde_json::from_str(&serde_json::to_string(&acc).unwrap()).unwrap();
-        assert_eq!(back.extra_details, [0, 2]);
-        let s = Summary::build((), TrialRange { start: 0, end: 0 }, back, true).unwrap();
-        assert_eq!(s.outcome_details["psd_miss_ray5_or_later"], 2);
     }
 
     #[test]

@@ -79,10 +79,11 @@ fn check_summary_with(v: &Value, trials: u64, has_state: bool) -> BTreeMap<Strin
     let exp = &v["experiment"];
     assert!(exp["actuation"]["sigma_um"].is_number(), "{exp}");
     assert!(exp["actuation"]["eta"].is_number(), "{exp}");
-    // Each kind's own keys (a 3xPPRS echoes no kind).
+    // Each kind's own keys, after its kind (schema 3 echoes every kind's).
     match exp["mechanism"]["kind"].as_str() {
-        None => assert!(exp["mechanism"]["link_mm"].is_number(), "{exp}"),
-        Some(_) => assert!(exp["mechanism"]["home_height_mm"].is_number(), "{exp}"),
+        Some("3xPPRS") => assert!(exp["mechanism"]["link_mm"].is_number(), "{exp}"),
+        Some("6-UPS") => assert!(exp["mechanism"]["home_height_mm"].is_number(), "{exp}"),
+        other => panic!("mechanism kind {other:?}: {exp}"),
     }
     assert!(exp["loop"]["tolerance_mm"].is_number(), "{exp}");
     assert!(exp["poses"]["source"].is_string(), "{exp}");

@@ -1,12 +1,19 @@
 //! The failure details counted beside the outcomes: which forward-kinematics or estimator failure,
 //! which joint beyond its stroke, which ray off the PSD. Each has one name, given here, under which
-//! summaries count it (`outcome_details`).
+//! summaries count it (`outcome_details`, and the state's `details`): a joint's is
+//! `joint_limit_<name>` with the mechanism's own joint name (`joint_limit_s1` .. `joint_limit_u3`
+//! for the 3xPPRS, `joint_limit_l1` .. `joint_limit_l6` for the hexapod).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::estimation::EstimationError;
 use crate::localization::Outcome;
 use crate::mechanism::FkError;
 
-/// A failure detail of an [`Outcome`].
+/// A failure detail of an [`Outcome`] other than a joint's ([`Counted::Joint`] names those by
+/// the mechanism's joints).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Detail {
     /// Forward kinematics did not converge.
@@ -31,18 +38,8 @@ pub enum Detail {
     EstimationInconsistent,
     /// [`EstimationError::NonFinite`].
     EstimationNonFinite,
-    /// Joint s1 beyond its stroke.
-    JointLimitS1,
-    /// Joint s2 beyond its stroke.
-    JointLimitS2,
-    /// Joint s3 beyond its stroke.
-    JointLimitS3,
-    /// Joint u1 beyond its stroke.
-    JointLimitU1,
-    /// Joint u2 beyond its stroke.
-    JointLimitU2,
-    /// Joint u3 beyond its stroke.
-    JointLimitU3,
+    /// [`EstimationError::NoStart`].
+    EstimationNoStart,
     /// Ray 1 missed the PSD.
     PsdMissRay1,
     /// Ray 2 missed the PSD.
@@ -51,26 +48,43 @@ pub enum Detail {
     PsdMissRay3,
     /// Ray 4 missed the PSD.
     PsdMissRay4,
-    /// [`EstimationError::NoStart`] (added after the first layout).
-    EstimationNoStart,
-    /// A ray after the fourth missed the PSD (added after the first layout).
+    /// A ray after the fourth missed the PSD.
     PsdMissRay5OrLater,
 }
 
-/// Where the accumulator counts a detail: its state keeps the first layout's counts under
-/// `details` and those added later under `extra_details`, so older summaries keep their layout.
+/// What a trial's outcome counts under: a detail of [`Detail`], or joint `index` of a
+/// mechanism whose joints are `names`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Slot {
-    /// Index into `details`.
-    First(usize),
-    /// Index into `extra_details`.
-    Extra(usize),
+pub enum Counted {
+    /// A detail with a fixed name.
+    Fixed(Detail),
+    /// A joint beyond its stroke.
+    Joint {
+        /// 0-based joint index.
+        index: usize,
+        /// The mechanism's joint names.
+        names: &'static [&'static str; 6],
+    },
+}
+
+impl Counted {
+    /// The name summaries count it under.
+    pub fn name(&self) -> String {
+        match self {
+            Counted::Fixed(d) => d.name().to_string(),
+            Counted::Joint { index, names } => joint_detail_name(names, *index),
+        }
+    }
+}
+
+/// `joint_limit_<name>` of 0-based joint `index`.
+fn joint_detail_name(names: &[&'static str; 6], index: usize) -> String {
+    format!("joint_limit_{}", names.get(index).copied().unwrap_or("?"))
 }
 
 impl Detail {
-    /// Every detail, in the order of the accumulator's state: the first layout's
-    /// [`FIRST_LAYOUT`](Self::FIRST_LAYOUT), then those added later.
-    pub const ALL: [Detail; 23] = [
+    /// Every detail, in declaration order.
+    pub const ALL: [Detail; 17] = [
         Detail::FkNotConverged,
         Detail::FkSingular,
         Detail::FkWrongAssembly,
@@ -82,22 +96,13 @@ impl Detail {
         Detail::EstimationSingularEq9,
         Detail::EstimationInconsistent,
         Detail::EstimationNonFinite,
-        Detail::JointLimitS1,
-        Detail::JointLimitS2,
-        Detail::JointLimitS3,
-        Detail::JointLimitU1,
-        Detail::JointLimitU2,
-        Detail::JointLimitU3,
+        Detail::EstimationNoStart,
         Detail::PsdMissRay1,
         Detail::PsdMissRay2,
         Detail::PsdMissRay3,
         Detail::PsdMissRay4,
-        Detail::EstimationNoStart,
         Detail::PsdMissRay5OrLater,
     ];
-
-    /// How many of [`ALL`](Self::ALL) the first layout of the state has.
-    pub const FIRST_LAYOUT: usize = 21;
 
     /// The name summaries count it under.
     pub fn name(self) -> &'static str {
@@ -113,42 +118,34 @@ impl Detail {
             Detail::EstimationSingularEq9 => "estimation_singular_eq9",
             Detail::EstimationInconsistent => "estimation_inconsistent",
             Detail::EstimationNonFinite => "estimation_non_finite",
-            Detail::JointLimitS1 => "joint_limit_s1",
-            Detail::JointLimitS2 => "joint_limit_s2",
-            Detail::JointLimitS3 => "joint_limit_s3",
-            Detail::JointLimitU1 => "joint_limit_u1",
-            Detail::JointLimitU2 => "joint_limit_u2",
-            Detail::JointLimitU3 => "joint_limit_u3",
+            Detail::EstimationNoStart => "estimation_no_start",
             Detail::PsdMissRay1 => "psd_miss_ray1",
             Detail::PsdMissRay2 => "psd_miss_ray2",
             Detail::PsdMissRay3 => "psd_miss_ray3",
             Detail::PsdMissRay4 => "psd_miss_ray4",
-            Detail::EstimationNoStart => "estimation_no_start",
             Detail::PsdMissRay5OrLater => "psd_miss_ray5_or_later",
         }
     }
 
-    /// The detail of an outcome; `None` for the outcomes that have none (converged, iteration
-    /// limit, correction unreachable).
-    pub fn of(outcome: &Outcome) -> Option<Detail> {
-        match outcome {
-            Outcome::FkFailed { error, .. } => Some(Detail::of_fk(error)),
-            Outcome::EstimationFailed { error, .. } => Some(Detail::of_estimation(error)),
-            Outcome::JointLimitExceeded { error, .. } => Some(Detail::of_joint(error.joint)),
-            Outcome::PsdMiss { miss, .. } => Some(Detail::of_ray(miss.ray)),
-            _ => None,
-        }
+    /// The detail named `name`, if a fixed one has it.
+    pub fn named(name: &str) -> Option<Detail> {
+        Detail::ALL.into_iter().find(|d| d.name() == name)
     }
 
-    /// The joint-limit detail of 0-based joint `joint` of `[s1, s2, s3, u1, u2, u3]`.
-    fn of_joint(joint: usize) -> Detail {
-        match joint {
-            0 => Detail::JointLimitS1,
-            1 => Detail::JointLimitS2,
-            2 => Detail::JointLimitS3,
-            3 => Detail::JointLimitU1,
-            4 => Detail::JointLimitU2,
-            _ => Detail::JointLimitU3,
+    /// What an outcome counts under; `None` for the outcomes that have no detail (converged,
+    /// iteration limit, correction unreachable).
+    pub fn of(outcome: &Outcome) -> Option<Counted> {
+        match outcome {
+            Outcome::FkFailed { error, .. } => Some(Counted::Fixed(Detail::of_fk(error))),
+            Outcome::EstimationFailed { error, .. } => {
+                Some(Counted::Fixed(Detail::of_estimation(error)))
+            }
+            Outcome::JointLimitExceeded { error, .. } => Some(Counted::Joint {
+                index: error.joint,
+                names: error.names,
+            }),
+            Outcome::PsdMiss { miss, .. } => Some(Counted::Fixed(Detail::of_ray(miss.ray))),
+            _ => None,
         }
     }
 
@@ -184,15 +181,131 @@ impl Detail {
             EstimationError::NoStart => Detail::EstimationNoStart,
         }
     }
+}
 
-    /// Where the accumulator's state counts it.
-    pub(crate) fn slot(self) -> Slot {
-        let i = self as usize;
-        if i < Detail::FIRST_LAYOUT {
-            Slot::First(i)
-        } else {
-            Slot::Extra(i - Detail::FIRST_LAYOUT)
+/// Counts per detail name: what a batch's state keeps. Counting allocates nothing (fixed slots;
+/// a joint's slot with the mechanism's names, taken from its first joint-limit failure); a state
+/// read back keeps the joint details by name. Its JSON, its equality and [`DetailCounts::by_name`]
+/// are by name, whatever the form.
+#[derive(Clone, Debug, Default)]
+pub struct DetailCounts {
+    fixed: [u64; Detail::ALL.len()],
+    joints: [u64; 6],
+    names: Option<&'static [&'static str; 6]>,
+    named: BTreeMap<String, u64>,
+}
+
+impl DetailCounts {
+    /// Counts one detail.
+    pub fn count(&mut self, c: Counted) {
+        match c {
+            Counted::Fixed(d) => self.fixed[d as usize] += 1,
+            Counted::Joint { index, names } => match self.names {
+                Some(n) if !std::ptr::eq(n, names) && *n != *names => {
+                    *self
+                        .named
+                        .entry(joint_detail_name(names, index))
+                        .or_default() += 1;
+                }
+                _ => {
+                    self.names = Some(names);
+                    self.joints[index.min(5)] += 1;
+                }
+            },
         }
+    }
+
+    /// Count of a fixed detail.
+    pub fn fixed(&self, d: Detail) -> u64 {
+        self.fixed[d as usize]
+    }
+
+    /// Every non-zero count by name.
+    pub fn by_name(&self) -> BTreeMap<String, u64> {
+        let mut out = self.named.clone();
+        for (d, c) in Detail::ALL.iter().zip(self.fixed) {
+            if c > 0 {
+                *out.entry(d.name().to_string()).or_default() += c;
+            }
+        }
+        if let Some(names) = self.names {
+            for (i, c) in self.joints.iter().enumerate() {
+                if *c > 0 {
+                    *out.entry(joint_detail_name(names, i)).or_default() += c;
+                }
+            }
+        }
+        out
+    }
+
+    /// The count under `name` (0 when none).
+    pub fn get(&self, name: &str) -> u64 {
+        self.by_name().get(name).copied().unwrap_or(0)
+    }
+
+    /// Adds another batch's counts (exact).
+    pub fn merge(&mut self, o: &DetailCounts) {
+        for (a, b) in self.fixed.iter_mut().zip(o.fixed) {
+            *a += b;
+        }
+        for (k, v) in &o.named {
+            *self.named.entry(k.clone()).or_default() += v;
+        }
+        if let Some(names) = o.names {
+            for (index, c) in o.joints.iter().enumerate() {
+                if *c > 0 {
+                    self.add_joint(names, index, *c);
+                }
+            }
+        }
+    }
+
+    fn add_joint(&mut self, names: &'static [&'static str; 6], index: usize, c: u64) {
+        match self.names {
+            Some(n) if *n != *names => {
+                *self
+                    .named
+                    .entry(joint_detail_name(names, index))
+                    .or_default() += c;
+            }
+            _ => {
+                self.names = Some(names);
+                self.joints[index] += c;
+            }
+        }
+    }
+}
+
+impl PartialEq for DetailCounts {
+    fn eq(&self, o: &DetailCounts) -> bool {
+        self.by_name() == o.by_name()
+    }
+}
+
+impl Serialize for DetailCounts {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.by_name().serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for DetailCounts {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let map = BTreeMap::<String, u64>::deserialize(d)?;
+        let mut out = DetailCounts::default();
+        for (name, c) in map {
+            match Detail::named(&name) {
+                Some(detail) => out.fixed[detail as usize] = c,
+                None if name.starts_with("joint_limit_") => {
+                    out.named.insert(name, c);
+                }
+                None => {
+                    return Err(serde::de::Error::custom(format!(
+                        "unknown failure detail `{name}`"
+                    )))
+                }
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -200,40 +313,40 @@ impl Detail {
 mod tests {
     use super::*;
     use crate::mechanism::JointLimitError;
-    use crate::pprs::JOINT_NAMES;
     use crate::sensing::PsdMiss;
 
     #[test]
     fn all_lists_every_detail_once_in_declaration_order() {
         for (i, d) in Detail::ALL.iter().enumerate() {
             assert_eq!(*d as usize, i, "{d:?}");
+            assert_eq!(Detail::named(d.name()), Some(*d));
         }
         let mut names: Vec<&str> = Detail::ALL.iter().map(|d| d.name()).collect();
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), Detail::ALL.len());
-        assert_eq!(Detail::PsdMissRay4.slot(), Slot::First(20));
-        assert_eq!(Detail::EstimationNoStart.slot(), Slot::Extra(0));
-        assert_eq!(Detail::PsdMissRay5OrLater.slot(), Slot::Extra(1));
+        assert_eq!(Detail::named("joint_limit_s1"), None);
+    }
+
+    fn joint(names: &'static [&'static str; 6], joint: usize) -> Outcome {
+        Outcome::JointLimitExceeded {
+            iteration: 1,
+            error: JointLimitError {
+                joint,
+                names,
+                value_mm: 31.0,
+                limit_mm: 30.0,
+            },
+        }
     }
 
     #[test]
     fn joints_and_rays_map_to_their_names() {
-        for (joint, name) in JOINT_NAMES.iter().enumerate() {
-            let error = JointLimitError {
-                joint,
-                names: &JOINT_NAMES,
-                value_mm: 31.0,
-                limit_mm: 30.0,
-            };
-            let o = Outcome::JointLimitExceeded {
-                iteration: 1,
-                error,
-            };
-            assert_eq!(
-                Detail::of(&o).unwrap().name(),
-                format!("joint_limit_{name}")
-            );
+        for names in [&crate::pprs::JOINT_NAMES, &crate::hexapod::JOINT_NAMES] {
+            for (index, name) in names.iter().enumerate() {
+                let c = Detail::of(&joint(names, index)).unwrap();
+                assert_eq!(c.name(), format!("joint_limit_{name}"));
+            }
         }
         for ray in 0..6 {
             let o = Outcome::PsdMiss {
@@ -248,5 +361,36 @@ mod tests {
             assert_eq!(Detail::of(&o).unwrap().name(), want);
         }
         assert_eq!(Detail::of(&Outcome::IterationLimit), None);
+    }
+
+    #[test]
+    fn counts_are_by_name_in_every_form() {
+        let hexapod = &crate::hexapod::JOINT_NAMES;
+        let pprs = &crate::pprs::JOINT_NAMES;
+        let mut a = DetailCounts::default();
+        a.count(Detail::of(&joint(hexapod, 2)).unwrap());
+        a.count(Detail::of(&joint(hexapod, 2)).unwrap());
+        a.count(Counted::Fixed(Detail::FkSingular));
+        let json = serde_json::to_string(&a).unwrap();
+        assert_eq!(json, r#"{"fk_singular":1,"joint_limit_l3":2}"#);
+        // Read back, the joint counts are kept by name; merged with slot counts of the same
+        // names they add up under one name.
+        let back: DetailCounts = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, a);
+        let mut merged = back.clone();
+        merged.merge(&a);
+        assert_eq!(merged.get("joint_limit_l3"), 4);
+        assert_eq!(merged.get("fk_singular"), 2);
+        // Another mechanism's joints count under their own names, never another's slot.
+        let mut b = a.clone();
+        b.count(Detail::of(&joint(pprs, 2)).unwrap());
+        assert_eq!(b.get("joint_limit_s3"), 1);
+        assert_eq!(b.get("joint_limit_l3"), 2);
+        // An unknown name is refused.
+        let e = serde_json::from_str::<DetailCounts>(r#"{"fk_wrong":1}"#).unwrap_err();
+        assert!(
+            e.to_string().contains("unknown failure detail `fk_wrong`"),
+            "{e}"
+        );
     }
 }

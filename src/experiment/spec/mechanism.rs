@@ -4,9 +4,8 @@
 //! `base_radius_mm`, `source_distance_mm`, `joint_limit_mm`); `kind = "6-UPS"` takes the hexapod's
 //! ([`HexapodParams`]: the four symmetric keys or `base_joints_mm` and `platform_joints_mm`, with
 //! `home_height_mm`, `source_distance_mm`, `joint_limit_mm`). A key of the other kind is an error
-//! that says which kind it belongs to. Summaries echo the resolved table: a 3xPPRS's exactly as
-//! before the hexapod existed (no `kind`, so older summaries still merge and check), every other
-//! kind's with its `kind` first.
+//! that says which kind it belongs to. Summaries echo the resolved table, every kind's with its
+//! `kind` first (schema 3; schema 2 left it out for the 3xPPRS).
 
 use serde::{Deserialize, Serialize};
 
@@ -124,23 +123,20 @@ impl MechanismSpec {
     }
 }
 
-/// A hexapod's echo: its `kind`, then its keys.
+/// A mechanism's echo: its `kind`, then its keys.
 #[derive(Serialize)]
-struct HexapodEcho<'a> {
+struct Echo<'a, P> {
     kind: &'static str,
     #[serde(flatten)]
-    params: &'a HexapodParams,
+    params: &'a P,
 }
 
 impl Serialize for MechanismSpec {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let kind = self.kind();
         match self {
-            MechanismSpec::Pprs(p) => p.serialize(s),
-            MechanismSpec::Hexapod(params) => HexapodEcho {
-                kind: crate::hexapod::KIND,
-                params,
-            }
-            .serialize(s),
+            MechanismSpec::Pprs(params) => Echo { kind, params }.serialize(s),
+            MechanismSpec::Hexapod(params) => Echo { kind, params }.serialize(s),
         }
     }
 }
