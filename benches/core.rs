@@ -181,7 +181,7 @@ fn bench_trial(g: &mut BenchmarkGroup<'_, WallTime>, name: &str, loc: &Localizer
 fn trial(c: &mut Criterion) {
     let mut g = c.benchmark_group("trial");
     bench_trial(&mut g, "table1_with_noise", &Localizer::paper());
-    // The same trial (poses, streams, loop) on the default 6-UPS hexapod (MECHANISMS.md).
+    // The same trial (poses, streams, loop) on the default 6-UPS hexapod (docs/mechanisms.md).
     let hex = Localizer {
         mechanism: losloc::mechanism::Mechanism::Hexapod(
             losloc::hexapod::Hexapod::default_geometry(),
@@ -373,7 +373,7 @@ fn admissibility(c: &mut Criterion) {
     g.finish();
 }
 
-/// The 6-UPS hexapod (MECHANISMS.md) on 256 seeded admissible poses of the desired box
+/// The 6-UPS hexapod (docs/mechanisms.md) on 256 seeded admissible poses of the desired box
 /// +-(15 mm, 10 deg) (margin 0.5 mm), per pose: closed-form IK, FK warm-started from a pose up to
 /// (0.2 mm, 0.1 deg) away (a correction step) without factors (`fk_warm`) and on the factors
 /// carried from the solve before it (`fk_warm_carried`, as the correction loop's warm state

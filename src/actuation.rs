@@ -1,4 +1,4 @@
-//! The actuation error model (the paper's Eq. 14 and its noise model, `MODEL.md`).
+//! The actuation error model (the paper's Eq. 14 and its noise model, `docs/model.md`).
 //!
 //! Every commanded joint move `dq_cmd` is executed as `dq_act = (1 + eta) dq_cmd + n` with
 //! `n ~ N(0, sigma)` drawn independently per joint: a systematic overshoot `eta` (0.02 = 20 um/mm

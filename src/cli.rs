@@ -209,7 +209,7 @@ pub struct TrialArgs {
     /// Trial index to replay with --from-experiment.
     #[arg(long, requires = "from_experiment")]
     pub index: Option<u64>,
-    /// The mechanism, in its default geometry (MECHANISMS.md): the paper's 3xPPRS or the 6-UPS
+    /// The mechanism, in its default geometry (docs/mechanisms.md): the paper's 3xPPRS or the 6-UPS
     /// hexapod. A mechanism of other dimensions (your own hexapod's joints): describe it in an
     /// experiment's [mechanism] table and replay a trial of it with --from-experiment, which
     /// takes the experiment's mechanism (so the two flags exclude each other).

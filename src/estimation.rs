@@ -3,7 +3,7 @@
 //!
 //! With `e_ij` the distance between hits i and j on the PSD (Eq. 3) and `u_i` the ray directions,
 //! the ray lengths `d_i` satisfy the cosine law (Eq. 6 for rays 1-2-3, Eq. 7 for rays 1-3-4). The
-//! bundle is narrow, so each equation is written without cancellation (`MODEL.md`):
+//! bundle is narrow, so each equation is written without cancellation (`docs/model.md`):
 //! `(d_i - d_j)^2 + d_i d_j |u_i - u_j|^2 = e_ij^2`, and solved by Newton (on faer) from the ray
 //! lengths at the desired pose. Each triangle alone has two (rarely four) positive roots; the right
 //! one is the `(d_1, d_3)` pair both systems share. When that recipe (with its own repairs)

@@ -1,5 +1,5 @@
 //! Inverse and forward kinematics of the 3xPPRS mechanism (the paper's Appendix A) and the frames
-//! of `MODEL.md`.
+//! of `docs/model.md`.
 //!
 //! Chain `i` (angle `theta_i = 2 pi (i-1) / 3`) puts its spherical joint at (Eq. A7)
 //! `p_i = Rz(theta_i) [Rb + u_i - L cos phi_i, s_i, L sin phi_i]` in the root frame; the platform
@@ -186,7 +186,7 @@ pub struct IkSolution {
 const FK_MAX_ITERATIONS: usize = 30;
 const FK_STEP_TOL: f64 = 1e-14;
 
-/// The mechanism: dimensions, joint stroke, and the constant frames of `MODEL.md`.
+/// The mechanism: dimensions, joint stroke, and the constant frames of `docs/model.md`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pprs {
     /// Dimensions.
@@ -214,7 +214,7 @@ impl Pprs {
         Pprs::new(Geometry::PAPER, 30.0)
     }
 
-    /// A mechanism of the given dimensions and joint stroke, with the frames of `MODEL.md`.
+    /// A mechanism of the given dimensions and joint stroke, with the frames of `docs/model.md`.
     pub fn new(geometry: Geometry, joint_limit_mm: f64) -> Pprs {
         let rp = geometry.platform_radius_mm;
         let z0 = geometry.home_height_mm();
@@ -260,12 +260,12 @@ impl Pprs {
         [self.geometry.home_phi(); 3]
     }
 
-    /// `world_from_root = [Rz(+90 deg) | (0, d + Rp/2, -z0)]` (`MODEL.md`).
+    /// `world_from_root = [Rz(+90 deg) | (0, d + Rp/2, -z0)]` (`docs/model.md`).
     pub fn world_from_root(&self) -> Isometry {
         self.world_from_root
     }
 
-    /// `centroid_from_platform = [Rz(-90 deg) | (-Rp/2, 0, 0)]` (`MODEL.md`).
+    /// `centroid_from_platform = [Rz(-90 deg) | (-Rp/2, 0, 0)]` (`docs/model.md`).
     pub fn centroid_from_platform(&self) -> Isometry {
         self.centroid_from_platform
     }

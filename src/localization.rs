@@ -1,4 +1,4 @@
-//! The correction loop (the paper's Section III.C, Figure 3; conventions of `MODEL.md`).
+//! The correction loop (the paper's Section III.C, Figure 3; conventions of `docs/model.md`).
 //!
 //! The platform starts at `IK(P_start)` (exact start) or at `(1 + eta) IK(P_start)` (from home).
 //! Move 1 commands `IK(P_d) - IK(P_start)`. Measurement k estimates `P_est,k` from the PSD

@@ -1,7 +1,7 @@
 //! The seam between the LOS method and a parallel mechanism.
 //!
 //! The source, the rays, the PSD readings, the estimator and the correction rule
-//! `dq = IK(P_d) - IK(P_est)` never look inside the mechanism (`MECHANISMS.md`): they need a home
+//! `dq = IK(P_d) - IK(P_est)` never look into the mechanism (docs/mechanisms.md): they need a home
 //! pose, six joints with a stroke, a closed-form IK, an FK warm-started from the previous pose
 //! (cold from home), the admissibility test and the PSD's mounting. [`Kinematics`] is that
 //! contract; [`Mechanism`] is the closed set of shipped implementations (the paper's 3xPPRS,
@@ -18,7 +18,7 @@ use crate::geometry::{Isometry, Pose};
 use crate::hexapod::{HexFkError, HexIkError, HexWarm, Hexapod};
 use crate::kinematics::{self, Extent, FkError, JointLimitError, JointsMm, Pprs, RoundTrip};
 
-/// What the method needs of a parallel mechanism with six actuated joints (`MECHANISMS.md`).
+/// What the method needs of a parallel mechanism with six actuated joints (`docs/mechanisms.md`).
 pub trait Kinematics {
     /// What one forward solve hands the next (a warm start).
     type Warm: Copy + std::fmt::Debug + PartialEq;
@@ -58,9 +58,9 @@ pub trait Kinematics {
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Mechanism {
-    /// The paper's 3xPPRS (`MODEL.md`).
+    /// The paper's 3xPPRS (`docs/model.md`).
     Pprs(Pprs),
-    /// The 6-UPS Gough-Stewart hexapod (`MECHANISMS.md`).
+    /// The 6-UPS Gough-Stewart hexapod (`docs/mechanisms.md`).
     Hexapod(Hexapod),
 }
 
@@ -231,7 +231,7 @@ impl Mechanism {
         }
     }
 
-    /// The admissibility of `pose` (`MECHANISMS.md`): the IK, the limits minus `margin_mm`, the
+    /// The admissibility of `pose` (docs/mechanisms.md): the IK, the limits minus `margin_mm`, the
     /// singularity side and the cold FK round trip, as far as `extent` says; an error when the IK
     /// fails.
     pub fn admissibility(
@@ -324,7 +324,7 @@ impl Kinematics for Hexapod {
     }
 
     fn platform_from_psd(&self) -> Isometry {
-        // The reported platform frame is the PSD frame (MECHANISMS.md).
+        // The reported platform frame is the PSD frame (docs/mechanisms.md).
         Isometry::IDENTITY
     }
 

@@ -80,7 +80,7 @@ fn the_floor_is_the_librarys_table1_trial() {
         "{} trials differ: {mismatches:?}",
         mismatches.len()
     );
-    // The case is not trivial: trials converge at measurement 3 and at 4 (MODEL.md: about 78%
+    // The case is not trivial: trials converge at measurement 3 and at 4 (docs/model.md: about 78%
     // and 22%), so the comparison covers the loop's corrections, not one measurement.
     let (at3, at4) = (converged_at[3], converged_at[4]);
     assert_eq!(at3 + at4, TRIALS as usize, "{converged_at:?}");

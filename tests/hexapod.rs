@@ -1,4 +1,4 @@
-//! The 6-UPS hexapod against `MECHANISMS.md`: home legs and determinant, IK then FK (cold and
+//! The 6-UPS hexapod against `docs/mechanisms.md`: home legs and determinant, IK then FK (cold and
 //! warm), the twist Jacobian against central differences of IK, a user's joints equal to the
 //! default geometry, the workspace facts, the one-axis limits, every validation error's key path,
 //! and no allocation in IK, FK and admissibility.
@@ -191,7 +191,7 @@ fn workspace(bx: PoseBox, seed: u64, n: u32) -> ([u32; 3], usize) {
 
 #[test]
 fn workspace_facts_of_the_default_geometry() {
-    // MECHANISMS.md: about 67% admissible in +-(20 mm, 15 deg), about 97% in +-(15, 10), every
+    // docs/mechanisms.md: about 67% admissible in +-(20 mm, 15 deg), about 97% in +-(15, 10), every
     // rejection a joint limit, cold FK in at most 5 Newton steps.
     let n = 10_000;
     for (mm, deg, expect) in [(20.0, 15.0, 0.67), (15.0, 10.0, 0.97)] {
@@ -210,7 +210,7 @@ fn workspace_facts_of_the_default_geometry() {
 
 #[test]
 fn one_axis_workspace_limits() {
-    // MECHANISMS.md (no margin): x [-53.1, 62.0], y [-34.0, 35.7], z +-52.3 mm, gamma +-26.5,
+    // docs/mechanisms.md (no margin): x [-53.1, 62.0], y [-34.0, 35.7], z +-52.3 mm, gamma +-26.5,
     // beta +-40.1, alpha [-30.7, 26.5] deg. 0.1 inside each end is admissible, 0.2 beyond is not.
     let h = Hexapod::default_geometry();
     let ends = [
@@ -555,7 +555,7 @@ fn reference_forward(h: &Hexapod, q: &[f64; 6], start: &Pose) -> Result<HexFkSol
     })
 }
 
-/// `MECHANISMS.md`'s admissibility as first written, on [`reference_forward`] cold from home.
+/// `docs/mechanisms.md`'s admissibility as first written, on [`reference_forward`] cold from home.
 fn reference_admissibility(h: &Hexapod, pose: &Pose, margin_mm: f64) -> HexVerdict {
     let q = match h.inverse(pose) {
         Ok(q) => q,

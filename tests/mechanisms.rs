@@ -4,7 +4,7 @@
 //! thread count and sharding, `merge` and `check` refusing to mix mechanisms, every bad
 //! `[mechanism]` refused (exit 2, the key path named, no output), and a user's joints equal to
 //! the symmetric default giving the symmetric default's statistics. The assertions are on shapes
-//! (MECHANISMS.md's facts), not on tuned numbers.
+//! (docs/mechanisms.md's facts), not on tuned numbers.
 
 mod common;
 
@@ -290,7 +290,7 @@ fn points(p: &[[f64; 3]]) -> String {
     format!("[{}]", rows.join(", "))
 }
 
-/// The symmetric default's datasheet joints, from MECHANISMS.md's formulas (Rb = 150, Rp = 75,
+/// The symmetric default's datasheet joints, from docs/mechanisms.md's formulas (Rb = 150, Rp = 75,
 /// bb = bp = 10 deg): base `(Rb cos theta_i, Rb sin theta_i, 0)`, platform `(Rp cos psi_i, ...)`.
 fn default_joints() -> ([[f64; 3]; 6], [[f64; 3]; 6]) {
     let (bb, bp) = (10.0, 10.0);

@@ -134,11 +134,12 @@ fn report_states_the_verdicts_the_numbers_give() {
         ) && md.contains(" of the printed values | agrees |"),
         "Table 1 verdict"
     );
-    // ... Table B1 does not, in either start mode (MODEL.md), and the report says why.
+    // ... Table B1 does not, in either start mode (docs/model.md), and the report says why.
     assert_eq!(md.matches("| does not reproduce as printed (").count(), 2);
     assert!(md.contains("### 3.3 Why the iteration counts disagree"));
     assert!(md.contains("no threshold on the noise-free residual sorts the cases"));
-    // Start poses beyond the joint limits and beyond a singularity are marked (MODEL.md's lists).
+    // Start poses beyond the joint limits and beyond a singularity are marked (docs/model.md lists
+    // them).
     assert!(md.contains(
         "**J** the start pose needs joints beyond +-30 mm (B1-2, B1-4, B1-6, B1-8, B1-13 and B1-20)"
     ));
@@ -282,7 +283,7 @@ fn hexapod_section_is_added_last_and_states_what_the_numbers_give() {
     assert!(!section[1..].contains("\n## "), "section 5 is the last");
     assert!(section.contains("has no numbers for any other mechanism"));
     assert!(section.contains("[mechanism] kind = \"6-UPS\""));
-    // MECHANISMS.md's facts, from the computed numbers: the offsets shrink by about -eta per
+    // docs/mechanisms.md's facts, from the computed numbers: the offsets shrink by about -eta per
     // measurement on both mechanisms (the sentence's condition: every ratio of measurements 2-4
     // within 1%), and with noise most seeds converge at 3 and the rest at 4.
     assert!(

@@ -1,6 +1,6 @@
 //! Table 1 of the paper: five noise-free iterations from home to (9, 306, -10, -5, 7, -2) with
-//! eta = 0.02. The printed columns headed alpha, beta, gamma hold gamma, beta, alpha (MODEL.md),
-//! i.e. exactly the order of losloc's offset vector.
+//! eta = 0.02. The printed columns headed alpha, beta, gamma hold gamma, beta, alpha
+//! (docs/model.md), i.e. exactly the order of losloc's offset vector.
 #![allow(clippy::needless_range_loop)]
 
 use losloc::actuation::Actuation;

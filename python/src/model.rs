@@ -23,7 +23,7 @@ use crate::EstimationError;
 /// `"3xPPRS"` (the paper's): `link_mm`, `platform_radius_mm`, `base_radius_mm`,
 /// `source_distance_mm`, `joint_limit_mm`; joints s1 s2 s3 u1 u2 u3 (mm).
 ///
-/// `"6-UPS"` (a Gough-Stewart hexapod, MECHANISMS.md): `base_radius_mm`, `platform_radius_mm`,
+/// `"6-UPS"` (a Gough-Stewart hexapod, docs/mechanisms.md): `base_radius_mm`, `platform_radius_mm`,
 /// `base_half_angle_deg`, `platform_half_angle_deg` (the symmetric design), or a user's own
 /// `base_joints_mm` and `platform_joints_mm` (six [x, y, z] datasheet points each, (6, 3)
 /// arrays), with `home_height_mm`, `source_distance_mm`, `joint_limit_mm`; joints: the six legs'

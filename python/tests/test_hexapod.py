@@ -1,4 +1,4 @@
-"""The 6-UPS hexapod from Python: Mechanism("6-UPS", ...), its IK/FK against MECHANISMS.md's
+"""The 6-UPS hexapod from Python: Mechanism("6-UPS", ...), its IK/FK against docs/mechanisms.md's
 formulas, its errors against the CLI's, and aim/read/estimate, trial() and run() with it."""
 
 import json
@@ -32,7 +32,7 @@ def rotation(gamma, beta, alpha):
 
 
 def symmetric_datasheet(rb=150.0, rp=75.0, bb=10.0, bp=10.0):
-    """MECHANISMS.md's symmetric design as datasheet points (base frame, platform frame): base
+    """docs/mechanisms.md's symmetric design as datasheet points (base frame, platform frame): base
     (Rb cos theta_i, Rb sin theta_i, 0), platform (Rp cos psi_i, Rp sin psi_i, 0). (math's sin and
     cos are the C library's, as the engine's are: the points come out bit for bit the same.)"""
     theta = [-bb, bb, 120 - bb, 120 + bb, 240 - bb, 240 + bb]
@@ -48,7 +48,7 @@ def symmetric_datasheet(rb=150.0, rp=75.0, bb=10.0, bp=10.0):
 
 
 def leg_lengths(pose, base, platform, d=300.0, h=180.0):
-    """MECHANISMS.md's leg lengths of datasheet joints: base (a, D + H - c, b) in the world,
+    """docs/mechanisms.md's leg lengths of datasheet joints: base (a, D + H - c, b) in the world,
     platform (a, -c, b) in the platform frame."""
     b_world = np.stack([base[:, 0], d + h - base[:, 2], base[:, 1]], axis=1)
     p_frame = np.stack([platform[:, 0], -platform[:, 2], platform[:, 1]], axis=1)
@@ -81,7 +81,7 @@ def test_the_default_hexapod_has_mechanisms_md_geometry():
     }
     assert np.array_equal(m.home_pose, HOME)
     assert np.array_equal(m.ik(HOME), np.zeros(6))
-    # MECHANISMS.md's fact: every home leg of the default geometry is 208.06008755 mm.
+    # docs/mechanisms.md's fact: every home leg of the default geometry is 208.06008755 mm.
     base, platform = symmetric_datasheet()
     assert np.allclose(leg_lengths(HOME, base, platform), 208.06008755, atol=5e-9)
 
@@ -341,7 +341,7 @@ def test_a_hexapod_trial_equals_trial_mechanism_json(cli):
 
 
 def test_the_table1_motion_on_the_hexapod_shrinks_by_minus_eta():
-    # MECHANISMS.md: noise-free, the offsets shrink by a factor of about -eta per measurement.
+    # docs/mechanisms.md: noise-free, the offsets shrink by a factor of about -eta per measurement.
     report = losloc.trial(desired=TABLE1_DESIRED, mechanism="6-UPS", sigma_um=0.0, iterations=4)
     offsets = np.array([it["offset"] for it in report["iterations"]])
     assert offsets.shape == (4, 6)

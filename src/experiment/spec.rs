@@ -1,7 +1,7 @@
 //! The experiment file: a TOML document checked once into a typed, validated [`ExperimentSpec`].
 //!
 //! Every section and key is optional except `name` (and `poses.cases` for `source = "cases"`);
-//! the defaults are the paper's (Section IV, Table B1's heading, `MODEL.md`): L = 164,
+//! the defaults are the paper's (Section IV, Table B1's heading, `docs/model.md`): L = 164,
 //! Rp = 34.89, Rb = 150 mm, source 300 mm from home, joints within +-30 mm, eta = 0.02,
 //! sigma = 0.0333 um, tolerances (0.00012 mm, 0.00035 deg). `experiments/default.toml` spells
 //! them all out and documents each key. Reading is two passes: deserialization (syntax, types,

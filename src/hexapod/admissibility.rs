@@ -1,4 +1,4 @@
-//! `MECHANISMS.md`'s admissibility of a hexapod pose (for sampling and start flags): closed-form
+//! docs/mechanisms.md's admissibility of a hexapod pose (for sampling and start flags): closed-form
 //! IK, every joint within its limit minus a margin, the singularity side of home (the sign of the
 //! twist Jacobian's determinant), and a cold FK from home that returns the pose.
 
@@ -46,7 +46,7 @@ impl HexVerdict {
 }
 
 impl Hexapod {
-    /// `MECHANISMS.md`'s admissibility, with the first test that fails: IK exists, every
+    /// `docs/mechanisms.md`'s admissibility, with the first test that fails: IK exists, every
     /// `|q_i| <= limit - margin_mm`, the twist Jacobian's determinant has home's sign, and the
     /// cold FK from home returns the pose within [`ROUND_TRIP_TOL`] (mm / deg).
     pub fn admissibility(&self, pose: &Pose, margin_mm: f64) -> HexVerdict {

@@ -1,4 +1,4 @@
-//! The 6-UPS Gough-Stewart hexapod of `MECHANISMS.md`: geometry, closed-form inverse kinematics,
+//! The 6-UPS Gough-Stewart hexapod of docs/mechanisms.md: geometry, closed-form inverse kinematics,
 //! forward kinematics by Newton on faer, the twist Jacobian and the admissibility test.
 //!
 //! Leg `i` joins the base joint `b_i` (world frame) and the platform joint `p_i` (reported platform
@@ -119,7 +119,7 @@ impl Hexapod {
         Ok(hex)
     }
 
-    /// The default hexapod of `MECHANISMS.md`.
+    /// The default hexapod of `docs/mechanisms.md`.
     pub fn default_geometry() -> Hexapod {
         match Hexapod::new(HexapodParams::default()) {
             Ok(h) => h,

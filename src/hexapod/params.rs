@@ -1,5 +1,5 @@
 //! The hexapod's parameters as an experiment file's `[mechanism]` table gives them: the symmetric
-//! geometry of `MECHANISMS.md` or a user's datasheet joints, serde with every key path, and the
+//! geometry of docs/mechanisms.md or a user's datasheet joints, serde with every key path, and the
 //! checks of each number ([`HexapodError`] names the key and its value).
 
 use serde::{Deserialize, Serialize};
@@ -9,13 +9,13 @@ use crate::geometry::Vec3;
 /// Two base joints (or two platform joints) closer than this (mm) are coincident.
 pub const COINCIDENT_MM: f64 = 1e-6;
 
-/// `MECHANISMS.md`'s symmetric defaults: Rb, Rp (mm), bb, bp (deg).
+/// `docs/mechanisms.md`'s symmetric defaults: Rb, Rp (mm), bb, bp (deg).
 const DEFAULT_SYMMETRIC: [f64; 4] = [150.0, 75.0, 10.0, 10.0];
 
 /// Key-path prefix of every parameter (the experiment file's `[mechanism]` table).
 pub(super) const PREFIX: &str = "mechanism";
 
-/// The joints' positions: the symmetric design of `MECHANISMS.md` or a user's datasheet points.
+/// The joints' positions: the symmetric design of docs/mechanisms.md or a user's datasheet points.
 // Copy and allocation-free on purpose: the joints variant is 288 bytes, built once per run.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,7 +102,7 @@ pub struct HexapodParams {
 }
 
 impl Default for HexapodParams {
-    /// `MECHANISMS.md`'s defaults: [`HexapodGeometry::DEFAULT`], H = 180, limit 30, D = 300 mm.
+    /// docs/mechanisms.md's defaults: [`HexapodGeometry::DEFAULT`], H = 180, limit 30, D = 300 mm.
     fn default() -> Self {
         HexapodParams {
             geometry: HexapodGeometry::DEFAULT,

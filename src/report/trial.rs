@@ -75,7 +75,7 @@ impl Default for TrialOptions {
 }
 
 /// The mechanism of `kind` (one of [`crate::experiment::spec::MECHANISM_KINDS`]) in its default
-/// geometry (`MECHANISMS.md`): the paper's 3xPPRS, or the default 6-UPS hexapod; `None` for
+/// geometry (`docs/mechanisms.md`): the paper's 3xPPRS, or the default 6-UPS hexapod; `None` for
 /// another kind.
 pub fn default_mechanism(kind: &str) -> Option<MechanismSpec> {
     match kind {

@@ -1,4 +1,4 @@
-//! `[mechanism]`: its `kind` and the kind's keys (`MECHANISMS.md`).
+//! `[mechanism]`: its `kind` and the kind's keys (`docs/mechanisms.md`).
 //!
 //! `kind = "3xPPRS"` (the default) takes the paper's keys (`link_mm`, `platform_radius_mm`,
 //! `base_radius_mm`, `source_distance_mm`, `joint_limit_mm`); `kind = "6-UPS"` takes the hexapod's

@@ -1,6 +1,7 @@
-//! The paper's Table 1 motion on the default 6-UPS hexapod (`MECHANISMS.md`), beside the 3xPPRS:
-//! noise-free (the offsets per measurement, like Table 1) and with the paper's noise over 1,000
-//! seeds. The paper has no numbers for the hexapod; the comparison is with losloc's own 3xPPRS.
+//! The paper's Table 1 motion on the default 6-UPS hexapod (`docs/mechanisms.md`), beside the
+//! 3xPPRS: noise-free (the offsets per measurement, like Table 1) and with the paper's noise over
+//! 1,000 seeds. The paper has no numbers for the hexapod; the comparison is with losloc's own
+//! 3xPPRS.
 //!
 //! The experiments are [`HEXAPOD_TABLE1_TOML`] and [`HEXAPOD_TABLE1_NOISE_TOML`]: `paper-table1.toml` and
 //! `paper-table1-noise.toml` with `[mechanism] kind = "6-UPS"` (the default hexapod) and their own
@@ -15,7 +16,7 @@ use super::{spec, ReproduceError};
 
 /// The Table 1 motion on the default hexapod, systematic error only: `paper-table1.toml` with
 /// `[mechanism] kind = "6-UPS"`.
-pub const HEXAPOD_TABLE1_TOML: &str = r#"# The paper's Table 1 motion on the default 6-UPS hexapod (MECHANISMS.md): systematic error
+pub const HEXAPOD_TABLE1_TOML: &str = r#"# The paper's Table 1 motion on the default 6-UPS hexapod (docs/mechanisms.md): systematic error
 # only (eta = 0.02, no noise), start at home (0, 300, 0, 0, 0, 0), desired
 # (9, 306, -10, -5, 7, -2); five measurements, all of them run. The paper has no numbers for
 # this mechanism. One trial (1 case x 1 repeat).
@@ -44,7 +45,7 @@ cases = [
 
 /// The Table 1 motion on the default hexapod with the paper's noise, 1,000 seeds:
 /// `paper-table1-noise.toml` with `[mechanism] kind = "6-UPS"`.
-pub const HEXAPOD_TABLE1_NOISE_TOML: &str = r#"# The paper's Table 1 motion on the default 6-UPS hexapod (MECHANISMS.md) with the paper's
+pub const HEXAPOD_TABLE1_NOISE_TOML: &str = r#"# The paper's Table 1 motion on the default 6-UPS hexapod (docs/mechanisms.md) with the paper's
 # noise: eta = 0.02, sigma = 0.0333 um, start at home (0, 300, 0, 0, 0, 0), desired
 # (9, 306, -10, -5, 7, -2), default loop (stops at convergence, at most 10 measurements).
 # 1000 repeats, the same seeds as paper-table1-noise.toml. The paper has no numbers for this

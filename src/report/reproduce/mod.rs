@@ -7,8 +7,8 @@
 //! only variations are views of the same trials: the noise case measured eight times without
 //! stopping (Figure 5), Table B1 also with `loop.start_mode = "from-home"`, and Table B1 without
 //! noise (which explains its iteration counts). Nothing is tuned to the paper's printed numbers.
-//! A last section runs the Table 1 motion on the default 6-UPS hexapod (`MECHANISMS.md`): the two
-//! Table 1 experiments with `[mechanism] kind = "6-UPS"` ([`HEXAPOD_TABLE1_TOML`],
+//! A last section runs the Table 1 motion on the default 6-UPS hexapod (`docs/mechanisms.md`): the
+//! two Table 1 experiments with `[mechanism] kind = "6-UPS"` ([`HEXAPOD_TABLE1_TOML`],
 //! [`HEXAPOD_TABLE1_NOISE_TOML`]), beside the 3xPPRS; the paper has no numbers for it.
 //! Every trial is seeded, figures are deterministic, and the text has no dates or timings, so the
 //! same code gives the same bytes: `tests/reproduce.rs` checks `docs/REPRODUCTION.md` and

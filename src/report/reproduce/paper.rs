@@ -1,6 +1,6 @@
 //! The paper's printed results, transcribed: Table 1 (systematic error only) and Table B1 (20
 //! cases with noise). Table 1's columns headed alpha, beta, gamma hold gamma, beta, alpha
-//! (`MODEL.md`), so its rows are stored here in pose order x, y, z, gamma, beta, alpha.
+//! (`docs/model.md`), so its rows are stored here in pose order x, y, z, gamma, beta, alpha.
 
 /// Table 1: offsets `P_est,k - P_d` after measurements k = 1..5 (mm, deg), pose order.
 pub const TABLE1: [[f64; 6]; 5] = [

@@ -48,7 +48,7 @@ fn header(r: &Reproduction) -> String {
 tests/reproduce.rs fails when this file or its figures differ from a fresh run. -->\n\n\
 This report runs the experiments of *Line-of-sight based 3D localization of parallel kinematic \
 mechanisms* with losloc {version} and sets the results beside the paper's Table 1, the Table 1 \
-case with noise (Figure 5) and Table B1. The model is the one `shared/MODEL.md` (beside this repository) specifies: the \
+case with noise (Figure 5) and Table B1. The model is the one [docs/model.md](model.md) describes: the \
 frames and error model that reproduce Table 1. The parameters are the paper's: systematic error \
 eta = {eta} ({eta_um} um/mm), joint noise sigma = {sigma} um, convergence when every offset is \
 within {tol_mm} mm and {tol_deg} deg. Nothing is tuned to match a printed number. An offset is \
@@ -185,7 +185,7 @@ fn table1(r: &Reproduction) -> String {
     s.push_str(
         "`experiments/paper-table1.toml`: start at home (0, 300, 0, 0, 0, 0), desired pose \
 (9, 306, -10, -5, 7, -2), eta = 0.02, no noise, five measurements (all run). The paper heads its \
-last three columns alpha, beta, gamma; they hold gamma, beta, alpha (`MODEL.md`) and are shown \
+last three columns alpha, beta, gamma; they hold gamma, beta, alpha ([docs/model.md](model.md#the-papers-column-order)) and are shown \
 here under the names of what they hold. \"difference\" is the printed value minus losloc's \
 unrounded one.\n\n",
     );

@@ -132,7 +132,7 @@ pub(super) fn why(r: &Reproduction) -> String {
     let mut s = String::from("### 3.3 Why the iteration counts disagree\n\n");
     s.push_str(
         "Without noise the offsets shrink by about -eta per measurement, so the offset at \
-measurement 3, after two corrections, is about eta^3 = 8e-6 times the first move (`MODEL.md`); \
+measurement 3, after two corrections, is about eta^3 = 8e-6 times the first move ([docs/model.md](model.md#what-the-papers-tables-become)); \
 from home, move 1 ends at (1 + eta) IK(desired), so the first offset is about eta times the \
 desired pose's displacement from home, and the same factors follow. Whether a case can converge at 3 is decided by that noise-free residual; noise of the order of \
 the tolerance then moves the cases near the threshold either way. The table gives, per case, the \

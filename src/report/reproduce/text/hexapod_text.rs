@@ -57,7 +57,7 @@ fn intro(r: &Reproduction) -> String {
         "The paper studies the 3xPPRS alone and has no numbers for any other mechanism: this \
 section sets the hexapod beside losloc's own 3xPPRS results of sections 1 and 2, not beside the \
 paper, and no number in it is compared with a printed one. The mechanism is the default 6-UPS Gough-Stewart \
-hexapod of `shared/MECHANISMS.md` ({}). The experiments are `paper-table1.toml` and \
+hexapod of [docs/mechanisms.md](mechanisms.md#the-6-ups-gough-stewart-hexapod) ({}). The experiments are `paper-table1.toml` and \
 `paper-table1-noise.toml` with `[mechanism] kind = \"6-UPS\"` (embedded in losloc as \
 `hexapod-table1` and `hexapod-table1-noise`), run through the same path as sections 1 and 2: 1 \
 trial, and {} seeds (also measured {RUN_ALL} times without stopping). The rays, the PSD, the \
