@@ -359,10 +359,10 @@ pub fn mirror(aim: &Aim, world_from_psd: &Isometry) -> Isometry {
     Isometry::new(rot, centre - rot.apply(local))
 }
 
-/// Share of fits at the true minimum whose cost exceeds [`mirror_gate`] under Gaussian noise
-/// (those also run the planar-hypothesis starts, at about three times the cost: on average 0.1%
-/// more work). A larger share runs the extra starts more often; a smaller one widens the gate
-/// towards the cost of the mirror's minimum (see [`mirror_gate`]).
+/// Share of fits at the true minimum whose cost exceeds the chi-square gate (`mirror_gate`) under
+/// Gaussian noise (those also run the planar-hypothesis starts, at about three times the cost: on
+/// average 0.1% more work). A larger share runs the extra starts more often; a smaller one widens
+/// the gate towards the cost of the mirror's minimum (see `mirror_gate`).
 pub const MIRROR_GATE_ALPHA: f64 = 1e-3;
 
 /// Readings per coordinate that a fit to exact readings may miss (mm) and still be accepted
@@ -437,7 +437,7 @@ fn chi2_even_quantile(m: usize, alpha: f64) -> f64 {
 
 /// The maximum-likelihood estimate: the fit from the paper's estimate (when it succeeded), and
 /// from the two planar-pose hypotheses when that fit failed or its cost is above
-/// [`mirror_gate`] (the lowest cost wins).
+/// the chi-square gate, `mirror_gate` (the lowest cost wins).
 pub fn estimate(
     aim: &Aim,
     readings: &Readings,

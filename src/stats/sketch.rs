@@ -28,7 +28,7 @@
 //! in every count a sketch reports), so merging is exact, commutative and
 //! associative.
 //!
-//! Storage is dense per sign (a [`Store`](super::store)): a vector covering
+//! Storage is dense per sign (a `Store`, `src/stats/store.rs`): a vector covering
 //! exactly the bucket range from the smallest to the largest index seen,
 //! with `u32` counts until a count needs more. Adding to a bucket inside the
 //! range is an index computation and an increment, without a branch on the
