@@ -1,4 +1,4 @@
-//! The 6-UPS Gough-Stewart hexapod of `MECHANISMS.md`: geometry, closed-form inverse kinematics,
+//! The 6-UPS Gough-Stewart hexapod of docs/mechanisms.md: geometry, closed-form inverse kinematics,
 //! forward kinematics by Newton on faer, the twist Jacobian, and its implementation of the
 //! mechanism seam (`seam.rs`).
 //!
@@ -120,7 +120,7 @@ impl Hexapod {
         Ok(hex)
     }
 
-    /// The default hexapod of `MECHANISMS.md`.
+    /// The default hexapod of `docs/mechanisms.md`.
     pub fn default_geometry() -> Hexapod {
         match Hexapod::new(HexapodParams::default()) {
             Ok(h) => h,
