@@ -74,7 +74,7 @@ impl Lines {
             return;
         }
         *last = Some(now);
-        eprintln!("{}", self.line(done, now.duration_since(self.started)));
+        crate::stdio::note!("{}", self.line(done, now.duration_since(self.started)));
     }
 
     fn line(&self, done: u64, elapsed: Duration) -> String {

@@ -1,15 +1,20 @@
 //! `losloc check`: a summary against a golden one (exit 0: agree, 1: regression, 2: bad input).
 
 use std::path::Path;
-use std::process::ExitCode;
 
 use losloc::report::check as checks;
 use losloc::report::read::read_text;
 
+use super::output;
 use super::{usage, Failure};
 use crate::cli::CheckArgs;
 
-pub fn check(args: CheckArgs) -> Result<ExitCode, Failure> {
+pub fn check(args: CheckArgs) -> Result<u8, Failure> {
+    let inputs = [
+        ("the summary", args.summary.as_path()),
+        ("the golden summary", args.against.as_path()),
+    ];
+    let out = output::prepare_one(output::Dest::stdout(), &inputs)?;
     let load = |p: &Path| checks::read(&p.display().to_string(), &read_text(p)?).map_err(usage);
     let summary = load(&args.summary)?;
     let golden = load(&args.against)?;
@@ -19,10 +24,6 @@ pub fn check(args: CheckArgs) -> Result<ExitCode, Failure> {
         quantile_rtol: args.quantile_rtol,
     };
     let report = checks::check(&summary, &golden, tol, args.statistical).map_err(usage)?;
-    print!("{}", report.render(args.all));
-    Ok(if report.passed() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    out.write_all(report.render(args.all).as_bytes())?;
+    Ok(if report.passed() { 0 } else { 1 })
 }

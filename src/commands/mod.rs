@@ -3,7 +3,7 @@
 
 mod check;
 mod merge;
-mod output;
+pub mod output;
 mod plot;
 mod reproduce;
 mod run;
@@ -11,7 +11,6 @@ mod trial;
 
 use std::fmt;
 use std::path::Path;
-use std::process::ExitCode;
 
 use losloc::experiment::ExperimentSpec;
 use losloc::report::read::ReadError;
@@ -25,6 +24,9 @@ pub enum Failure {
     Usage(String),
     /// Something failed while running (I/O).
     Runtime(String),
+    /// An output was a pipe that its reader closed: the command ends quietly (exit 141, as a
+    /// process ended by SIGPIPE).
+    BrokenPipe,
 }
 
 impl Failure {
@@ -32,6 +34,7 @@ impl Failure {
         match self {
             Failure::Usage(_) => 2,
             Failure::Runtime(_) => 1,
+            Failure::BrokenPipe => crate::stdio::BROKEN_PIPE_STATUS,
         }
     }
 }
@@ -40,6 +43,7 @@ impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Failure::Usage(m) | Failure::Runtime(m) => f.write_str(m),
+            Failure::BrokenPipe => f.write_str("broken pipe"),
         }
     }
 }
@@ -72,7 +76,8 @@ fn load_spec(path: Option<&Path>) -> Result<ExperimentSpec, Failure> {
 }
 
 /// Runs the command.
-pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
+/// Runs the command; its exit status.
+pub fn run(cli: Cli) -> Result<u8, Failure> {
     match cli.command {
         Command::Trial(args) => trial::trial(args),
         Command::Run(args) => run::run(args),

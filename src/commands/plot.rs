@@ -2,14 +2,13 @@
 //! against a key of their experiments); and the `--plot` file of `losloc trial`.
 
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 use losloc::localization::LoopConfig;
 use losloc::report::plot::{self, SweepSample, Tolerance};
 use losloc::report::read::SummaryFile;
 use losloc::report::trial::TrialReport;
 
-use super::output::write_file;
+use super::output::{self, Dest, Output};
 use super::{usage, Failure};
 use crate::cli::{FigureArg, PlotArgs};
 
@@ -77,7 +76,13 @@ fn one_input_figure(path: &Path, args: &PlotArgs) -> Result<String, Failure> {
 }
 
 /// `losloc plot`: one summary's figure, or a sweep's.
-pub fn plot(args: PlotArgs) -> Result<ExitCode, Failure> {
+pub fn plot(args: PlotArgs) -> Result<u8, Failure> {
+    let inputs: Vec<(&str, &Path)> = args
+        .inputs
+        .iter()
+        .map(|p| ("a summary to plot", p.as_path()))
+        .collect();
+    let out = output::prepare_one(Dest::new("-o", &args.output), &inputs)?;
     let svg = match (args.inputs.as_slice(), args.sweep.as_deref()) {
         ([one], _) => one_input_figure(one, &args)?,
         (inputs, Some(k)) => summaries_sweep_figure(inputs, k)?,
@@ -88,13 +93,13 @@ pub fn plot(args: PlotArgs) -> Result<ExitCode, Failure> {
             ))
         }
     };
-    write_file(&args.output, svg.as_bytes())?;
-    Ok(ExitCode::SUCCESS)
+    out.write_all(svg.as_bytes())?;
+    Ok(0)
 }
 
 /// `losloc trial --plot FILE.svg`: the trial's offsets with the loop's tolerance lines.
 pub fn write_trial_plot(
-    path: &Path,
+    out: Output,
     report: &TrialReport,
     config: &LoopConfig,
 ) -> Result<(), Failure> {
@@ -103,5 +108,5 @@ pub fn write_trial_plot(
         deg: config.tolerance_deg,
     };
     let svg = plot::trial_svg_with_tolerance(report, tol).map_err(usage)?;
-    write_file(path, svg.as_bytes())
+    out.write_all(svg.as_bytes())
 }

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
-use std::process::ExitCode;
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use losloc::experiment::runner::{self, RunError, RunOptions};
@@ -12,13 +12,13 @@ use losloc::experiment::shard;
 use losloc::experiment::{ExperimentSpec, PoseSource};
 use losloc::summary::{Accumulator, Summary, Timing, TrialRange};
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-use tempfile::NamedTempFile;
 
-use super::output::{emit, persist, temp_for};
+use super::output::{self, Dest, Output};
 use super::{load_spec, usage, Failure};
 use crate::cli::RunArgs;
 use crate::progress::{self, Progress};
 use crate::signals;
+use crate::stdio::{self, note};
 
 /// The trials of a single experiment's run, where it writes, and with how many threads.
 struct Plan {
@@ -26,8 +26,12 @@ struct Plan {
     /// The scheduler's facts, for `timing.facts`.
     facts: BTreeMap<String, String>,
     threads: usize,
-    summary_tmp: Option<NamedTempFile>,
-    csv_tmp: Option<NamedTempFile>,
+}
+
+/// The run's outputs, checked before it starts.
+struct Outputs {
+    summary: Output,
+    csv: Option<Output>,
 }
 
 /// What a run left to write: the statistics of the trials it completed, and whether a signal
@@ -38,7 +42,7 @@ struct Completed {
     interrupted: bool,
 }
 
-pub fn run(args: RunArgs) -> Result<ExitCode, Failure> {
+pub fn run(args: RunArgs) -> Result<u8, Failure> {
     let origin = args
         .experiment
         .as_ref()
@@ -48,24 +52,22 @@ pub fn run(args: RunArgs) -> Result<ExitCode, Failure> {
     // Before any temporary file exists: from here a stopping signal only sets a flag.
     let cancel = signals::install().map_err(Failure::Runtime)?;
     let spec = resolved_spec(&args, &origin)?;
-    check_outputs(&args)?;
     if spec.sweep.is_some() {
-        return run_sweep(&args, &origin, &spec);
+        check_sweep_flags(&args, &origin)?;
+        let outputs = outputs(&args)?;
+        return run_sweep(&args, &origin, &spec, outputs.summary);
     }
     let plan = plan(&args, &spec)?;
+    let outputs = outputs(&args)?;
     let started = Instant::now();
-    let outcome = execute(&spec, &plan, &args, cancel);
-    let Some(done) = completed(outcome, plan.range, &args, &origin)? else {
-        return Ok(ExitCode::from(stopped_by()));
+    let outcome = execute(&spec, &plan, &args, &outputs, cancel);
+    let Some(done) = completed(outcome, plan.range, &args, &origin, &outputs)? else {
+        return Ok(stopped_by());
     };
     let wall_s = started.elapsed().as_secs_f64();
     let interrupted = done.interrupted;
-    write_summary(&args, spec, plan, done, wall_s)?;
-    Ok(if interrupted {
-        ExitCode::from(stopped_by())
-    } else {
-        ExitCode::SUCCESS
-    })
+    write_summary(&args, spec, plan, outputs, done, wall_s)?;
+    Ok(if interrupted { stopped_by() } else { 0 })
 }
 
 /// The experiment with the flags' overrides, checked; a rule an override breaks is the flag's
@@ -102,7 +104,31 @@ fn log_every(args: &RunArgs) -> Option<Duration> {
     args.log_every.map(Duration::from_secs)
 }
 
-/// The shard's trials (from the flags or the scheduler) and the temporary output files.
+/// The summary's and the trial rows' destinations, checked against the experiment file and each
+/// other.
+fn outputs(args: &RunArgs) -> Result<Outputs, Failure> {
+    let mut dests = vec![output::or_stdout("-o", args.output.as_deref())];
+    dests.extend(
+        args.trials_out
+            .as_deref()
+            .map(|p| Dest::new("--trials-out", p)),
+    );
+    let inputs: Vec<(&str, &Path)> = args
+        .experiment
+        .iter()
+        .map(|p| ("the experiment", p.as_path()))
+        .collect();
+    let mut outs = output::prepare(&dests, &inputs)?.into_iter();
+    let summary = outs
+        .next()
+        .ok_or_else(|| Failure::Runtime("no summary output (a bug)".into()))?;
+    Ok(Outputs {
+        summary,
+        csv: outs.next(),
+    })
+}
+
+/// The shard's trials (from the flags or the scheduler).
 fn plan(args: &RunArgs, spec: &ExperimentSpec) -> Result<Plan, Failure> {
     let env = |name: &str| std::env::var(name).ok();
     let shard = shard::choose(args.shard, args.shard_count, &env).map_err(usage)?;
@@ -116,8 +142,6 @@ fn plan(args: &RunArgs, spec: &ExperimentSpec) -> Result<Plan, Failure> {
             .as_ref()
             .map_or_else(|| shard::scheduler_facts(&env), |c| c.facts.clone()),
         threads: threads(args),
-        summary_tmp: temp_for(args.output.as_deref(), "-o")?,
-        csv_tmp: temp_for(args.trials_out.as_deref(), "--trials-out")?,
     })
 }
 
@@ -126,14 +150,18 @@ fn execute(
     spec: &ExperimentSpec,
     plan: &Plan,
     args: &RunArgs,
+    outputs: &Outputs,
     cancel: &'static std::sync::atomic::AtomicBool,
 ) -> Result<Accumulator, RunError> {
     let bar = Progress::new(plan.range.len(), args.quiet, log_every(args));
     let tick = |n: u64| bar.inc(n);
-    let mut csv_writer = plan
-        .csv_tmp
-        .as_ref()
-        .map(|t| BufWriter::with_capacity(1 << 20, t.as_file()));
+    let mut csv_writer = match outputs.csv.as_ref().map(Output::stream).transpose() {
+        Ok(s) => s.map(|s| BufWriter::with_capacity(1 << 20, s)),
+        Err(Failure::BrokenPipe) => {
+            return Err(RunError::Io(std::io::ErrorKind::BrokenPipe.into()))
+        }
+        Err(e) => return Err(RunError::Io(std::io::Error::other(e.to_string()))),
+    };
     let outcome = runner::run(
         spec,
         plan.range,
@@ -170,6 +198,7 @@ fn completed(
     range: TrialRange,
     args: &RunArgs,
     origin: &str,
+    outputs: &Outputs,
 ) -> Result<Option<Completed>, Failure> {
     match outcome {
         Ok(acc) => Ok(Some(Completed {
@@ -181,7 +210,7 @@ fn completed(
             completed,
             accumulator,
         }) if args.partial_on_interrupt => {
-            eprintln!(
+            note!(
                 "{}: writing a partial summary of trials {}..{}",
                 interruption(),
                 completed.start,
@@ -194,7 +223,7 @@ fn completed(
             }))
         }
         Err(RunError::Cancelled { completed, .. }) => {
-            eprintln!(
+            note!(
                 "{} after trials {}..{}: nothing written (--partial-on-interrupt keeps them)",
                 interruption(),
                 completed.start,
@@ -202,7 +231,11 @@ fn completed(
             );
             Ok(None)
         }
-        Err(e @ (RunError::Io(_) | RunError::Threads(_))) => Err(Failure::Runtime(e.to_string())),
+        Err(RunError::Io(e)) => {
+            let what = outputs.csv.as_ref().map_or("--trials-out", Output::what);
+            Err(stdio::write_failure(what, &e))
+        }
+        Err(e @ RunError::Threads(_)) => Err(Failure::Runtime(e.to_string())),
         Err(e) => Err(Failure::Usage(format!("{origin}: {e}"))),
     }
 }
@@ -213,6 +246,7 @@ fn write_summary(
     args: &RunArgs,
     spec: ExperimentSpec,
     plan: Plan,
+    outputs: Outputs,
     done: Completed,
     wall_s: f64,
 ) -> Result<(), Failure> {
@@ -221,14 +255,10 @@ fn write_summary(
     let mut summary = Summary::build(spec, done.range, done.acc, random)?;
     summary.timing =
         (!args.no_timing).then(|| run_timing(wall_s, trials, plan.threads, plan.facts));
-    if let (Some(tmp), Some(path)) = (plan.csv_tmp, &args.trials_out) {
-        persist(tmp, path)?;
+    if let Some(csv) = outputs.csv {
+        csv.commit()?;
     }
-    emit(
-        &summary.to_json()?,
-        plan.summary_tmp,
-        args.output.as_deref(),
-    )?;
+    outputs.summary.write_all(summary.to_json()?.as_bytes())?;
     let Some(out) = args
         .output
         .as_deref()
@@ -239,51 +269,39 @@ fn write_summary(
     let mut written = vec![out];
     written.extend(args.trials_out.as_deref());
     let it = &summary.iterations;
-    eprint!(
-        "{}",
-        progress::end_of_run(&written, summary.trials, it.converged, it.mean, wall_s)
-    );
+    stdio::to_stderr(&progress::end_of_run(
+        &written,
+        summary.trials,
+        it.converged,
+        it.mean,
+        wall_s,
+    ));
     Ok(())
 }
 
-/// Output paths that cannot work, caught before the batch starts.
-fn check_outputs(args: &RunArgs) -> Result<(), Failure> {
-    for (flag, path) in [("-o", &args.output), ("--trials-out", &args.trials_out)] {
-        if let Some(p) = path.as_ref().filter(|p| p.is_dir()) {
-            return Err(Failure::Usage(format!(
-                "{flag} {}: is a directory",
-                p.display()
-            )));
-        }
-    }
-    if let (Some(a), Some(b)) = (&args.output, &args.trials_out) {
-        let same =
-            a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y);
-        if same {
-            return Err(Failure::Usage(format!(
-                "-o {} and --trials-out {}: the summary and the trial rows need two different files",
-                a.display(),
-                b.display()
-            )));
-        }
-    }
-    Ok(())
-}
-
-/// `losloc run` of an experiment with a `[sweep]`: one summary per point, in one file.
-fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<ExitCode, Failure> {
+/// The flags a sweep does not take.
+fn check_sweep_flags(args: &RunArgs, origin: &str) -> Result<(), Failure> {
     if args.shard.is_some() || args.shard_count.is_some() || args.trials_out.is_some() {
         return Err(Failure::Usage(format!(
             "{origin}: has a [sweep]; --shard, --shard-count and --trials-out apply to single experiments"
         )));
     }
-    let summary_tmp = temp_for(args.output.as_deref(), "-o")?;
+    Ok(())
+}
+
+/// `losloc run` of an experiment with a `[sweep]`: one summary per point, in one file.
+fn run_sweep(
+    args: &RunArgs,
+    origin: &str,
+    spec: &ExperimentSpec,
+    summary: Output,
+) -> Result<u8, Failure> {
     let threads = threads(args);
     // A sweep cannot stop part-way: a stopping signal removes its temporary file and exits.
-    signals::remove_and_exit_on_signal(summary_tmp.iter().map(|t| t.path().to_owned()).collect())
+    signals::remove_and_exit_on_signal(summary.temp_path().into_iter().collect())
         .map_err(Failure::Runtime)?;
     if let Some(sig) = signals::received() {
-        return Ok(ExitCode::from(signals::exit_status(sig)));
+        return Ok(signals::exit_status(sig));
     }
     let points = losloc::experiment::spec::sweep::points(spec);
     let total: u64 = points.iter().map(|p| p.spec.trials()).sum();
@@ -297,8 +315,8 @@ fn run_sweep(args: &RunArgs, origin: &str, spec: &ExperimentSpec) -> Result<Exit
     let env = |name: &str| std::env::var(name).ok();
     let facts = shard::scheduler_facts(&env);
     out.timing = (!args.no_timing).then(|| run_timing(wall_s, total, threads, facts));
-    emit(&out.to_json()?, summary_tmp, args.output.as_deref())?;
-    Ok(ExitCode::SUCCESS)
+    summary.write_all(out.to_json()?.as_bytes())?;
+    Ok(0)
 }
 
 fn host_name() -> Option<String> {

@@ -3,7 +3,6 @@
 //! optionally drawn.
 
 use std::path::Path;
-use std::process::ExitCode;
 
 use losloc::experiment::runner::TrialContext;
 use losloc::experiment::{ExperimentSpec, SpecError};
@@ -11,7 +10,7 @@ use losloc::localization::{PoseError, StartMode};
 use losloc::report::trial::{self as trials, TrialOptions, TrialReport, TrialSetup};
 use losloc::{Localizer, Pose};
 
-use super::output::write_file;
+use super::output::{self, Dest};
 use super::plot::write_trial_plot;
 use super::{load_spec, Failure};
 use crate::cli::{StartModeArg, TrialArgs};
@@ -154,20 +153,35 @@ fn render(report: &TrialReport, json: bool) -> Result<String, Failure> {
     Ok(s)
 }
 
-pub fn trial(args: TrialArgs) -> Result<ExitCode, Failure> {
+pub fn trial(args: TrialArgs) -> Result<u8, Failure> {
+    let mut dests = Vec::new();
+    dests.extend(args.output.as_deref().map(|p| Dest::new("-o", p)));
+    dests.extend(args.plot.as_deref().map(|p| Dest::new("--plot", p)));
+    dests.push(Dest::stdout());
+    let inputs: Vec<(&str, &Path)> = args
+        .from_experiment
+        .iter()
+        .map(|p| ("the experiment", p.as_path()))
+        .collect();
+    let mut outs = output::prepare(&dests, &inputs)?.into_iter();
+    let file_out = args.output.as_ref().and_then(|_| outs.next());
+    let plot_out = args.plot.as_ref().and_then(|_| outs.next());
+    let stdout = outs
+        .next()
+        .ok_or_else(|| Failure::Runtime("no stdout output (a bug)".into()))?;
     let t = match &args.from_experiment {
         Some(path) => from_experiment(path, args.index.unwrap_or(0))?,
         None => from_flags(&args)?,
     };
     let config = t.loc.config;
     let report = report(t)?;
-    if let Some(path) = &args.plot {
-        write_trial_plot(path, &report, &config)?;
+    if let Some(out) = plot_out {
+        write_trial_plot(out, &report, &config)?;
     }
     let text = render(&report, args.json)?;
-    if let Some(path) = &args.output {
-        write_file(path, text.as_bytes())?;
+    if let Some(out) = file_out {
+        out.write_all(text.as_bytes())?;
     }
-    print!("{text}");
-    Ok(ExitCode::SUCCESS)
+    stdout.write_all(text.as_bytes())?;
+    Ok(0)
 }

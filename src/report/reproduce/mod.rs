@@ -176,12 +176,19 @@ pub fn generate() -> Result<ReportFiles, ReproduceError> {
     })
 }
 
-fn write(path: PathBuf, bytes: &[u8]) -> Result<PathBuf, ReproduceError> {
-    crate::report::io::write_atomic(&path, bytes).map_err(|error| ReproduceError::Io {
+/// `bytes` complete in a temporary file beside `path`, to be renamed to it.
+fn stage(
+    path: PathBuf,
+    bytes: &[u8],
+) -> Result<(tempfile::NamedTempFile, PathBuf), ReproduceError> {
+    use std::io::Write;
+    let io = |error| ReproduceError::Io {
         path: path.clone(),
         error,
-    })?;
-    Ok(path)
+    };
+    let mut tmp = crate::report::io::temp_beside(&path).map_err(io)?;
+    tmp.write_all(bytes).map_err(io)?;
+    Ok((tmp, path))
 }
 
 /// Runs the paper's experiments and writes `out_dir/REPRODUCTION.md` and its figures under
@@ -193,9 +200,18 @@ pub fn write_report(out_dir: &Path) -> Result<Vec<PathBuf>, ReproduceError> {
         path: fig_dir.clone(),
         error,
     })?;
-    let mut written = vec![write(out_dir.join(REPORT_FILE), files.markdown.as_bytes())?];
+    // Every file complete under a temporary name first, then renamed one by one: a failure
+    // leaves no report without its figures.
+    let mut staged = vec![stage(out_dir.join(REPORT_FILE), files.markdown.as_bytes())?];
     for (name, svg) in &files.figures {
-        written.push(write(fig_dir.join(name), svg.as_bytes())?);
+        staged.push(stage(fig_dir.join(name), svg.as_bytes())?);
     }
-    Ok(written)
+    staged
+        .into_iter()
+        .map(|(tmp, path)| {
+            crate::report::io::persist(tmp, &path)
+                .map(|()| path.clone())
+                .map_err(|error| ReproduceError::Io { path, error })
+        })
+        .collect()
 }
