@@ -119,8 +119,10 @@ fn another_seed_passes_the_statistical_comparison() {
     assert_eq!(code, Some(1), "{out}");
 }
 
+/// An edited deterministic field no longer follows from the summary's state: `check` refuses the
+/// file as `merge` does (exit 2, merge's message) instead of judging it (issue 28).
 #[test]
-fn identical_mode_catches_any_change_of_a_deterministic_field() {
+fn an_edited_deterministic_field_is_refused_as_merge_refuses_it() {
     let dir = tempfile::tempdir().unwrap();
     let golden = run(dir.path(), "golden", 0.02, 11, "2");
     // Edit the text (a serde_json round trip may change the last digit of a float).
@@ -132,10 +134,17 @@ fn identical_mode_catches_any_change_of_a_deterministic_field() {
     let now = format!("\"outcomes\": {{\n    \"converged\": {},", n - 1);
     let edited = dir.path().join("edited.json");
     std::fs::write(&edited, g.replacen(&was, &now, 1)).unwrap();
-    let (code, out, _) = check(&edited, &golden, &[]);
-    assert_eq!(code, Some(1), "{out}");
-    assert!(out.contains("FAIL: 1 fields differ"), "{out}");
-    assert!(out.contains("outcomes.converged"), "{out}");
+    let (code, out, err) = check(&edited, &golden, &[]);
+    assert_eq!(code, Some(2), "{out}{err}");
+    assert!(out.is_empty(), "a verdict on a damaged file: {out}");
+    assert!(
+        err.starts_with(&format!(
+            "Error: {}: its statistics do not follow from its state (edited or damaged?): ",
+            edited.display()
+        )),
+        "{err}"
+    );
+    assert!(err.contains("outcomes.converged"), "{err}");
 }
 
 #[test]

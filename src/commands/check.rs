@@ -6,7 +6,7 @@ use losloc::report::check as checks;
 use losloc::report::read::read_text;
 
 use super::output;
-use super::{usage, Failure};
+use super::{usage, validate_summary, Failure};
 use crate::cli::CheckArgs;
 
 pub fn check(args: CheckArgs) -> Result<u8, Failure> {
@@ -15,7 +15,12 @@ pub fn check(args: CheckArgs) -> Result<u8, Failure> {
         ("the golden summary", args.against.as_path()),
     ];
     let out = output::prepare_one(output::Dest::stdout(), &inputs)?;
-    let load = |p: &Path| checks::read(&p.display().to_string(), &read_text(p)?).map_err(usage);
+    let load = |p: &Path| -> Result<checks::Loaded, Failure> {
+        let (name, text) = (p.display().to_string(), read_text(p)?);
+        let loaded = checks::read(&name, &text).map_err(usage)?;
+        validate_summary(&name, &text, &loaded.summary.engine)?;
+        Ok(loaded)
+    };
     let summary = load(&args.summary)?;
     let golden = load(&args.against)?;
     let tol = checks::Tolerances {

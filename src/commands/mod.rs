@@ -12,8 +12,10 @@ mod trial;
 use std::fmt;
 use std::path::Path;
 
+use losloc::experiment::sweep::SweepSummary;
 use losloc::experiment::ExperimentSpec;
 use losloc::report::read::ReadError;
+use losloc::summary::{experiment_hash, Engine};
 
 use crate::cli::{Cli, Command};
 
@@ -76,6 +78,36 @@ fn load_spec(path: Option<&Path>) -> Result<ExperimentSpec, Failure> {
 }
 
 /// Runs the command.
+/// Refuses a summary that `merge` would refuse: when written by this engine, its
+/// `experiment_hash` must match its experiment and its statistics follow from its `state`
+/// ([`losloc::report::merge::read_part`]). Another engine's summary cannot be re-derived here,
+/// and is only read (its keys unique, its shape a summary's).
+fn validate_summary(name: &str, text: &str, engine: &Engine) -> Result<(), Failure> {
+    if *engine == Engine::current() {
+        losloc::report::merge::read_part(name, text).map_err(usage)?;
+    }
+    Ok(())
+}
+
+/// Refuses a sweep summary whose points' `experiment_hash` do not match their experiments (its
+/// points hold no state to re-derive their statistics from).
+fn validate_sweep(name: &str, sweep: &SweepSummary) -> Result<(), Failure> {
+    if sweep.engine != Engine::current() {
+        return Ok(());
+    }
+    for (i, p) in sweep.points.iter().enumerate() {
+        let s = &p.summary;
+        let hash = experiment_hash(&s.engine, &s.experiment)
+            .map_err(|e| Failure::Usage(format!("{name}: points[{i}]: cannot hash: {e}")))?;
+        if hash != s.experiment_hash {
+            return Err(Failure::Usage(format!(
+                "{name}: points[{i}]: its experiment_hash does not match its experiment (edited?)"
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Runs the command; its exit status.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
     match cli.command {

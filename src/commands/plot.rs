@@ -5,12 +5,23 @@ use std::path::{Path, PathBuf};
 
 use losloc::localization::LoopConfig;
 use losloc::report::plot::{self, SweepSample, Tolerance};
-use losloc::report::read::SummaryFile;
+use losloc::report::read::{read_text, SummaryFile};
 use losloc::report::trial::TrialReport;
 
 use super::output::{self, Dest, Output};
-use super::{usage, Failure};
+use super::{usage, validate_summary, validate_sweep, Failure};
 use crate::cli::{FigureArg, PlotArgs};
+
+/// The summary file at `path`, read and validated (see [`validate_summary`]).
+fn read_summary(path: &Path) -> Result<SummaryFile, Failure> {
+    let (name, text) = (path.display().to_string(), read_text(path)?);
+    let file = SummaryFile::parse(&name, &text)?;
+    match &file {
+        SummaryFile::Single(s) => validate_summary(&name, &text, &s.engine)?,
+        SummaryFile::Sweep(w) => validate_sweep(&name, w)?,
+    }
+    Ok(file)
+}
 
 /// Bad input, naming the file.
 fn in_file(path: &Path) -> impl Fn(plot::PlotError) -> Failure + '_ {
@@ -49,7 +60,7 @@ fn summaries_sweep_figure(inputs: &[PathBuf], key: &str) -> Result<String, Failu
     let samples = inputs
         .iter()
         .map(|p| {
-            let s = SummaryFile::read(p)?.into_single(&p.display().to_string())?;
+            let s = read_summary(p)?.into_single(&p.display().to_string())?;
             SweepSample::from_summary(key, &s).map_err(in_file(p))
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -59,7 +70,7 @@ fn summaries_sweep_figure(inputs: &[PathBuf], key: &str) -> Result<String, Failu
 /// The figure of one input: a sweep summary's, or the chosen figure of one experiment's summary.
 fn one_input_figure(path: &Path, args: &PlotArgs) -> Result<String, Failure> {
     let key = args.sweep.as_deref();
-    let s = match (SummaryFile::read(path)?, key) {
+    let s = match (read_summary(path)?, key) {
         (SummaryFile::Sweep(w), _) => {
             return sweep_summary_figure(path, &plot::sweep_samples(&w), key)
         }

@@ -237,6 +237,9 @@ fn mode(s: &Summary<Value>, g: &Summary<Value>, statistical: bool) -> Mode {
             "experiment {} against {}",
             s.experiment_hash, g.experiment_hash
         ))
+    } else if s.experiment != g.experiment {
+        // The hash agrees but the echoed experiments do not: one file was edited.
+        Mode::Statistical("the echoed experiments differ (same experiment_hash)".into())
     } else if (s.trial_range, &s.missing_ranges) != (g.trial_range, &g.missing_ranges) {
         let r = |x: &Summary<Value>| {
             let mut t = format!("{}..{}", x.trial_range.start, x.trial_range.end);

@@ -53,6 +53,15 @@ pub enum Problem {
         /// What serde said.
         message: String,
     },
+    /// A key appears twice in one object (JSON readers disagree on which one counts).
+    #[error("not a losloc summary: {0} (edited?)")]
+    DuplicateKey(String),
+    /// A trial's report (`losloc trial --json`), not a summary.
+    #[error(
+        "a trial report (`losloc trial --json`), not a summary: give a summary written by \
+         `losloc run` or `losloc merge`"
+    )]
+    TrialReport,
     /// A sweep's summary where the summary of one experiment is needed.
     #[error(
         "a sweep summary (one summary per point, under `points`), not the summary of one \
@@ -94,10 +103,96 @@ pub fn read_text(path: &Path) -> Result<String, ReadError> {
         .map_err(|e| failure(&path.display().to_string(), Problem::Io(e.to_string())))
 }
 
-/// The text as JSON, with this engine's `schema_version`.
+/// Refuses a JSON object that holds a key twice: deserialized as a seed, it visits every value
+/// and keeps the keys of each object it is in.
+struct NoDuplicateKeys<'a> {
+    /// Where the value is, e.g. `outcomes` (empty at the top).
+    path: &'a str,
+}
+
+impl<'de> serde::de::DeserializeSeed<'de> for NoDuplicateKeys<'_> {
+    type Value = ();
+
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for NoDuplicateKeys<'_> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("any JSON value")
+    }
+
+    fn visit_bool<E>(self, _: bool) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_str<E>(self, _: &str) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_unit<E>(self) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        let mut i = 0usize;
+        loop {
+            let path = format!("{}[{i}]", self.path);
+            if seq
+                .next_element_seed(NoDuplicateKeys { path: &path })?
+                .is_none()
+            {
+                return Ok(());
+            }
+            i += 1;
+        }
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        let mut seen = std::collections::HashSet::new();
+        while let Some(key) = map.next_key::<String>()? {
+            let path = if self.path.is_empty() {
+                key.clone()
+            } else {
+                format!("{}.{key}", self.path)
+            };
+            if !seen.insert(key) {
+                return Err(serde::de::Error::custom(format!("duplicate key {path}")));
+            }
+            map.next_value_seed(NoDuplicateKeys { path: &path })?;
+        }
+        Ok(())
+    }
+}
+
+/// Whether `value` is what `losloc trial --json` writes.
+fn is_trial_report(value: &Value) -> bool {
+    value.get("schema_version").is_none()
+        && value.get("outcome").is_some_and(Value::is_string)
+        && value.get("desired_pose").is_some()
+        && value.get("iterations").is_some_and(Value::is_array)
+}
+
+/// The text as JSON, with this engine's `schema_version` and no key twice in an object.
 fn document(name: &str, text: &str) -> Result<Value, ReadError> {
     let value: Value =
         serde_json::from_str(text).map_err(|e| failure(name, Problem::NotJson(e.to_string())))?;
+    let mut de = serde_json::Deserializer::from_str(text);
+    serde::de::DeserializeSeed::deserialize(NoDuplicateKeys { path: "" }, &mut de)
+        .map_err(|e| failure(name, Problem::DuplicateKey(e.to_string())))?;
+    if is_trial_report(&value) {
+        return Err(failure(name, Problem::TrialReport));
+    }
     match value.get("schema_version") {
         Some(v) if v.as_u64() == Some(u64::from(SCHEMA_VERSION)) => Ok(value),
         found => Err(failure(
