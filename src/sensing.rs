@@ -417,17 +417,55 @@ impl std::ops::DerefMut for Readings {
 pub struct PsdMiss {
     /// 0-based ray index.
     pub ray: usize,
+    /// The ray met the plane of the PSD from behind (its back face: the detector faces the
+    /// source along -y of its frame), rather than outside the active area, parallel to the plane
+    /// or behind the source.
+    pub back_face: bool,
 }
 
-/// Where ray `u` (from the origin) meets the PSD at `world_from_psd`, in PSD coordinates.
-fn hit(world_from_psd: &Isometry, u: Vec3) -> Option<[f64; 2]> {
+impl PsdMiss {
+    /// Ray `ray` missed the active area (or the plane).
+    pub fn off_area(ray: usize) -> PsdMiss {
+        PsdMiss {
+            ray,
+            back_face: false,
+        }
+    }
+
+    /// Ray `ray` met the PSD's back face.
+    pub fn from_behind(ray: usize) -> PsdMiss {
+        PsdMiss {
+            ray,
+            back_face: true,
+        }
+    }
+}
+
+/// Where a ray meets the PSD's plane.
+enum Hit {
+    /// On the detector's face (the side it faces the source with), in PSD coordinates.
+    Front([f64; 2]),
+    /// On its back.
+    Back,
+    /// Nowhere: parallel to the plane, or the plane behind the source.
+    Nowhere,
+}
+
+/// Where ray `u` (from the origin) meets the PSD at `world_from_psd`. The detector faces the
+/// source along -y of its frame (MODEL.md: normal y_D, facing the source), so a ray reads only
+/// travelling along +y_D, with the PSD in front of the source (`t > 0`).
+fn hit(world_from_psd: &Isometry, u: Vec3) -> Hit {
     let normal = world_from_psd.rot.column(1);
-    let t = normal.dot(world_from_psd.trans) / normal.dot(u);
+    let along = normal.dot(u);
+    let t = normal.dot(world_from_psd.trans) / along;
     if !(t > 0.0 && t.is_finite()) {
-        return None;
+        return Hit::Nowhere;
+    }
+    if !(along > 0.0) {
+        return Hit::Back;
     }
     let local = world_from_psd.inverse_transform_point(u * t);
-    Some([local.0[0], local.0[2]])
+    Hit::Front([local.0[0], local.0[2]])
 }
 
 /// Two unit vectors perpendicular to `u` and to each other (`e1 x e2 = u`).
@@ -468,8 +506,8 @@ impl Sensing {
     }
 
     /// Reads the PSD at `world_from_psd` (the actual pose) exactly: the hit of each ray in the
-    /// PSD frame. A ray parallel to the plane, hitting behind the source, or landing outside the
-    /// active area is a miss.
+    /// PSD frame. A ray parallel to the plane, hitting behind the source, meeting the PSD's back
+    /// face, or landing outside the active area is a miss.
     pub fn read(&self, aim: &Aim, world_from_psd: &Isometry) -> Result<Readings, PsdMiss> {
         let mut out = Readings::zeros(aim.len());
         self.read_into(aim, world_from_psd, &mut out)?;
@@ -495,12 +533,13 @@ impl Sensing {
 
     fn on_psd(&self, world_from_psd: &Isometry, u: Vec3, ray: usize) -> Result<[f64; 2], PsdMiss> {
         match hit(world_from_psd, u) {
-            Some([x, z])
+            Hit::Front([x, z])
                 if x.abs() <= self.psd_half_size_mm && z.abs() <= self.psd_half_size_mm =>
             {
                 Ok([x, z])
             }
-            _ => Err(PsdMiss { ray }),
+            Hit::Back => Err(PsdMiss::from_behind(ray)),
+            _ => Err(PsdMiss::off_area(ray)),
         }
     }
 
@@ -600,19 +639,19 @@ mod tests {
         let aim = s.aim(&Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry());
         // Shifted by 2 mm: the (-4, -4) target lands at (-6, -4), off a 5 mm half-size PSD.
         let moved = Pose::new(2.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
-        assert_eq!(s.read(&aim, &moved), Err(PsdMiss { ray: 0 }));
+        assert_eq!(s.read(&aim, &moved), Err(PsdMiss::off_area(0)));
         // Shifted the other way: the (4, -4) target, ray 1, lands at (6, -4).
         let back = Pose::new(-2.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
-        assert_eq!(s.read(&aim, &back), Err(PsdMiss { ray: 1 }));
+        assert_eq!(s.read(&aim, &back), Err(PsdMiss::off_area(1)));
         // Only the top two targets off the PSD: the first of them, ray 2, is named.
         let up = Pose::new(0.0, 300.0, -2.0, 0.0, 0.0, 0.0).to_isometry();
-        assert_eq!(s.read(&aim, &up), Err(PsdMiss { ray: 2 }));
+        assert_eq!(s.read(&aim, &up), Err(PsdMiss::off_area(2)));
         // Behind the source: the first ray already misses.
         let behind = Pose::new(0.0, -300.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
-        assert_eq!(s.read(&aim, &behind), Err(PsdMiss { ray: 0 }));
+        assert_eq!(s.read(&aim, &behind), Err(PsdMiss::off_area(0)));
         // Edge-on: the plane contains the source's rays' direction.
         let edge = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 90.0).to_isometry();
-        assert_eq!(s.read(&aim, &edge), Err(PsdMiss { ray: 0 }));
+        assert_eq!(s.read(&aim, &edge), Err(PsdMiss::off_area(0)));
         // A noisy read misses the same way.
         let noisy = Sensing {
             noise: SensorNoise {
@@ -624,7 +663,34 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         assert_eq!(
             noisy.read_noisy(&aim, &up, &mut rng),
-            Err(PsdMiss { ray: 2 })
+            Err(PsdMiss::off_area(2))
+        );
+    }
+
+    #[test]
+    fn the_back_face_does_not_read() {
+        let s = Sensing::default();
+        // Turned half round about z: the plane is where it was, its detector faces away.
+        let home = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
+        let aim = s.aim(&home);
+        assert!(s.read(&aim, &home).is_ok());
+        let turned = Pose::new(0.0, 300.0, 0.0, 0.0, 0.0, 180.0).to_isometry();
+        assert_eq!(s.read(&aim, &turned), Err(PsdMiss::from_behind(0)));
+        // Aimed at a PSD behind the source's side (y < 0): every ray meets its back.
+        let behind = Pose::new(0.0, -5.0, 0.0, 0.0, 0.0, 0.0).to_isometry();
+        let aim = s.aim(&behind);
+        assert_eq!(s.read(&aim, &behind), Err(PsdMiss::from_behind(0)));
+        let noisy = Sensing {
+            noise: SensorNoise {
+                psd_sigma_mm: 1e-4,
+                ..SensorNoise::EXACT
+            },
+            ..s
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        assert_eq!(
+            noisy.read_noisy(&aim, &behind, &mut rng),
+            Err(PsdMiss::from_behind(0))
         );
     }
 

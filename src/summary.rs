@@ -137,13 +137,48 @@ pub struct Accumulator {
     pub sensing: Option<Box<SensingStats>>,
     /// Counts per failure detail added after the first layout: those of [`Detail::ALL`] after
     /// [`Detail::FIRST_LAYOUT`], in its order (left out while all zero, so summaries without them
-    /// keep their layout).
-    #[serde(default, skip_serializing_if = "all_zero")]
-    pub extra_details: [u64; 2],
+    /// keep their layout; written with at least two counts and without trailing zeros beyond
+    /// them, so that a state written before a detail was added keeps its bytes).
+    #[serde(
+        default,
+        skip_serializing_if = "all_zero",
+        serialize_with = "extra_layout::serialize",
+        deserialize_with = "extra_layout::deserialize"
+    )]
+    pub extra_details: [u64; EXTRA_DETAILS],
 }
 
-fn all_zero(v: &[u64; 2]) -> bool {
+/// How many details were added after the first layout.
+const EXTRA_DETAILS: usize = Detail::ALL.len() - Detail::FIRST_LAYOUT;
+
+fn all_zero(v: &[u64; EXTRA_DETAILS]) -> bool {
     v.iter().all(|c| *c == 0)
+}
+
+/// `extra_details` as a list of 2 to [`EXTRA_DETAILS`] counts (the two of its first version,
+/// then up to the last that is not zero).
+mod extra_layout {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    use super::EXTRA_DETAILS;
+
+    pub fn serialize<S: Serializer>(v: &[u64; EXTRA_DETAILS], s: S) -> Result<S::Ok, S::Error> {
+        let last = v.iter().rposition(|c| *c != 0).map_or(0, |i| i + 1);
+        s.collect_seq(&v[..last.max(2)])
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[u64; EXTRA_DETAILS], D::Error> {
+        let list = Vec::<u64>::deserialize(d)?;
+        if list.len() > EXTRA_DETAILS {
+            return Err(serde::de::Error::invalid_length(
+                list.len(),
+                &"at most as many counts as details added after the first layout",
+            ));
+        }
+        let mut out = [0; EXTRA_DETAILS];
+        out[..list.len()].copy_from_slice(&list);
+        Ok(out)
+    }
 }
 
 impl Accumulator {
@@ -643,7 +678,7 @@ mod tests {
         });
         record(Outcome::PsdMiss {
             iteration: 1,
-            miss: PsdMiss { ray: 7 },
+            miss: PsdMiss::off_area(7),
         });
         // Details of the first layout count under `details`, later ones under `extra_details`,
         // never under a wrong first-layout name.
@@ -652,7 +687,7 @@ mod tests {
         assert_eq!(acc.details[10], 1, "estimation_non_finite");
         assert_eq!(acc.details[1], 1, "fk_singular");
         assert_eq!(acc.details.iter().sum::<u64>(), 4);
-        assert_eq!(acc.extra_details, [1, 1]);
+        assert_eq!(acc.extra_details, [1, 1, 0]);
         assert_eq!(acc.outcome_count(OutcomeKind::EstimationFailed), 4);
         assert_eq!(acc.outcomes[5], 4);
         let s = Summary::build((), TrialRange { start: 0, end: 6 }, acc, true).unwrap();
@@ -681,7 +716,10 @@ mod tests {
         acc.extra_details[1] = 2;
         let back: Accumulator =
             serde_json::from_str(&serde_json::to_string(&acc).unwrap()).unwrap();
-        assert_eq!(back.extra_details, [0, 2]);
+        assert_eq!(back.extra_details, [0, 2, 0]);
+        assert!(serde_json::to_string(&acc)
+            .unwrap()
+            .contains("\"extra_details\":[0,2]}"));
         let s = Summary::build((), TrialRange { start: 0, end: 0 }, back, true).unwrap();
         assert_eq!(s.outcome_details["psd_miss_ray5_or_later"], 2);
     }

@@ -55,6 +55,9 @@ pub enum Detail {
     EstimationNoStart,
     /// A ray after the fourth missed the PSD (added after the first layout).
     PsdMissRay5OrLater,
+    /// A ray met the PSD's back face (added after the first layout): counted for the trial's
+    /// first ray that did.
+    PsdBackFace,
 }
 
 /// Where the accumulator counts a detail: its state keeps the first layout's counts under
@@ -70,7 +73,7 @@ pub(crate) enum Slot {
 impl Detail {
     /// Every detail, in the order of the accumulator's state: the first layout's
     /// [`FIRST_LAYOUT`](Self::FIRST_LAYOUT), then those added later.
-    pub const ALL: [Detail; 23] = [
+    pub const ALL: [Detail; 24] = [
         Detail::FkNotConverged,
         Detail::FkSingular,
         Detail::FkWrongAssembly,
@@ -94,6 +97,7 @@ impl Detail {
         Detail::PsdMissRay4,
         Detail::EstimationNoStart,
         Detail::PsdMissRay5OrLater,
+        Detail::PsdBackFace,
     ];
 
     /// How many of [`ALL`](Self::ALL) the first layout of the state has.
@@ -125,6 +129,7 @@ impl Detail {
             Detail::PsdMissRay4 => "psd_miss_ray4",
             Detail::EstimationNoStart => "estimation_no_start",
             Detail::PsdMissRay5OrLater => "psd_miss_ray5_or_later",
+            Detail::PsdBackFace => "psd_back_face",
         }
     }
 
@@ -135,6 +140,7 @@ impl Detail {
             Outcome::FkFailed { error, .. } => Some(Detail::of_fk(error)),
             Outcome::EstimationFailed { error, .. } => Some(Detail::of_estimation(error)),
             Outcome::JointLimitExceeded { error, .. } => Some(Detail::of_joint(error.joint)),
+            Outcome::PsdMiss { miss, .. } if miss.back_face => Some(Detail::PsdBackFace),
             Outcome::PsdMiss { miss, .. } => Some(Detail::of_ray(miss.ray)),
             _ => None,
         }
@@ -214,6 +220,7 @@ mod tests {
         assert_eq!(Detail::PsdMissRay4.slot(), Slot::First(20));
         assert_eq!(Detail::EstimationNoStart.slot(), Slot::Extra(0));
         assert_eq!(Detail::PsdMissRay5OrLater.slot(), Slot::Extra(1));
+        assert_eq!(Detail::PsdBackFace.slot(), Slot::Extra(2));
     }
 
     #[test]
@@ -237,7 +244,7 @@ mod tests {
         for ray in 0..6 {
             let o = Outcome::PsdMiss {
                 iteration: 1,
-                miss: PsdMiss { ray },
+                miss: PsdMiss::off_area(ray),
             };
             let want = if ray < 4 {
                 format!("psd_miss_ray{}", ray + 1)
@@ -245,6 +252,11 @@ mod tests {
                 "psd_miss_ray5_or_later".to_string()
             };
             assert_eq!(Detail::of(&o).unwrap().name(), want);
+            let back = Outcome::PsdMiss {
+                iteration: 1,
+                miss: PsdMiss::from_behind(ray),
+            };
+            assert_eq!(Detail::of(&back).unwrap().name(), "psd_back_face");
         }
         assert_eq!(Detail::of(&Outcome::IterationLimit), None);
     }

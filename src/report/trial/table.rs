@@ -73,6 +73,10 @@ pub fn outcome_detail(o: &Outcome) -> Option<String> {
             Some(format!("after move {iteration}: {error}"))
         }
         Outcome::FkFailed { iteration, error } => Some(format!("measurement {iteration}: {error}")),
+        Outcome::PsdMiss { iteration, miss } if miss.back_face => Some(format!(
+            "measurement {iteration}: ray {} met the PSD's back face",
+            miss.ray + 1
+        )),
         Outcome::PsdMiss { iteration, miss } => Some(format!(
             "measurement {iteration}: ray {} missed the PSD",
             miss.ray + 1
