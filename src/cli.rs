@@ -59,7 +59,7 @@ pub struct RunArgs {
     /// Print a progress line on stderr (trials done, trials/s, elapsed, ETA) when the first
     /// chunk completes and then every SECONDS seconds, on a terminal or not (for batch logs);
     /// replaces the bar.
-    #[arg(long, value_name = "SECONDS", value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true, value_parser = parse_log_every)]
     pub log_every: Option<u64>,
     /// Run shard K of N (K from 0): the K-th of N contiguous, chunk-aligned trial ranges
     /// [default: from a Slurm job array's SLURM_ARRAY_TASK_* variables, else every trial].
@@ -102,13 +102,13 @@ pub struct CheckArgs {
     #[arg(long, value_name = "GOLDEN.json")]
     pub against: PathBuf,
     /// Critical |z| of rate tests and of quantiles' rank allowance.
-    #[arg(long, default_value_t = 4.0, value_parser = parse_positive)]
+    #[arg(long, default_value_t = 4.0, allow_hyphen_values = true, value_parser = parse_positive)]
     pub z: f64,
     /// Standard errors allowed between means.
-    #[arg(long, default_value_t = 4.0, value_parser = parse_positive)]
+    #[arg(long, default_value_t = 4.0, allow_hyphen_values = true, value_parser = parse_positive)]
     pub sigmas: f64,
     /// Extra relative slack of quantiles, beyond twice the sketch accuracy and the rank allowance.
-    #[arg(long, default_value_t = 0.0, value_parser = parse_non_negative)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
     pub quantile_rtol: f64,
     /// Compare statistically even when the engine and experiment are the same.
     #[arg(long)]
@@ -207,7 +207,7 @@ pub struct TrialArgs {
     #[arg(long, value_name = "FILE", requires = "index", conflicts_with_all = ["mechanism", "start", "desired", "eta", "sigma_um", "seed", "start_mode", "tolerance_mm", "tolerance_deg", "max_iterations", "estimator", "psd_noise_um", "psd_resolution_um", "pointing_noise_urad", "readings_per_ray", "targets"])]
     pub from_experiment: Option<PathBuf>,
     /// Trial index to replay with --from-experiment.
-    #[arg(long, requires = "from_experiment")]
+    #[arg(long, requires = "from_experiment", allow_hyphen_values = true, value_parser = parse_index)]
     pub index: Option<u64>,
     /// The mechanism, in its default geometry (MECHANISMS.md): the paper's 3xPPRS or the 6-UPS
     /// hexapod. A mechanism of other dimensions (your own hexapod's joints): describe it in an
@@ -216,7 +216,7 @@ pub struct TrialArgs {
     #[arg(long, value_name = "KIND", default_value = MECHANISM_KINDS[0],
           value_parser = clap::builder::PossibleValuesParser::new(MECHANISM_KINDS))]
     pub mechanism: String,
-    /// Systematic actuator error per mm of move (> -1).
+    /// Systematic actuator error per mm of move (> -1, <= 1).
     #[arg(long, default_value_t = 0.02, allow_hyphen_values = true, value_parser = parse_eta)]
     pub eta: f64,
     /// Standard deviation of the joint noise per move, in micrometres (0 disables noise).
@@ -270,6 +270,38 @@ pub struct TrialArgs {
     pub plot: Option<PathBuf>,
 }
 
+/// `v` for a message: plain, or in exponent form when very large or very small (`1e300`, not
+/// three hundred digits).
+pub fn fmt_num(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-6..1e15).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// `--log-every SECONDS`: whole seconds, 1 to 86,400.
+fn parse_log_every(s: &str) -> Result<u64, String> {
+    let range = "whole seconds from 1 to 86400 (a day)";
+    match s.trim().parse::<u64>() {
+        Ok(v) if (1..=86_400).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("{v} is out of range: {range}")),
+        Err(_) => Err(format!("'{s}' is not {range}")),
+    }
+}
+
+/// `--index I`: a trial index, 0 or more (its upper end is the experiment's, checked with it).
+fn parse_index(s: &str) -> Result<u64, String> {
+    match s.trim().parse::<i128>() {
+        Ok(v) if v < 0 => Err(format!("{v} is out of range: trial indices start at 0")),
+        Ok(v) => u64::try_from(v).map_err(|_| format!("{v} is out of range: at most {}", u64::MAX)),
+        Err(_) => Err(format!(
+            "'{s}' is not a trial index (a whole number from 0)"
+        )),
+    }
+}
+
 fn parse_f64(s: &str) -> Result<f64, String> {
     let v: f64 = s
         .trim()
@@ -321,10 +353,13 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
 
 fn parse_eta(s: &str) -> Result<f64, String> {
     let v = parse_f64(s)?;
-    if v > -1.0 {
+    if v > -1.0 && v <= losloc::experiment::spec::MAX_ETA {
         Ok(v)
     } else {
-        Err(format!("{v} must be > -1"))
+        Err(format!(
+            "{} must be in (-1, 1] (at most a 100% systematic error per mm of move)",
+            fmt_num(v)
+        ))
     }
 }
 
@@ -333,7 +368,7 @@ fn parse_non_negative(s: &str) -> Result<f64, String> {
     if v >= 0.0 {
         Ok(v)
     } else {
-        Err(format!("{v} must be >= 0"))
+        Err(format!("{} must be >= 0", fmt_num(v)))
     }
 }
 
@@ -342,6 +377,6 @@ fn parse_positive(s: &str) -> Result<f64, String> {
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(format!("{v} must be > 0"))
+        Err(format!("{} must be > 0", fmt_num(v)))
     }
 }

@@ -136,8 +136,22 @@ fn plan(args: &RunArgs, spec: &ExperimentSpec) -> Result<Plan, Failure> {
         start: 0,
         end: spec.trials(),
     };
+    let range = shard.as_ref().map_or(all, |c| c.shard.range(spec.trials()));
+    if let Some(c) = shard.as_ref().filter(|_| range.is_empty()) {
+        // Not refused: a job array runs every shard, and an empty one merges as nothing.
+        note!(
+            "warning: shard {} of {} trials is empty: shards are cut at {}-trial chunks, so {} \
+             trials fill at most {} shards; its summary holds no trials",
+            c.shard,
+            spec.trials(),
+            losloc::experiment::runner::CHUNK_SIZE,
+            spec.trials(),
+            spec.trials()
+                .div_ceil(losloc::experiment::runner::CHUNK_SIZE)
+        );
+    }
     Ok(Plan {
-        range: shard.as_ref().map_or(all, |c| c.shard.range(spec.trials())),
+        range,
         facts: shard
             .as_ref()
             .map_or_else(|| shard::scheduler_facts(&env), |c| c.facts.clone()),
@@ -284,6 +298,12 @@ fn check_sweep_flags(args: &RunArgs, origin: &str) -> Result<(), Failure> {
     if args.shard.is_some() || args.shard_count.is_some() || args.trials_out.is_some() {
         return Err(Failure::Usage(format!(
             "{origin}: has a [sweep]; --shard, --shard-count and --trials-out apply to single experiments"
+        )));
+    }
+    if args.partial_on_interrupt {
+        return Err(Failure::Usage(format!(
+            "--partial-on-interrupt: {origin} has a [sweep], which cannot stop part-way (a signal \
+             writes nothing); the flag applies to single experiments"
         )));
     }
     Ok(())

@@ -80,6 +80,14 @@ fn trial_setup(args: &TrialArgs, opts: &TrialOptions) -> Result<ExperimentSpec, 
 /// Trial `index` of the experiment at `path`: its poses, streams and settings.
 fn from_experiment(path: &Path, index: u64) -> Result<Trial, Failure> {
     let spec = load_spec(Some(path))?;
+    if let Some(sweep) = &spec.sweep {
+        return Err(Failure::Usage(format!(
+            "--from-experiment {}: has a [sweep] of {} points; a trial replays one experiment: \
+             set the point's values in a copy without [sweep]",
+            path.display(),
+            sweep.len()
+        )));
+    }
     if index >= spec.trials() {
         return Err(Failure::Usage(format!(
             "--index {index}: {} has {} trials (0..{})",

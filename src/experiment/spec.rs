@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 pub(crate) use error::closest;
 pub use error::{Location, SpecError};
 pub use mechanism::{MechanismSpec, PprsSpec, KINDS as MECHANISM_KINDS};
+pub use validate::{MAX_ANGLE_URAD, MAX_ETA, MAX_LENGTH_UM};
 
 use crate::actuation::Actuation;
 use crate::estimation::{Eq9Mode, EstimatorConfig, Method};

@@ -8,6 +8,15 @@ use super::{
 use crate::sensing::{Targets, MAX_RAYS, MIN_RAYS};
 
 /// A float as TOML writes it: `-1`, `0.0333`, `1e-20`, `nan`, `inf`.
+/// The largest systematic actuator error per mm of move (`actuation.eta`, `trial --eta`).
+pub const MAX_ETA: f64 = 1.0;
+
+/// The largest noise, in micrometres, of a joint or a reading: 1 m.
+pub const MAX_LENGTH_UM: f64 = 1e6;
+
+/// The largest pointing noise, in microradians: 1 rad.
+pub const MAX_ANGLE_URAD: f64 = 1e6;
+
 pub(crate) fn fmt_f64(v: f64) -> String {
     if v.is_nan() {
         "nan".to_string()
@@ -65,6 +74,20 @@ impl Checker<'_> {
             Ok(())
         } else {
             Err(self.invalid(path, fmt_f64(v), "must be >= 0"))
+        }
+    }
+
+    /// `v` >= 0 and at most `max` (`what` says what `max` is, e.g. `1 m`).
+    fn within(&self, path: &str, v: f64, max: f64, what: &str) -> Result<(), SpecError> {
+        self.non_negative(path, v)?;
+        if v <= max {
+            Ok(())
+        } else {
+            Err(self.invalid(
+                path,
+                fmt_f64(v),
+                format!("must be in [0, {}] ({what})", fmt_f64(max)),
+            ))
         }
     }
 
@@ -170,7 +193,14 @@ fn actuation(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
     if a.eta <= -1.0 {
         return Err(c.invalid("actuation.eta", fmt_f64(a.eta), "must be > -1"));
     }
-    c.non_negative("actuation.sigma_um", a.sigma_um)
+    if a.eta > MAX_ETA {
+        return Err(c.invalid(
+            "actuation.eta",
+            fmt_f64(a.eta),
+            "must be in (-1, 1] (at most a 100% systematic error per mm of move)",
+        ));
+    }
+    c.within("actuation.sigma_um", a.sigma_um, MAX_LENGTH_UM, "1 m")
 }
 
 /// Twice the area of triangle (a, b, c) relative to |b - a| |c - a|: the sine of the angle at a.
@@ -184,9 +214,19 @@ fn collinear(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> bool {
 fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
     let s = &spec.sensing;
     c.positive("sensing.psd_half_size_mm", s.psd_half_size_mm)?;
-    c.non_negative("sensing.psd_noise_um", s.psd_noise_um)?;
-    c.non_negative("sensing.psd_resolution_um", s.psd_resolution_um)?;
-    c.non_negative("sensing.pointing_noise_urad", s.pointing_noise_urad)?;
+    c.within("sensing.psd_noise_um", s.psd_noise_um, MAX_LENGTH_UM, "1 m")?;
+    c.within(
+        "sensing.psd_resolution_um",
+        s.psd_resolution_um,
+        MAX_LENGTH_UM,
+        "1 m",
+    )?;
+    c.within(
+        "sensing.pointing_noise_urad",
+        s.pointing_noise_urad,
+        MAX_ANGLE_URAD,
+        "1 rad",
+    )?;
     c.count(
         "sensing.readings_per_ray",
         u64::from(s.readings_per_ray),
