@@ -533,3 +533,254 @@ fn trial_bad_mechanism() {
     .map(str::to_owned);
     refused_with_output(dir.path(), &replay, &["--mechanism", "--from-experiment"]);
 }
+
+// ---- Issue 28, point 7: each input that showed a problem ----
+
+/// `losloc args` (no output file) refused with exit 2 and a first stderr line starting `start`.
+fn refused_first_line(args: &[&str], start: &str) -> String {
+    let out = losloc_output(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "losloc {args:?}: {stderr}");
+    let first = stderr.lines().next().unwrap_or("");
+    assert!(
+        first.starts_with(start),
+        "losloc {args:?}: want {start:?}, got:\n{stderr}"
+    );
+    stderr
+}
+
+#[test]
+fn an_empty_sweep_axis_is_an_error() {
+    bad_experiment(
+        "empty-axis.toml",
+        "name = \"x\"\ntrials = 5\n[sweep]\neta = []\n",
+        &["sweep.eta = []", "an empty list sweeps nothing"],
+    );
+}
+
+#[test]
+fn a_sweep_refuses_partial_on_interrupt() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write(
+        dir.path(),
+        "sweep.toml",
+        "name = \"x\"\ntrials = 5\n[sweep]\neta = [0.01, 0.02]\n",
+    );
+    refused_with_output(
+        dir.path(),
+        &[
+            "run".into(),
+            s(&exp),
+            "-q".into(),
+            "--partial-on-interrupt".into(),
+        ],
+        &[
+            "--partial-on-interrupt: ",
+            "has a [sweep], which cannot stop part-way",
+        ],
+    );
+}
+
+#[test]
+fn compare_and_bound_need_a_sensor_model() {
+    bad_experiment(
+        "compare.toml",
+        "name = \"x\"\ntrials = 5\n[sensing]\ncompare = [\"paper\", \"ml\"]\n",
+        &["sensing.compare", "needs a sensor model"],
+    );
+    bad_experiment(
+        "bound.toml",
+        "name = \"x\"\ntrials = 5\n[sensing]\nbound = \"per-measurement\"\n",
+        &["sensing.bound", "needs a sensor model"],
+    );
+}
+
+#[test]
+fn absurd_noise_is_refused_with_its_range() {
+    bad_experiment(
+        "pointing.toml",
+        "name = \"x\"\ntrials = 5\n[sensing]\npointing_noise_urad = 1e100\n",
+        &[
+            "sensing.pointing_noise_urad = 1e100",
+            "must be in [0, 1000000] (1 rad)",
+        ],
+    );
+    bad_experiment(
+        "psd.toml",
+        "name = \"x\"\ntrials = 5\n[sensing]\npsd_noise_um = 1e300\n",
+        &[
+            "sensing.psd_noise_um = 1e300",
+            "must be in [0, 1000000] (1 m)",
+        ],
+    );
+    bad_experiment(
+        "eta.toml",
+        "name = \"x\"\ntrials = 5\n[actuation]\neta = 1e300\n",
+        &["actuation.eta = 1e300", "must be in (-1, 1]"],
+    );
+}
+
+#[test]
+fn trial_from_a_sweep_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write(
+        dir.path(),
+        "sweep.toml",
+        "name = \"x\"\ntrials = 5\n[sweep]\neta = [0.01, 0.02]\n",
+    );
+    refused_first_line(
+        &["trial", "--from-experiment", &s(&exp), "--index", "0"],
+        &format!(
+            "Error: --from-experiment {}: has a [sweep] of 2 points",
+            s(&exp)
+        ),
+    );
+}
+
+#[test]
+fn negative_numbers_reach_the_range_checks() {
+    let default = common::repo_path("experiments/default.toml");
+    let e = refused_first_line(
+        &["trial", "--from-experiment", &s(&default), "--index", "-1"],
+        "error: invalid value '-1' for '--index <INDEX>': -1 is out of range: trial indices start at 0",
+    );
+    assert!(!e.contains("unexpected argument"), "{e}");
+    let g = common::repo_path("tests/golden/ci-small.json");
+    let e = refused_first_line(
+        &["check", &s(&g), "--against", &s(&g), "--z", "-1"],
+        "error: invalid value '-1' for '--z <Z>': -1 must be > 0",
+    );
+    assert!(!e.contains("unexpected argument"), "{e}");
+}
+
+#[test]
+fn trial_eta_has_a_range_and_huge_numbers_print_compactly() {
+    let e = refused_first_line(
+        &["trial", "--desired", "9,306,-10,-5,7,-2", "--eta", "1e300"],
+        "error: invalid value '1e300' for '--eta <ETA>': 1e300 must be in (-1, 1]",
+    );
+    assert!(e.len() < 400, "{e}");
+    refused_first_line(
+        &[
+            "trial",
+            "--desired",
+            "9,306,-10,-5,7,-2",
+            "--sigma-um",
+            "-1e300",
+        ],
+        "error: invalid value '-1e300' for '--sigma-um <SIGMA_UM>': -1e300 must be >= 0",
+    );
+}
+
+#[test]
+fn log_every_says_what_it_takes() {
+    refused_first_line(
+        &["run", "--trials", "5", "--log-every", "0.5"],
+        "error: invalid value '0.5' for '--log-every <SECONDS>': '0.5' is not whole seconds from 1 to 86400",
+    );
+    refused_first_line(
+        &["run", "--trials", "5", "--log-every", "0"],
+        "error: invalid value '0' for '--log-every <SECONDS>': 0 is out of range: whole seconds from 1 to 86400",
+    );
+}
+
+/// An empty shard is not refused (a job array runs every shard, and an empty one merges as
+/// nothing), but it says so.
+#[test]
+fn an_empty_shard_warns() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_path = dir.path().join("shard.json");
+    let out = losloc_output(&[
+        "run",
+        "--trials",
+        "100",
+        "--shard",
+        "1/3",
+        "-q",
+        "--no-timing",
+        "-o",
+        &s(&out_path),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.starts_with(
+            "warning: shard 1/3 of 100 trials is empty: shards are cut at 1024-trial chunks, so \
+             100 trials fill at most 1 shards"
+        ),
+        "{stderr}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    assert_eq!(v["trials"], 0);
+    // The shard that holds the trials (the last: shards are cut at chunk boundaries) does not
+    // warn.
+    let out = losloc_output(&[
+        "run",
+        "--trials",
+        "100",
+        "--shard",
+        "2/3",
+        "-q",
+        "--no-timing",
+        "-o",
+        &s(&out_path),
+    ]);
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_degenerate_mechanism_is_blamed_on_its_key() {
+    bad_experiment(
+        "long-link.toml",
+        "name = \"x\"\ntrials = 5\n[mechanism]\nlink_mm = 1e308\n",
+        &[
+            "mechanism.link_mm = 1e308",
+            "must be in [0.001, 1000000] mm",
+        ],
+    );
+    bad_experiment(
+        "tiny-platform.toml",
+        "name = \"x\"\ntrials = 5\n[mechanism]\nplatform_radius_mm = 1e-300\n",
+        &[
+            "mechanism.platform_radius_mm = 1e-300",
+            "must be in [0.001, 1000000] mm",
+        ],
+    );
+}
+
+#[test]
+fn a_case_outside_the_workspace_is_named_as_the_file_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write(
+        dir.path(),
+        "cases.toml",
+        "name = \"x\"\n[poses]\nsource = \"cases\"\nrepeats = 2\ncases = [\n\
+         { start = [0, 300, 0, 0, 0, 0], desired = [1, 300, 0, 0, 0, 0] },\n\
+         { start = [0, 300, 0, 0, 0, 0], desired = [0, 300, 200, 0, 0, 0] },\n]\n",
+    );
+    let e = refused(&["run".into(), s(&exp), "-q".into()], &[]);
+    let first = e.lines().next().unwrap_or("");
+    assert!(
+        first.starts_with(&format!("Error: {}: poses.cases[1]: ", s(&exp))),
+        "{e}"
+    );
+    let e = refused(
+        &[
+            "trial".into(),
+            "--from-experiment".into(),
+            s(&exp),
+            "--index".into(),
+            "3".into(),
+        ],
+        &[],
+    );
+    assert!(
+        e.starts_with(&format!("Error: {}: poses.cases[1]: ", s(&exp))),
+        "{e}"
+    );
+}

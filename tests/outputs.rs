@@ -256,7 +256,7 @@ fn destinations_are_checked_before_the_work() {
         ),
         (
             vec!["plot".into(), "s.json".into(), "-o".into(), "sub/".into()],
-            "Error: -o sub/: names a folder".into(),
+            "Error: -o sub/: is a directory".into(),
         ),
         (
             vec![

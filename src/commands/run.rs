@@ -61,7 +61,7 @@ pub fn run(args: RunArgs) -> Result<u8, Failure> {
     let outputs = outputs(&args)?;
     let started = Instant::now();
     let outcome = execute(&spec, &plan, &args, &outputs, cancel);
-    let Some(done) = completed(outcome, plan.range, &args, &origin, &outputs)? else {
+    let Some(done) = completed(outcome, plan.range, &args, &origin, &outputs, &spec)? else {
         return Ok(stopped_by());
     };
     let wall_s = started.elapsed().as_secs_f64();
@@ -213,6 +213,7 @@ fn completed(
     args: &RunArgs,
     origin: &str,
     outputs: &Outputs,
+    spec: &ExperimentSpec,
 ) -> Result<Option<Completed>, Failure> {
     match outcome {
         Ok(acc) => Ok(Some(Completed {
@@ -250,6 +251,14 @@ fn completed(
             Err(stdio::write_failure(what, &e))
         }
         Err(e @ RunError::Threads(_)) => Err(Failure::Runtime(e.to_string())),
+        Err(RunError::Pose { trial, error }) => {
+            // Name the case (as the file does), not the trial it became.
+            let case = spec.case_of_trial(trial).map(|(i, _)| i);
+            Err(Failure::Usage(match case {
+                Some(i) => format!("{origin}: poses.cases[{i}]: {error} (trial {trial})"),
+                None => format!("{origin}: trial {trial}: {error}"),
+            }))
+        }
         Err(e) => Err(Failure::Usage(format!("{origin}: {e}"))),
     }
 }

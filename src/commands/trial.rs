@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use losloc::experiment::runner::TrialContext;
+use losloc::experiment::runner::{RunError, TrialContext};
 use losloc::experiment::{ExperimentSpec, SpecError};
 use losloc::localization::{PoseError, StartMode};
 use losloc::report::trial::{self as trials, TrialOptions, TrialReport, TrialSetup};
@@ -97,9 +97,16 @@ fn from_experiment(path: &Path, index: u64) -> Result<Trial, Failure> {
         )));
     }
     let ctx = TrialContext::new(&spec);
-    let poses = ctx
-        .poses(index)
-        .map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
+    let poses = ctx.poses(index).map_err(|e| {
+        // Name the case (as the file does), not the trial it became.
+        Failure::Usage(match (&e, spec.case_of_trial(index)) {
+            (RunError::Pose { error, .. }, Some((i, _))) => format!(
+                "{}: poses.cases[{i}]: {error} (trial {index})",
+                path.display()
+            ),
+            _ => format!("{}: {e}", path.display()),
+        })
+    })?;
     Ok(Trial {
         loc: ctx.localizer,
         start: poses.input.start,

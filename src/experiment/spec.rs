@@ -395,6 +395,52 @@ impl Case {
     }
 }
 
+/// The rules of a file that its parsed spec no longer shows: an empty `[sweep]` list (read as
+/// absent), and `compare` or a per-measurement `bound` with exact readings and no sweep (they
+/// would do nothing: no sensing block is written without a sensor model).
+fn file_rules(spec: &ExperimentSpec, text: &str, origin: &str) -> Result<(), SpecError> {
+    let invalid = |path: String, value: String, reason: &str| SpecError::Invalid {
+        origin: origin.to_string(),
+        path,
+        value,
+        reason: reason.to_string(),
+    };
+    if let Ok(table) = text.parse::<toml::Table>() {
+        if let Some(toml::Value::Table(sweep)) = table.get("sweep") {
+            if let Some((key, _)) = sweep
+                .iter()
+                .find(|(_, v)| v.as_array().is_some_and(|a| a.is_empty()))
+            {
+                return Err(invalid(
+                    format!("sweep.{key}"),
+                    "[]".into(),
+                    "an empty list sweeps nothing: list at least one value, or leave the key out",
+                ));
+            }
+        }
+    }
+    let s = &spec.sensing;
+    if spec.sweep.is_none() && s.noise().is_exact() {
+        let why = "needs a sensor model (psd_noise_um, psd_resolution_um or pointing_noise_urad \
+                   above 0): with exact readings no sensing block is written";
+        if let Some(m) = s.compare.first() {
+            return Err(invalid(
+                "sensing.compare".into(),
+                format!("[{:?}, ...]", m.name()),
+                why,
+            ));
+        }
+        if s.bound != BoundMode::Desired {
+            return Err(invalid(
+                "sensing.bound".into(),
+                format!("{:?}", s.bound.name()),
+                why,
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl ExperimentSpec {
     /// Parses and validates an experiment file's text; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SpecError> {
@@ -409,6 +455,7 @@ impl ExperimentSpec {
             error::from_serde(origin, text, &path, e.inner())
         })?;
         let (spec, pattern) = raw::resolve(raw, origin)?;
+        file_rules(&spec, text, origin)?;
         spec.validate_as(origin).map_err(|e| match (pattern, e) {
             // A rule broken by the points a pattern expanded to is the pattern's fault.
             (

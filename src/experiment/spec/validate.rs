@@ -14,6 +14,10 @@ pub const MAX_ETA: f64 = 1.0;
 /// The largest noise, in micrometres, of a joint or a reading: 1 m.
 pub const MAX_LENGTH_UM: f64 = 1e6;
 
+/// The smallest and largest dimension of a mechanism (mm).
+const MIN_DIMENSION_MM: f64 = 1e-3;
+const MAX_DIMENSION_MM: f64 = 1e6;
+
 /// The largest pointing noise, in microradians: 1 rad.
 pub const MAX_ANGLE_URAD: f64 = 1e6;
 
@@ -151,11 +155,28 @@ fn mechanism(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
 
 /// The 3xPPRS's dimensions: positive, with a home pose, the stroke within reach.
 fn pprs(c: &Checker, m: &PprsSpec) -> Result<(), SpecError> {
-    c.positive("mechanism.link_mm", m.link_mm)?;
-    c.positive("mechanism.platform_radius_mm", m.platform_radius_mm)?;
-    c.positive("mechanism.base_radius_mm", m.base_radius_mm)?;
-    c.positive("mechanism.source_distance_mm", m.source_distance_mm)?;
-    c.positive("mechanism.joint_limit_mm", m.joint_limit_mm)?;
+    for (path, v) in [
+        ("mechanism.link_mm", m.link_mm),
+        ("mechanism.platform_radius_mm", m.platform_radius_mm),
+        ("mechanism.base_radius_mm", m.base_radius_mm),
+        ("mechanism.source_distance_mm", m.source_distance_mm),
+        ("mechanism.joint_limit_mm", m.joint_limit_mm),
+    ] {
+        c.positive(path, v)?;
+        // Beyond these the kinematics' squares overflow or vanish, and the sampler would blame
+        // the pose box for a mechanism with no usable workspace.
+        if !(MIN_DIMENSION_MM..=MAX_DIMENSION_MM).contains(&v) {
+            return Err(c.invalid(
+                path,
+                fmt_f64(v),
+                format!(
+                    "must be in [{}, {}] mm (1 um to 1 km)",
+                    fmt_f64(MIN_DIMENSION_MM),
+                    fmt_f64(MAX_DIMENSION_MM)
+                ),
+            ));
+        }
+    }
     let reach = m.base_radius_mm - m.platform_radius_mm;
     if reach <= 0.0 {
         return Err(c.invalid(
