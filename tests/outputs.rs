@@ -774,3 +774,56 @@ proptest! {
         prop_assert_eq!(snapshot(dir), before, "losloc {:?} changed the folder", argv);
     }
 }
+
+// ---- the PSD's front ----------------------------------------------------------------------------
+
+/// With the source 10 mm in front of the PSD at home, a desired pose at y = -5 puts the PSD on the
+/// source's other side: every ray meets its back face. Such a trial is a miss, counted under its
+/// own detail (merged like every other count), never a convergence on readings from behind.
+#[test]
+fn the_psd_is_not_read_from_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("bf.toml"),
+        "name = \"back-face\"\nseed = 1\n[mechanism]\nsource_distance_mm = 10\n\
+         [poses]\nsource = \"cases\"\nrepeats = 3\ncases = [\n\
+         { start = [0, 10, 0, 0, 0, 0], desired = [1, 5, 0, 0, 0, 0] },\n\
+         { start = [0, 10, 0, 0, 0, 0], desired = [0, -5, 0, 0, 0, 0] },\n]\n",
+    )
+    .unwrap();
+    let out = losloc_in(
+        dir.path(),
+        &["run", "bf.toml", "-q", "--no-timing", "-o", "s.json"],
+    );
+    expect(&out, 0, "");
+    let text = std::fs::read_to_string(dir.path().join("s.json")).unwrap();
+    let v = common::parse_json(&text);
+    // The first case is read from the front and converges; the second only from behind.
+    assert_eq!(v["outcomes"]["converged"], 3, "{}", v["outcomes"]);
+    assert_eq!(v["outcomes"]["psd_miss"], 3, "{}", v["outcomes"]);
+    assert_eq!(
+        v["outcome_details"]["psd_back_face"], 3,
+        "{}",
+        v["outcome_details"]
+    );
+    // The new count survives merge's re-derivation and check's identical mode.
+    let merged = losloc_in(dir.path(), &["merge", "s.json", "-o", "m.json"]);
+    expect(&merged, 0, "");
+    let m = common::parse_json(&std::fs::read_to_string(dir.path().join("m.json")).unwrap());
+    assert_eq!(m["outcome_details"], v["outcome_details"]);
+    expect(
+        &losloc_in(dir.path(), &["check", "m.json", "--against", "s.json"]),
+        0,
+        "",
+    );
+    let trial = losloc_in(
+        dir.path(),
+        &["trial", "--from-experiment", "bf.toml", "--index", "3"],
+    );
+    expect(&trial, 0, "");
+    let table = String::from_utf8_lossy(&trial.stdout);
+    assert!(
+        table.contains("outcome: psd_miss: measurement 1: ray 1 met the PSD's back face"),
+        "{table}"
+    );
+}

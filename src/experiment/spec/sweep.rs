@@ -13,7 +13,8 @@ use serde::{Deserialize, Serialize};
 use super::{ExperimentSpec, PoseSource, RandomPoses, SpecError};
 use crate::estimation::Method;
 
-/// `[sweep]`: values to sweep, per parameter (an empty or absent list does not sweep it).
+/// `[sweep]`: values to sweep, per parameter (an absent list does not sweep it; an empty list in a
+/// file is an error, see `ExperimentSpec::from_toml_str`).
 ///
 /// Fields are in expansion order (the last varies fastest); a parameter not swept is left out of
 /// the serialized spec, so sweeps without the newer axes serialize as before they existed.

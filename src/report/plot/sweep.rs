@@ -187,6 +187,16 @@ struct Panel<'a> {
     pick: fn(&Row) -> Option<f64>,
 }
 
+/// The label of the tick at `10^n`: plain from 0.0001 to 10000, `1e{n}` beyond (not hundreds of
+/// digits).
+fn decade_label(n: i32) -> String {
+    if n.abs() <= 4 {
+        format!("{}", 10f64.powi(n))
+    } else {
+        format!("1e{n}")
+    }
+}
+
 fn draw_panel(
     area: &Area<'_>,
     p: &Panel<'_>,
@@ -197,7 +207,7 @@ fn draw_panel(
     let x_label = |v: &f64| match log_zero {
         Some(z) if (*v - z).abs() < 1e-9 => "0".to_string(),
         Some(z) if *v < z + 0.5 => String::new(),
-        Some(_) if (v - v.round()).abs() < 1e-9 => format!("{}", 10f64.powi(v.round() as i32)),
+        Some(_) if (v - v.round()).abs() < 1e-9 => decade_label(v.round() as i32),
         _ => String::new(),
     };
     let x_desc = match log_zero {
@@ -318,6 +328,14 @@ pub fn sweep_svg(x: &str, samples: &[SweepSample]) -> Result<String, PlotError> 
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn decade_labels_are_compact() {
+        assert_eq!(super::decade_label(-2), "0.01");
+        assert_eq!(super::decade_label(3), "1000");
+        assert_eq!(super::decade_label(300), "1e300");
+        assert_eq!(super::decade_label(-300), "1e-300");
+    }
+
     use super::*;
 
     fn sample(eta: f64, sigma: f64, mean: f64) -> SweepSample {
