@@ -220,6 +220,8 @@ fn destinations_are_checked_before_the_work() {
     let d = fixture();
     let dir = d.path();
     std::fs::create_dir(dir.join("sub")).unwrap();
+    std::fs::create_dir(dir.join("clash")).unwrap();
+    std::fs::write(dir.join("clash/figures"), b"a file where the figures go").unwrap();
     let long = "n".repeat(300);
     let started = std::time::Instant::now();
     // Ten million trials: were the destination checked at the end, this would take minutes.
@@ -285,6 +287,10 @@ fn destinations_are_checked_before_the_work() {
         (
             vec!["reproduce".into(), "--out".into(), "missing/docs".into()],
             "Error: --out missing/docs: folder missing does not exist".into(),
+        ),
+        (
+            vec!["reproduce".into(), "--out".into(), "clash".into()],
+            "Error: --out clash: clash/figures is not a folder".into(),
         ),
     ];
     for (args, start) in &cases {

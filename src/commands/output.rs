@@ -385,6 +385,13 @@ pub fn write_folder(
     files: &[(PathBuf, &[u8])],
 ) -> Result<Vec<PathBuf>, Failure> {
     let what = format!("{flag} {}", dir.display());
+    // A name taken by a folder would fail its rename after others were renamed: refuse first.
+    if let Some((rel, _)) = files.iter().find(|(rel, _)| dir.join(rel).is_dir()) {
+        return Err(refuse(
+            &what,
+            format!("{} is a directory", dir.join(rel).display()),
+        ));
+    }
     let mut staged = Vec::with_capacity(files.len());
     for (rel, bytes) in files {
         let target = dir.join(rel);
@@ -406,9 +413,22 @@ pub fn write_folder(
 }
 
 /// `reproduce --out DIR`, checked before the work: DIR is a folder that can be written in, or does
-/// not exist and its parent is one (it is made then).
-pub fn check_folder(flag: &str, dir: &Path) -> Result<(), Failure> {
+/// not exist and its parent is one (it is made then); `file` in it is not a folder and `folder`
+/// in it is not a file.
+pub fn check_folder(flag: &str, dir: &Path, file: &str, folder: &str) -> Result<(), Failure> {
     let what = format!("{flag} {}", dir.display());
+    if dir.join(file).is_dir() {
+        return Err(refuse(
+            &what,
+            format!("{} is a directory", dir.join(file).display()),
+        ));
+    }
+    if dir.join(folder).exists() && !dir.join(folder).is_dir() {
+        return Err(refuse(
+            &what,
+            format!("{} is not a folder", dir.join(folder).display()),
+        ));
+    }
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => {
             let probe = temp_beside(&dir.join("probe"), &what)?;

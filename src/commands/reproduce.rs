@@ -12,7 +12,7 @@ use crate::cli::ReproduceArgs;
 
 pub fn reproduce(args: ReproduceArgs) -> Result<u8, Failure> {
     let listing = output::prepare_one(output::Dest::stdout(), &[])?;
-    output::check_folder("--out", &args.out)?;
+    output::check_folder("--out", &args.out, REPORT_FILE, FIGURES_DIR)?;
     let files = reproduce::generate().map_err(|e| Failure::Runtime(e.to_string()))?;
     let mut all: Vec<(PathBuf, &[u8])> = vec![(REPORT_FILE.into(), files.markdown.as_bytes())];
     for (name, svg) in &files.figures {
