@@ -455,7 +455,6 @@ impl ExperimentSpec {
             error::from_serde(origin, text, &path, e.inner())
         })?;
         let (spec, pattern) = raw::resolve(raw, origin)?;
-        file_rules(&spec, text, origin)?;
         spec.validate_as(origin).map_err(|e| match (pattern, e) {
             // A rule broken by the points a pattern expanded to is the pattern's fault.
             (
@@ -474,6 +473,7 @@ impl ExperimentSpec {
             },
             (_, e) => e,
         })?;
+        file_rules(&spec, text, origin)?;
         Ok(spec)
     }
 
