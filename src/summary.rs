@@ -650,7 +650,7 @@ mod tests {
         });
         record(Outcome::PsdMiss {
             iteration: 1,
-            miss: PsdMiss { ray: 7 },
+            miss: PsdMiss::off_area(7),
         });
         assert_eq!(acc.outcome_count(OutcomeKind::EstimationFailed), 4);
         assert_eq!(acc.outcomes[5], 4);

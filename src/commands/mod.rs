@@ -3,7 +3,7 @@
 
 mod check;
 mod merge;
-mod output;
+pub mod output;
 mod plot;
 mod reproduce;
 mod run;
@@ -11,10 +11,11 @@ mod trial;
 
 use std::fmt;
 use std::path::Path;
-use std::process::ExitCode;
 
+use losloc::experiment::sweep::SweepSummary;
 use losloc::experiment::ExperimentSpec;
 use losloc::report::read::ReadError;
+use losloc::summary::{experiment_hash, Engine};
 
 use crate::cli::{Cli, Command};
 
@@ -25,6 +26,9 @@ pub enum Failure {
     Usage(String),
     /// Something failed while running (I/O).
     Runtime(String),
+    /// An output was a pipe that its reader closed: the command ends quietly (exit 141, as a
+    /// process ended by SIGPIPE).
+    BrokenPipe,
 }
 
 impl Failure {
@@ -32,6 +36,7 @@ impl Failure {
         match self {
             Failure::Usage(_) => 2,
             Failure::Runtime(_) => 1,
+            Failure::BrokenPipe => crate::stdio::BROKEN_PIPE_STATUS,
         }
     }
 }
@@ -40,6 +45,7 @@ impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Failure::Usage(m) | Failure::Runtime(m) => f.write_str(m),
+            Failure::BrokenPipe => f.write_str("broken pipe"),
         }
     }
 }
@@ -72,7 +78,38 @@ fn load_spec(path: Option<&Path>) -> Result<ExperimentSpec, Failure> {
 }
 
 /// Runs the command.
-pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
+/// Refuses a summary that `merge` would refuse: when written by this engine, its
+/// `experiment_hash` must match its experiment and its statistics follow from its `state`
+/// ([`losloc::report::merge::read_part`]). Another engine's summary cannot be re-derived here,
+/// and is only read (its keys unique, its shape a summary's).
+fn validate_summary(name: &str, text: &str, engine: &Engine) -> Result<(), Failure> {
+    if *engine == Engine::current() {
+        losloc::report::merge::read_part(name, text).map_err(usage)?;
+    }
+    Ok(())
+}
+
+/// Refuses a sweep summary whose points' `experiment_hash` do not match their experiments (its
+/// points hold no state to re-derive their statistics from).
+fn validate_sweep(name: &str, sweep: &SweepSummary) -> Result<(), Failure> {
+    if sweep.engine != Engine::current() {
+        return Ok(());
+    }
+    for (i, p) in sweep.points.iter().enumerate() {
+        let s = &p.summary;
+        let hash = experiment_hash(&s.engine, &s.experiment)
+            .map_err(|e| Failure::Usage(format!("{name}: points[{i}]: cannot hash: {e}")))?;
+        if hash != s.experiment_hash {
+            return Err(Failure::Usage(format!(
+                "{name}: points[{i}]: its experiment_hash does not match its experiment (edited?)"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Runs the command; its exit status.
+pub fn run(cli: Cli) -> Result<u8, Failure> {
     match cli.command {
         Command::Trial(args) => trial::trial(args),
         Command::Run(args) => run::run(args),

@@ -2,16 +2,26 @@
 //! against a key of their experiments); and the `--plot` file of `losloc trial`.
 
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 use losloc::localization::LoopConfig;
 use losloc::report::plot::{self, SweepSample, Tolerance};
-use losloc::report::read::SummaryFile;
+use losloc::report::read::{read_text, SummaryFile};
 use losloc::report::trial::TrialReport;
 
-use super::output::write_file;
-use super::{usage, Failure};
+use super::output::{self, Dest, Output};
+use super::{usage, validate_summary, validate_sweep, Failure};
 use crate::cli::{FigureArg, PlotArgs};
+
+/// The summary file at `path`, read and validated (see [`validate_summary`]).
+fn read_summary(path: &Path) -> Result<SummaryFile, Failure> {
+    let (name, text) = (path.display().to_string(), read_text(path)?);
+    let file = SummaryFile::parse(&name, &text)?;
+    match &file {
+        SummaryFile::Single(s) => validate_summary(&name, &text, &s.engine)?,
+        SummaryFile::Sweep(w) => validate_sweep(&name, w)?,
+    }
+    Ok(file)
+}
 
 /// Bad input, naming the file.
 fn in_file(path: &Path) -> impl Fn(plot::PlotError) -> Failure + '_ {
@@ -50,7 +60,7 @@ fn summaries_sweep_figure(inputs: &[PathBuf], key: &str) -> Result<String, Failu
     let samples = inputs
         .iter()
         .map(|p| {
-            let s = SummaryFile::read(p)?.into_single(&p.display().to_string())?;
+            let s = read_summary(p)?.into_single(&p.display().to_string())?;
             SweepSample::from_summary(key, &s).map_err(in_file(p))
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -60,7 +70,7 @@ fn summaries_sweep_figure(inputs: &[PathBuf], key: &str) -> Result<String, Failu
 /// The figure of one input: a sweep summary's, or the chosen figure of one experiment's summary.
 fn one_input_figure(path: &Path, args: &PlotArgs) -> Result<String, Failure> {
     let key = args.sweep.as_deref();
-    let s = match (SummaryFile::read(path)?, key) {
+    let s = match (read_summary(path)?, key) {
         (SummaryFile::Sweep(w), _) => {
             return sweep_summary_figure(path, &plot::sweep_samples(&w), key)
         }
@@ -77,7 +87,13 @@ fn one_input_figure(path: &Path, args: &PlotArgs) -> Result<String, Failure> {
 }
 
 /// `losloc plot`: one summary's figure, or a sweep's.
-pub fn plot(args: PlotArgs) -> Result<ExitCode, Failure> {
+pub fn plot(args: PlotArgs) -> Result<u8, Failure> {
+    let inputs: Vec<(&str, &Path)> = args
+        .inputs
+        .iter()
+        .map(|p| ("a summary to plot", p.as_path()))
+        .collect();
+    let out = output::prepare_one(Dest::new("-o", &args.output), &inputs)?;
     let svg = match (args.inputs.as_slice(), args.sweep.as_deref()) {
         ([one], _) => one_input_figure(one, &args)?,
         (inputs, Some(k)) => summaries_sweep_figure(inputs, k)?,
@@ -88,13 +104,13 @@ pub fn plot(args: PlotArgs) -> Result<ExitCode, Failure> {
             ))
         }
     };
-    write_file(&args.output, svg.as_bytes())?;
-    Ok(ExitCode::SUCCESS)
+    out.write_all(svg.as_bytes())?;
+    Ok(0)
 }
 
 /// `losloc trial --plot FILE.svg`: the trial's offsets with the loop's tolerance lines.
 pub fn write_trial_plot(
-    path: &Path,
+    out: Output,
     report: &TrialReport,
     config: &LoopConfig,
 ) -> Result<(), Failure> {
@@ -103,5 +119,5 @@ pub fn write_trial_plot(
         deg: config.tolerance_deg,
     };
     let svg = plot::trial_svg_with_tolerance(report, tol).map_err(usage)?;
-    write_file(path, svg.as_bytes())
+    out.write_all(svg.as_bytes())
 }

@@ -50,6 +50,8 @@ pub enum Detail {
     PsdMissRay4,
     /// A ray after the fourth missed the PSD.
     PsdMissRay5OrLater,
+    /// A ray met the PSD's back face: counted for the trial's first ray that did.
+    PsdBackFace,
 }
 
 /// What a trial's outcome counts under: a detail of [`Detail`], or joint `index` of a
@@ -84,7 +86,7 @@ fn joint_detail_name(names: &[&'static str; 6], index: usize) -> String {
 
 impl Detail {
     /// Every detail, in declaration order.
-    pub const ALL: [Detail; 17] = [
+    pub const ALL: [Detail; 18] = [
         Detail::FkNotConverged,
         Detail::FkSingular,
         Detail::FkWrongAssembly,
@@ -102,6 +104,7 @@ impl Detail {
         Detail::PsdMissRay3,
         Detail::PsdMissRay4,
         Detail::PsdMissRay5OrLater,
+        Detail::PsdBackFace,
     ];
 
     /// The name summaries count it under.
@@ -124,6 +127,7 @@ impl Detail {
             Detail::PsdMissRay3 => "psd_miss_ray3",
             Detail::PsdMissRay4 => "psd_miss_ray4",
             Detail::PsdMissRay5OrLater => "psd_miss_ray5_or_later",
+            Detail::PsdBackFace => "psd_back_face",
         }
     }
 
@@ -144,6 +148,9 @@ impl Detail {
                 index: error.joint,
                 names: error.names,
             }),
+            Outcome::PsdMiss { miss, .. } if miss.back_face => {
+                Some(Counted::Fixed(Detail::PsdBackFace))
+            }
             Outcome::PsdMiss { miss, .. } => Some(Counted::Fixed(Detail::of_ray(miss.ray))),
             _ => None,
         }
@@ -351,7 +358,7 @@ mod tests {
         for ray in 0..6 {
             let o = Outcome::PsdMiss {
                 iteration: 1,
-                miss: PsdMiss { ray },
+                miss: PsdMiss::off_area(ray),
             };
             let want = if ray < 4 {
                 format!("psd_miss_ray{}", ray + 1)
@@ -359,6 +366,11 @@ mod tests {
                 "psd_miss_ray5_or_later".to_string()
             };
             assert_eq!(Detail::of(&o).unwrap().name(), want);
+            let back = Outcome::PsdMiss {
+                iteration: 1,
+                miss: PsdMiss::from_behind(ray),
+            };
+            assert_eq!(Detail::of(&back).unwrap().name(), "psd_back_face");
         }
         assert_eq!(Detail::of(&Outcome::IterationLimit), None);
     }

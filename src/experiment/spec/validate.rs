@@ -8,6 +8,19 @@ use super::{
 use crate::sensing::{Targets, MAX_RAYS, MIN_RAYS};
 
 /// A float as TOML writes it: `-1`, `0.0333`, `1e-20`, `nan`, `inf`.
+/// The largest systematic actuator error per mm of move (`actuation.eta`, `trial --eta`).
+pub const MAX_ETA: f64 = 1.0;
+
+/// The largest noise, in micrometres, of a joint or a reading: 1 m.
+pub const MAX_LENGTH_UM: f64 = 1e6;
+
+/// The smallest and largest dimension of a mechanism (mm).
+const MIN_DIMENSION_MM: f64 = 1e-3;
+const MAX_DIMENSION_MM: f64 = 1e6;
+
+/// The largest pointing noise, in microradians: 1 rad.
+pub const MAX_ANGLE_URAD: f64 = 1e6;
+
 pub(crate) fn fmt_f64(v: f64) -> String {
     if v.is_nan() {
         "nan".to_string()
@@ -65,6 +78,20 @@ impl Checker<'_> {
             Ok(())
         } else {
             Err(self.invalid(path, fmt_f64(v), "must be >= 0"))
+        }
+    }
+
+    /// `v` >= 0 and at most `max` (`what` says what `max` is, e.g. `1 m`).
+    fn within(&self, path: &str, v: f64, max: f64, what: &str) -> Result<(), SpecError> {
+        self.non_negative(path, v)?;
+        if v <= max {
+            Ok(())
+        } else {
+            Err(self.invalid(
+                path,
+                fmt_f64(v),
+                format!("must be in [0, {}] ({what})", fmt_f64(max)),
+            ))
         }
     }
 
@@ -128,11 +155,28 @@ fn mechanism(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
 
 /// The 3xPPRS's dimensions: positive, with a home pose, the stroke within reach.
 fn pprs(c: &Checker, m: &PprsSpec) -> Result<(), SpecError> {
-    c.positive("mechanism.link_mm", m.link_mm)?;
-    c.positive("mechanism.platform_radius_mm", m.platform_radius_mm)?;
-    c.positive("mechanism.base_radius_mm", m.base_radius_mm)?;
-    c.positive("mechanism.source_distance_mm", m.source_distance_mm)?;
-    c.positive("mechanism.joint_limit_mm", m.joint_limit_mm)?;
+    for (path, v) in [
+        ("mechanism.link_mm", m.link_mm),
+        ("mechanism.platform_radius_mm", m.platform_radius_mm),
+        ("mechanism.base_radius_mm", m.base_radius_mm),
+        ("mechanism.source_distance_mm", m.source_distance_mm),
+        ("mechanism.joint_limit_mm", m.joint_limit_mm),
+    ] {
+        c.positive(path, v)?;
+        // Beyond these the kinematics' squares overflow or vanish, and the sampler would blame
+        // the pose box for a mechanism with no usable workspace.
+        if !(MIN_DIMENSION_MM..=MAX_DIMENSION_MM).contains(&v) {
+            return Err(c.invalid(
+                path,
+                fmt_f64(v),
+                format!(
+                    "must be in [{}, {}] mm (1 um to 1 km)",
+                    fmt_f64(MIN_DIMENSION_MM),
+                    fmt_f64(MAX_DIMENSION_MM)
+                ),
+            ));
+        }
+    }
     let reach = m.base_radius_mm - m.platform_radius_mm;
     if reach <= 0.0 {
         return Err(c.invalid(
@@ -170,7 +214,14 @@ fn actuation(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
     if a.eta <= -1.0 {
         return Err(c.invalid("actuation.eta", fmt_f64(a.eta), "must be > -1"));
     }
-    c.non_negative("actuation.sigma_um", a.sigma_um)
+    if a.eta > MAX_ETA {
+        return Err(c.invalid(
+            "actuation.eta",
+            fmt_f64(a.eta),
+            "must be in (-1, 1] (at most a 100% systematic error per mm of move)",
+        ));
+    }
+    c.within("actuation.sigma_um", a.sigma_um, MAX_LENGTH_UM, "1 m")
 }
 
 /// Twice the area of triangle (a, b, c) relative to |b - a| |c - a|: the sine of the angle at a.
@@ -184,9 +235,19 @@ fn collinear(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> bool {
 fn sensing(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
     let s = &spec.sensing;
     c.positive("sensing.psd_half_size_mm", s.psd_half_size_mm)?;
-    c.non_negative("sensing.psd_noise_um", s.psd_noise_um)?;
-    c.non_negative("sensing.psd_resolution_um", s.psd_resolution_um)?;
-    c.non_negative("sensing.pointing_noise_urad", s.pointing_noise_urad)?;
+    c.within("sensing.psd_noise_um", s.psd_noise_um, MAX_LENGTH_UM, "1 m")?;
+    c.within(
+        "sensing.psd_resolution_um",
+        s.psd_resolution_um,
+        MAX_LENGTH_UM,
+        "1 m",
+    )?;
+    c.within(
+        "sensing.pointing_noise_urad",
+        s.pointing_noise_urad,
+        MAX_ANGLE_URAD,
+        "1 rad",
+    )?;
     c.count(
         "sensing.readings_per_ray",
         u64::from(s.readings_per_ray),
