@@ -46,9 +46,7 @@ Shard = Union[None, str, Tuple[int, int]]
 
 
 def _experiment(experiment: Experiment) -> Any:
-    # A pathlib.Path (or any os.PathLike) is a path; a str is a path unless it holds TOML.
-    if isinstance(experiment, os.PathLike):
-        return os.fspath(experiment)
+    # The engine reads it: an os.PathLike is a path, a str a path or TOML text (see run).
     return experiment
 
 
@@ -63,9 +61,11 @@ def run(
 ) -> Dict[str, Any]:
     """Run an experiment and return its summary, the same as ``losloc run``'s JSON.
 
-    ``experiment`` is ``None`` (the embedded default, ``experiments/default.toml``), a path to a
-    TOML file (a ``str`` without ``=`` or a newline, or an ``os.PathLike``), TOML text, or a dict
-    with the TOML's structure (``{"name": "x", "poses": {"start_half_width_mm": 3.0}}``).
+    ``experiment`` is ``None`` (the embedded default, ``experiments/default.toml``), a path, TOML
+    text, or a dict with the TOML's structure (``{"name": "x", "poses": {"start_half_width_mm":
+    3.0}}``). A ``pathlib.Path`` (any ``os.PathLike``) is a path; a ``str`` is a path when it names
+    an existing file, TOML text when it holds a newline or does not end in ``.toml``, and a missing
+    file (``FileNotFoundError``) when it ends in ``.toml``: ``"runs/eta=0.02.toml"`` is a path.
     ``trials`` and ``seed`` override the file's (as ``--trials``/``--seed``); ``threads`` defaults
     to every core; ``shard`` is ``"K/N"`` or ``(K, N)`` (the Slurm variables are not read).
     An experiment with a ``[sweep]`` returns the sweep's summary (one per point).
@@ -74,7 +74,8 @@ def run(
     the CLI's summary for the same experiment. ``output``, if given, also receives the JSON text
     (written to a temporary file beside it, then renamed: an interrupted run leaves no file).
     The GIL is released while the batch runs. Ctrl-C stops it at the next wave of chunks and
-    raises ``KeyboardInterrupt``; a bad experiment raises ``ValueError``.
+    raises ``KeyboardInterrupt``. A bad experiment raises ``ValueError`` with the CLI's message
+    (for a dict, naming the key path and the value given); a missing file ``FileNotFoundError``.
     """
     out = None if output is None else os.fspath(output)
     return _losloc.run(

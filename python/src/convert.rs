@@ -1,10 +1,10 @@
 //! Python values to the engine's inputs: experiments (path, TOML text or dict), poses, targets.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use losloc::experiment::ExperimentSpec;
+use losloc::experiment::{ExperimentSpec, SpecError};
 use losloc::sensing::Targets;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
@@ -19,8 +19,12 @@ pub struct Loaded {
     pub origin: String,
 }
 
-/// `None` (the embedded default), a path (`str` without `=` or newline, or `os.PathLike`), TOML
-/// text, or a dict with the TOML's structure.
+/// `None` (the embedded default), a path, TOML text, or a dict with the TOML's structure.
+///
+/// An `os.PathLike` (`pathlib.Path`) is always a path. A `str` naming an existing file is a path;
+/// any other `str` with a newline, or not ending in `.toml`, is TOML text, and one ending in
+/// `.toml` is a missing file (`FileNotFoundError`). So `runs/eta=0.02.toml` is a path, whether it
+/// exists (read) or not (`FileNotFoundError`), and `name = "x"` is TOML text.
 pub fn experiment(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Loaded> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
         return Ok(Loaded {
@@ -28,39 +32,145 @@ pub fn experiment(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Loaded> {
             origin: losloc::experiment::spec::EMBEDDED_DEFAULT_ORIGIN.to_string(),
         });
     };
-    let spec_error = |e: losloc::experiment::SpecError| value_error(e.to_string());
     if let Ok(d) = obj.cast::<PyDict>() {
         let origin = "<dict>".to_string();
         let spec = experiment_of_dict(d, &origin)?;
         return Ok(Loaded { spec, origin });
     }
-    if let Ok(text) = obj.extract::<String>() {
-        if text.contains('\n') || text.contains('=') {
+    if let Ok(s) = obj.cast::<PyString>() {
+        let text = s.to_cow()?;
+        let named_file = !text.contains('\n') && Path::new(text.as_ref()).exists();
+        if !named_file && (text.contains('\n') || !text.ends_with(".toml")) {
             let origin = "<string>".to_string();
-            let spec = ExperimentSpec::from_toml_str(&text, &origin).map_err(spec_error)?;
+            let spec = ExperimentSpec::from_toml_str(&text, &origin)
+                .map_err(|e| value_error(e.to_string()))?;
             return Ok(Loaded { spec, origin });
         }
+        return experiment_file(Path::new(text.as_ref()));
     }
+    // Any other os.PathLike (pyo3 reads it through os.fspath).
     let path: PathBuf = obj.extract().map_err(|_| {
         value_error(format!(
             "experiment: expected a path, TOML text or a dict, got {}",
             type_name(obj)
         ))
     })?;
-    let spec = ExperimentSpec::from_file(&path).map_err(spec_error)?;
-    Ok(Loaded {
-        spec,
-        origin: path.display().to_string(),
-    })
+    experiment_file(&path)
+}
+
+/// The experiment file at `path`: an `OSError` of the operating system's kind
+/// (`FileNotFoundError`, `PermissionError`, `IsADirectoryError`, ...) naming it when it cannot be
+/// read, a `ValueError` with the CLI's message when it is not a valid experiment.
+fn experiment_file(path: &Path) -> PyResult<Loaded> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| os_error(&e, "experiment", path))?;
+    let spec =
+        ExperimentSpec::from_toml_str(&text, &origin).map_err(|e| value_error(e.to_string()))?;
+    Ok(Loaded { spec, origin })
+}
+
+/// `OSError(errno, "what: message", path)`, which Python turns into the errno's subclass
+/// (`FileNotFoundError` for ENOENT) with `filename` set.
+pub fn os_error(e: &std::io::Error, what: &str, path: &Path) -> PyErr {
+    let message = format!("{what}: {}", plain_io_message(e));
+    let filename = path.display().to_string();
+    match e.raw_os_error() {
+        Some(errno) => PyOSError::new_err((errno, message, filename)),
+        None => PyErr::from(std::io::Error::new(
+            e.kind(),
+            format!("{filename}: {message}"),
+        )),
+    }
+}
+
+/// The operating system's message without Rust's ` (os error N)` suffix.
+fn plain_io_message(e: &std::io::Error) -> String {
+    let text = e.to_string();
+    match text.rfind(" (os error ") {
+        Some(i) => text[..i].to_string(),
+        None => text,
+    }
 }
 
 /// The experiment of a dict with the TOML's structure, read and validated as a file named
-/// `origin` is (the same messages, naming `origin` and the key path).
+/// `origin` is: the same rules and messages, except that a value of the wrong type is reported by
+/// its key path and the Python value given (`<dict>: actuation.eta: expected a number, got
+/// 'abc'`), not by a line of TOML the caller never wrote.
 pub fn experiment_of_dict(d: &Bound<'_, PyDict>, origin: &str) -> PyResult<ExperimentSpec> {
     let value = toml_value(d.as_any(), "")?;
     let text = toml::to_string(&value)
         .map_err(|e| value_error(format!("{origin}: cannot be written as TOML: {e}")))?;
-    ExperimentSpec::from_toml_str(&text, origin).map_err(|e| value_error(e.to_string()))
+    ExperimentSpec::from_toml_str(&text, origin).map_err(|e| dict_error(d, e))
+}
+
+/// A spec error of a dict's experiment, by key path (no TOML line or column).
+fn dict_error(d: &Bound<'_, PyDict>, e: SpecError) -> PyErr {
+    match e {
+        SpecError::Type {
+            origin,
+            path,
+            message,
+            ..
+        } => {
+            let given = lookup(d.as_any(), &path)
+                .and_then(|v| v.repr().ok())
+                .map(|r| r.to_string());
+            let at = if path.is_empty() {
+                "(top level)"
+            } else {
+                &path
+            };
+            value_error(format!(
+                "{origin}: {at}: {}",
+                plain_type_message(&message, given)
+            ))
+        }
+        SpecError::Syntax {
+            origin, message, ..
+        } => value_error(format!("{origin}: not an experiment: {message}")),
+        e => value_error(e.to_string()),
+    }
+}
+
+/// Serde's `invalid type: string "abc", expected f64` as `expected a number, got 'abc'` (with
+/// `given`, the Python repr of the value, where it was found); other messages as they are.
+fn plain_type_message(message: &str, given: Option<String>) -> String {
+    let rest = message
+        .strip_prefix("invalid type: ")
+        .or_else(|| message.strip_prefix("invalid value: "));
+    let Some((serde_given, expected)) = rest.and_then(|r| r.rsplit_once(", expected ")) else {
+        return message.to_string();
+    };
+    let expected = match expected {
+        "f64" | "f32" => "a number",
+        "i8" | "i16" | "i32" | "i64" | "isize" => "an integer",
+        "u8" | "u16" | "u32" | "u64" | "usize" => "a non-negative integer",
+        "a sequence" => "a list",
+        other => other,
+    };
+    format!(
+        "expected {expected}, got {}",
+        given.unwrap_or_else(|| serde_given.to_string())
+    )
+}
+
+/// The value at a serde key path (`poses.cases[3].start`) of `root`, if there is one.
+fn lookup<'py>(root: &Bound<'py, PyAny>, path: &str) -> Option<Bound<'py, PyAny>> {
+    let mut at = root.clone();
+    for segment in path.split('.').filter(|s| !s.is_empty()) {
+        let (key, indices) = match segment.find('[') {
+            Some(i) => (&segment[..i], &segment[i..]),
+            None => (segment, ""),
+        };
+        if !key.is_empty() {
+            at = at.cast::<PyDict>().ok()?.get_item(key).ok()??;
+        }
+        for index in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
+            let i: usize = index.parse().ok()?;
+            at = at.get_item(i).ok()?;
+        }
+    }
+    Some(at)
 }
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {

@@ -37,6 +37,40 @@ def test_a_bad_dict_names_the_key_and_value():
         losloc.run({"name": "bad", "mechanism": {1, 2}})
 
 
+DICT_TYPES = [
+    # (the dict, the message: the dict's key path and the Python value given, no TOML line)
+    ({"name": "bad", "actuation": {"eta": "abc"}},
+     "<dict>: actuation.eta: expected a number, got 'abc'"),
+    ({"name": "bad", "trials": -5}, "<dict>: trials: expected a non-negative integer, got -5"),
+    ({"name": "bad", "trials": 2.5}, "<dict>: trials: expected a non-negative integer, got 2.5"),
+    ({"name": "bad", "sensing": {"targets_mm": [[-4, -4], [4, -4], [4, "up"], [-4, 4]]}},
+     "<dict>: sensing.targets_mm[2][1]: expected a number, got 'up'"),
+    ({"name": "bad", "loop": {"run_all": "yes"}}, "<dict>: loop.run_all: expected a boolean, got 'yes'"),
+    ({"name": "bad", "actuation": 3}, "<dict>: actuation: expected a table, got 3"),
+]
+
+
+@pytest.mark.parametrize("experiment,message", DICT_TYPES)
+def test_a_dict_of_a_wrong_type_names_its_key_path_and_value(experiment, message):
+    with pytest.raises(ValueError) as err:
+        losloc.run(experiment)
+    assert str(err.value) == message
+    assert "line" not in str(err.value)
+
+
+def test_the_same_wrong_type_in_a_file_names_the_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\n[actuation]\neta = "abc"\n')
+    with pytest.raises(ValueError, match=r"actuation\.eta: .*\(at line 3, column 7"):
+        losloc.run(path)
+
+
+def test_a_mechanism_key_of_a_wrong_type_names_it():
+    with pytest.raises(ValueError) as err:
+        losloc.Mechanism("6-UPS", home_height_mm="tall")
+    assert str(err.value) == "Mechanism(): mechanism.home_height_mm: expected a number, got 'tall'"
+
+
 def test_overrides_are_named():
     with pytest.raises(ValueError, match=r"^trials=0"):
         losloc.run(trials=0)
@@ -48,9 +82,10 @@ def test_overrides_are_named():
         losloc.trials("name = 's'\n[sweep]\neta = [0.0, 0.01]\n")
 
 
-def test_a_missing_file_is_a_value_error_naming_it(tmp_path):
-    with pytest.raises(ValueError, match="nowhere.toml"):
+def test_a_missing_file_is_a_file_not_found_error_naming_it(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nowhere.toml") as err:
         losloc.run(tmp_path / "nowhere.toml")
+    assert err.value.filename == str(tmp_path / "nowhere.toml")
 
 
 def test_unknown_mechanism_kinds_name_the_value():
