@@ -1,12 +1,18 @@
-//! Python values to the engine's inputs: experiments (path, TOML text or dict), poses, targets.
+//! Python values to the engine's inputs: experiments (path, TOML text or dict), poses, joints,
+//! points and targets. Numbers come in as numpy array-likes (`np.asarray(obj, dtype=float64)`
+//! semantics: lists, tuples, arrays of any dtype that casts), their shape checked and named.
 
 use std::path::{Path, PathBuf};
 
 use losloc::experiment::{ExperimentSpec, SpecError};
 use losloc::sensing::Targets;
+use numpy::ndarray::{ArrayViewD, Axis};
+use numpy::{
+    AllowTypeChange, PyArrayDescrMethods, PyArrayLikeDyn, PyUntypedArray, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 /// A `ValueError` with `message`.
 pub fn value_error(message: impl Into<String>) -> PyErr {
@@ -180,16 +186,18 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "?".into())
 }
 
-/// A Python value as TOML (dicts, lists, tuples, str, bool, int, float; numpy scalars through
-/// `float`/`int`); `path` names the key in errors.
+/// `path`, or `experiment` for the top level.
+fn at(path: &str) -> String {
+    if path.is_empty() {
+        "experiment".to_string()
+    } else {
+        path.to_string()
+    }
+}
+
+/// A Python value as TOML (dicts, lists, tuples, str, bool, int, float; numpy arrays and scalars
+/// by their dtype); `path` names the key in errors.
 fn toml_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
-    let at = |p: &str| {
-        if p.is_empty() {
-            "experiment".to_string()
-        } else {
-            p.to_string()
-        }
-    };
     if let Ok(d) = obj.cast::<PyDict>() {
         let mut table = toml::map::Map::new();
         for (k, v) in d.iter() {
@@ -219,31 +227,20 @@ fn toml_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
         return Ok(toml::Value::String(obj.extract()?));
     }
     if obj.is_instance_of::<PyInt>() {
-        let v: i64 = obj.extract().map_err(|_| {
-            value_error(format!(
-                "{} = {obj}: out of the range of a TOML integer",
-                at(path)
-            ))
-        })?;
-        return Ok(toml::Value::Integer(v));
+        return integer(obj, path).map(toml::Value::Integer);
     }
     if obj.is_instance_of::<PyFloat>() {
         return Ok(toml::Value::Float(obj.extract()?));
     }
-    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() || obj.hasattr("tolist")? {
-        let items = if obj.hasattr("tolist")? {
-            obj.call_method0("tolist")?
-        } else {
-            obj.clone()
-        };
-        if !(items.is_instance_of::<PyList>() || items.is_instance_of::<PyTuple>()) {
-            return toml_value(&items, path);
-        }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
         let mut out = Vec::new();
-        for (i, v) in items.try_iter()?.enumerate() {
+        for (i, v) in obj.try_iter()?.enumerate() {
             out.push(toml_value(&v?, &format!("{path}[{i}]"))?);
         }
         return Ok(toml::Value::Array(out));
+    }
+    if let Some(value) = numpy_value(obj, path)? {
+        return Ok(value);
     }
     Err(value_error(format!(
         "{}: {} is not a TOML value (use dict, list, str, bool, int or float)",
@@ -252,48 +249,171 @@ fn toml_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
     )))
 }
 
-/// Six finite numbers x, y, z (mm), gamma, beta, alpha (deg), from any sequence or array.
-pub fn pose(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 6]> {
-    let v = numbers(name, obj)?;
-    let p: [f64; 6] = v.as_slice().try_into().map_err(|_| {
+fn integer(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<i64> {
+    obj.extract().map_err(|_| {
         value_error(format!(
-            "{name}: expected 6 numbers x,y,z,gamma,beta,alpha (mm, deg), got {}",
-            v.len()
+            "{} = {obj}: out of the range of a TOML integer",
+            at(path)
         ))
-    })?;
-    if let Some(bad) = p.iter().find(|x| !x.is_finite()) {
-        return Err(value_error(format!("{name}: {bad} is not finite")));
-    }
-    Ok(p)
+    })
 }
 
-/// A flat list of numbers from a sequence or array.
-pub fn numbers(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    let items = if obj.hasattr("tolist")? {
-        obj.call_method0("tolist")?
-    } else {
-        obj.clone()
+/// A numpy array or scalar (or anything with `__array__`) as TOML by its dtype: booleans,
+/// integers, floats, nested as the array's axes. `None` for other objects.
+fn numpy_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Option<toml::Value>> {
+    let py = obj.py();
+    let np = py.import("numpy")?;
+    let is_array = obj.cast::<PyUntypedArray>().is_ok()
+        || obj.is_instance(&np.getattr("generic")?)?
+        || obj.hasattr("__array__")?;
+    if !is_array {
+        return Ok(None);
+    }
+    let untyped = np.call_method1("asarray", (obj,))?;
+    let untyped = untyped.cast::<PyUntypedArray>()?;
+    let kind = untyped.dtype().kind();
+    let value = match kind {
+        b'b' => {
+            let a = untyped.extract::<PyArrayLikeDyn<bool, AllowTypeChange>>()?;
+            nest(a.as_array(), &|v: &bool| Ok(toml::Value::Boolean(*v)))?
+        }
+        b'i' => {
+            let a = untyped.extract::<PyArrayLikeDyn<i64, AllowTypeChange>>()?;
+            nest(a.as_array(), &|v: &i64| Ok(toml::Value::Integer(*v)))?
+        }
+        b'u' => {
+            let a = untyped.extract::<PyArrayLikeDyn<u64, AllowTypeChange>>()?;
+            nest(a.as_array(), &|v: &u64| {
+                i64::try_from(*v).map(toml::Value::Integer).map_err(|_| {
+                    value_error(format!(
+                        "{} = {v}: out of the range of a TOML integer",
+                        at(path)
+                    ))
+                })
+            })?
+        }
+        b'f' => {
+            let a = untyped.extract::<PyArrayLikeDyn<f64, AllowTypeChange>>()?;
+            nest(a.as_array(), &|v: &f64| Ok(toml::Value::Float(*v)))?
+        }
+        _ => {
+            return Err(value_error(format!(
+                "{}: an array of dtype {} is not a TOML value (use numbers or booleans)",
+                at(path),
+                untyped.dtype()
+            )))
+        }
     };
-    if items.is_instance_of::<PyString>() {
+    Ok(Some(value))
+}
+
+/// The array's elements as nested TOML arrays (a 0-d array: its element).
+fn nest<T>(
+    a: ArrayViewD<'_, T>,
+    element: &dyn Fn(&T) -> PyResult<toml::Value>,
+) -> PyResult<toml::Value> {
+    if a.ndim() == 0 {
+        let v = a
+            .iter()
+            .next()
+            .ok_or_else(|| value_error("an empty 0-d array"))?;
+        return element(v);
+    }
+    a.axis_iter(Axis(0))
+        .map(|sub| nest(sub, element))
+        .collect::<PyResult<Vec<_>>>()
+        .map(toml::Value::Array)
+}
+
+/// `(6,)`, `(4, 2)`, `()`: a shape as numpy writes it.
+fn shape_text(shape: &[usize]) -> String {
+    dims_text(shape.iter().map(|n| n.to_string()).collect())
+}
+
+/// `(N, 2)`: an expected shape, `N` for any length.
+fn expected_shape_text(shape: &[Option<usize>]) -> String {
+    dims_text(
+        shape
+            .iter()
+            .map(|d| d.map_or("N".to_string(), |n| n.to_string()))
+            .collect(),
+    )
+}
+
+fn dims_text(dims: Vec<String>) -> String {
+    match dims.as_slice() {
+        [n] => format!("({n},)"),
+        d => format!("({})", d.join(", ")),
+    }
+}
+
+/// Float64 numbers of `shape` (`None` in it: any length) from an array-like, read as
+/// `np.asarray(obj, dtype=float64)` does; errors name the argument `name`, what it is (`what`)
+/// and the shape received. Returns the shape and the elements in C order.
+fn numbers(
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+    shape: &[Option<usize>],
+    what: &str,
+) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    let expected = expected_shape_text(shape);
+    if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
         return Err(value_error(format!(
-            "{name}: expected numbers, got a string"
+            "{name}: expected {what}, shape {expected}, got a string"
         )));
     }
-    items
-        .extract::<Vec<f64>>()
-        .map_err(|_| value_error(format!("{name}: expected a sequence of numbers")))
+    let a = obj
+        .extract::<PyArrayLikeDyn<f64, AllowTypeChange>>()
+        .map_err(|e| {
+            value_error(format!(
+                "{name}: expected {what}, shape {expected}: {}",
+                e.value(obj.py())
+            ))
+        })?;
+    let got = a.shape().to_vec();
+    let fits = got.len() == shape.len()
+        && got
+            .iter()
+            .zip(shape)
+            .all(|(g, s)| s.is_none_or(|s| s == *g));
+    if !fits {
+        return Err(value_error(format!(
+            "{name}: expected {what}, shape {expected}, got shape {}",
+            shape_text(&got)
+        )));
+    }
+    Ok((got, a.as_array().iter().copied().collect()))
 }
 
-/// Points `(x, z)` in mm from an `(N, 2)` array or sequence of pairs.
+/// `values`, or a `ValueError` naming `name` and the first value that is not finite.
+pub fn finite<T: AsRef<[f64]>>(name: &str, values: T) -> PyResult<T> {
+    match values.as_ref().iter().find(|x| !x.is_finite()) {
+        Some(bad) => Err(value_error(format!("{name}: {bad} is not finite"))),
+        None => Ok(values),
+    }
+}
+
+/// Six numbers (shape `(6,)`) from an array-like; `what` says what they are.
+pub fn six(name: &str, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 6]> {
+    let (_, v) = numbers(name, obj, &[Some(6)], what)?;
+    v.as_slice()
+        .try_into()
+        .map_err(|_| value_error(format!("{name}: expected 6 numbers")))
+}
+
+/// A pose x, y, z (mm), gamma, beta, alpha (deg): six finite numbers, shape `(6,)`.
+pub fn pose(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 6]> {
+    finite(
+        name,
+        six(name, obj, "6 numbers x, y, z, gamma, beta, alpha (mm, deg)")?,
+    )
+}
+
+/// Points `(x, z)` in mm: finite numbers of shape `(N, 2)`.
 pub fn points(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 2]>> {
-    let items = if obj.hasattr("tolist")? {
-        obj.call_method0("tolist")?
-    } else {
-        obj.clone()
-    };
-    items
-        .extract::<Vec<[f64; 2]>>()
-        .map_err(|_| value_error(format!("{name}: expected (x, z) pairs in mm, shape (N, 2)")))
+    let (_, v) = numbers(name, obj, &[None, Some(2)], "(x, z) points in mm")?;
+    let v = finite(name, v)?;
+    Ok(v.chunks_exact(2).map(|p| [p[0], p[1]]).collect())
 }
 
 /// Targets: `None` (the paper's), a pattern (`square:H`, `ring:N:R`, `list:...`) or points.

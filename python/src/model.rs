@@ -9,9 +9,10 @@ use losloc::hexapod::HexapodGeometry;
 use losloc::kinematics::JointsMm;
 use losloc::sensing::{Readings, Sensing, SensorNoise, Targets};
 use losloc::Pose;
-use numpy::{PyArray1, PyArray2};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{self, value_error};
 use crate::EstimationError;
@@ -21,16 +22,17 @@ use crate::EstimationError;
 /// CLI's message, naming the key path and the value).
 ///
 /// `"3xPPRS"` (the paper's): `link_mm`, `platform_radius_mm`, `base_radius_mm`,
-/// `source_distance_mm`, `joint_limit_mm`; joints s1 s2 s3 u1 u2 u3 (mm).
+/// `source_distance_mm`, `joint_limit_mm`; joints `s1 s2 s3 u1 u2 u3` (mm).
 ///
 /// `"6-UPS"` (a Gough-Stewart hexapod, MECHANISMS.md): `base_radius_mm`, `platform_radius_mm`,
 /// `base_half_angle_deg`, `platform_half_angle_deg` (the symmetric design), or a user's own
 /// `base_joints_mm` and `platform_joints_mm` (six [x, y, z] datasheet points each, (6, 3)
-/// arrays), with `home_height_mm`, `source_distance_mm`, `joint_limit_mm`; joints: the six legs'
-/// length changes q1 .. q6 (mm).
+/// array-likes), with `home_height_mm`, `source_distance_mm`, `joint_limit_mm`; joints: the six
+/// legs' length changes `l1 .. l6` (mm).
 ///
-/// A key left out (or `None`) takes its default; a key of the other kind is a `ValueError`
-/// naming it. Two mechanisms are equal when their kind and geometry are.
+/// `joint_names` gives the joints' names in the order of `ik`'s result. A key left out (or
+/// `None`) takes its default; a key of the other kind is a `ValueError` naming it. Two mechanisms
+/// are equal when their kind and geometry are.
 #[pyclass(module = "losloc", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct Mechanism {
@@ -46,6 +48,14 @@ enum Key {
 
 fn array6<'py>(py: Python<'py>, v: [f64; 6]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_vec(py, v.to_vec())
+}
+
+/// Rows of N numbers as an owned `(rows, N)` float64 array.
+pub fn array2<'py, const N: usize>(
+    py: Python<'py>,
+    rows: &[[f64; N]],
+) -> Bound<'py, PyArray2<f64>> {
+    Array2::from(rows.to_vec()).into_pyarray(py)
 }
 
 impl Mechanism {
@@ -113,6 +123,12 @@ impl Mechanism {
         &self.inner
     }
 
+    /// Six joint values (mm) of this mechanism from an array-like of shape (6,).
+    fn joints(&self, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<JointsMm> {
+        let names = self.inner.joint_names().join(", ");
+        convert::six(name, obj, &format!("6 joint values {names} (mm)"))
+    }
+
     /// The kind's keys in the order summaries echo them.
     fn keys(&self) -> Vec<(&'static str, Key)> {
         use Key::{Joints, Number};
@@ -156,17 +172,6 @@ impl Mechanism {
     }
 }
 
-fn joints_of_pose(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<JointsMm> {
-    convert::numbers(name, obj).and_then(|v| {
-        v.as_slice().try_into().map_err(|_| {
-            value_error(format!(
-                "{name}: expected 6 joint values (mm), got {}",
-                v.len()
-            ))
-        })
-    })
-}
-
 #[pymethods]
 impl Mechanism {
     /// `Mechanism(kind="3xPPRS", **geometry)`: the keys of an experiment's `[mechanism]` table.
@@ -186,6 +191,13 @@ impl Mechanism {
         self.spec.kind()
     }
 
+    /// The joints' names in the order of `ik`'s result: `("s1", "s2", "s3", "u1", "u2", "u3")`
+    /// for the 3xPPRS, `("l1", ..., "l6")` (the legs) for the 6-UPS.
+    #[getter]
+    fn joint_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, self.inner.joint_names())
+    }
+
     /// The geometry as keyword arguments of the constructor: the kind's keys, every default
     /// filled in (numbers; a hexapod's joint lists as (6, 3) arrays).
     #[getter]
@@ -194,10 +206,7 @@ impl Mechanism {
         for (key, value) in self.keys() {
             match value {
                 Key::Number(v) => d.set_item(key, v)?,
-                Key::Joints(rows) => {
-                    let rows: Vec<Vec<f64>> = rows.iter().map(|r| r.to_vec()).collect();
-                    d.set_item(key, PyArray2::from_vec2(py, &rows)?)?
-                }
+                Key::Joints(rows) => d.set_item(key, array2(py, &rows))?,
             }
         }
         Ok(d)
@@ -209,8 +218,9 @@ impl Mechanism {
         array6(py, self.inner.home_pose().0)
     }
 
-    /// The joints (mm) of a platform pose: s1 s2 s3 u1 u2 u3 for the 3xPPRS, the six legs'
-    /// length changes q1 .. q6 for the 6-UPS; limits are not checked.
+    /// The joints (mm) of a platform pose, in the order of `joint_names`: `s1 s2 s3 u1 u2 u3`
+    /// for the 3xPPRS, the six legs' length changes `l1 .. l6` for the 6-UPS. Limits are not
+    /// checked; a pose without inverse kinematics is a `ValueError`.
     fn ik<'py>(
         &self,
         py: Python<'py>,
@@ -224,13 +234,15 @@ impl Mechanism {
         Ok(array6(py, sol.joints))
     }
 
-    /// Whether joints (mm) are within the stroke `+-joint_limit_mm`.
+    /// Whether joints (mm, shape (6,), in the order of `joint_names`) are within the stroke
+    /// `+-joint_limit_mm`.
     fn within_limits(&self, joints: &Bound<'_, PyAny>) -> PyResult<bool> {
-        let q = joints_of_pose("joints", joints)?;
+        let q = self.joints("joints", joints)?;
         Ok(self.inner.check_limits(&q).is_ok())
     }
 
-    /// The platform pose of joints (mm), Newton from `guess` (a pose near it; default home).
+    /// The platform pose of joints (mm, shape (6,), in the order of `joint_names`), Newton from
+    /// `guess` (a pose near it; default home); a `ValueError` when it fails.
     #[pyo3(signature = (joints, guess=None))]
     fn fk<'py>(
         &self,
@@ -238,10 +250,7 @@ impl Mechanism {
         joints: &Bound<'py, PyAny>,
         guess: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = joints_of_pose("joints", joints)?;
-        if let Some(bad) = q.iter().find(|v| !v.is_finite()) {
-            return Err(value_error(format!("joints: {bad} is not finite")));
-        }
+        let q = convert::finite("joints", self.joints("joints", joints)?)?;
         let mut warm = match guess.filter(|g| !g.is_none()) {
             None => self.inner.cold_start(),
             Some(g) => {
@@ -284,9 +293,9 @@ pub struct Aim {
 impl Aim {
     /// Unit direction of each ray in the world frame, shape (N, 3).
     #[getter]
-    fn directions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let rows: Vec<Vec<f64>> = self.aim.directions().iter().map(|u| u.0.to_vec()).collect();
-        Ok(PyArray2::from_vec2(py, &rows)?)
+    fn directions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let rows: Vec<[f64; 3]> = self.aim.directions().iter().map(|u| u.0).collect();
+        array2(py, &rows)
     }
 
     /// Distance from the source to each target at the desired pose (mm), shape (N,).
@@ -297,15 +306,8 @@ impl Aim {
 
     /// The targets (x, z) on the PSD (mm), shape (N, 2).
     #[getter]
-    fn targets<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let rows: Vec<Vec<f64>> = self
-            .sensing
-            .targets
-            .as_slice()
-            .iter()
-            .map(|t| t.to_vec())
-            .collect();
-        Ok(PyArray2::from_vec2(py, &rows)?)
+    fn targets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        array2(py, self.sensing.targets.as_slice())
     }
 
     /// The desired pose the rays were aimed at.
@@ -368,8 +370,7 @@ pub fn read<'py>(
         .sensing
         .read(&a.aim, &psd)
         .map_err(|m| value_error(format!("pose={p:?}: ray {} misses the PSD", m.ray + 1)))?;
-    let rows: Vec<Vec<f64>> = r.iter().map(|v| v.to_vec()).collect();
-    Ok(PyArray2::from_vec2(py, &rows)?)
+    Ok(array2(py, &r))
 }
 
 /// The sensor model of a `noise` dict (the `[sensing]` keys of an experiment).
@@ -464,7 +465,6 @@ pub fn estimate<'py>(
     let bound = fisher::crlb(&a.aim, &noise, &est.pose, &est.world_from_psd).ok_or_else(|| {
         EstimationError::new_err("ml: the Fisher information is singular at the estimate")
     })?;
-    let rows: Vec<Vec<f64>> = bound.covariance.iter().map(|r| r.to_vec()).collect();
-    let cov = PyArray2::from_vec2(py, &rows)?;
+    let cov = array2(py, &bound.covariance);
     Ok((pose, cov).into_pyobject(py)?.into_any())
 }

@@ -1,5 +1,6 @@
 """Bad input raises ValueError with the CLI's message: the key path (or argument) and the value."""
 
+import numpy as np
 import pytest
 
 import losloc
@@ -119,8 +120,10 @@ def test_bad_trial_arguments_name_the_argument(kwargs, name):
 
 def test_bad_model_input_names_the_argument():
     a = losloc.aim([0, 300, 0, 0, 0, 0])
-    with pytest.raises(ValueError, match="desired_pose: expected 6 numbers"):
+    with pytest.raises(ValueError, match=r"^desired_pose: expected 6 numbers .*, got shape \(3,\)$"):
         losloc.aim([0, 300, 0])
+    with pytest.raises(ValueError, match=r"^readings: expected \(x, z\) points .*, got shape \(4, 3\)$"):
+        losloc.estimate(np.zeros((4, 3)), a)
     with pytest.raises(ValueError, match="readings: 3 readings for 4 rays"):
         losloc.estimate([[0, 0], [1, 1], [2, 2]], a)
     with pytest.raises(ValueError, match="method=\"lsq\""):
