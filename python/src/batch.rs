@@ -22,6 +22,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{self, value_error, Loaded};
+use crate::pyserde;
 
 /// How often the calling thread looks for a pending signal while a batch runs.
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
@@ -145,10 +146,6 @@ fn timing(wall_s: f64, trials: u64, threads: usize, facts: BTreeMap<String, Stri
     }
 }
 
-fn json_to_py<'py>(py: Python<'py>, json: &str) -> PyResult<Bound<'py, PyAny>> {
-    py.import("json")?.call_method1("loads", (json,))
-}
-
 fn run_error(origin: &str, e: RunError) -> PyErr {
     match e {
         RunError::Io(_) | RunError::Threads(_) => PyOSError::new_err(e.to_string()),
@@ -156,7 +153,8 @@ fn run_error(origin: &str, e: RunError) -> PyErr {
     }
 }
 
-/// The summary of `losloc run` as JSON text (with its `timing`), or why it failed.
+/// The summary of `losloc run` (with its `timing`) as the dict `json.loads` gives of its JSON,
+/// built from the summary itself, or why it failed.
 #[pyfunction]
 #[pyo3(signature = (experiment=None, *, trials=None, seed=None, threads=None, shard=None, output=None))]
 pub fn run<'py>(
@@ -194,7 +192,8 @@ pub fn run<'py>(
         .transpose()?;
     let cancel = AtomicBool::new(false);
     let started = Instant::now();
-    let json = if spec.sweep.is_some() {
+    let json_error = |e: serde_json::Error| PyOSError::new_err(e.to_string());
+    let (summary, json) = if spec.sweep.is_some() {
         let total: u64 = losloc::experiment::spec::sweep::points(&spec)
             .iter()
             .map(|p| p.spec.trials())
@@ -209,8 +208,12 @@ pub fn run<'py>(
             threads,
             BTreeMap::new(),
         ));
-        out.to_json()
-            .map_err(|e| PyOSError::new_err(e.to_string()))?
+        let json = tmp
+            .is_some()
+            .then(|| out.to_json())
+            .transpose()
+            .map_err(json_error)?;
+        (pyserde::to_py(py, &out)?, json)
     } else {
         let range = choice.as_ref().map_or(
             TrialRange {
@@ -231,20 +234,22 @@ pub fn run<'py>(
         .map_err(|e| run_error(&origin, e))?;
         let wall_s = started.elapsed().as_secs_f64();
         let random = matches!(spec.poses, PoseSource::Random(_));
-        let mut summary = Summary::build(spec, range, acc, random)
-            .map_err(|e| PyOSError::new_err(e.to_string()))?;
+        let mut summary = Summary::build(spec, range, acc, random).map_err(json_error)?;
         let facts = choice.map(|c| c.facts).unwrap_or_default();
         summary.timing = Some(timing(wall_s, range.len(), threads, facts));
-        summary
-            .to_json()
-            .map_err(|e| PyOSError::new_err(e.to_string()))?
+        let json = tmp
+            .is_some()
+            .then(|| summary.to_json())
+            .transpose()
+            .map_err(json_error)?;
+        (pyserde::to_py(py, &summary)?, json)
     };
-    if let (Some(mut tmp), Some(path)) = (tmp, &output) {
+    if let (Some(mut tmp), Some(path), Some(json)) = (tmp, &output, json) {
         let io = |e: std::io::Error| PyOSError::new_err(format!("{}: {e}", path.display()));
         tmp.write_all(json.as_bytes()).map_err(io)?;
         losloc::report::io::persist(tmp, path).map_err(io)?;
     }
-    json_to_py(py, &json)
+    Ok(summary)
 }
 
 /// The fully resolved experiment (every default filled in), as a dict.
@@ -255,8 +260,7 @@ pub fn resolve<'py>(
     experiment: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let Loaded { spec, .. } = prepare(experiment, None, None)?;
-    let json = serde_json::to_string(&spec).map_err(|e| PyOSError::new_err(e.to_string()))?;
-    json_to_py(py, &json)
+    pyserde::to_py(py, &spec)
 }
 
 /// The trial CSV's columns, parsed as the rows stream in (nothing else is kept).
@@ -564,6 +568,5 @@ pub fn trial<'py>(
         value_error(format!("{which}={p:?}: {e}"))
     })?;
     report.setup = losloc::report::trial::report_setup(&setup);
-    let json = serde_json::to_string(&report).map_err(|e| PyOSError::new_err(e.to_string()))?;
-    json_to_py(py, &json)
+    pyserde::to_py(py, &report)
 }

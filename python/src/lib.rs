@@ -4,6 +4,7 @@
 mod batch;
 mod convert;
 mod model;
+mod pyserde;
 
 use pyo3::prelude::*;
 

@@ -51,12 +51,30 @@ def small_file(tmp_path):
     return p
 
 
+def same_structure(got, expected, at="summary"):
+    """Equal as json.loads gives them, and alike in every type and key order (an int is not a
+    float, a list not a tuple)."""
+    assert type(got) is type(expected), (at, type(got), type(expected))
+    if isinstance(expected, dict):
+        assert list(got) == list(expected), at
+        for k in expected:
+            same_structure(got[k], expected[k], f"{at}.{k}")
+    elif isinstance(expected, list):
+        assert len(got) == len(expected), at
+        for i, (g, e) in enumerate(zip(got, expected)):
+            same_structure(g, e, f"{at}[{i}]")
+    else:
+        assert got == expected, (at, got, expected)
+
+
 def test_run_equals_the_cli_summary_outside_timing(cli, tmp_path, small_file):
     expected = without_timing(cli_summary(cli, tmp_path, small_file))
     assert expected["trials"] == 300
     got = losloc.run(small_file)
     assert without_timing(got) == expected
+    same_structure(without_timing(got), expected)
     assert got["timing"]["threads"] >= 1
+    assert list(got["timing"]) == list(cli_summary(cli, tmp_path, small_file)["timing"])
 
 
 def test_path_text_and_dict_give_the_same_summary(small_file):
@@ -87,6 +105,13 @@ def test_a_sweep_equals_the_cli_sweep(cli, tmp_path):
     got = without_timing(losloc.run(p))
     assert len(got["points"]) == 4
     assert got == expected
+    same_structure(got, expected)
+
+
+def test_resolve_equals_the_summarys_experiment(small_file):
+    summary = losloc.run(small_file)
+    resolved = losloc.resolve(small_file)
+    same_structure(resolved, summary["experiment"])
 
 
 def test_output_holds_the_returned_summary(tmp_path, small_file):
