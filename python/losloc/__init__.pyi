@@ -1,7 +1,7 @@
-"""Type hints of losloc (see the docstrings in losloc/__init__.py)."""
+# The types of losloc; the documentation is in each function's docstring (help(losloc.run)).
 
 import os
-from typing import Any, Dict, Literal, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Dict, Literal, Optional, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -9,21 +9,17 @@ import numpy.typing as npt
 __version__: str
 
 Experiment = Union[None, str, os.PathLike[str], Dict[str, Any]]
-"""None (the embedded default), a path, TOML text, or a dict with the TOML's structure."""
 Shard = Union[None, str, Tuple[int, int]]
-"""``"K/N"`` or ``(K, N)``: the K-th (from 0) of N chunk-aligned trial ranges."""
-PoseLike = Union[Sequence[float], npt.NDArray[np.float64]]
-"""x, y, z (mm), gamma, beta, alpha (deg)."""
-PointsLike = Union[Sequence[Sequence[float]], npt.NDArray[np.float64]]
-"""(N, 2) points (x, z) in mm on the PSD."""
+# Inputs are numpy array-likes (np.asarray(x, dtype=float64)) of the shapes named:
+PoseLike = npt.ArrayLike  # (6,): x, y, z (mm), gamma, beta, alpha (deg)
+JointsLike = npt.ArrayLike  # (6,): joints (mm) in the order of Mechanism.joint_names
+PointsLike = npt.ArrayLike  # (N, 2): points (x, z) in mm on the PSD
+DatasheetLike = npt.ArrayLike  # (6, 3): a hexapod's joint centres [x, y, z] (mm)
 Method = Literal["paper", "paper-lsq", "ml"]
 Kind = Literal["3xPPRS", "6-UPS"]
-"""The mechanism kinds: the paper's 3xPPRS and the 6-UPS Gough-Stewart hexapod."""
-JointsLike = Union[Sequence[Sequence[float]], npt.NDArray[np.float64]]
-"""(6, 3) datasheet points [x, y, z] (mm) of a hexapod's joints."""
+StartMode = Literal["exact", "from-home"]
 
-class EstimationError(ArithmeticError):
-    """The estimator found no pose from these readings (the message says why)."""
+class EstimationError(ArithmeticError): ...
 
 def run(
     experiment: Experiment = None,
@@ -33,9 +29,7 @@ def run(
     threads: Optional[int] = None,
     shard: Shard = None,
     output: Union[None, str, os.PathLike[str]] = None,
-) -> Dict[str, Any]:
-    """The summary of ``losloc run`` (with its ``timing``); ValueError on a bad experiment,
-    KeyboardInterrupt on Ctrl-C (nothing written)."""
+) -> Dict[str, Any]: ...
 
 def trials(
     experiment: Experiment = None,
@@ -44,40 +38,34 @@ def trials(
     seed: Optional[int] = None,
     threads: Optional[int] = None,
     shard: Shard = None,
-) -> Dict[str, npt.NDArray[Any]]:
-    """The columns of ``losloc run --trials-out``: index, start_*, desired_*, outcome,
-    converged_at (NaN: none), measurements, final_* (NaN: none)."""
+) -> Dict[str, npt.NDArray[Any]]: ...
 
-def resolve(experiment: Experiment = None) -> Dict[str, Any]:
-    """The fully resolved experiment, as summaries echo it."""
+def resolve(experiment: Experiment = None) -> Dict[str, Any]: ...
 
 def trial(
     start: Optional[PoseLike] = None,
     desired: Optional[PoseLike] = None,
     *,
-    mechanism: Union[Kind, Mechanism] = "3xPPRS",
-    eta: float = 0.02,
-    sigma_um: float = 0.0333,
-    seed: int = 1,
-    max_iterations: int = 10,
+    mechanism: Union[None, Kind, Mechanism] = None,
+    eta: Optional[float] = None,
+    sigma_um: Optional[float] = None,
+    seed: Optional[int] = None,
+    max_iterations: Optional[int] = None,
     iterations: Optional[int] = None,
-    start_mode: Literal["exact", "from-home"] = "exact",
-    tolerance_mm: float = 0.00012,
-    tolerance_deg: float = 0.00035,
-    estimator: Method = "paper",
+    start_mode: Optional[StartMode] = None,
+    tolerance_mm: Optional[float] = None,
+    tolerance_deg: Optional[float] = None,
+    estimator: Optional[Method] = None,
     targets: Union[None, str, PointsLike] = None,
-    psd_noise_um: float = 0.0,
-    psd_resolution_um: float = 0.0,
-    pointing_noise_urad: float = 0.0,
-    readings_per_ray: int = 1,
-) -> Dict[str, Any]:
-    """One trial, as ``losloc trial --json`` reports it."""
+    psd_noise_um: Optional[float] = None,
+    psd_resolution_um: Optional[float] = None,
+    pointing_noise_urad: Optional[float] = None,
+    readings_per_ray: Optional[int] = None,
+) -> Dict[str, Any]: ...
+
+def trial_defaults() -> Dict[str, Any]: ...
 
 class Mechanism:
-    """A mechanism of a kind and geometry: the keys of an experiment's ``[mechanism]``, checked as
-    the experiment file's are (ValueError naming the key path and the value; a key of the other
-    kind is an error naming it). Equal when kind and geometry are."""
-
     @overload
     def __init__(
         self,
@@ -98,8 +86,8 @@ class Mechanism:
         platform_radius_mm: Optional[float] = None,
         base_half_angle_deg: Optional[float] = None,
         platform_half_angle_deg: Optional[float] = None,
-        base_joints_mm: Optional[JointsLike] = None,
-        platform_joints_mm: Optional[JointsLike] = None,
+        base_joints_mm: Optional[DatasheetLike] = None,
+        platform_joints_mm: Optional[DatasheetLike] = None,
         home_height_mm: Optional[float] = None,
         source_distance_mm: Optional[float] = None,
         joint_limit_mm: Optional[float] = None,
@@ -107,35 +95,23 @@ class Mechanism:
     @property
     def kind(self) -> Kind: ...
     @property
-    def geometry(self) -> Dict[str, Union[float, npt.NDArray[np.float64]]]:
-        """The kind's keys, defaults filled in: ``Mechanism(m.kind, **m.geometry) == m``."""
+    def joint_names(self) -> Tuple[str, str, str, str, str, str]: ...
+    @property
+    def geometry(self) -> Dict[str, Union[float, npt.NDArray[np.float64]]]: ...
     @property
     def home_pose(self) -> npt.NDArray[np.float64]: ...
-    def ik(self, pose: PoseLike) -> npt.NDArray[np.float64]:
-        """Joints (mm) of a pose (3xPPRS: s1 s2 s3 u1 u2 u3; 6-UPS: legs q1 .. q6); ValueError if
-        it has none."""
-    def fk(
-        self,
-        joints: Union[Sequence[float], npt.NDArray[np.float64]],
-        guess: Optional[PoseLike] = None,
-    ) -> npt.NDArray[np.float64]:
-        """The pose of joints (mm), Newton from ``guess`` (default home); ValueError on failure."""
-    def within_limits(self, joints: Union[Sequence[float], npt.NDArray[np.float64]]) -> bool:
-        """Whether every joint is within +-joint_limit_mm."""
+    def ik(self, pose: PoseLike) -> npt.NDArray[np.float64]: ...
+    def fk(self, joints: JointsLike, guess: Optional[PoseLike] = None) -> npt.NDArray[np.float64]: ...
+    def within_limits(self, joints: JointsLike) -> bool: ...
     def __eq__(self, other: object) -> bool: ...
 
 class Aim:
-    """Rays aimed at the targets of the PSD at a desired pose (from :func:`aim`)."""
-
     @property
-    def directions(self) -> npt.NDArray[np.float64]:
-        """(N, 3) unit directions in the world frame."""
+    def directions(self) -> npt.NDArray[np.float64]: ...
     @property
-    def lengths_mm(self) -> npt.NDArray[np.float64]:
-        """(N,) source-to-target distances at the desired pose (mm)."""
+    def lengths_mm(self) -> npt.NDArray[np.float64]: ...
     @property
-    def targets(self) -> npt.NDArray[np.float64]:
-        """(N, 2) targets on the PSD (mm)."""
+    def targets(self) -> npt.NDArray[np.float64]: ...
     @property
     def desired_pose(self) -> npt.NDArray[np.float64]: ...
     @property
@@ -147,11 +123,9 @@ def aim(
     targets: Union[None, str, PointsLike] = None,
     *,
     mechanism: Optional[Mechanism] = None,
-) -> Aim:
-    """Aim one ray at each target for the PSD at ``desired_pose``."""
+) -> Aim: ...
 
-def read(aim: Aim, pose: PoseLike) -> npt.NDArray[np.float64]:
-    """Exact (N, 2) PSD readings (mm) with the platform at ``pose``."""
+def read(aim: Aim, pose: PoseLike) -> npt.NDArray[np.float64]: ...
 
 @overload
 def estimate(

@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use losloc::estimation::Method;
 use losloc::experiment::runner::{self, RunError, RunOptions};
 use losloc::experiment::shard::{self, Shard};
+use losloc::experiment::spec::DEFAULT_SEED;
 use losloc::experiment::PoseSource;
 use losloc::localization::StartMode;
 use losloc::report::trial::TrialOptions;
@@ -19,7 +20,7 @@ use losloc::Pose;
 use numpy::PyArray1;
 use pyo3::exceptions::PyOSError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 
 use crate::convert::{self, value_error, Loaded};
 use crate::pyserde;
@@ -153,8 +154,24 @@ fn run_error(origin: &str, e: RunError) -> PyErr {
     }
 }
 
-/// The summary of `losloc run` (with its `timing`) as the dict `json.loads` gives of its JSON,
-/// built from the summary itself, or why it failed.
+/// Runs an experiment and returns its summary: the dict `json.loads` gives of `losloc run`'s JSON.
+///
+/// `experiment` is `None` (the embedded default, `experiments/default.toml`), a path, TOML
+/// text, or a dict with the TOML's structure (`{"name": "x", "poses": {"start_half_width_mm":
+/// 3.0}}`). A `pathlib.Path` (any `os.PathLike`) is a path; a `str` is a path when it names an
+/// existing file, TOML text when it holds a newline or does not end in `.toml`, and a missing file
+/// (`FileNotFoundError`) when it ends in `.toml`: `"runs/eta=0.02.toml"` is a path.
+///
+/// `trials` and `seed` override the experiment's (as `--trials`/`--seed`); `threads` defaults to
+/// every core; `shard` is `"K/N"` or `(K, N)` (the Slurm variables are not read). An experiment
+/// with a `[sweep]` returns the sweep's summary (one per point). Everything but the `timing`
+/// block is deterministic: the same at any `threads` and equal to the CLI's summary for the same
+/// experiment. `output`, if given, also receives the JSON text (written to a temporary file
+/// beside it, then renamed: an interrupted run leaves no file).
+///
+/// The GIL is released while the batch runs; Ctrl-C stops it at the next wave of chunks and
+/// raises `KeyboardInterrupt`. A bad experiment raises `ValueError` with the CLI's message (for a
+/// dict, naming the key path and the value given); a missing file `FileNotFoundError`.
 #[pyfunction]
 #[pyo3(signature = (experiment=None, *, trials=None, seed=None, threads=None, shard=None, output=None))]
 pub fn run<'py>(
@@ -252,7 +269,8 @@ pub fn run<'py>(
     Ok(summary)
 }
 
-/// The fully resolved experiment (every default filled in), as a dict.
+/// The fully resolved experiment (every default filled in), as a dict with the structure that
+/// summaries echo in their `experiment` block. `experiment` as in `run`.
 #[pyfunction]
 #[pyo3(signature = (experiment=None))]
 pub fn resolve<'py>(
@@ -375,7 +393,15 @@ impl Write for Columns {
     }
 }
 
-/// The per-trial columns of `losloc run --trials-out`.
+/// Runs an experiment and returns its per-trial rows as columns: a dict of numpy arrays, one per
+/// column of `losloc run --trials-out`, in its order (`pandas.DataFrame(...)`-ready).
+///
+/// `index` (`uint64`), the start and desired poses (`start_x_mm` ... `desired_alpha_deg`,
+/// `float64`), `outcome` (`str`), `converged_at` (`float64`, NaN where the trial did not
+/// converge), `measurements` (`uint64`) and the final offset (`final_x_mm` ...
+/// `final_alpha_deg`, `float64`, NaN where the trial has none). The values are those of the CSV
+/// (the same decimal text parses to them); memory is proportional to the trials run. Arguments
+/// as in `run` (no sweeps).
 #[pyfunction]
 #[pyo3(signature = (experiment=None, *, trials=None, seed=None, threads=None, shard=None))]
 pub fn trials<'py>(
@@ -427,7 +453,12 @@ pub fn trials<'py>(
     for (name, col) in POSE_COLUMNS.iter().zip(cols.poses) {
         out.set_item(name, PyArray1::from_vec(py, col))?;
     }
-    out.set_item("outcome", cols.outcome)?;
+    let outcome = PyList::new(py, cols.outcome)?;
+    out.set_item(
+        "outcome",
+        py.import("numpy")?
+            .call_method1("array", (outcome, "str"))?,
+    )?;
     out.set_item("converged_at", PyArray1::from_vec(py, cols.converged_at))?;
     out.set_item("measurements", PyArray1::from_vec(py, cols.measurements))?;
     for (name, col) in FINAL_COLUMNS.iter().zip(cols.finals) {
@@ -452,37 +483,85 @@ fn check_count(name: &str, v: u32) -> PyResult<u32> {
     }
 }
 
-/// One trial, as `losloc trial --json` reports it.
+/// The name of a start mode, as `start_mode=` takes it.
+fn start_mode_name(m: StartMode) -> &'static str {
+    match m {
+        StartMode::Exact => "exact",
+        StartMode::FromHome => "from-home",
+    }
+}
+
+/// The defaults of `trial`'s keyword arguments (what `None` means), from the library's
+/// `TrialOptions::default()`: the paper's set-up, the same as `losloc trial`'s flags.
 #[pyfunction]
-#[pyo3(signature = (start=None, desired=None, *, mechanism=None, eta=0.02, sigma_um=0.0333, seed=1,
-    max_iterations=10, iterations=None, start_mode="exact", tolerance_mm=0.00012, tolerance_deg=0.00035,
-    estimator="paper", targets=None, psd_noise_um=0.0, psd_resolution_um=0.0, pointing_noise_urad=0.0,
-    readings_per_ray=1))]
+pub fn trial_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let o = TrialOptions::default();
+    let d = PyDict::new(py);
+    d.set_item("mechanism", o.mechanism.kind())?;
+    d.set_item("eta", o.eta)?;
+    d.set_item("sigma_um", o.sigma_um)?;
+    d.set_item("seed", DEFAULT_SEED)?;
+    d.set_item("max_iterations", o.max_iterations)?;
+    d.set_item("iterations", o.iterations)?;
+    d.set_item("start_mode", start_mode_name(o.start_mode))?;
+    d.set_item("tolerance_mm", o.tolerance_mm)?;
+    d.set_item("tolerance_deg", o.tolerance_deg)?;
+    d.set_item("estimator", o.method.name())?;
+    d.set_item("targets", py.None())?;
+    d.set_item("psd_noise_um", o.psd_noise_um)?;
+    d.set_item("psd_resolution_um", o.psd_resolution_um)?;
+    d.set_item("pointing_noise_urad", o.pointing_noise_urad)?;
+    d.set_item("readings_per_ray", o.readings_per_ray)?;
+    Ok(d)
+}
+
+/// Runs one localization trial and returns its report: the dict `json.loads` gives of `losloc
+/// trial --json`'s output.
+///
+/// `start` (default: the mechanism's home) and `desired` (required) are poses: array-likes of 6
+/// numbers x, y, z (mm), gamma, beta, alpha (deg). `mechanism` is a kind, `"3xPPRS"` or
+/// `"6-UPS"` (its default geometry, as `--mechanism`), or a `Mechanism` of any geometry.
+///
+/// The other keywords are the CLI's flags (`--sigma-um` is `sigma_um`, `--estimator` is
+/// `estimator`, ...); each left at `None` takes the default of `losloc trial` (the paper's
+/// set-up), listed by `trial_defaults()`. `iterations` runs exactly that many measurements;
+/// `start_mode` is `"exact"` or `"from-home"`; `estimator` is `"paper"`, `"paper-lsq"` or
+/// `"ml"`; `targets` is a pattern (`"square:4"`, `"ring:8:4"`, `"list:..."`) or an `(N, 2)`
+/// array-like of points (mm). The noise streams are those of trial 0 of an experiment with
+/// master seed `seed`. Bad input raises `ValueError` naming the argument and the value.
+#[pyfunction]
+#[pyo3(signature = (start=None, desired=None, *, mechanism=None, eta=None, sigma_um=None, seed=None,
+    max_iterations=None, iterations=None, start_mode=None, tolerance_mm=None, tolerance_deg=None,
+    estimator=None, targets=None, psd_noise_um=None, psd_resolution_um=None, pointing_noise_urad=None,
+    readings_per_ray=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn trial<'py>(
     py: Python<'py>,
     start: Option<&Bound<'py, PyAny>>,
     desired: Option<&Bound<'py, PyAny>>,
     mechanism: Option<&Bound<'py, PyAny>>,
-    eta: f64,
-    sigma_um: f64,
-    seed: u64,
-    max_iterations: u32,
+    eta: Option<f64>,
+    sigma_um: Option<f64>,
+    seed: Option<u64>,
+    max_iterations: Option<u32>,
     iterations: Option<u32>,
-    start_mode: &str,
-    tolerance_mm: f64,
-    tolerance_deg: f64,
-    estimator: &str,
+    start_mode: Option<&str>,
+    tolerance_mm: Option<f64>,
+    tolerance_deg: Option<f64>,
+    estimator: Option<&str>,
     targets: Option<&Bound<'py, PyAny>>,
-    psd_noise_um: f64,
-    psd_resolution_um: f64,
-    pointing_noise_urad: f64,
-    readings_per_ray: u32,
+    psd_noise_um: Option<f64>,
+    psd_resolution_um: Option<f64>,
+    pointing_noise_urad: Option<f64>,
+    readings_per_ray: Option<u32>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mechanism = mechanism
-        .filter(|m| !m.is_none())
-        .map(|m| crate::model::Mechanism::of_arg("mechanism", m))
-        .transpose()?;
+    let d = TrialOptions::default();
+    let mechanism = match mechanism.filter(|m| !m.is_none()) {
+        Some(m) => crate::model::Mechanism::of_arg("mechanism", m)?
+            .spec()
+            .clone(),
+        None => d.mechanism.clone(),
+    };
     let desired = desired
         .filter(|d| !d.is_none())
         .ok_or_else(|| value_error("desired: required (x,y,z,gamma,beta,alpha in mm, deg)"))
@@ -491,26 +570,38 @@ pub fn trial<'py>(
         .filter(|s| !s.is_none())
         .map(|s| convert::pose("start", s))
         .transpose()?;
-    let method = Method::from_name(estimator).ok_or_else(|| {
-        value_error(format!(
-            "estimator={estimator:?}: expected \"paper\", \"paper-lsq\" or \"ml\""
-        ))
-    })?;
+    let method = match estimator {
+        None => d.method,
+        Some(name) => Method::from_name(name).ok_or_else(|| {
+            value_error(format!(
+                "estimator={name:?}: expected \"paper\", \"paper-lsq\" or \"ml\""
+            ))
+        })?,
+    };
     let start_mode = match start_mode {
-        "exact" => StartMode::Exact,
-        "from-home" => StartMode::FromHome,
-        other => {
+        None => d.start_mode,
+        Some("exact") => StartMode::Exact,
+        Some("from-home") => StartMode::FromHome,
+        Some(other) => {
             return Err(value_error(format!(
                 "start_mode={other:?}: expected \"exact\" or \"from-home\""
             )))
         }
     };
     let targets = convert::targets(targets)?;
+    let eta = eta.unwrap_or(d.eta);
+    let sigma_um = sigma_um.unwrap_or(d.sigma_um);
+    let tolerance_mm = tolerance_mm.unwrap_or(d.tolerance_mm);
+    let tolerance_deg = tolerance_deg.unwrap_or(d.tolerance_deg);
+    let psd_noise_um = psd_noise_um.unwrap_or(d.psd_noise_um);
+    let psd_resolution_um = psd_resolution_um.unwrap_or(d.psd_resolution_um);
+    let pointing_noise_urad = pointing_noise_urad.unwrap_or(d.pointing_noise_urad);
     let opts = TrialOptions {
         eta: check_range("eta", eta, eta > -1.0, "> -1")?,
         sigma_um: check_range("sigma_um", sigma_um, sigma_um >= 0.0, ">= 0")?,
-        max_iterations: check_count("max_iterations", max_iterations)?,
+        max_iterations: check_count("max_iterations", max_iterations.unwrap_or(d.max_iterations))?,
         iterations: iterations
+            .or(d.iterations)
             .map(|n| check_count("iterations", n))
             .transpose()?,
         start_mode,
@@ -531,9 +622,13 @@ pub fn trial<'py>(
             pointing_noise_urad >= 0.0,
             ">= 0",
         )?,
-        readings_per_ray: check_count("readings_per_ray", readings_per_ray)?,
-        mechanism: Default::default(),
+        readings_per_ray: check_count(
+            "readings_per_ray",
+            readings_per_ray.unwrap_or(d.readings_per_ray),
+        )?,
+        mechanism,
     };
+    let seed = seed.unwrap_or(DEFAULT_SEED);
     let setup =
         losloc::report::trial::setup(&opts, "trial()").map_err(|e| match (&e, &targets) {
             (
@@ -552,10 +647,7 @@ pub fn trial<'py>(
             }
             _ => value_error(e.to_string()),
         })?;
-    let mut loc = losloc::report::trial::localizer(&opts, &setup);
-    if let Some(m) = &mechanism {
-        loc.mechanism = *m.inner();
-    }
+    let loc = losloc::report::trial::localizer(&opts, &setup);
     let start = start.map(Pose).unwrap_or_else(|| loc.mechanism.home_pose());
     let desired = Pose(desired);
     let report = py.detach(|| losloc::report::trial::run(&loc, &start, &desired, seed, 0));

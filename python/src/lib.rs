@@ -1,5 +1,6 @@
-//! `losloc._losloc`: the engine for Python (PyO3). The public API, its docstrings and its type
-//! hints are in `losloc/__init__.py` and `losloc/__init__.pyi`; this module does the work.
+//! `losloc._losloc`: the engine for Python (PyO3). The functions and classes, with their
+//! docstrings, are defined here; `losloc/__init__.py` re-exports them and `losloc/__init__.pyi`
+//! gives their types.
 
 mod batch;
 mod convert;
@@ -22,6 +23,7 @@ fn _losloc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::run, m)?)?;
     m.add_function(wrap_pyfunction!(batch::trials, m)?)?;
     m.add_function(wrap_pyfunction!(batch::trial, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::trial_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(batch::resolve, m)?)?;
     m.add_class::<model::Mechanism>()?;
     m.add_class::<model::Aim>()?;

@@ -30,9 +30,8 @@ use crate::EstimationError;
 /// array-likes), with `home_height_mm`, `source_distance_mm`, `joint_limit_mm`; joints: the six
 /// legs' length changes `l1 .. l6` (mm).
 ///
-/// `joint_names` gives the joints' names in the order of `ik`'s result. A key left out (or
-/// `None`) takes its default; a key of the other kind is a `ValueError` naming it. Two mechanisms
-/// are equal when their kind and geometry are.
+/// `joint_names` gives the joints' names in the order of `ik`'s result. A key left out (or `None`) takes its default; a key of the other kind is a
+/// `ValueError` naming it. Two mechanisms are equal when their kind and geometry are.
 #[pyclass(module = "losloc", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct Mechanism {
@@ -123,6 +122,11 @@ impl Mechanism {
         &self.inner
     }
 
+    /// The `[mechanism]` spec it was read from.
+    pub fn spec(&self) -> &MechanismSpec {
+        &self.spec
+    }
+
     /// Six joint values (mm) of this mechanism from an array-like of shape (6,).
     fn joints(&self, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<JointsMm> {
         let names = self.inner.joint_names().join(", ");
@@ -174,7 +178,6 @@ impl Mechanism {
 
 #[pymethods]
 impl Mechanism {
-    /// `Mechanism(kind="3xPPRS", **geometry)`: the keys of an experiment's `[mechanism]` table.
     #[new]
     #[pyo3(signature = (kind="3xPPRS", **geometry))]
     fn new(
@@ -199,7 +202,8 @@ impl Mechanism {
     }
 
     /// The geometry as keyword arguments of the constructor: the kind's keys, every default
-    /// filled in (numbers; a hexapod's joint lists as (6, 3) arrays).
+    /// filled in (numbers; a hexapod's joint lists as (6, 3) arrays), so that
+    /// `Mechanism(m.kind, **m.geometry) == m`.
     #[getter]
     fn geometry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -212,7 +216,7 @@ impl Mechanism {
         Ok(d)
     }
 
-    /// The home pose (`q = 0`).
+    /// The home pose (every joint at 0), an array of shape (6,).
     #[getter]
     fn home_pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array6(py, self.inner.home_pose().0)
@@ -280,7 +284,8 @@ impl Mechanism {
     }
 }
 
-/// Rays aimed at the targets of the PSD at a desired pose.
+/// Rays aimed at the targets of the PSD at a desired pose (from `aim`): their directions, their
+/// lengths, the targets and the mechanism they were aimed for. `len(a)` is the number of rays.
 #[pyclass(module = "losloc", frozen)]
 pub struct Aim {
     aim: losloc::sensing::Aim,
@@ -335,7 +340,13 @@ impl Aim {
     }
 }
 
-/// Aims a ray at each target for the PSD at `desired_pose`.
+/// Aims one ray at each target for the PSD at `desired_pose` (the paper's aiming step) and
+/// returns the `Aim`.
+///
+/// `desired_pose`: an array-like of 6 numbers (mm, deg). `targets`: `None` (the paper's four,
+/// `square:4`), a pattern (`"square:H"`, `"ring:N:R"`, `"list:..."`), or an `(N, 2)` array-like
+/// of points (mm, 4 to 64). `mechanism` (any kind) carries the PSD: its mounting on the platform
+/// places the targets; it defaults to the paper's `Mechanism("3xPPRS")`.
 #[pyfunction]
 #[pyo3(signature = (desired_pose, targets=None, *, mechanism=None))]
 pub fn aim(
@@ -356,7 +367,8 @@ pub fn aim(
     })
 }
 
-/// Exact PSD readings (x, z in mm, shape (N, 2)) of `aim`'s rays with the platform at `pose`.
+/// Exact PSD readings `(x, z)` (mm, an array of shape `(N, 2)`) of `aim`'s rays with the
+/// platform at `pose`: what a noise-free PSD reports. A `ValueError` if a ray misses the PSD.
 #[pyfunction]
 pub fn read<'py>(
     py: Python<'py>,
@@ -408,7 +420,18 @@ fn noise_of(noise: Option<&Bound<'_, PyDict>>) -> PyResult<SensorNoise> {
     Ok(spec.sensing.noise())
 }
 
-/// The pose (and for `ml` its covariance) from readings of `aim`'s rays.
+/// Estimates the platform pose from PSD readings of `aim`'s rays.
+///
+/// `readings`: an `(N, 2)` array-like (mm), one reading per ray in `aim`'s order. `method`:
+/// `"paper"` (the paper's cosine-law systems and Eq. 9), `"paper-lsq"` (Eq. 9 by least squares
+/// over every hit) or `"ml"` (maximum likelihood weighted by the sensor model). `noise`: the
+/// sensor model the readings carry, as the `[sensing]` keys of an experiment (`psd_noise_um`,
+/// `psd_resolution_um`, `pointing_noise_urad`, `readings_per_ray`); it widens the paper
+/// estimator's consistency tests and weights `ml`, which needs one.
+///
+/// Returns the pose (an array of shape `(6,)`, mm and degrees); for `"ml"` a pair `(pose,
+/// covariance)` with the `(6, 6)` Cramér-Rao covariance (inverse Fisher information) at the
+/// estimate. Raises `EstimationError` when the estimator finds no pose.
 #[pyfunction]
 #[pyo3(signature = (readings, aim, method="paper", noise=None))]
 pub fn estimate<'py>(
