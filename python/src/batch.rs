@@ -281,93 +281,109 @@ pub fn resolve<'py>(
     pyserde::to_py(py, &spec)
 }
 
-/// The trial CSV's columns, parsed as the rows stream in (nothing else is kept).
-#[derive(Default)]
+/// The integer columns of the trial CSV, by name (`uint64`).
+const INTEGER_COLUMNS: [&str; 2] = ["index", "measurements"];
+/// The text columns of the trial CSV, by name (`str`).
+const TEXT_COLUMNS: [&str; 1] = ["outcome"];
+
+/// One column's values, typed by the column's name: [`INTEGER_COLUMNS`], [`TEXT_COLUMNS`], and
+/// numbers (`float64`, NaN for an empty cell) for every other column.
+enum Values {
+    Integer(Vec<u64>),
+    Number(Vec<f64>),
+    Text(Vec<String>),
+}
+
+struct Column {
+    name: String,
+    values: Values,
+}
+
+/// The trial CSV's columns, named by its header and parsed as the rows stream in (nothing else
+/// is kept). The library writes per-trial rows only as CSV text; a typed row sink in
+/// `RunOptions` would replace this parser.
 struct Columns {
     partial: Vec<u8>,
-    header_seen: bool,
-    index: Vec<u64>,
-    poses: [Vec<f64>; 12],
-    outcome: Vec<String>,
-    converged_at: Vec<f64>,
-    measurements: Vec<u64>,
-    finals: [Vec<f64>; 6],
+    capacity: usize,
+    columns: Option<Vec<Column>>,
     bad: Option<String>,
 }
 
-const POSE_COLUMNS: [&str; 12] = [
-    "start_x_mm",
-    "start_y_mm",
-    "start_z_mm",
-    "start_gamma_deg",
-    "start_beta_deg",
-    "start_alpha_deg",
-    "desired_x_mm",
-    "desired_y_mm",
-    "desired_z_mm",
-    "desired_gamma_deg",
-    "desired_beta_deg",
-    "desired_alpha_deg",
-];
-const FINAL_COLUMNS: [&str; 6] = [
-    "final_x_mm",
-    "final_y_mm",
-    "final_z_mm",
-    "final_gamma_deg",
-    "final_beta_deg",
-    "final_alpha_deg",
-];
-
 impl Columns {
-    fn with_capacity(n: usize) -> Columns {
-        let v = || Vec::with_capacity(n);
+    fn with_capacity(capacity: usize) -> Columns {
         Columns {
-            index: Vec::with_capacity(n),
-            poses: std::array::from_fn(|_| v()),
-            outcome: Vec::with_capacity(n),
-            converged_at: v(),
-            measurements: Vec::with_capacity(n),
-            finals: std::array::from_fn(|_| v()),
-            ..Columns::default()
+            partial: Vec::new(),
+            capacity,
+            columns: None,
+            bad: None,
         }
     }
 
-    fn row(&mut self, line: &str) -> Result<(), String> {
-        if !self.header_seen {
-            self.header_seen = true;
-            return if line == runner::CSV_HEADER.trim_end() {
-                Ok(())
-            } else {
-                Err(format!("unexpected trial CSV header {line:?}"))
-            };
-        }
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 22 {
-            return Err(format!("trial row of {} fields: {line:?}", f.len()));
-        }
-        let num = |s: &str| -> Result<f64, String> {
-            if s.is_empty() {
-                Ok(f64::NAN)
-            } else {
-                s.parse()
-                    .map_err(|_| format!("bad number {s:?} in {line:?}"))
+    fn header(&self, line: &str) -> Result<Vec<Column>, String> {
+        let mut columns: Vec<Column> = Vec::new();
+        for name in line.split(',') {
+            if name.is_empty() || columns.iter().any(|c| c.name == name) {
+                return Err(format!(
+                    "trial CSV header with an empty or repeated column: {line:?}"
+                ));
             }
-        };
-        let int = |s: &str| {
-            s.parse::<u64>()
-                .map_err(|_| format!("bad integer {s:?} in {line:?}"))
-        };
-        self.index.push(int(f[0])?);
-        for (k, col) in self.poses.iter_mut().enumerate() {
-            col.push(num(f[1 + k])?);
+            let n = self.capacity;
+            let values = if INTEGER_COLUMNS.contains(&name) {
+                Values::Integer(Vec::with_capacity(n))
+            } else if TEXT_COLUMNS.contains(&name) {
+                Values::Text(Vec::with_capacity(n))
+            } else {
+                Values::Number(Vec::with_capacity(n))
+            };
+            columns.push(Column {
+                name: name.to_string(),
+                values,
+            });
         }
-        self.outcome.push(f[13].to_string());
-        self.converged_at.push(num(f[14])?);
-        self.measurements.push(int(f[15])?);
-        for (k, col) in self.finals.iter_mut().enumerate() {
-            col.push(num(f[16 + k])?);
+        Ok(columns)
+    }
+
+    fn line(&mut self, line: &str) -> Result<(), String> {
+        let Some(columns) = &mut self.columns else {
+            self.columns = Some(self.header(line)?);
+            return Ok(());
+        };
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != columns.len() {
+            return Err(format!(
+                "trial row of {} fields for {} columns: {line:?}",
+                fields.len(),
+                columns.len()
+            ));
+        }
+        for (column, field) in columns.iter_mut().zip(fields) {
+            let bad =
+                |what: &str| format!("column {}: bad {what} {field:?} in {line:?}", column.name);
+            match &mut column.values {
+                Values::Integer(v) => v.push(field.parse().map_err(|_| bad("integer"))?),
+                Values::Number(v) if field.is_empty() => v.push(f64::NAN),
+                Values::Number(v) => v.push(field.parse().map_err(|_| bad("number"))?),
+                Values::Text(v) => v.push(field.to_string()),
+            }
         }
         Ok(())
+    }
+
+    /// The columns as a dict of numpy arrays, in the header's order.
+    fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let out = PyDict::new(py);
+        let np = py.import("numpy")?;
+        for column in self.columns.unwrap_or_default() {
+            match column.values {
+                Values::Integer(v) => out.set_item(column.name, PyArray1::from_vec(py, v))?,
+                Values::Number(v) => out.set_item(column.name, PyArray1::from_vec(py, v))?,
+                Values::Text(v) => {
+                    let list = PyList::new(py, v)?;
+                    out.set_item(column.name, np.call_method1("array", (list, "str"))?)?
+                }
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -379,7 +395,7 @@ impl Write for Columns {
             let line = String::from_utf8_lossy(&self.partial[start..start + end]).into_owned();
             start += end + 1;
             if self.bad.is_none() {
-                if let Err(e) = self.row(&line) {
+                if let Err(e) = self.line(&line) {
                     self.bad = Some(e);
                 }
             }
@@ -394,14 +410,14 @@ impl Write for Columns {
 }
 
 /// Runs an experiment and returns its per-trial rows as columns: a dict of numpy arrays, one per
-/// column of `losloc run --trials-out`, in its order (`pandas.DataFrame(...)`-ready).
+/// column of `losloc run --trials-out`, in its order and named by its header
+/// (`pandas.DataFrame(...)`-ready).
 ///
-/// `index` (`uint64`), the start and desired poses (`start_x_mm` ... `desired_alpha_deg`,
-/// `float64`), `outcome` (`str`), `converged_at` (`float64`, NaN where the trial did not
-/// converge), `measurements` (`uint64`) and the final offset (`final_x_mm` ...
-/// `final_alpha_deg`, `float64`, NaN where the trial has none). The values are those of the CSV
-/// (the same decimal text parses to them); memory is proportional to the trials run. Arguments
-/// as in `run` (no sweeps).
+/// `index` and `measurements` are `uint64`, `outcome` `str`, every other column `float64`: the
+/// start and desired poses (`start_x_mm` ... `desired_alpha_deg`), `converged_at` (NaN where the
+/// trial did not converge) and the final offset (`final_x_mm` ... `final_alpha_deg`, NaN where
+/// the trial has none). The values are those of the CSV (the same decimal text parses to them);
+/// memory is proportional to the trials run. Arguments as in `run` (no sweeps).
 #[pyfunction]
 #[pyo3(signature = (experiment=None, *, trials=None, seed=None, threads=None, shard=None))]
 pub fn trials<'py>(
@@ -445,26 +461,10 @@ pub fn trials<'py>(
         runner::run(&spec, range, opts)
     })?
     .map_err(|e| run_error(&origin, e))?;
-    if let Some(e) = cols.bad {
+    if let Some(e) = cols.bad.take() {
         return Err(PyOSError::new_err(format!("losloc: {e}")));
     }
-    let out = PyDict::new(py);
-    out.set_item("index", PyArray1::from_vec(py, cols.index))?;
-    for (name, col) in POSE_COLUMNS.iter().zip(cols.poses) {
-        out.set_item(name, PyArray1::from_vec(py, col))?;
-    }
-    let outcome = PyList::new(py, cols.outcome)?;
-    out.set_item(
-        "outcome",
-        py.import("numpy")?
-            .call_method1("array", (outcome, "str"))?,
-    )?;
-    out.set_item("converged_at", PyArray1::from_vec(py, cols.converged_at))?;
-    out.set_item("measurements", PyArray1::from_vec(py, cols.measurements))?;
-    for (name, col) in FINAL_COLUMNS.iter().zip(cols.finals) {
-        out.set_item(name, PyArray1::from_vec(py, col))?;
-    }
-    Ok(out)
+    cols.into_dict(py)
 }
 
 fn check_range(name: &str, v: f64, ok: bool, rule: &str) -> PyResult<f64> {
