@@ -1,6 +1,6 @@
 """A small sweep of the actuator error eta, and its convergence plotted with matplotlib.
 
-    pip install ./python matplotlib
+    pip install "./python[plot]"
     python python/examples/sweep_convergence.py            # writes sweep_convergence.png
 
 Left: the median absolute x offset after each measurement (log scale), one line per eta, with the
