@@ -20,7 +20,7 @@ fn batch(c: &mut Criterion) {
                 let opts = RunOptions {
                     threads,
                     progress: None,
-                    trials_out: None,
+                    rows: None,
                     cancel: None,
                 };
                 runner::run(

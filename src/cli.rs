@@ -5,8 +5,10 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use losloc::estimation::Method;
+use losloc::experiment::app::MAX_THREADS;
 use losloc::experiment::shard::Shard;
 use losloc::experiment::spec::MECHANISM_KINDS;
+use losloc::report::trial;
 use losloc::sensing::Targets;
 
 /// Monte Carlo studies of line-of-sight localization of parallel kinematic mechanisms (the paper's
@@ -42,7 +44,7 @@ pub struct RunArgs {
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Worker threads [default: all cores].
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_THREADS as i64))]
     pub threads: Option<u32>,
     /// Override the number of trials (random poses only).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=(i64::MAX as u64)))]
@@ -156,6 +158,9 @@ pub struct ReproduceArgs {
     /// Folder for REPRODUCTION.md and its figures/ (created if missing).
     #[arg(long, value_name = "DIR", default_value = "docs")]
     pub out: PathBuf,
+    /// Worker threads [default: all cores]; the report is the same at any count.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub threads: Option<u32>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -217,28 +222,28 @@ pub struct TrialArgs {
           value_parser = clap::builder::PossibleValuesParser::new(MECHANISM_KINDS))]
     pub mechanism: String,
     /// Systematic actuator error per mm of move (> -1, <= 1).
-    #[arg(long, default_value_t = 0.02, allow_hyphen_values = true, value_parser = parse_eta)]
+    #[arg(long, default_value_t = trial::DEFAULT_ETA, allow_hyphen_values = true, value_parser = parse_eta)]
     pub eta: f64,
     /// Standard deviation of the joint noise per move, in micrometres (0 disables noise).
-    #[arg(long, default_value_t = 0.0333, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    #[arg(long, default_value_t = trial::DEFAULT_SIGMA_UM, allow_hyphen_values = true, value_parser = parse_non_negative)]
     pub sigma_um: f64,
     /// Seed of the noise stream (the stream of trial 0 of an experiment with this seed).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = trial::DEFAULT_SEED)]
     pub seed: u64,
     /// Largest number of measurements.
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(long, default_value_t = trial::DEFAULT_MAX_ITERATIONS, value_parser = clap::value_parser!(u32).range(1..=trial::MAX_COUNT as i64))]
     pub max_iterations: u32,
     /// Run exactly N measurements, without stopping at convergence.
-    #[arg(long, value_name = "N", conflicts_with = "max_iterations", value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(long, value_name = "N", conflicts_with = "max_iterations", value_parser = clap::value_parser!(u32).range(1..=trial::MAX_COUNT as i64))]
     pub iterations: Option<u32>,
     /// Where the platform starts.
     #[arg(long, value_enum, default_value_t = StartModeArg::Exact)]
     pub start_mode: StartModeArg,
     /// Translation tolerance (mm, > 0).
-    #[arg(long, default_value_t = 0.00012, allow_hyphen_values = true, value_parser = parse_positive)]
+    #[arg(long, default_value_t = trial::DEFAULT_TOLERANCE_MM, allow_hyphen_values = true, value_parser = parse_positive)]
     pub tolerance_mm: f64,
     /// Rotation tolerance (deg, > 0).
-    #[arg(long, default_value_t = 0.00035, allow_hyphen_values = true, value_parser = parse_positive)]
+    #[arg(long, default_value_t = trial::DEFAULT_TOLERANCE_DEG, allow_hyphen_values = true, value_parser = parse_positive)]
     pub tolerance_deg: f64,
     /// The pose estimator.
     #[arg(long, value_enum, default_value_t = EstimatorArg::Paper)]
@@ -257,7 +262,7 @@ pub struct TrialArgs {
     #[arg(long, value_name = "URAD", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
     pub pointing_noise_urad: f64,
     /// Readings averaged per ray.
-    #[arg(long, value_name = "M", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(long, value_name = "M", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=trial::MAX_COUNT as i64))]
     pub readings_per_ray: u32,
     /// Print one JSON object instead of the table.
     #[arg(long)]

@@ -702,7 +702,7 @@ fn run_range(spec: &ExperimentSpec, start: u64, end: u64, threads: usize) -> Acc
         RunOptions {
             threads,
             progress: None,
-            trials_out: None,
+            rows: None,
             cancel: None,
         },
     )
@@ -759,7 +759,7 @@ fn runner_rejects_a_range_outside_the_experiment() {
         RunOptions {
             threads: 1,
             progress: None,
-            trials_out: None,
+            rows: None,
             cancel: None,
         },
     )

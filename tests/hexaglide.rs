@@ -79,7 +79,7 @@ fn summary(spec: &ExperimentSpec, threads: usize, range: TrialRange) -> Summary<
     let opts = RunOptions {
         threads,
         progress: None,
-        trials_out: None,
+        rows: None,
         cancel: None,
     };
     let acc = runner::run_with(spec, hexaglide(), range, opts).unwrap();
@@ -110,7 +110,7 @@ fn a_batch_on_the_hexaglide_is_deterministic_and_converges() {
     let opts = |threads| RunOptions {
         threads,
         progress: None,
-        trials_out: None,
+        rows: None,
         cancel: None,
     };
     let mut acc = runner::run_with(&spec, hexaglide(), a, opts(2)).unwrap();

@@ -112,7 +112,7 @@ fn table1_from_the_library() -> Value {
     assert_eq!(opts.psd_noise_um, 0.0);
     assert_eq!(opts.pointing_noise_urad, 0.0);
     let setup = trials::setup(&opts, "test").unwrap();
-    let loc = trials::localizer(&opts, &setup);
+    let loc = trials::localizer(&setup);
     assert_eq!(loc.mechanism.kind(), "6-UPS");
     let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
     let report = trials::run(&loc, &loc.mechanism.home_pose(), &desired, 1, 0).unwrap();

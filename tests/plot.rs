@@ -87,7 +87,7 @@ fn noise_summary(repeats: u64, run_all: Option<usize>) -> Summary<ExperimentSpec
     let opts = RunOptions {
         threads: 1,
         progress: None,
-        trials_out: None,
+        rows: None,
         cancel: None,
     };
     let acc = runner::run(&s, range, opts).expect("runs");

@@ -3,6 +3,7 @@
 //! trial CSV and accumulator) and `losloc trial --from-experiment`'s report
 //! (`report::trial::run`) give the same trials, bit for bit.
 
+use losloc::experiment::rows::CsvRows;
 use losloc::experiment::runner::{self, RunOptions, TrialContext};
 use losloc::experiment::ExperimentSpec;
 use losloc::report::reproduce::run_all;
@@ -15,7 +16,7 @@ const NOISY: &str = "name = \"noisy-replay\"\nseed = 11\ntrials = 240\n\
 
 /// The batch's trial CSV, one row of fields per trial.
 fn batch_rows(spec: &ExperimentSpec) -> (Vec<Vec<String>>, losloc::summary::Accumulator) {
-    let mut csv = Vec::new();
+    let mut csv = CsvRows::new(Vec::new());
     let range = TrialRange {
         start: 0,
         end: spec.trials(),
@@ -23,11 +24,11 @@ fn batch_rows(spec: &ExperimentSpec) -> (Vec<Vec<String>>, losloc::summary::Accu
     let opts = RunOptions {
         threads: 2,
         progress: None,
-        trials_out: Some(&mut csv),
+        rows: Some(&mut csv),
         cancel: None,
     };
     let acc = runner::run(spec, range, opts).unwrap();
-    let text = String::from_utf8(csv).unwrap();
+    let text = String::from_utf8(csv.into_inner()).unwrap();
     let rows = text
         .lines()
         .skip(1)
@@ -39,7 +40,7 @@ fn batch_rows(spec: &ExperimentSpec) -> (Vec<Vec<String>>, losloc::summary::Accu
 #[test]
 fn a_noisy_trial_replays_alike_on_every_path() {
     let spec = ExperimentSpec::from_toml_str(NOISY, "noisy-replay.toml").unwrap();
-    let kept = run_all(&spec).unwrap();
+    let kept = run_all(&spec, 2).unwrap();
     let (rows, acc) = batch_rows(&spec);
     assert_eq!(rows.len(), kept.trials.len());
 
@@ -93,7 +94,7 @@ fn a_noisy_trial_replays_alike_on_every_path() {
     assert!(s.measurements.unwrap_or(0) > 0, "{s:?}");
     let exact = NOISY.replace("psd_noise_um = 0.003", "psd_noise_um = 0.0");
     let exact = ExperimentSpec::from_toml_str(&exact, "exact.toml").unwrap();
-    let exact = run_all(&exact).unwrap();
+    let exact = run_all(&exact, 2).unwrap();
     let moved = (0..kept.trials.len())
         .filter(|&i| kept.trials[i].offsets != exact.trials[i].offsets)
         .count();

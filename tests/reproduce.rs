@@ -34,7 +34,7 @@ fn fresh() -> &'static (tempfile::TempDir, ReportFiles) {
     static FRESH: OnceLock<(tempfile::TempDir, ReportFiles)> = OnceLock::new();
     FRESH.get_or_init(|| {
         let dir = tempfile::tempdir().expect("temp dir");
-        reproduce::write_report(dir.path()).expect("report");
+        reproduce::write_report(dir.path(), 0).expect("report");
         let files = read_tree(dir.path());
         (dir, files)
     })
@@ -77,7 +77,7 @@ fn committed_report_is_up_to_date() {
     if std::env::var_os("LOSLOC_BLESS").is_some() {
         // Blessing writes the report and fails, so that a run with LOSLOC_BLESS set never passes
         // as a check.
-        reproduce::write_report(&docs).expect("writing docs/");
+        reproduce::write_report(&docs, 0).expect("writing docs/");
         panic!(
             "LOSLOC_BLESS is set: wrote docs/{REPORT_FILE} and docs/{FIGURES_DIR}/ without checking \
              them; review the diff, commit it, and rerun without LOSLOC_BLESS"
@@ -187,20 +187,12 @@ fn report_runs_are_the_batch_runners_trials_at_any_thread_count() {
         let opts = RunOptions {
             threads: 2,
             progress: None,
-            trials_out: None,
+            rows: None,
             cancel: None,
         };
         let acc = runner::run(&spec, range, opts).unwrap();
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap()
-            .install(|| run_all(&spec).unwrap());
-        let two = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap()
-            .install(|| run_all(&spec).unwrap());
+        let one = run_all(&spec, 1).unwrap();
+        let two = run_all(&spec, 2).unwrap();
         assert_eq!(
             serde_json::to_string(&one.summary.state).unwrap(),
             serde_json::to_string(&acc).unwrap(),

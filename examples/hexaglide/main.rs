@@ -74,7 +74,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let opts = RunOptions {
         threads,
         progress: None,
-        trials_out: None,
+        rows: None,
         cancel: None,
     };
     let acc = runner::run_with(&spec, hexaglide, range, opts)?;

@@ -1,22 +1,21 @@
 //! `run`, `trials` and `trial`: batches and single trials, the GIL released while they run and
 //! Ctrl-C polled from the calling thread (the runner stops at its next wave).
 
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use losloc::estimation::Method;
-use losloc::experiment::runner::{self, RunError, RunOptions};
+use losloc::experiment::app::{self, AppError, Overrides, Request};
+use losloc::experiment::rows::{RowSink, TrialRow, CSV_HEADER};
+use losloc::experiment::runner::RunError;
 use losloc::experiment::shard::{self, Shard};
 use losloc::experiment::spec::DEFAULT_SEED;
-use losloc::experiment::PoseSource;
 use losloc::localization::StartMode;
 use losloc::mechanism::Kinematics;
 use losloc::report::trial::TrialOptions;
-use losloc::summary::{Summary, Timing, TrialRange};
 use losloc::Pose;
 use numpy::PyArray1;
 use pyo3::exceptions::PyOSError;
@@ -73,35 +72,27 @@ fn interruptible<T: Send>(
     })
 }
 
-/// The experiment of `experiment` with the overrides of `run`/`trials`, checked as the CLI does.
+/// The experiment of `experiment` with the overrides of `run`/`trials`, checked as the CLI does
+/// (by the library's application layer).
 fn prepare(
     experiment: Option<&Bound<'_, PyAny>>,
     trials: Option<u64>,
     seed: Option<u64>,
 ) -> PyResult<Loaded> {
-    let Loaded { mut spec, origin } = convert::experiment(experiment)?;
-    if let Some(seed) = seed {
-        spec.seed = seed;
-    }
-    if let Some(t) = trials {
-        if matches!(spec.poses, PoseSource::Cases(_)) {
-            return Err(value_error(format!(
-                "trials={t}: {origin} lists explicit cases; its trials are cases x repeats ({})",
-                spec.trials()
-            )));
-        }
-        if t == 0 {
-            return Err(value_error("trials=0: must be at least 1"));
-        }
-        spec.trials = t;
-    }
-    spec.validate_as(&origin)
-        .map_err(|e| match (e.path(), seed, trials) {
-            (Some("seed"), Some(v), _) => value_error(format!("seed={v}: {e}")),
-            (Some("trials"), _, Some(v)) => value_error(format!("trials={v}: {e}")),
-            _ => value_error(e.to_string()),
-        })?;
+    let Loaded { spec, origin } = convert::experiment(experiment)?;
+    let spec = app::resolve(spec, &origin, Overrides { trials, seed }).map_err(app_error)?;
     Ok(Loaded { spec, origin })
+}
+
+/// An error of the application layer as Python's: a bad option or experiment is a `ValueError`
+/// (an option named as the keyword, `trials=5: ...`), a failed run's I/O an `OSError`.
+fn app_error(e: AppError) -> PyErr {
+    match e {
+        AppError::Run(e @ (RunError::Io(_) | RunError::Threads(_) | RunError::Json(_))) => {
+            PyOSError::new_err(e.to_string())
+        }
+        e => value_error(e.to_string()),
+    }
 }
 
 /// `shard`: `None`, `"K/N"` or `(K, N)`. Unlike the CLI, the Slurm and Kubernetes variables are
@@ -122,35 +113,14 @@ fn shard_of(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<shard::ShardChoic
     shard::choose(Some(flag), None, &|_| None).map_err(|e| value_error(e.to_string()))
 }
 
-fn threads_of(threads: Option<usize>) -> PyResult<usize> {
-    match threads {
-        Some(0) => Err(value_error("threads=0: must be at least 1")),
-        Some(t) if t > 4096 => Err(value_error(format!("threads={t}: must be at most 4096"))),
-        Some(t) => Ok(t),
-        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
-    }
+fn threads_of(threads: Option<u64>) -> PyResult<usize> {
+    app::threads(threads).map_err(app_error)
 }
 
-fn timing(wall_s: f64, trials: u64, threads: usize, facts: BTreeMap<String, String>) -> Timing {
-    Timing {
-        wall_s,
-        trials_per_s: if wall_s > 0.0 {
-            trials as f64 / wall_s
-        } else {
-            0.0
-        },
-        threads,
-        host: std::fs::read_to_string("/etc/hostname")
-            .ok()
-            .map(|s| s.trim().to_string())
-            .filter(|s| !s.is_empty()),
-        facts,
-    }
-}
-
-fn run_error(origin: &str, e: RunError) -> PyErr {
+/// A run's error, its experiment named.
+fn run_error(origin: &str, e: AppError) -> PyErr {
     match e {
-        RunError::Io(_) | RunError::Threads(_) => PyOSError::new_err(e.to_string()),
+        AppError::Run(RunError::Io(_) | RunError::Threads(_) | RunError::Json(_)) => app_error(e),
         e => value_error(format!("{origin}: {e}")),
     }
 }
@@ -180,7 +150,7 @@ pub fn run<'py>(
     experiment: Option<&Bound<'py, PyAny>>,
     trials: Option<u64>,
     seed: Option<u64>,
-    threads: Option<usize>,
+    threads: Option<u64>,
     shard: Option<&Bound<'py, PyAny>>,
     output: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -209,23 +179,17 @@ pub fn run<'py>(
         })
         .transpose()?;
     let cancel = AtomicBool::new(false);
-    let started = Instant::now();
     let json_error = |e: serde_json::Error| PyOSError::new_err(e.to_string());
     let (summary, json) = if spec.sweep.is_some() {
-        let total: u64 = losloc::experiment::spec::sweep::points(&spec)
-            .iter()
-            .map(|p| p.spec.trials())
-            .sum();
         let out = interruptible(py, &cancel, || {
-            losloc::experiment::sweep::run_sweep_cancellable(&spec, threads, None, Some(&cancel))
-        })?;
-        let mut out = out.map_err(|e| run_error(&origin, e))?;
-        out.timing = Some(timing(
-            started.elapsed().as_secs_f64(),
-            total,
-            threads,
-            BTreeMap::new(),
-        ));
+            let request = Request {
+                threads,
+                cancel: Some(&cancel),
+                ..Request::default()
+            };
+            app::run_sweep(&spec, request)
+        })?
+        .map_err(|e| run_error(&origin, e))?;
         let json = tmp
             .is_some()
             .then(|| out.to_json())
@@ -233,28 +197,16 @@ pub fn run<'py>(
             .map_err(json_error)?;
         (pyserde::to_py(py, &out)?, json)
     } else {
-        let range = choice.as_ref().map_or(
-            TrialRange {
-                start: 0,
-                end: spec.trials(),
-            },
-            |c| c.shard.range(spec.trials()),
-        );
-        let acc = interruptible(py, &cancel, || {
-            let opts = RunOptions {
+        let summary = interruptible(py, &cancel, || {
+            let request = Request {
                 threads,
-                progress: None,
-                trials_out: None,
+                shard: choice,
                 cancel: Some(&cancel),
+                ..Request::default()
             };
-            runner::run(&spec, range, opts)
+            app::run(spec, request)
         })?
         .map_err(|e| run_error(&origin, e))?;
-        let wall_s = started.elapsed().as_secs_f64();
-        let random = matches!(spec.poses, PoseSource::Random(_));
-        let mut summary = Summary::build(spec, range, acc, random).map_err(json_error)?;
-        let facts = choice.map(|c| c.facts).unwrap_or_default();
-        summary.timing = Some(timing(wall_s, range.len(), threads, facts));
         let json = tmp
             .is_some()
             .then(|| summary.to_json())
@@ -282,105 +234,71 @@ pub fn resolve<'py>(
     pyserde::to_py(py, &spec)
 }
 
-/// The integer columns of the trial CSV, by name (`uint64`).
-const INTEGER_COLUMNS: [&str; 2] = ["index", "measurements"];
-/// The text columns of the trial CSV, by name (`str`).
-const TEXT_COLUMNS: [&str; 1] = ["outcome"];
+/// The trial rows as columns, built from the runner's typed rows ([`TrialRow`]) as they come (in
+/// index order; nothing else is kept) and named by the trial CSV's header ([`CSV_HEADER`]).
+struct Columns {
+    index: Vec<u64>,
+    start: [Vec<f64>; 6],
+    desired: [Vec<f64>; 6],
+    outcome: Vec<&'static str>,
+    converged_at: Vec<f64>,
+    measurements: Vec<u64>,
+    final_offset: [Vec<f64>; 6],
+}
 
-/// One column's values, typed by the column's name: [`INTEGER_COLUMNS`], [`TEXT_COLUMNS`], and
-/// numbers (`float64`, NaN for an empty cell) for every other column.
+/// One column's values: `uint64`, `float64` or `str`.
 enum Values {
     Integer(Vec<u64>),
     Number(Vec<f64>),
-    Text(Vec<String>),
-}
-
-struct Column {
-    name: String,
-    values: Values,
-}
-
-/// The trial CSV's columns, named by its header and parsed as the rows stream in (nothing else
-/// is kept). The library writes per-trial rows only as CSV text; a typed row sink in
-/// `RunOptions` would replace this parser.
-struct Columns {
-    partial: Vec<u8>,
-    capacity: usize,
-    columns: Option<Vec<Column>>,
-    bad: Option<String>,
+    Text(Vec<&'static str>),
 }
 
 impl Columns {
-    fn with_capacity(capacity: usize) -> Columns {
+    fn with_capacity(n: usize) -> Columns {
+        let six = || std::array::from_fn(|_| Vec::with_capacity(n));
         Columns {
-            partial: Vec::new(),
-            capacity,
-            columns: None,
-            bad: None,
+            index: Vec::with_capacity(n),
+            start: six(),
+            desired: six(),
+            outcome: Vec::with_capacity(n),
+            converged_at: Vec::with_capacity(n),
+            measurements: Vec::with_capacity(n),
+            final_offset: six(),
         }
     }
 
-    fn header(&self, line: &str) -> Result<Vec<Column>, String> {
-        let mut columns: Vec<Column> = Vec::new();
-        for name in line.split(',') {
-            if name.is_empty() || columns.iter().any(|c| c.name == name) {
-                return Err(format!(
-                    "trial CSV header with an empty or repeated column: {line:?}"
-                ));
-            }
-            let n = self.capacity;
-            let values = if INTEGER_COLUMNS.contains(&name) {
-                Values::Integer(Vec::with_capacity(n))
-            } else if TEXT_COLUMNS.contains(&name) {
-                Values::Text(Vec::with_capacity(n))
-            } else {
-                Values::Number(Vec::with_capacity(n))
-            };
-            columns.push(Column {
-                name: name.to_string(),
-                values,
-            });
-        }
-        Ok(columns)
+    /// The columns in the CSV's order.
+    fn into_values(self) -> Vec<Values> {
+        let mut out: Vec<Values> = vec![Values::Integer(self.index)];
+        out.extend(self.start.into_iter().map(Values::Number));
+        out.extend(self.desired.into_iter().map(Values::Number));
+        out.push(Values::Text(self.outcome));
+        out.push(Values::Number(self.converged_at));
+        out.push(Values::Integer(self.measurements));
+        out.extend(self.final_offset.into_iter().map(Values::Number));
+        out
     }
 
-    fn line(&mut self, line: &str) -> Result<(), String> {
-        let Some(columns) = &mut self.columns else {
-            self.columns = Some(self.header(line)?);
-            return Ok(());
-        };
-        let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() != columns.len() {
-            return Err(format!(
-                "trial row of {} fields for {} columns: {line:?}",
-                fields.len(),
-                columns.len()
-            ));
-        }
-        for (column, field) in columns.iter_mut().zip(fields) {
-            let bad =
-                |what: &str| format!("column {}: bad {what} {field:?} in {line:?}", column.name);
-            match &mut column.values {
-                Values::Integer(v) => v.push(field.parse().map_err(|_| bad("integer"))?),
-                Values::Number(v) if field.is_empty() => v.push(f64::NAN),
-                Values::Number(v) => v.push(field.parse().map_err(|_| bad("number"))?),
-                Values::Text(v) => v.push(field.to_string()),
-            }
-        }
-        Ok(())
-    }
-
-    /// The columns as a dict of numpy arrays, in the header's order.
+    /// The columns as a dict of numpy arrays, named and ordered by the CSV's header.
     fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let names: Vec<&str> = CSV_HEADER.trim_end().split(',').collect();
+        let values = self.into_values();
+        if names.len() != values.len() {
+            return Err(PyOSError::new_err(format!(
+                "losloc: {} trial columns for a header of {} (a bug)",
+                values.len(),
+                names.len()
+            )));
+        }
         let out = PyDict::new(py);
         let np = py.import("numpy")?;
-        for column in self.columns.unwrap_or_default() {
-            match column.values {
-                Values::Integer(v) => out.set_item(column.name, PyArray1::from_vec(py, v))?,
-                Values::Number(v) => out.set_item(column.name, PyArray1::from_vec(py, v))?,
+        for (name, values) in names.into_iter().zip(values) {
+            match values {
+                Values::Integer(v) => out.set_item(name, PyArray1::from_vec(py, v))?,
+                Values::Number(v) => out.set_item(name, PyArray1::from_vec(py, v))?,
                 Values::Text(v) => {
                     let list = PyList::new(py, v)?;
-                    out.set_item(column.name, np.call_method1("array", (list, "str"))?)?
+                    out.set_item(name, np.call_method1("array", (list, "str"))?)?
                 }
             }
         }
@@ -388,24 +306,24 @@ impl Columns {
     }
 }
 
-impl Write for Columns {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.partial.extend_from_slice(buf);
-        let mut start = 0;
-        while let Some(end) = self.partial[start..].iter().position(|b| *b == b'\n') {
-            let line = String::from_utf8_lossy(&self.partial[start..start + end]).into_owned();
-            start += end + 1;
-            if self.bad.is_none() {
-                if let Err(e) = self.line(&line) {
-                    self.bad = Some(e);
-                }
-            }
+impl RowSink for Columns {
+    fn row(&mut self, row: &TrialRow<'_>) -> std::io::Result<()> {
+        let r = &row.result;
+        self.index.push(row.index);
+        for (c, v) in self.start.iter_mut().zip(row.start.0) {
+            c.push(v);
         }
-        self.partial.drain(..start);
-        Ok(buf.len())
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
+        for (c, v) in self.desired.iter_mut().zip(row.desired.0) {
+            c.push(v);
+        }
+        self.outcome.push(r.outcome.name());
+        self.converged_at
+            .push(r.converged_at.map_or(f64::NAN, |k| k as f64));
+        self.measurements.push(r.iterations as u64);
+        let fin = r.final_offset.unwrap_or([f64::NAN; 6]);
+        for (c, v) in self.final_offset.iter_mut().zip(fin) {
+            c.push(v);
+        }
         Ok(())
     }
 }
@@ -426,7 +344,7 @@ pub fn trials<'py>(
     experiment: Option<&Bound<'py, PyAny>>,
     trials: Option<u64>,
     seed: Option<u64>,
-    threads: Option<usize>,
+    threads: Option<u64>,
     shard: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let Loaded { spec, origin } = prepare(experiment, trials, seed)?;
@@ -437,13 +355,7 @@ pub fn trials<'py>(
     }
     let choice = shard_of(shard)?;
     let threads = threads_of(threads)?;
-    let range = choice.as_ref().map_or(
-        TrialRange {
-            start: 0,
-            end: spec.trials(),
-        },
-        |c| c.shard.range(spec.trials()),
-    );
+    let range = app::trial_range(&spec, choice.as_ref());
     let n = usize::try_from(range.len()).map_err(|_| {
         value_error(format!(
             "{origin}: {} trials do not fit in memory",
@@ -453,35 +365,17 @@ pub fn trials<'py>(
     let cancel = AtomicBool::new(false);
     let mut cols = Columns::with_capacity(n);
     interruptible(py, &cancel, || {
-        let opts = RunOptions {
+        let request = Request {
             threads,
-            progress: None,
-            trials_out: Some(&mut cols),
+            shard: choice,
+            rows: Some(&mut cols),
             cancel: Some(&cancel),
+            ..Request::default()
         };
-        runner::run(&spec, range, opts)
+        app::run(spec, request)
     })?
     .map_err(|e| run_error(&origin, e))?;
-    if let Some(e) = cols.bad.take() {
-        return Err(PyOSError::new_err(format!("losloc: {e}")));
-    }
     cols.into_dict(py)
-}
-
-fn check_range(name: &str, v: f64, ok: bool, rule: &str) -> PyResult<f64> {
-    if v.is_finite() && ok {
-        Ok(v)
-    } else {
-        Err(value_error(format!("{name}={v}: must be {rule}")))
-    }
-}
-
-fn check_count(name: &str, v: u32) -> PyResult<u32> {
-    if (1..=1000).contains(&v) {
-        Ok(v)
-    } else {
-        Err(value_error(format!("{name}={v}: must be in 1..=1000")))
-    }
 }
 
 /// The name of a start mode, as `start_mode=` takes it.
@@ -590,45 +484,23 @@ pub fn trial<'py>(
         }
     };
     let targets = convert::targets(targets)?;
-    let eta = eta.unwrap_or(d.eta);
-    let sigma_um = sigma_um.unwrap_or(d.sigma_um);
-    let tolerance_mm = tolerance_mm.unwrap_or(d.tolerance_mm);
-    let tolerance_deg = tolerance_deg.unwrap_or(d.tolerance_deg);
-    let psd_noise_um = psd_noise_um.unwrap_or(d.psd_noise_um);
-    let psd_resolution_um = psd_resolution_um.unwrap_or(d.psd_resolution_um);
-    let pointing_noise_urad = pointing_noise_urad.unwrap_or(d.pointing_noise_urad);
     let opts = TrialOptions {
-        eta: check_range("eta", eta, eta > -1.0, "> -1")?,
-        sigma_um: check_range("sigma_um", sigma_um, sigma_um >= 0.0, ">= 0")?,
-        max_iterations: check_count("max_iterations", max_iterations.unwrap_or(d.max_iterations))?,
-        iterations: iterations
-            .or(d.iterations)
-            .map(|n| check_count("iterations", n))
-            .transpose()?,
+        eta: eta.unwrap_or(d.eta),
+        sigma_um: sigma_um.unwrap_or(d.sigma_um),
+        max_iterations: max_iterations.unwrap_or(d.max_iterations),
+        iterations: iterations.or(d.iterations),
         start_mode,
-        tolerance_mm: check_range("tolerance_mm", tolerance_mm, tolerance_mm > 0.0, "> 0")?,
-        tolerance_deg: check_range("tolerance_deg", tolerance_deg, tolerance_deg > 0.0, "> 0")?,
+        tolerance_mm: tolerance_mm.unwrap_or(d.tolerance_mm),
+        tolerance_deg: tolerance_deg.unwrap_or(d.tolerance_deg),
         method,
         targets_mm: targets.as_ref().map(|(t, _)| t.as_slice().to_vec()),
-        psd_noise_um: check_range("psd_noise_um", psd_noise_um, psd_noise_um >= 0.0, ">= 0")?,
-        psd_resolution_um: check_range(
-            "psd_resolution_um",
-            psd_resolution_um,
-            psd_resolution_um >= 0.0,
-            ">= 0",
-        )?,
-        pointing_noise_urad: check_range(
-            "pointing_noise_urad",
-            pointing_noise_urad,
-            pointing_noise_urad >= 0.0,
-            ">= 0",
-        )?,
-        readings_per_ray: check_count(
-            "readings_per_ray",
-            readings_per_ray.unwrap_or(d.readings_per_ray),
-        )?,
+        psd_noise_um: psd_noise_um.unwrap_or(d.psd_noise_um),
+        psd_resolution_um: psd_resolution_um.unwrap_or(d.psd_resolution_um),
+        pointing_noise_urad: pointing_noise_urad.unwrap_or(d.pointing_noise_urad),
+        readings_per_ray: readings_per_ray.unwrap_or(d.readings_per_ray),
         mechanism,
     };
+    opts.validate().map_err(|e| value_error(e.to_string()))?;
     let seed = seed.unwrap_or(DEFAULT_SEED);
     let setup =
         losloc::report::trial::setup(&opts, "trial()").map_err(|e| match (&e, &targets) {
@@ -648,7 +520,7 @@ pub fn trial<'py>(
             }
             _ => value_error(e.to_string()),
         })?;
-    let loc = losloc::report::trial::localizer(&opts, &setup);
+    let loc = losloc::report::trial::localizer(&setup);
     let start = start.map(Pose).unwrap_or_else(|| loc.mechanism.home_pose());
     let desired = Pose(desired);
     let report = py.detach(|| losloc::report::trial::run(&loc, &start, &desired, seed, 0));

@@ -13,7 +13,8 @@ use crate::cli::ReproduceArgs;
 pub fn reproduce(args: ReproduceArgs) -> Result<u8, Failure> {
     let listing = output::prepare_one(output::Dest::stdout(), &[])?;
     output::check_folder("--out", &args.out, REPORT_FILE, FIGURES_DIR)?;
-    let files = reproduce::generate().map_err(|e| Failure::Runtime(e.to_string()))?;
+    let files = reproduce::generate(args.threads.map_or(0, |t| t as usize))
+        .map_err(|e| Failure::Runtime(e.to_string()))?;
     let mut all: Vec<(PathBuf, &[u8])> = vec![(REPORT_FILE.into(), files.markdown.as_bytes())];
     for (name, svg) in &files.figures {
         all.push((PathBuf::from(FIGURES_DIR).join(name), svg.as_bytes()));

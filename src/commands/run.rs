@@ -3,14 +3,16 @@
 //! or nothing.
 
 use std::collections::BTreeMap;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use losloc::experiment::runner::{self, RunError, RunOptions};
-use losloc::experiment::shard;
-use losloc::experiment::{ExperimentSpec, PoseSource};
-use losloc::summary::{Accumulator, Summary, Timing, TrialRange};
+use losloc::experiment::app::{self, AppError, Overrides, Request};
+use losloc::experiment::rows::{CsvRows, RowSink};
+use losloc::experiment::runner::RunError;
+use losloc::experiment::shard::{self, ShardChoice};
+use losloc::experiment::ExperimentSpec;
+use losloc::summary::Summary;
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 
 use super::output::{self, Dest, Output};
@@ -20,10 +22,10 @@ use crate::progress::{self, Progress};
 use crate::signals;
 use crate::stdio::{self, note};
 
-/// The trials of a single experiment's run, where it writes, and with how many threads.
+/// The shard of a single experiment's run, and with how many threads.
 struct Plan {
-    range: TrialRange,
-    /// The scheduler's facts, for `timing.facts`.
+    shard: Option<ShardChoice>,
+    /// The scheduler's facts, for `timing.facts` when no shard was chosen.
     facts: BTreeMap<String, String>,
     threads: usize,
 }
@@ -34,11 +36,10 @@ struct Outputs {
     csv: Option<Output>,
 }
 
-/// What a run left to write: the statistics of the trials it completed, and whether a signal
+/// What a run left to write: the summary of the trials it completed, and whether a signal
 /// stopped it.
 struct Completed {
-    acc: Accumulator,
-    range: TrialRange,
+    summary: Summary<ExperimentSpec>,
     interrupted: bool,
 }
 
@@ -59,45 +60,35 @@ pub fn run(args: RunArgs) -> Result<u8, Failure> {
     }
     let plan = plan(&args, &spec)?;
     let outputs = outputs(&args)?;
-    let started = Instant::now();
-    let outcome = execute(&spec, &plan, &args, &outputs, cancel);
-    let Some(done) = completed(outcome, plan.range, &args, &origin, &outputs, &spec)? else {
+    let outcome = execute(&spec, plan, &args, &outputs, cancel);
+    let Some(done) = completed(outcome, &args, &origin, &outputs, &spec)? else {
         return Ok(stopped_by());
     };
-    let wall_s = started.elapsed().as_secs_f64();
     let interrupted = done.interrupted;
-    write_summary(&args, spec, plan, outputs, done, wall_s)?;
+    write_summary(&args, outputs, done)?;
     Ok(if interrupted { stopped_by() } else { 0 })
 }
 
 /// The experiment with the flags' overrides, checked; a rule an override breaks is the flag's
 /// fault, not the file's.
 fn resolved_spec(args: &RunArgs, origin: &str) -> Result<ExperimentSpec, Failure> {
-    let mut spec = load_spec(args.experiment.as_deref())?;
-    if let Some(seed) = args.seed {
-        spec.seed = seed;
-    }
-    if let Some(trials) = args.trials {
-        if matches!(spec.poses, PoseSource::Cases(_)) {
-            return Err(Failure::Usage(format!(
-                "--trials {trials}: {origin} lists explicit cases; its trials are cases x repeats ({})",
-                spec.trials()
-            )));
-        }
-        spec.trials = trials;
-    }
-    spec.validate_as(origin)
-        .map_err(|e| match (e.path(), args.seed, args.trials) {
-            (Some("seed"), Some(v), _) => Failure::Usage(format!("--seed {v}: {e}")),
-            (Some("trials"), _, Some(v)) => Failure::Usage(format!("--trials {v}: {e}")),
-            _ => usage(e),
-        })?;
-    Ok(spec)
+    let spec = load_spec(args.experiment.as_deref())?;
+    let overrides = Overrides {
+        trials: args.trials,
+        seed: args.seed,
+    };
+    app::resolve(spec, origin, overrides).map_err(|e| match e {
+        AppError::Option {
+            option,
+            value,
+            reason,
+        } => Failure::Usage(format!("--{} {value}: {reason}", option.name())),
+        e => usage(e),
+    })
 }
 
-fn threads(args: &RunArgs) -> usize {
-    args.threads
-        .map_or_else(rayon::current_num_threads, |t| t as usize)
+fn threads(args: &RunArgs) -> Result<usize, Failure> {
+    app::threads(args.threads.map(u64::from)).map_err(usage)
 }
 
 fn log_every(args: &RunArgs) -> Option<Duration> {
@@ -132,11 +123,7 @@ fn outputs(args: &RunArgs) -> Result<Outputs, Failure> {
 fn plan(args: &RunArgs, spec: &ExperimentSpec) -> Result<Plan, Failure> {
     let env = |name: &str| std::env::var(name).ok();
     let shard = shard::choose(args.shard, args.shard_count, &env).map_err(usage)?;
-    let all = TrialRange {
-        start: 0,
-        end: spec.trials(),
-    };
-    let range = shard.as_ref().map_or(all, |c| c.shard.range(spec.trials()));
+    let range = app::trial_range(spec, shard.as_ref());
     if let Some(c) = shard.as_ref().filter(|_| range.is_empty()) {
         // Not refused: a job array runs every shard, and an empty one merges as nothing.
         note!(
@@ -151,38 +138,47 @@ fn plan(args: &RunArgs, spec: &ExperimentSpec) -> Result<Plan, Failure> {
         );
     }
     Ok(Plan {
-        range,
-        facts: shard
-            .as_ref()
-            .map_or_else(|| shard::scheduler_facts(&env), |c| c.facts.clone()),
-        threads: threads(args),
+        facts: match shard {
+            Some(_) => BTreeMap::new(),
+            None => shard::scheduler_facts(&env),
+        },
+        shard,
+        threads: threads(args)?,
     })
 }
 
 /// Runs the plan's trials with a progress bar, streaming trial rows to the CSV file.
 fn execute(
     spec: &ExperimentSpec,
-    plan: &Plan,
+    plan: Plan,
     args: &RunArgs,
     outputs: &Outputs,
     cancel: &'static std::sync::atomic::AtomicBool,
-) -> Result<Accumulator, RunError> {
-    let bar = Progress::new(plan.range.len(), args.quiet, log_every(args));
+) -> Result<Summary<ExperimentSpec>, AppError> {
+    let range = app::trial_range(spec, plan.shard.as_ref());
+    let bar = Progress::new(range.len(), args.quiet, log_every(args));
     let tick = |n: u64| bar.inc(n);
     let mut csv_writer = match outputs.csv.as_ref().map(Output::stream).transpose() {
-        Ok(s) => s.map(|s| BufWriter::with_capacity(1 << 20, s)),
+        Ok(s) => s.map(|s| CsvRows::new(BufWriter::with_capacity(1 << 20, s))),
         Err(Failure::BrokenPipe) => {
-            return Err(RunError::Io(std::io::ErrorKind::BrokenPipe.into()))
+            return Err(AppError::Run(RunError::Io(
+                std::io::ErrorKind::BrokenPipe.into(),
+            )))
         }
-        Err(e) => return Err(RunError::Io(std::io::Error::other(e.to_string()))),
+        Err(e) => {
+            return Err(AppError::Run(RunError::Io(std::io::Error::other(
+                e.to_string(),
+            ))))
+        }
     };
-    let outcome = runner::run(
-        spec,
-        plan.range,
-        RunOptions {
+    let outcome = app::run(
+        spec.clone(),
+        Request {
             threads: plan.threads,
+            shard: plan.shard,
+            facts: plan.facts,
             progress: Some(&tick),
-            trials_out: csv_writer.as_mut().map(|w| w as &mut dyn Write),
+            rows: csv_writer.as_mut().map(|w| w as &mut dyn RowSink),
             cancel: Some(cancel),
         },
     );
@@ -208,50 +204,53 @@ fn interruption() -> String {
 /// What the run left to write; `None` when a signal stopped it and nothing is to be written (the
 /// temporary files are removed as they drop).
 fn completed(
-    outcome: Result<Accumulator, RunError>,
-    range: TrialRange,
+    outcome: Result<Summary<ExperimentSpec>, AppError>,
     args: &RunArgs,
     origin: &str,
     outputs: &Outputs,
     spec: &ExperimentSpec,
 ) -> Result<Option<Completed>, Failure> {
-    match outcome {
-        Ok(acc) => Ok(Some(Completed {
-            acc,
-            range,
-            interrupted: false,
-        })),
-        Err(RunError::Cancelled {
-            completed,
-            accumulator,
-        }) if args.partial_on_interrupt => {
+    let e = match outcome {
+        Ok(summary) => {
+            return Ok(Some(Completed {
+                summary,
+                interrupted: false,
+            }))
+        }
+        Err(AppError::Cancelled { partial }) if args.partial_on_interrupt => {
+            let completed = partial.trial_range;
             note!(
                 "{}: writing a partial summary of trials {}..{}",
                 interruption(),
                 completed.start,
                 completed.end
             );
-            Ok(Some(Completed {
-                acc: *accumulator,
-                range: completed,
+            return Ok(Some(Completed {
+                summary: *partial,
                 interrupted: true,
-            }))
+            }));
         }
-        Err(RunError::Cancelled { completed, .. }) => {
+        Err(AppError::Cancelled { partial }) => {
+            let completed = partial.trial_range;
             note!(
                 "{} after trials {}..{}: nothing written (--partial-on-interrupt keeps them)",
                 interruption(),
                 completed.start,
                 completed.end
             );
-            Ok(None)
+            return Ok(None);
         }
-        Err(RunError::Io(e)) => {
+        Err(AppError::Run(e)) => e,
+        Err(e) => return Err(usage(e)),
+    };
+    match e {
+        RunError::Json(e) => Err(Failure::from(e)),
+        RunError::Io(e) => {
             let what = outputs.csv.as_ref().map_or("--trials-out", Output::what);
             Err(stdio::write_failure(what, &e))
         }
-        Err(e @ RunError::Threads(_)) => Err(Failure::Runtime(e.to_string())),
-        Err(RunError::Pose { trial, error }) => {
+        e @ RunError::Threads(_) => Err(Failure::Runtime(e.to_string())),
+        RunError::Pose { trial, error } => {
             // Name the case (as the file does), not the trial it became.
             let case = spec.case_of_trial(trial).map(|(i, _)| i);
             Err(Failure::Usage(match case {
@@ -259,25 +258,18 @@ fn completed(
                 None => format!("{origin}: trial {trial}: {error}"),
             }))
         }
-        Err(e) => Err(Failure::Usage(format!("{origin}: {e}"))),
+        e => Err(Failure::Usage(format!("{origin}: {e}"))),
     }
 }
 
 /// Writes the summary (and moves the trial rows into place), then, on a terminal, says what was
 /// written.
-fn write_summary(
-    args: &RunArgs,
-    spec: ExperimentSpec,
-    plan: Plan,
-    outputs: Outputs,
-    done: Completed,
-    wall_s: f64,
-) -> Result<(), Failure> {
-    let random = matches!(spec.poses, PoseSource::Random(_));
-    let trials = done.range.len();
-    let mut summary = Summary::build(spec, done.range, done.acc, random)?;
-    summary.timing =
-        (!args.no_timing).then(|| run_timing(wall_s, trials, plan.threads, plan.facts));
+fn write_summary(args: &RunArgs, outputs: Outputs, done: Completed) -> Result<(), Failure> {
+    let mut summary = done.summary;
+    let wall_s = summary.timing.as_ref().map_or(0.0, |t| t.wall_s);
+    if args.no_timing {
+        summary.timing = None;
+    }
     if let Some(csv) = outputs.csv {
         csv.commit()?;
     }
@@ -325,7 +317,7 @@ fn run_sweep(
     spec: &ExperimentSpec,
     summary: Output,
 ) -> Result<u8, Failure> {
-    let threads = threads(args);
+    let threads = threads(args)?;
     // A sweep cannot stop part-way: a stopping signal removes its temporary file and exits.
     signals::remove_and_exit_on_signal(summary.temp_path().into_iter().collect())
         .map_err(Failure::Runtime)?;
@@ -336,37 +328,19 @@ fn run_sweep(
     let total: u64 = points.iter().map(|p| p.spec.trials()).sum();
     let bar = Progress::new(total, args.quiet, log_every(args));
     let tick = |n: u64| bar.inc(n);
-    let started = Instant::now();
-    let mut out = losloc::experiment::sweep::run_sweep(spec, threads, Some(&tick))
-        .map_err(|e| Failure::Usage(format!("{origin}: {e}")))?;
-    bar.finish();
-    let wall_s = started.elapsed().as_secs_f64();
     let env = |name: &str| std::env::var(name).ok();
-    let facts = shard::scheduler_facts(&env);
-    out.timing = (!args.no_timing).then(|| run_timing(wall_s, total, threads, facts));
+    let request = Request {
+        threads,
+        facts: shard::scheduler_facts(&env),
+        progress: Some(&tick),
+        ..Request::default()
+    };
+    let mut out =
+        app::run_sweep(spec, request).map_err(|e| Failure::Usage(format!("{origin}: {e}")))?;
+    bar.finish();
+    if args.no_timing {
+        out.timing = None;
+    }
     summary.write_all(out.to_json()?.as_bytes())?;
     Ok(0)
-}
-
-fn host_name() -> Option<String> {
-    std::fs::read_to_string("/etc/hostname")
-        .ok()
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
-}
-
-/// The `timing` block of a run of `trials` trials that took `wall_s` seconds.
-fn run_timing(wall_s: f64, trials: u64, threads: usize, facts: BTreeMap<String, String>) -> Timing {
-    let trials_per_s = if wall_s > 0.0 {
-        trials as f64 / wall_s
-    } else {
-        0.0
-    };
-    Timing {
-        wall_s,
-        trials_per_s,
-        threads,
-        host: host_name(),
-        facts,
-    }
 }

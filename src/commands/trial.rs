@@ -36,7 +36,7 @@ fn trial_options(args: &TrialArgs) -> Result<TrialOptions, Failure> {
             args.mechanism
         ))
     })?;
-    Ok(TrialOptions {
+    let opts = TrialOptions {
         mechanism,
         eta: args.eta,
         sigma_um: args.sigma_um,
@@ -54,7 +54,18 @@ fn trial_options(args: &TrialArgs) -> Result<TrialOptions, Failure> {
         psd_resolution_um: args.psd_resolution_um,
         pointing_noise_urad: args.pointing_noise_urad,
         readings_per_ray: args.readings_per_ray,
-    })
+    };
+    // clap's parsers refuse most of these first, with clap's message; this is the library's one
+    // check of every range, in the flags' names.
+    opts.validate().map_err(|e| {
+        Failure::Usage(format!(
+            "--{} {}: must be {}",
+            e.option.replace('_', "-"),
+            e.value,
+            e.rule
+        ))
+    })?;
+    Ok(opts)
 }
 
 /// The sensing set-up and estimator of `losloc trial`'s flags, as the keys of an experiment (so
@@ -122,7 +133,7 @@ fn from_experiment(path: &Path, index: u64) -> Result<Trial, Failure> {
 fn from_flags(args: &TrialArgs) -> Result<Trial, Failure> {
     let opts = trial_options(args)?;
     let spec = trial_setup(args, &opts)?;
-    let loc = trials::localizer(&opts, &spec);
+    let loc = trials::localizer(&spec);
     let start = args
         .start
         .map(Pose)

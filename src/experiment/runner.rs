@@ -9,14 +9,13 @@
 //! does not depend on scheduling or on the number of threads. Trial CSV rows of a wave are written
 //! in index order before the next wave starts, so nothing holds all trials in memory.
 
-use std::fmt::Write as _;
-use std::io::Write;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use crate::experiment::rows::{KeepOffsets, RowSink, TrialRow};
 use crate::experiment::sampling::{self, Admitted, PoseBox, SamplingExhausted};
 use crate::experiment::spec::{ExperimentSpec, PoseSource};
 use crate::experiment::streams;
@@ -25,6 +24,8 @@ use crate::localization::{Localizer, Observer, PoseError, TrialInput, TrialResul
 use crate::mechanism::Kinematics;
 use crate::mechanisms::{Mechanism, Warm};
 use crate::summary::{Accumulator, TrialRange};
+
+pub use crate::experiment::rows::CSV_HEADER;
 
 /// Trials per chunk.
 pub const CHUNK_SIZE: u64 = 1024;
@@ -70,7 +71,7 @@ pub enum RunError {
         /// Trials in the experiment.
         trials: u64,
     },
-    /// Writing the trial CSV failed.
+    /// The row sink failed (writing the trial CSV).
     #[error("writing trial rows: {0}")]
     Io(std::io::Error),
     /// The run was cancelled (Ctrl-C); the accumulator covers `completed`.
@@ -245,34 +246,18 @@ pub struct RunOptions<'a> {
     /// [`CHUNK_SIZE`] (and at the end of the range), with the number of trials since the last
     /// call: 1024, 1024, ..., then the rest.
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
-    /// Trial rows, CSV, in index order.
-    pub trials_out: Option<&'a mut dyn Write>,
+    /// Where each trial's row goes ([`TrialRow`], in index order): the trial CSV
+    /// ([`crate::experiment::rows::CsvRows`]), kept trials, a front end's columns.
+    pub rows: Option<&'a mut dyn RowSink>,
     /// Set to stop the batch at the next wave boundary.
     pub cancel: Option<&'a AtomicBool>,
 }
 
-/// Header of the trial CSV.
-pub const CSV_HEADER: &str = "index,start_x_mm,start_y_mm,start_z_mm,start_gamma_deg,start_beta_deg,start_alpha_deg,\
-desired_x_mm,desired_y_mm,desired_z_mm,desired_gamma_deg,desired_beta_deg,desired_alpha_deg,outcome,converged_at,\
-measurements,final_x_mm,final_y_mm,final_z_mm,final_gamma_deg,final_beta_deg,final_alpha_deg\n";
-
-fn csv_row<W>(out: &mut String, index: u64, p: &TrialPoses<W>, r: &TrialResult) {
-    let _ = write!(out, "{index}");
-    for v in p.input.start.0.iter().chain(&p.input.desired.0) {
-        let _ = write!(out, ",{v}");
-    }
-    let _ = write!(out, ",{},", r.outcome.name());
-    if let Some(k) = r.converged_at {
-        let _ = write!(out, "{k}");
-    }
-    let _ = write!(out, ",{}", r.iterations);
-    match &r.final_offset {
-        Some(o) => o.iter().for_each(|v| {
-            let _ = write!(out, ",{v}");
-        }),
-        None => out.push_str(",,,,,,"),
-    }
-    out.push('\n');
+/// A task's rows, kept until its wave is handed to the sink in index order.
+struct TaskRows {
+    /// Per trial: index, poses, result, and its offsets' range in `offsets`.
+    rows: Vec<(u64, Pose, Pose, TrialResult, Range<usize>)>,
+    offsets: Vec<[f64; 6]>,
 }
 
 /// The chunk indices `[first, end)` that a range touches (chunk `c` holds trials
@@ -363,11 +348,12 @@ fn run_in<M: Kinematics>(
     let workers: Vec<Mutex<Accumulator>> = (0..pool.current_num_threads().max(1))
         .map(|_| Mutex::new(Accumulator::default()))
         .collect();
-    let mut trials_out = opts.trials_out;
-    if let Some(w) = trials_out.as_mut() {
-        w.write_all(CSV_HEADER.as_bytes()).map_err(RunError::Io)?;
+    let mut sink = opts.rows;
+    if let Some(w) = sink.as_mut() {
+        w.begin().map_err(RunError::Io)?;
     }
-    let want_rows = trials_out.is_some();
+    let want_rows = sink.is_some();
+    let want_offsets = sink.as_ref().is_some_and(|s| s.offsets());
     // Trials completed, for the progress callback's chunk-sized steps.
     let completed = AtomicU64::new(0);
     let total = range.end - range.start;
@@ -385,18 +371,30 @@ fn run_in<M: Kinematics>(
             });
         }
         tasks_of(&batch, &mut tasks);
-        let rows: Vec<Result<String, RunError>> = pool.install(|| {
+        let rows: Vec<Result<TaskRows, RunError>> = pool.install(|| {
             tasks
                 .par_iter()
                 .map(|task| {
                     let worker = rayon::current_thread_index().unwrap_or(0) % workers.len();
                     let mut acc = workers[worker].lock().unwrap_or_else(|p| p.into_inner());
-                    let mut rows = String::new();
+                    let mut rows = TaskRows {
+                        rows: Vec::new(),
+                        offsets: Vec::new(),
+                    };
                     for i in task.clone() {
-                        let (p, r) = ctx.run_trial(i, &mut acc, &mut ())?;
-                        if want_rows {
-                            csv_row(&mut rows, i, &p, &r);
+                        if !want_rows {
+                            ctx.run_trial(i, &mut acc, &mut ())?;
+                            continue;
                         }
+                        let from = rows.offsets.len();
+                        let (p, r) = if want_offsets {
+                            ctx.run_trial(i, &mut acc, &mut KeepOffsets(&mut rows.offsets))?
+                        } else {
+                            ctx.run_trial(i, &mut acc, &mut ())?
+                        };
+                        let to = rows.offsets.len();
+                        rows.rows
+                            .push((i, p.input.start, p.input.desired, r, from..to));
                     }
                     if let Some(cb) = opts.progress {
                         let before = completed.fetch_add(task.end - task.start, Ordering::Relaxed);
@@ -410,16 +408,25 @@ fn run_in<M: Kinematics>(
                 })
                 .collect()
         });
-        for r in rows {
-            let r = r?;
-            if let Some(w) = trials_out.as_mut() {
-                w.write_all(r.as_bytes()).map_err(RunError::Io)?;
+        for task in rows {
+            let task = task?;
+            if let Some(w) = sink.as_mut() {
+                for (index, start, desired, result, offsets) in task.rows {
+                    let row = TrialRow {
+                        index,
+                        start,
+                        desired,
+                        result,
+                        offsets: &task.offsets[offsets],
+                    };
+                    w.row(&row).map_err(RunError::Io)?;
+                }
             }
         }
         done_until = batch.last().map_or(done_until, |c| c.end);
     }
-    if let Some(w) = trials_out.as_mut() {
-        w.flush().map_err(RunError::Io)?;
+    if let Some(w) = sink.as_mut() {
+        w.finish().map_err(RunError::Io)?;
     }
     Ok(merge_workers(workers))
 }

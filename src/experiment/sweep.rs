@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::runner::{self, RunError, RunOptions};
 use super::spec::sweep::{points, SweepValue};
-use super::spec::{ExperimentSpec, PoseSource};
+use super::spec::ExperimentSpec;
 use crate::summary::{Engine, Summary, Timing, TrialRange, SCHEMA_VERSION};
 
 /// One point of a sweep's output.
@@ -72,11 +72,11 @@ pub fn run_sweep_cancellable(
         let opts = RunOptions {
             threads,
             progress,
-            trials_out: None,
+            rows: None,
             cancel,
         };
         let acc = runner::run(&p.spec, range, opts)?;
-        let random = matches!(p.spec.poses, PoseSource::Random(_));
+        let random = p.spec.random_poses();
         let mut summary = Summary::build(p.spec, range, acc, random)?;
         // Sweep points are not merged, so they leave out the mergeable state (most of a
         // summary's size); every derived statistic is there.

@@ -24,7 +24,7 @@ use std::fmt;
 use serde_json::Value;
 
 use crate::experiment::shard::Shard;
-use crate::experiment::{ExperimentSpec, PoseSource};
+use crate::experiment::ExperimentSpec;
 use crate::report::check::{json_differences, JsonDifference};
 use crate::report::read;
 use crate::summary::{experiment_hash, Accumulator, Engine, Summary, Timing, TrialRange};
@@ -220,7 +220,7 @@ fn check_derived(
     mut value: Value,
     s: &Summary<ExperimentSpec>,
 ) -> Result<(), MergeError> {
-    let random = matches!(s.experiment.poses, PoseSource::Random(_));
+    let random = s.experiment.random_poses();
     let cannot = |e: serde_json::Error| invalid(name, format!("cannot re-derive: {e}"));
     let mut rebuilt = Summary::build(s.experiment.clone(), s.trial_range, s.state.clone(), random)
         .map_err(cannot)?;
@@ -524,7 +524,7 @@ impl Merger {
                 missing: gaps,
             });
         }
-        let random = matches!(experiment.poses, PoseSource::Random(_));
+        let random = experiment.random_poses();
         let all = TrialRange {
             start: 0,
             end: trials,
@@ -565,7 +565,7 @@ mod tests {
         let opts = RunOptions {
             threads: 1,
             progress: None,
-            trials_out: None,
+            rows: None,
             cancel: None,
         };
         let acc = runner::run(spec, range, opts).expect("runs");

@@ -194,7 +194,7 @@ pub(crate) fn summary_text(trials: u64, seed: u64, eta: f64) -> String {
     let opts = RunOptions {
         threads: 1,
         progress: None,
-        trials_out: None,
+        rows: None,
         cancel: None,
     };
     let acc = runner::run(&spec, range, opts).expect("runs");

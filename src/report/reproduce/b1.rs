@@ -158,7 +158,7 @@ fn check_cases(spec: &ExperimentSpec) -> Result<(Vec<String>, u64), ReproduceErr
     Ok((labels, c.repeats))
 }
 
-fn noise_free(spec: &ExperimentSpec) -> Result<Vec<NoiseFree>, ReproduceError> {
+fn noise_free(spec: &ExperimentSpec, threads: usize) -> Result<Vec<NoiseFree>, ReproduceError> {
     let mut s = spec.clone();
     s.name = format!("{}-noise-free", spec.name);
     s.actuation.sigma_um = 0.0;
@@ -169,7 +169,7 @@ fn noise_free(spec: &ExperimentSpec) -> Result<Vec<NoiseFree>, ReproduceError> {
     }
     s.trials = TABLE_B1.len() as u64;
     let cfg: LoopConfig = s.localizer().config;
-    let run = run_all(&s).map_err(ReproduceError::Run)?;
+    let run = run_all(&s, threads).map_err(ReproduceError::Run)?;
     Ok(run
         .trials
         .iter()
@@ -184,15 +184,19 @@ fn noise_free(spec: &ExperimentSpec) -> Result<Vec<NoiseFree>, ReproduceError> {
 }
 
 impl B1Mode {
-    pub fn compute(spec: &ExperimentSpec, mode: StartMode) -> Result<B1Mode, ReproduceError> {
+    pub fn compute(
+        spec: &ExperimentSpec,
+        mode: StartMode,
+        threads: usize,
+    ) -> Result<B1Mode, ReproduceError> {
         let mut spec = spec.clone();
         spec.r#loop.start_mode = mode;
         if mode != StartMode::Exact {
             spec.name = format!("{}-{}", spec.name, mode.name());
         }
         let (labels, repeats) = check_cases(&spec)?;
-        let free = noise_free(&spec)?;
-        let run = run_all(&spec).map_err(ReproduceError::Run)?;
+        let free = noise_free(&spec, threads)?;
+        let run = run_all(&spec, threads).map_err(ReproduceError::Run)?;
         let cases = run
             .trials
             .chunks(repeats.max(1) as usize)

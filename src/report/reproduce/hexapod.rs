@@ -76,7 +76,7 @@ pub(crate) struct HexapodTable1 {
 }
 
 impl HexapodTable1 {
-    pub fn compute() -> Result<HexapodTable1, ReproduceError> {
+    pub fn compute(threads: usize) -> Result<HexapodTable1, ReproduceError> {
         let t1 = spec(HEXAPOD_TABLE1_TOML, "hexapod-table1.toml (embedded)")?;
         let t1n = spec(
             HEXAPOD_TABLE1_NOISE_TOML,
@@ -84,7 +84,7 @@ impl HexapodTable1 {
         )?;
         Ok(HexapodTable1 {
             table1: Table1::compute(&t1)?,
-            noise: Table1Noise::compute(&t1n)?,
+            noise: Table1Noise::compute(&t1n, threads)?,
         })
     }
 }

@@ -85,16 +85,16 @@ pub(crate) struct Reproduction {
 }
 
 impl Reproduction {
-    fn compute() -> Result<Reproduction, ReproduceError> {
+    fn compute(threads: usize) -> Result<Reproduction, ReproduceError> {
         let t1 = spec(TABLE1_TOML, "paper-table1.toml")?;
         let t1n = spec(TABLE1_NOISE_TOML, "paper-table1-noise.toml")?;
         let b1 = spec(B1_TOML, "paper-b1.toml")?;
         Ok(Reproduction {
             table1: table1::Table1::compute(&t1)?,
-            noise: table1::Table1Noise::compute(&t1n)?,
-            exact: b1::B1Mode::compute(&b1, StartMode::Exact)?,
-            home: b1::B1Mode::compute(&b1, StartMode::FromHome)?,
-            hexapod: hexapod::HexapodTable1::compute()?,
+            noise: table1::Table1Noise::compute(&t1n, threads)?,
+            exact: b1::B1Mode::compute(&b1, StartMode::Exact, threads)?,
+            home: b1::B1Mode::compute(&b1, StartMode::FromHome, threads)?,
+            hexapod: hexapod::HexapodTable1::compute(threads)?,
         })
     }
 }
@@ -167,9 +167,10 @@ fn figures(r: &Reproduction) -> Result<Vec<(String, String)>, ReproduceError> {
     Ok(out)
 }
 
-/// Runs the paper's experiments and makes the report (text and figures), without writing them.
-pub fn generate() -> Result<ReportFiles, ReproduceError> {
-    let r = Reproduction::compute()?;
+/// Runs the paper's experiments on `threads` worker threads (0: all cores; the report is the same
+/// at any count) and makes the report (text and figures), without writing them.
+pub fn generate(threads: usize) -> Result<ReportFiles, ReproduceError> {
+    let r = Reproduction::compute(threads)?;
     Ok(ReportFiles {
         markdown: text::render(&r),
         figures: figures(&r)?,
@@ -191,10 +192,11 @@ fn stage(
     Ok((tmp, path))
 }
 
-/// Runs the paper's experiments and writes `out_dir/REPRODUCTION.md` and its figures under
-/// `out_dir/figures/` (creating the folders); returns the files written, report first.
-pub fn write_report(out_dir: &Path) -> Result<Vec<PathBuf>, ReproduceError> {
-    let files = generate()?;
+/// Runs the paper's experiments (as [`generate`]) and writes `out_dir/REPRODUCTION.md` and its
+/// figures under `out_dir/figures/` (creating the folders); returns the files written, report
+/// first.
+pub fn write_report(out_dir: &Path, threads: usize) -> Result<Vec<PathBuf>, ReproduceError> {
+    let files = generate(threads)?;
     let fig_dir = out_dir.join(FIGURES_DIR);
     std::fs::create_dir_all(&fig_dir).map_err(|error| ReproduceError::Io {
         path: fig_dir.clone(),

@@ -149,13 +149,13 @@ pub(crate) struct Table1Noise {
 pub(crate) const RUN_ALL: usize = 8;
 
 impl Table1Noise {
-    pub fn compute(spec: &ExperimentSpec) -> Result<Table1Noise, ReproduceError> {
-        let stop = run_all(spec).map_err(ReproduceError::Run)?;
+    pub fn compute(spec: &ExperimentSpec, threads: usize) -> Result<Table1Noise, ReproduceError> {
+        let stop = run_all(spec, threads).map_err(ReproduceError::Run)?;
         let mut long = spec.clone();
         long.name = format!("{}-run-all", spec.name);
         long.r#loop.run_all = true;
         long.r#loop.max_iterations = RUN_ALL;
-        let all = run_all(&long).map_err(ReproduceError::Run)?;
+        let all = run_all(&long, threads).map_err(ReproduceError::Run)?;
         Ok(Table1Noise {
             stop,
             all,

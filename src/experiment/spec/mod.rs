@@ -38,13 +38,16 @@ use crate::mechanisms::Mechanism;
 use crate::sensing::{Sensing, SensorNoise, Targets, DEFAULT_PSD_HALF_SIZE_MM, DEFAULT_TARGETS_MM};
 
 /// The shipped default experiment (`experiments/default.toml`).
-pub const DEFAULT_EXPERIMENT_TOML: &str = include_str!("../../experiments/default.toml");
+pub const DEFAULT_EXPERIMENT_TOML: &str = include_str!("../../../experiments/default.toml");
 
 /// Origin named in errors about [`DEFAULT_EXPERIMENT_TOML`].
 pub const EMBEDDED_DEFAULT_ORIGIN: &str = "<embedded default>";
 
 /// Default master seed.
 pub const DEFAULT_SEED: u64 = 1;
+
+/// Default joint noise per move, micrometres (`actuation.sigma_um`, the paper's: 3 sigma = 0.1 um).
+pub const DEFAULT_SIGMA_UM: f64 = 0.0333;
 
 /// Default number of trials of a random experiment.
 pub const DEFAULT_TRIALS: u64 = 10_000;
@@ -94,7 +97,7 @@ impl Default for ActuationSpec {
     fn default() -> Self {
         ActuationSpec {
             eta: Actuation::PAPER.eta,
-            sigma_um: 0.0333,
+            sigma_um: DEFAULT_SIGMA_UM,
         }
     }
 }
@@ -554,6 +557,12 @@ impl ExperimentSpec {
     /// Number of trials.
     pub fn trials(&self) -> u64 {
         self.trials
+    }
+
+    /// Whether the poses are drawn at random (`[poses]` boxes), not an explicit list of cases:
+    /// what [`crate::summary::Summary::build`] is told (a sampler block only for drawn poses).
+    pub fn random_poses(&self) -> bool {
+        matches!(self.poses, PoseSource::Random(_))
     }
 
     /// For a cases experiment, the case (index and case) of trial `index`: trial `i` runs case
