@@ -6,7 +6,7 @@
 //! (static dispatch, no vtable, no allocation), so the spec, the runner, the trial report and the
 //! Python package hold "the mechanism of this experiment" as one `Copy` value chosen at run time.
 //! A mechanism of a user's own needs no variant: the engine runs it directly
-//! (`examples/hexaglide.rs`).
+//! (`examples/hexaglide/`).
 
 use crate::geometry::{Isometry, Pose};
 use crate::hexapod::{HexWarm, Hexapod};

@@ -452,7 +452,7 @@ enum Hit {
 }
 
 /// Where ray `u` (from the origin) meets the PSD at `world_from_psd`. The detector faces the
-/// source along -y of its frame (MODEL.md: normal y_D, facing the source), so a ray reads only
+/// source along -y of its frame (docs/model.md: normal y_D, facing the source), so a ray reads only
 /// travelling along +y_D, with the PSD in front of the source (`t > 0`).
 fn hit(world_from_psd: &Isometry, u: Vec3) -> Hit {
     let normal = world_from_psd.rot.column(1);

@@ -486,17 +486,23 @@ fn a_character_device_is_written_through_and_stays_a_device() {
     );
 }
 
-/// `losloc args` with its stdout a pipe whose reader is gone before it writes.
+/// `losloc args` with its stdout a pipe whose reader is gone before the command starts (closed
+/// before the spawn, so however fast the command writes, no write ever finds a reader).
 fn into_closed_pipe(dir: &Path, args: &[&str]) -> std::process::Output {
-    let mut child = Command::new(bin())
+    use std::os::fd::{FromRawFd, OwnedFd};
+    let mut fds = [0; 2];
+    // SAFETY: `fds` has room for the two descriptors `pipe` writes.
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0, "pipe()");
+    // SAFETY: both descriptors were just opened by `pipe` and are owned here alone.
+    let (reader, writer) = unsafe { (OwnedFd::from_raw_fd(fds[0]), OwnedFd::from_raw_fd(fds[1])) };
+    drop(reader);
+    Command::new(bin())
         .args(args)
         .current_dir(dir)
-        .stdout(Stdio::piped())
+        .stdout(Stdio::from(writer))
         .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    drop(child.stdout.take());
-    child.wait_with_output().unwrap()
+        .output()
+        .unwrap()
 }
 
 #[test]
@@ -615,7 +621,7 @@ const DAMAGES: &[Damage] = &[
         )
     }),
     ("schema_version", |t| {
-        replace_first(t, "\"schema_version\": 2", "\"schema_version\": 1")
+        replace_first(t, "\"schema_version\": 3", "\"schema_version\": 2")
     }),
 ];
 

@@ -288,7 +288,7 @@ fn the_scan_reads_the_places_it_names() {
         "docs/mechanisms.md",
         "docs/REPRODUCTION.md",
         "src/report/reproduce/text.rs",
-        "src/kinematics.rs",
+        "src/pprs/mod.rs",
         "python/tests/test_hexapod.py",
         "experiments/paper-b1.toml",
         "tests/table1.rs",

@@ -10,7 +10,7 @@ DESIRED = [9.0, 306.0, -10.0, -5.0, 7.0, -2.0]
 TRUE_POSE = np.array(DESIRED) + np.array([0.03, -0.02, 0.04, 0.01, -0.02, 0.015])
 
 
-# A hexapod's datasheet joints (base, platform), (6, 3) each: MECHANISMS.md's symmetric design.
+# A hexapod's datasheet joints (base, platform), (6, 3) each: docs/mechanisms.md's symmetric design.
 DATASHEET = [np.array([[r * np.cos(np.radians(a)), r * np.sin(np.radians(a)), 0.0] for a in angles])
              for r, angles in ((150.0, (-10, 10, 110, 130, 230, 250)),
                                (75.0, (-50, 50, 70, 170, 190, 290)))]

@@ -12,7 +12,7 @@
 //! monomorphized for each implementation. The shipped ones are folders of their own (the
 //! paper's 3xPPRS, `crate::pprs`, and the 6-UPS hexapod, `crate::hexapod`), listed once in
 //! `crate::mechanisms`, whose enum is what an experiment file's `kind` picks; a mechanism of a
-//! user's own implements [`Kinematics`] outside the library (`examples/hexaglide.rs`).
+//! user's own implements [`Kinematics`] outside the library (`examples/hexaglide/`).
 
 mod admissibility;
 mod error;
