@@ -120,7 +120,7 @@ fn another_seed_passes_the_statistical_comparison() {
 }
 
 /// An edited deterministic field no longer follows from the summary's state: `check` refuses the
-/// file as `merge` does (exit 2, merge's message) instead of judging it (issue 28).
+/// file as `merge` does (exit 2, merge's message) instead of judging it.
 #[test]
 fn an_edited_deterministic_field_is_refused_as_merge_refuses_it() {
     let dir = tempfile::tempdir().unwrap();

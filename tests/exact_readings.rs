@@ -1,4 +1,4 @@
-//! With exact readings every estimator finds the pose (issue 16): random admissible poses, every
+//! With exact readings every estimator finds the pose: random admissible poses, every
 //! shipped target pattern and a few random lists, every [`Method`], zero failures and every
 //! estimate within 1e-8 mm / deg of the truth.
 //!

@@ -1,4 +1,4 @@
-//! The floor (`benches/support/floor.rs`, issue 13's speed reference) is the library's trial:
+//! The floor (`benches/support/floor.rs`, the speed reference) is the library's trial:
 //! on the noisy Table 1 case, trial for trial on the same streams, the same outcome, the same
 //! measurements and the same final offset as `Localizer::trial`.
 

@@ -209,7 +209,15 @@ fn submodules_of_a_folder_import_each_other_without_circles() {
     for ((top, sub), imports) in &lib.inner {
         folders.entry(top).or_default().insert(sub, imports);
     }
-    for folder in ["experiment", "report", "mechanism", "pprs", "hexapod"] {
+    for folder in [
+        "experiment",
+        "report",
+        "mechanism",
+        "pprs",
+        "hexapod",
+        "localization",
+        "estimation",
+    ] {
         assert!(folders.contains_key(folder), "{folder}/ not read");
     }
     for (folder, graph) in &folders {

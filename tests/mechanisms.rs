@@ -1,4 +1,4 @@
-//! The 6-UPS hexapod end to end (issue 12), through the library and the binary, on fixed seeds:
+//! The 6-UPS hexapod end to end, through the library and the binary, on fixed seeds:
 //! the Table 1 motion without noise (offsets shrink by about -eta per measurement) and with the
 //! paper's noise (converged at 3 or 4), the hexapod's default experiment byte-identical at any
 //! thread count and sharding, `merge` and `check` refusing to mix mechanisms, every bad

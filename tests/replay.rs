@@ -1,4 +1,4 @@
-//! Every path replays the same trial (issue 11): with a sensor model on, the reproduction report's
+//! Every path replays the same trial: with a sensor model on, the reproduction report's
 //! trial-by-trial run (`report::reproduce::run_all`), the batch (`experiment::runner::run`, its
 //! trial CSV and accumulator) and `losloc trial --from-experiment`'s report
 //! (`report::trial::run`) give the same trials, bit for bit.

@@ -6,7 +6,7 @@
 //! exact readings, the paper's estimator, eta = 0.02 and sigma = 0.0333 um, exact start, the
 //! library's tolerances and stopping rule), written with `[f64; 3]` arrays only: no faer, no
 //! statistics, no allocation, no library code beyond the caller's random stream. The model is
-//! `docs/model.md`'s, step for step as `src/localization.rs` runs it:
+//! `docs/model.md`'s, step for step as `src/localization/` runs it:
 //!
 //! - IK (Eq. A6-A9) of the start and the desired pose; the rays aimed at the desired PSD (Eq. 4).
 //! - Each measurement: the move `IK(P_d) - believed` executed as `(1 + eta) dq + sigma n` (six

@@ -14,7 +14,7 @@
 //! it also run from both planar-pose hypotheses of `estimation::ippe` (IPPE) and keep the lowest
 //! cost.
 
-use super::{Estimate, EstimationError, EstimatorConfig, RAYS};
+use super::{Estimate, EstimationError, EstimatorConfig, FitReport, RAYS};
 use crate::fisher::{
     inverse2, local_derivative, local_reading, reading_covariance, reading_covariance_is_uniform,
     Hit,
@@ -235,8 +235,73 @@ struct Stop {
 /// distance left is smaller still), which changes no estimate's error statistics.
 const WHITENED_DECREASE_TOL: f64 = 1e-8;
 
-/// One Levenberg-Marquardt fit from `start`: the final pose and its cost (`None` when a ray
-/// misses the start's plane or the start is abandoned against `best`, the lowest cost so far).
+/// Why a Levenberg-Marquardt fit stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Termination {
+    /// The cost reached the readings' rounding level.
+    CostFloor,
+    /// A step within the step tolerance (accepted, or not lowering the cost: the minimum to
+    /// rounding).
+    SmallStep,
+    /// An accepted step lowered the cost by at most the fit's decrease tolerance.
+    Stalled,
+    /// The damping grew past its limit without a step that lowers the cost.
+    DampingLimit,
+    /// The iteration limit.
+    MaxIterations,
+}
+
+/// A fit's result: the PSD pose, its cost, the iterations it took and why it stopped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Fit {
+    pub(super) at: Isometry,
+    pub(super) cost: f64,
+    pub(super) iterations: usize,
+    pub(super) termination: Termination,
+}
+
+/// The state of a fit between iterations: the iterate, its cost and normal equations, the
+/// damping and the chord factors.
+struct Lm {
+    at: Isometry,
+    cost: f64,
+    normal: Normal,
+    terms: Terms,
+    lambda: f64,
+    lu: linalg::LuFactors<6>,
+    kept: bool,
+    last_decrease: f64,
+}
+
+impl Lm {
+    /// The damped step `(J^T J + lambda diag(J^T J)) b = -J^T r`, on the kept chord factors when
+    /// `reuse`; `None` when the matrix is singular.
+    fn step(&mut self, reuse: bool) -> Option<[f64; 6]> {
+        let factored = reuse || {
+            // Column-major `J^T J + lambda diag(J^T J)` (symmetric: rows and columns alike).
+            let mut a = self.normal.jtj;
+            for (p, col) in a.iter_mut().enumerate() {
+                col[p] += self.lambda * self.normal.jtj[p][p];
+            }
+            self.lu.refactor(&a).is_ok()
+        };
+        let rhs = self.normal.jtr.map(|v| -v);
+        if factored {
+            self.lu.solve(&rhs).ok()
+        } else {
+            None
+        }
+    }
+
+    /// Raises the damping by `factor`; `false` past its limit.
+    fn damp(&mut self, factor: f64) -> bool {
+        self.lambda *= factor;
+        self.lambda <= 1e12
+    }
+}
+
+/// One Levenberg-Marquardt fit from `start` (`None` when a ray misses the start's plane or the
+/// start is abandoned against `best`, the lowest cost so far).
 fn fit(
     aim: &Aim,
     readings: &Readings,
@@ -244,82 +309,85 @@ fn fit(
     start: &Isometry,
     best: Option<f64>,
     stop: Stop,
-) -> Option<(Isometry, f64)> {
-    let mut at = *start;
-    let mut cost = cost_at(aim, readings, w, &at)?;
-    let mut normal = Normal {
-        jtj: [[0.0; 6]; 6],
-        jtr: [0.0; 6],
+) -> Option<Fit> {
+    let mut lm = Lm {
+        at: *start,
+        cost: cost_at(aim, readings, w, start)?,
+        normal: Normal {
+            jtj: [[0.0; 6]; 6],
+            jtr: [0.0; 6],
+        },
+        terms: Terms::Stale,
+        lambda: 1e-3,
+        lu: linalg::LuFactors::<6>::default(),
+        kept: false,
+        last_decrease: f64::INFINITY,
     };
-    let mut terms = Terms::Stale;
     let floor = 2.0 * aim.len() as f64 * RESIDUAL_FLOOR * RESIDUAL_FLOOR;
-    let mut lambda = 1e-3;
     // Chord steps (whitened fits): the factors of an earlier damped matrix, kept while each
     // accepted step lowers the cost at least ten times less than the one before.
     let chord = stop.decrease > 0.0;
-    let mut lu = linalg::LuFactors::<6>::default();
-    let mut kept = false;
-    let mut last_decrease = f64::INFINITY;
+    let done = |lm: Lm, iterations, termination| Fit {
+        at: lm.at,
+        cost: lm.cost,
+        iterations,
+        termination,
+    };
     for it in 0..MAX_ITERATIONS {
-        if cost <= floor {
-            break;
+        if lm.cost <= floor {
+            return Some(done(lm, it, Termination::CostFloor));
         }
-        if let Some(b) = best {
-            if it >= ABANDON_AFTER && cost > ABANDON_FACTOR * b + ABANDON_MARGIN {
-                return None;
-            }
+        if best
+            .is_some_and(|b| it >= ABANDON_AFTER && lm.cost > ABANDON_FACTOR * b + ABANDON_MARGIN)
+        {
+            return None;
         }
-        let reuse = std::mem::take(&mut kept);
+        let reuse = std::mem::take(&mut lm.kept);
         let need = if reuse { Terms::Gradient } else { Terms::Full };
-        if terms < need {
-            accumulate(aim, readings, w, &at, &mut normal, need == Terms::Full)?;
-            terms = need;
+        if lm.terms < need {
+            accumulate(
+                aim,
+                readings,
+                w,
+                &lm.at,
+                &mut lm.normal,
+                need == Terms::Full,
+            )?;
+            lm.terms = need;
         }
-        let factored = reuse || {
-            // Column-major `J^T J + lambda diag(J^T J)` (symmetric: rows and columns alike).
-            let mut a = normal.jtj;
-            for (p, col) in a.iter_mut().enumerate() {
-                col[p] += lambda * normal.jtj[p][p];
-            }
-            lu.refactor(&a).is_ok()
-        };
-        let rhs = normal.jtr.map(|v| -v);
-        let solved = if factored { lu.solve(&rhs).ok() } else { None };
-        let Some(b) = solved else {
-            lambda *= 10.0;
-            if lambda > 1e12 {
-                break;
+        let Some(b) = lm.step(reuse) else {
+            if !lm.damp(10.0) {
+                return Some(done(lm, it + 1, Termination::DampingLimit));
             }
             continue;
         };
         let small = b[..3].iter().all(|v| v.abs() <= STEP_TOL_MM)
             && b[3..].iter().all(|v| v.abs() <= STEP_TOL_MM * 1e-2);
-        let cand = apply(&at, &b);
-        match cost_at(aim, readings, w, &cand).filter(|&c| c <= cost) {
+        let cand = apply(&lm.at, &b);
+        match cost_at(aim, readings, w, &cand).filter(|&c| c <= lm.cost) {
             Some(next) => {
-                let decrease = cost - next;
-                let stalled = decrease <= COST_RTOL * cost || decrease <= stop.decrease;
-                at = cand;
-                cost = next;
-                terms = Terms::Stale;
-                lambda = (lambda / 3.0).max(1e-12);
+                let decrease = lm.cost - next;
+                let stalled = decrease <= COST_RTOL * lm.cost || decrease <= stop.decrease;
+                (lm.at, lm.cost, lm.terms) = (cand, next, Terms::Stale);
+                lm.lambda = (lm.lambda / 3.0).max(1e-12);
                 if small || stalled {
-                    break;
+                    let why = if small {
+                        Termination::SmallStep
+                    } else {
+                        Termination::Stalled
+                    };
+                    return Some(done(lm, it + 1, why));
                 }
-                kept = chord && decrease <= 0.1 * last_decrease;
-                last_decrease = decrease;
+                lm.kept = chord && decrease <= 0.1 * lm.last_decrease;
+                lm.last_decrease = decrease;
             }
             // A step this small that does not lower the cost: the minimum to rounding.
-            None if small => break,
-            None => {
-                lambda *= 4.0;
-                if lambda > 1e12 {
-                    break;
-                }
-            }
+            None if small => return Some(done(lm, it + 1, Termination::SmallStep)),
+            None if !lm.damp(4.0) => return Some(done(lm, it + 1, Termination::DampingLimit)),
+            None => {}
         }
     }
-    Some((at, cost))
+    Some(done(lm, MAX_ITERATIONS, Termination::MaxIterations))
 }
 
 /// Gauss-Newton (Levenberg-Marquardt) on exact readings from `start`, unit weights: the PSD pose
@@ -335,7 +403,7 @@ pub(super) fn polish(aim: &Aim, readings: &Readings, start: &Isometry) -> Option
         None,
         Stop { decrease: 0.0 },
     )
-    .map(|(at, _)| at)
+    .map(|f| f.at)
 }
 
 /// The PSD pose mirrored about the line of sight: the plane tilted by the smallest rotation that
@@ -456,14 +524,14 @@ pub fn estimate(
             WHITENED_DECREASE_TOL
         },
     };
-    let mut best: Option<(Isometry, f64)> = None;
+    let mut best: Option<Fit> = None;
     let mut w = Whitening::UNIT;
     let mut weighted = false;
     if let Some(p) = paper {
         w.fill(aim, noise, p).ok_or(EstimationError::NoStart)?;
         weighted = true;
         best = fit(aim, readings, &w, p, None, stop);
-        if best.is_some_and(|(_, cost)| cost <= mirror_gate(aim.len(), noise)) {
+        if best.is_some_and(|f| f.cost <= mirror_gate(aim.len(), noise)) {
             return finish(aim, readings, platform_from_psd, cfg, best);
         }
     }
@@ -480,9 +548,9 @@ pub fn estimate(
         w.fill(aim, noise, first).ok_or(EstimationError::NoStart)?;
     }
     for s in others.iter().flatten() {
-        if let Some((pose, cost)) = fit(aim, readings, &w, s, best.map(|b| b.1), stop) {
-            if best.is_none_or(|(_, c)| cost < c) {
-                best = Some((pose, cost));
+        if let Some(f) = fit(aim, readings, &w, s, best.map(|b| b.cost), stop) {
+            if best.is_none_or(|b| f.cost < b.cost) {
+                best = Some(f);
             }
         }
     }
@@ -495,9 +563,10 @@ fn finish(
     readings: &Readings,
     platform_from_psd: &Isometry,
     cfg: &EstimatorConfig,
-    best: Option<(Isometry, f64)>,
+    best: Option<Fit>,
 ) -> Result<Estimate, EstimationError> {
-    let (world_from_psd, _) = best.ok_or(EstimationError::NoStart)?;
+    let fit = best.ok_or(EstimationError::NoStart)?;
+    let world_from_psd = fit.at;
     let residual_mm = super::reading_residual(aim, readings, &world_from_psd);
     if !(residual_mm <= cfg.consistency_tol_mm()) {
         return Err(EstimationError::Inconsistent { residual_mm });
@@ -514,6 +583,10 @@ fn finish(
         world_from_psd,
         lengths_mm,
         mismatch_mm: 0.0,
+        fit: Some(FitReport {
+            iterations: fit.iterations,
+            termination: fit.termination,
+        }),
     })
 }
 
@@ -661,6 +734,89 @@ mod tests {
     }
 
     #[test]
+    fn a_fit_says_why_it_stopped() {
+        let s = Sensing {
+            noise: noise_um(0.003),
+            ..Sensing::default()
+        };
+        let mut rng = streams::sensing_rng(9, 0);
+        let mut seen = std::collections::BTreeSet::new();
+        for psd in random_psd_poses(50, 11) {
+            let aim = s.aim(&psd);
+            let r = s.read_noisy(&aim, &psd, &mut rng).unwrap();
+            let w = Whitening::new(&aim, &s.noise, &psd).unwrap();
+            // Whitened, from the true pose nudged: stops on its decrease or step tests, within
+            // the iteration limit.
+            let start = apply(&psd, &[0.01, -0.01, 0.02, 1e-4, -1e-4, 2e-4]);
+            let f = fit(&aim, &r, &w, &start, None, WHITENED).unwrap();
+            assert!(f.iterations >= 1 && f.iterations < MAX_ITERATIONS, "{f:?}");
+            assert!(
+                matches!(f.termination, Termination::Stalled | Termination::SmallStep),
+                "{f:?}"
+            );
+            seen.insert(format!("{:?}", f.termination));
+            // Exact readings from their own pose: the cost is at the floor before any step.
+            let exact = s.read(&aim, &psd).unwrap();
+            let f = fit(
+                &aim,
+                &exact,
+                &Whitening::UNIT,
+                &psd,
+                None,
+                Stop { decrease: 0.0 },
+            );
+            let f = f.unwrap();
+            if f.termination == Termination::CostFloor {
+                assert_eq!(f.iterations, 0, "{f:?}");
+            }
+        }
+        // A start on the other side of the source: every ray misses its plane, no fit.
+        let psd = random_psd_poses(1, 3)[0];
+        let aim = s.aim(&psd);
+        let r = s.read(&aim, &psd).unwrap();
+        let away = Isometry::new(psd.rot, psd.trans * -1.0);
+        assert!(fit(&aim, &r, &Whitening::UNIT, &away, None, WHITENED).is_none());
+        assert!(!seen.is_empty());
+    }
+
+    #[test]
+    fn the_ml_estimate_reports_its_fit_and_the_papers_none() {
+        let s = Sensing {
+            noise: noise_um(0.003),
+            ..Sensing::default()
+        };
+        let psd = random_psd_poses(1, 5)[0];
+        let aim = s.aim(&psd);
+        let r = s
+            .read_noisy(&aim, &psd, &mut streams::sensing_rng(2, 0))
+            .unwrap();
+        // The noise level the loop gives its estimator (`Localizer::trial`).
+        let cfg = EstimatorConfig {
+            noise_mm: s.noise.reading_sigma_mm(aim.lengths_mm[0]),
+            ..EstimatorConfig::default()
+        };
+        let ml = super::super::Estimator {
+            method: super::super::Method::Ml,
+            config: cfg,
+            noise: s.noise,
+            platform_from_psd: Isometry::IDENTITY,
+        };
+        let e = ml.estimate(&aim, &r, &mut Default::default());
+        let fit = e
+            .result
+            .unwrap()
+            .fit
+            .expect("an ml estimate reports its fit");
+        assert!(fit.iterations >= 1, "{fit:?}");
+        let paper = super::super::Estimator {
+            method: super::super::Method::Paper,
+            ..ml
+        };
+        let e = paper.estimate(&aim, &r, &mut Default::default());
+        assert_eq!(e.result.unwrap().fit, None);
+    }
+
+    #[test]
     fn one_whitening_for_all_rays_is_each_ray_s_own() {
         let models = [
             noise_um(0.003),
@@ -745,7 +901,7 @@ mod tests {
             let hyp = crate::estimation::ippe::planar_hypotheses(&aim, &r).unwrap();
             let mut found = None;
             for h in hyp {
-                let (at, cost) = fit(&aim, &r, &w, &h, None, WHITENED).unwrap();
+                let Fit { at, cost, .. } = fit(&aim, &r, &w, &h, None, WHITENED).unwrap();
                 if picks_mirror(&aim, &psd, &at) {
                     found = Some(cost);
                 } else {

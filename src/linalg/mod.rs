@@ -503,7 +503,7 @@ pub fn mul3(a: &[[f64; 3]; 3], x: [f64; 3]) -> [f64; 3] {
 }
 
 #[cfg(test)]
-#[path = "../benches/support/solve3_hand.rs"]
+#[path = "../../benches/support/solve3_hand.rs"]
 mod solve3_hand;
 
 #[cfg(test)]

@@ -1,0 +1,464 @@
+//! The correction loop (the paper's Section III.C, Figure 3; conventions of `docs/model.md`).
+//!
+//! The platform starts at `IK(P_start)` (exact start) or at `(1 + eta) IK(P_start)` (from home).
+//! Move 1 commands `IK(P_d) - IK(P_start)`. Measurement k estimates `P_est,k` from the PSD
+//! readings; `offset_k = P_est,k - P_d`. The loop has converged at k when every offset component is
+//! within the tolerance; otherwise it commands `IK(P_d) - IK(P_est,k)` and measures again.
+//! One trial allocates nothing: its state lives on the stack, and per-iteration records go to an
+//! [`Observer`] chosen by the caller.
+
+mod input;
+mod observer;
+mod outcome;
+mod study;
+
+pub use input::{PoseError, TrialInput};
+pub use observer::{BoundMode, Comparison, IterationRecord, Measurement, Observer};
+pub use outcome::{Outcome, OutcomeKind, StartFlags, TrialResult};
+pub use study::Study;
+use study::StudyObserver;
+
+use rand::Rng;
+
+use crate::actuation::Actuation;
+use crate::estimation::{Estimate, Estimator, EstimatorConfig, EstimatorWarm, Method};
+use crate::fisher;
+use crate::geometry::{Isometry, Pose};
+use crate::mechanism::{JointLimitError, JointsMm, Kinematics};
+use crate::mechanisms::Mechanism;
+use crate::sensing::{Aim, Readings, Sensing};
+
+/// Default translation tolerance (mm), Table B1's heading.
+pub const DEFAULT_TOLERANCE_MM: f64 = 0.00012;
+/// Default rotation tolerance (deg), Table B1's heading (the prose's 0.000035 is a typo).
+pub const DEFAULT_TOLERANCE_DEG: f64 = 0.00035;
+/// Default maximum number of measurements.
+pub const DEFAULT_MAX_ITERATIONS: usize = 10;
+
+/// Where the platform is before move 1.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StartMode {
+    /// Exactly at `IK(P_start)`.
+    #[default]
+    Exact,
+    /// At `(1 + eta) IK(P_start)`: it reached the start from home with the same error.
+    FromHome,
+}
+
+impl StartMode {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            StartMode::Exact => "exact",
+            StartMode::FromHome => "from-home",
+        }
+    }
+}
+
+/// Settings of the loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopConfig {
+    /// Translation tolerance (mm).
+    pub tolerance_mm: f64,
+    /// Rotation tolerance (deg).
+    pub tolerance_deg: f64,
+    /// Largest number of measurements (at least 1).
+    pub max_iterations: usize,
+    /// Run all `max_iterations` measurements without stopping at convergence.
+    pub run_all: bool,
+    /// Start mode.
+    pub start_mode: StartMode,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        LoopConfig {
+            tolerance_mm: DEFAULT_TOLERANCE_MM,
+            tolerance_deg: DEFAULT_TOLERANCE_DEG,
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            run_all: false,
+            start_mode: StartMode::Exact,
+        }
+    }
+}
+
+impl LoopConfig {
+    /// True when every component of `offset` is within the tolerance.
+    pub fn within_tolerance(&self, offset: &[f64; 6]) -> bool {
+        offset[..3].iter().all(|v| v.abs() <= self.tolerance_mm)
+            && offset[3..].iter().all(|v| v.abs() <= self.tolerance_deg)
+    }
+}
+
+/// Everything a trial needs besides its poses and its random stream. Generic over the
+/// mechanism (monomorphized: the shipped [`Mechanism`] by default, or a user's own
+/// [`Kinematics`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Localizer<M = Mechanism> {
+    /// The mechanism.
+    pub mechanism: M,
+    /// Rays and PSD.
+    pub sensing: Sensing,
+    /// The estimator's settings.
+    pub estimator: EstimatorConfig,
+    /// Which estimator the loop uses.
+    pub method: Method,
+    /// The actuation error model.
+    pub actuation: Actuation,
+    /// The loop's settings.
+    pub config: LoopConfig,
+    /// The observer's sensing study (opt-in; nothing by default).
+    pub study: Study,
+}
+
+impl Localizer {
+    /// The paper's set-up: mechanism, default targets, estimator, eta and sigma, tolerances.
+    pub fn paper() -> Localizer {
+        Localizer {
+            mechanism: Mechanism::paper(),
+            sensing: Sensing::default(),
+            estimator: EstimatorConfig::default(),
+            method: Method::Paper,
+            actuation: Actuation::PAPER,
+            config: LoopConfig::default(),
+            study: Study::default(),
+        }
+    }
+}
+
+impl<M> Localizer<M> {
+    /// The same set-up on another mechanism (a user's own [`Kinematics`], or another shipped
+    /// one).
+    pub fn with_mechanism<N>(self, mechanism: N) -> Localizer<N> {
+        Localizer {
+            mechanism,
+            sensing: self.sensing,
+            estimator: self.estimator,
+            method: self.method,
+            actuation: self.actuation,
+            config: self.config,
+            study: self.study,
+        }
+    }
+}
+
+impl<M: Kinematics> Localizer<M> {
+    /// The one trial loop: runs `input`, drawing actuation noise from `actuation` and sensing
+    /// noise (with a sensor model on) from `sensing`, reporting each measurement to `observer`.
+    /// Each step of a measurement is its own: command, measurement, estimation. The batch, the
+    /// single-trial report and the reproduction report all call it with the trial's own streams
+    /// (`crate::experiment::streams`), so every path replays the same trial bit for bit. With a
+    /// sensor model on, the study (`self.study`) observes beside `observer`.
+    pub fn trial<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        input: &TrialInput<M::Warm>,
+        actuation: &mut A,
+        sensing: &mut S,
+        observer: &mut O,
+    ) -> TrialResult {
+        // The aim (2 KiB) stays in this frame; the loop borrows it.
+        let desired_psd = self.mechanism.world_from_psd(&input.desired.to_isometry());
+        let aim = self.sensing.aim(&desired_psd);
+        let (setup, mut result) = self.setup(input, &aim, &desired_psd);
+        let streams = (actuation, sensing);
+        let ended = if !self.sensing.noise.is_exact() && self.study.per_measurement() {
+            let mut study = StudyObserver::new(self.study, observer);
+            self.correct(input, &setup, &mut result, streams, &mut study)
+        } else {
+            self.correct(input, &setup, &mut result, streams, observer)
+        };
+        result.outcome = ended.unwrap_or_else(|stopped| stopped);
+        observer.finished(&result);
+        result
+    }
+
+    /// What a trial fixes before move 1, given the aim at the desired pose (`desired_psd`): the
+    /// loop's estimator (its noise level from the aimed ray lengths), and with a sensor model on
+    /// the bound at the desired pose.
+    fn setup<'a>(
+        &self,
+        input: &TrialInput<M::Warm>,
+        aim: &'a Aim,
+        desired_psd: &Isometry,
+    ) -> (Setup<'a>, TrialResult) {
+        let m = &self.mechanism;
+        let noise = self.sensing.noise;
+        let noisy = !noise.is_exact();
+        let config = EstimatorConfig {
+            noise_mm: if noisy {
+                noise.reading_sigma_mm(aim.lengths_mm[0])
+            } else {
+                self.estimator.noise_mm
+            },
+            ..self.estimator
+        };
+        let estimator = Estimator {
+            method: self.method,
+            config,
+            noise,
+            platform_from_psd: m.platform_from_psd(),
+        };
+        let desired_crlb_std = if noisy {
+            fisher::crlb(aim, &noise, &input.desired, desired_psd).map(|b| b.std)
+        } else {
+            None
+        };
+        let result = TrialResult {
+            outcome: Outcome::IterationLimit,
+            converged_at: None,
+            iterations: 0,
+            first_offset: None,
+            final_offset: None,
+            final_estimation_error: None,
+            desired_joints_mm: input.desired_ik.joints,
+            start_joints_mm: input.start_ik.joints,
+            start_flags: input.start_flags,
+            desired_crlb_std,
+            bound_above_tolerance: desired_crlb_std.map(|b| self.config.above_tolerance(&b)),
+        };
+        (Setup { aim, estimator }, result)
+    }
+
+    /// The correction loop: measurement `k` commands a move, measures, estimates, and stops
+    /// within tolerance or at the limit of measurements (`Ok`), or at a failure (`Err`).
+    fn correct<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        input: &TrialInput<M::Warm>,
+        setup: &Setup<'_>,
+        result: &mut TrialResult,
+        (actuation, sensing): (&mut A, &mut S),
+        observer: &mut O,
+    ) -> Result<Outcome, Outcome> {
+        let cfg = &self.config;
+        let mut q = input.start_ik.joints;
+        if cfg.start_mode == StartMode::FromHome {
+            q.iter_mut().for_each(|v| *v *= 1.0 + self.actuation.eta);
+        }
+        // Carried across measurements: the FK's angles and factors, the estimator's factors.
+        let mut fk = input.desired_ik.warm;
+        let mut warm = EstimatorWarm::default();
+        let mut believed = input.start_ik.joints;
+        // One readings buffer per trial (1 KiB), filled in place by each measurement.
+        let mut readings = Readings::zeros(setup.aim.len());
+        for k in 1..=cfg.max_iterations.max(1) {
+            // Command: IK(P_d) - IK(P_est), executed with the actuation error.
+            self.command(&mut q, &input.desired_ik.joints, &believed, actuation)
+                .map_err(|error| Outcome::JointLimitExceeded {
+                    iteration: k,
+                    error,
+                })?;
+            // Measurement.
+            let truth = self.measure(&q, &mut fk, setup.aim, sensing, k, &mut readings)?;
+            // Estimation.
+            let estimates = setup.estimator.estimate(setup.aim, &readings, &mut warm);
+            observer.measurement(&Measurement {
+                iteration: k,
+                aim: setup.aim,
+                readings: &readings,
+                true_pose: &truth.pose,
+                true_psd: &truth.psd,
+                estimator: &setup.estimator,
+                estimates: &estimates,
+                desired_crlb_std: result.desired_crlb_std.as_ref(),
+            });
+            let est = estimates
+                .result
+                .map_err(|error| Outcome::EstimationFailed {
+                    iteration: k,
+                    error,
+                })?;
+            let offset = record(k, &est, &truth, &q, &input.desired, result, observer);
+            if cfg.within_tolerance(&offset) && result.converged_at.is_none() {
+                result.converged_at = Some(k);
+                if !cfg.run_all {
+                    return Ok(Outcome::Converged { at: k });
+                }
+            }
+            if k == cfg.max_iterations {
+                break;
+            }
+            believed = match self.mechanism.inverse(&est.pose) {
+                Ok(ik) => ik.joints,
+                Err(_) => return Err(Outcome::CorrectionUnreachable { iteration: k }),
+            };
+        }
+        Ok(match result.converged_at {
+            Some(at) => Outcome::Converged { at },
+            None => Outcome::IterationLimit,
+        })
+    }
+
+    /// Commands `IK(P_d) - believed` and executes it on `q`; an error when a joint ends beyond
+    /// its stroke.
+    fn command<A: Rng + ?Sized>(
+        &self,
+        q: &mut JointsMm,
+        desired: &JointsMm,
+        believed: &JointsMm,
+        actuation: &mut A,
+    ) -> Result<(), JointLimitError> {
+        let dq: JointsMm = std::array::from_fn(|i| desired[i] - believed[i]);
+        self.actuation.execute(q, &dq, actuation);
+        self.mechanism.check_limits(q)
+    }
+
+    /// The true pose of the joints `q` (FK from `fk`, which carries on), and the PSD readings there
+    /// written into `readings`.
+    fn measure<S: Rng + ?Sized>(
+        &self,
+        q: &JointsMm,
+        fk: &mut M::Warm,
+        aim: &Aim,
+        sensing: &mut S,
+        k: usize,
+        readings: &mut Readings,
+    ) -> Result<Truth, Outcome> {
+        let m = &self.mechanism;
+        let pose = m
+            .forward(q, fk)
+            .map(|s| s.pose)
+            .map_err(|error| Outcome::FkFailed {
+                iteration: k,
+                error,
+            })?;
+        let psd = m.world_from_psd(&pose.to_isometry());
+        self.sensing
+            .read_noisy_into(aim, &psd, sensing, readings)
+            .map_err(|miss| Outcome::PsdMiss { iteration: k, miss })?;
+        Ok(Truth { pose, psd })
+    }
+}
+
+impl LoopConfig {
+    /// Per axis, whether the bound `std` (mm, deg) exceeds the tolerance (an estimate within
+    /// tolerance is then luck, not accuracy).
+    pub fn above_tolerance(&self, std: &[f64; 6]) -> [bool; 6] {
+        std::array::from_fn(|k| {
+            let tol = if k < 3 {
+                self.tolerance_mm
+            } else {
+                self.tolerance_deg
+            };
+            !(std[k] <= tol)
+        })
+    }
+}
+
+/// What a trial fixes before move 1.
+struct Setup<'a> {
+    aim: &'a Aim,
+    estimator: Estimator,
+}
+
+/// The truth at a measurement: the true pose and its PSD frame (the readings there are in the
+/// loop's buffer).
+struct Truth {
+    pose: Pose,
+    psd: Isometry,
+}
+
+/// Records measurement `k`'s estimate in `result` and tells `observer`; returns the offset.
+fn record<O: Observer + ?Sized>(
+    k: usize,
+    est: &Estimate,
+    truth: &Truth,
+    q: &JointsMm,
+    desired: &Pose,
+    result: &mut TrialResult,
+    observer: &mut O,
+) -> [f64; 6] {
+    let offset = est.pose.offset_from(desired);
+    let estimation_error = est.pose.offset_from(&truth.pose);
+    result.iterations = k;
+    result.first_offset.get_or_insert(offset);
+    result.final_offset = Some(offset);
+    result.final_estimation_error = Some(estimation_error);
+    observer.iteration(&IterationRecord {
+        iteration: k,
+        offset,
+        estimated_pose: est.pose,
+        true_pose: truth.pose,
+        estimation_error,
+        joints_mm: *q,
+        crlb_std: None,
+        comparison: None,
+    });
+    offset
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn rng(seed: u64) -> ChaCha8Rng {
+        ChaCha8Rng::seed_from_u64(seed)
+    }
+
+    #[test]
+    fn noise_free_without_error_converges_at_once() {
+        let mut loc = Localizer::paper();
+        loc.actuation = Actuation {
+            eta: 0.0,
+            sigma_mm: 0.0,
+        };
+        let home = loc.mechanism.home_pose();
+        let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+        let input = TrialInput::new(&loc.mechanism, &home, &desired).unwrap();
+        let r = loc.trial(&input, &mut rng(0), &mut rng(1), &mut ());
+        assert_eq!(r.outcome, Outcome::Converged { at: 1 });
+        assert!(r.final_offset.unwrap().iter().all(|v| v.abs() < 1e-9));
+    }
+
+    #[test]
+    fn the_loop_does_not_depend_on_the_study() {
+        use crate::sensing::SensorNoise;
+        let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+        for method in Method::ALL {
+            let mut loc = Localizer::paper();
+            loc.sensing.noise = SensorNoise {
+                psd_sigma_mm: 3e-6,
+                ..SensorNoise::EXACT
+            };
+            loc.method = method;
+            loc.config.run_all = true;
+            let home = loc.mechanism.home_pose();
+            let input = TrialInput::new(&loc.mechanism, &home, &desired).unwrap();
+            let run = |study: Study| {
+                let loc = Localizer { study, ..loc };
+                let mut records = Vec::new();
+                let r = loc.trial(&input, &mut rng(3), &mut rng(4), &mut records);
+                (r, records)
+            };
+            let (none, none_records) = run(Study::default());
+            assert!(none_records.len() > 1 && none_records.iter().all(|r| r.comparison.is_none()));
+            for compare in [
+                [true; 3],
+                [true, false, false],
+                [false, true, false],
+                [false, false, true],
+            ] {
+                for bound in BoundMode::ALL {
+                    let (r, records) = run(Study { compare, bound });
+                    assert_eq!(r, none, "{method:?} {compare:?} {bound:?}");
+                    assert_eq!(records.len(), none_records.len());
+                    for (a, b) in records.iter().zip(&none_records) {
+                        assert_eq!(a.estimated_pose, b.estimated_pose, "{method:?} {compare:?}");
+                        assert_eq!(a.comparison.map(|c| c.compared()), Some(compare));
+                        assert_eq!(a.crlb_std.is_some(), bound == BoundMode::PerMeasurement);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn unreachable_desired_is_an_error() {
+        let loc = Localizer::paper();
+        let home = loc.mechanism.home_pose();
+        let far = Pose::new(45.0, 300.0, 0.0, 0.0, 0.0, 0.0);
+        let e = TrialInput::new(&loc.mechanism, &home, &far).unwrap_err();
+        assert!(matches!(e, PoseError::DesiredBeyondLimits(_)), "{e:?}");
+    }
+}
