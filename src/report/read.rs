@@ -38,8 +38,10 @@ pub enum Problem {
     NotJson(String),
     /// Its `schema_version` is not this engine's.
     #[error(
-        "not a losloc summary of schema {SCHEMA_VERSION} (schema_version: {found}); \
-         regenerate it with this engine"
+        "not a losloc summary of schema {SCHEMA_VERSION} (schema_version: {found}); this engine \
+         (losloc {}) reads schema {SCHEMA_VERSION} only: rerun the experiment it echoes with this \
+         engine to regenerate it",
+        env!("CARGO_PKG_VERSION")
     )]
     Schema {
         /// The value found (JSON text), or `none`.
@@ -324,7 +326,9 @@ mod tests {
             m,
             format!(
                 "t.json: not a losloc summary of schema {SCHEMA_VERSION} (schema_version: \
-                 none); regenerate it with this engine"
+                 none); this engine (losloc {}) reads schema {SCHEMA_VERSION} only: rerun the \
+                 experiment it echoes with this engine to regenerate it",
+                env!("CARGO_PKG_VERSION")
             )
         );
         let old = text.replacen(
