@@ -274,6 +274,24 @@ struct Lm {
 }
 
 impl Lm {
+    /// The state at `start`, whose cost is `cost`: the normal equations not yet summed, the
+    /// damping at its start, no chord factors.
+    fn new(start: Isometry, cost: f64) -> Lm {
+        Lm {
+            at: start,
+            cost,
+            normal: Normal {
+                jtj: [[0.0; 6]; 6],
+                jtr: [0.0; 6],
+            },
+            terms: Terms::Stale,
+            lambda: 1e-3,
+            lu: linalg::LuFactors::<6>::default(),
+            kept: false,
+            last_decrease: f64::INFINITY,
+        }
+    }
+
     /// The damped step `(J^T J + lambda diag(J^T J)) b = -J^T r`, on the kept chord factors when
     /// `reuse`; `None` when the matrix is singular.
     fn step(&mut self, reuse: bool) -> Option<[f64; 6]> {
@@ -310,19 +328,7 @@ fn fit(
     best: Option<f64>,
     stop: Stop,
 ) -> Option<Fit> {
-    let mut lm = Lm {
-        at: *start,
-        cost: cost_at(aim, readings, w, start)?,
-        normal: Normal {
-            jtj: [[0.0; 6]; 6],
-            jtr: [0.0; 6],
-        },
-        terms: Terms::Stale,
-        lambda: 1e-3,
-        lu: linalg::LuFactors::<6>::default(),
-        kept: false,
-        last_decrease: f64::INFINITY,
-    };
+    let mut lm = Lm::new(*start, cost_at(aim, readings, w, start)?);
     let floor = 2.0 * aim.len() as f64 * RESIDUAL_FLOOR * RESIDUAL_FLOOR;
     // Chord steps (whitened fits): the factors of an earlier damped matrix, kept while each
     // accepted step lowers the cost at least ten times less than the one before.

@@ -332,13 +332,7 @@ fn run_in<M: Kinematics>(
             trials: spec.trials(),
         });
     }
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if opts.threads > 0 {
-        builder = builder.num_threads(opts.threads);
-    }
-    let pool = builder
-        .build()
-        .map_err(|e| RunError::Threads(e.to_string()))?;
+    let pool = pool(opts.threads)?;
     let span = range.start..range.end;
     let (mut next, end_chunk) = chunk_span(&span);
     let wave = 8 * pool.current_num_threads().max(1);
@@ -352,12 +346,15 @@ fn run_in<M: Kinematics>(
     if let Some(w) = sink.as_mut() {
         w.begin().map_err(RunError::Io)?;
     }
-    let want_rows = sink.is_some();
-    let want_offsets = sink.as_ref().is_some_and(|s| s.offsets());
-    // Trials completed, for the progress callback's chunk-sized steps.
-    let completed = AtomicU64::new(0);
-    let total = range.end - range.start;
-    let progress_step = |c: u64| if c == total { c } else { c - c % CHUNK_SIZE };
+    let want = Want {
+        rows: sink.is_some(),
+        offsets: sink.as_ref().is_some_and(|s| s.offsets()),
+    };
+    let progress = Ticks {
+        completed: AtomicU64::new(0),
+        total: range.end - range.start,
+        callback: opts.progress,
+    };
     let mut done_until = range.start;
     while next < end_chunk {
         next_wave(&span, &mut next, end_chunk, wave as u64, &mut batch);
@@ -377,51 +374,14 @@ fn run_in<M: Kinematics>(
                 .map(|task| {
                     let worker = rayon::current_thread_index().unwrap_or(0) % workers.len();
                     let mut acc = workers[worker].lock().unwrap_or_else(|p| p.into_inner());
-                    let mut rows = TaskRows {
-                        rows: Vec::new(),
-                        offsets: Vec::new(),
-                    };
-                    for i in task.clone() {
-                        if !want_rows {
-                            ctx.run_trial(i, &mut acc, &mut ())?;
-                            continue;
-                        }
-                        let from = rows.offsets.len();
-                        let (p, r) = if want_offsets {
-                            ctx.run_trial(i, &mut acc, &mut KeepOffsets(&mut rows.offsets))?
-                        } else {
-                            ctx.run_trial(i, &mut acc, &mut ())?
-                        };
-                        let to = rows.offsets.len();
-                        rows.rows
-                            .push((i, p.input.start, p.input.desired, r, from..to));
-                    }
-                    if let Some(cb) = opts.progress {
-                        let before = completed.fetch_add(task.end - task.start, Ordering::Relaxed);
-                        let after = before + (task.end - task.start);
-                        let step = progress_step(after) - progress_step(before);
-                        if step > 0 {
-                            cb(step);
-                        }
-                    }
+                    let rows = run_task(ctx, task.clone(), &mut acc, want)?;
+                    progress.tick(task.end - task.start);
                     Ok(rows)
                 })
                 .collect()
         });
         for task in rows {
-            let task = task?;
-            if let Some(w) = sink.as_mut() {
-                for (index, start, desired, result, offsets) in task.rows {
-                    let row = TrialRow {
-                        index,
-                        start,
-                        desired,
-                        result,
-                        offsets: &task.offsets[offsets],
-                    };
-                    w.row(&row).map_err(RunError::Io)?;
-                }
-            }
+            deliver(task?, sink.as_mut())?;
         }
         done_until = batch.last().map_or(done_until, |c| c.end);
     }
@@ -429,6 +389,99 @@ fn run_in<M: Kinematics>(
         w.finish().map_err(RunError::Io)?;
     }
     Ok(merge_workers(workers))
+}
+
+/// A pool of `threads` workers (0: all cores).
+fn pool(threads: usize) -> Result<rayon::ThreadPool, RunError> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if threads > 0 {
+        builder = builder.num_threads(threads);
+    }
+    builder
+        .build()
+        .map_err(|e| RunError::Threads(e.to_string()))
+}
+
+/// What the row sink asks of the trials: their rows, and each measurement's offsets.
+#[derive(Clone, Copy)]
+struct Want {
+    rows: bool,
+    offsets: bool,
+}
+
+/// The trials of one task into `acc`, with their rows when the sink wants them.
+fn run_task<M: Kinematics>(
+    ctx: &TrialContext<'_, M>,
+    task: Range<u64>,
+    acc: &mut Accumulator,
+    want: Want,
+) -> Result<TaskRows, RunError> {
+    let mut rows = TaskRows {
+        rows: Vec::new(),
+        offsets: Vec::new(),
+    };
+    for i in task {
+        if !want.rows {
+            ctx.run_trial(i, acc, &mut ())?;
+            continue;
+        }
+        let from = rows.offsets.len();
+        let (p, r) = if want.offsets {
+            ctx.run_trial(i, acc, &mut KeepOffsets(&mut rows.offsets))?
+        } else {
+            ctx.run_trial(i, acc, &mut ())?
+        };
+        let to = rows.offsets.len();
+        rows.rows
+            .push((i, p.input.start, p.input.desired, r, from..to));
+    }
+    Ok(rows)
+}
+
+/// Hands a task's rows to the sink, in index order.
+fn deliver(task: TaskRows, sink: Option<&mut &mut dyn RowSink>) -> Result<(), RunError> {
+    let Some(w) = sink else {
+        return Ok(());
+    };
+    for (index, start, desired, result, offsets) in task.rows {
+        let row = TrialRow {
+            index,
+            start,
+            desired,
+            result,
+            offsets: &task.offsets[offsets],
+        };
+        w.row(&row).map_err(RunError::Io)?;
+    }
+    Ok(())
+}
+
+/// The progress callback's chunk-sized steps: 1024, 1024, ..., then the rest, from workers.
+struct Ticks<'a> {
+    completed: AtomicU64,
+    total: u64,
+    callback: Option<&'a (dyn Fn(u64) + Sync)>,
+}
+
+impl Ticks<'_> {
+    /// `n` more trials completed: calls back with the chunk steps they crossed, if any.
+    fn tick(&self, n: u64) {
+        let Some(cb) = self.callback else {
+            return;
+        };
+        let step_of = |c: u64| {
+            if c == self.total {
+                c
+            } else {
+                c - c % CHUNK_SIZE
+            }
+        };
+        let before = self.completed.fetch_add(n, Ordering::Relaxed);
+        let step = step_of(before + n) - step_of(before);
+        if step > 0 {
+            cb(step);
+        }
+    }
 }
 
 fn merge_workers(workers: Vec<Mutex<Accumulator>>) -> Accumulator {

@@ -50,11 +50,13 @@ pub struct IterationRecord {
     /// for the bound per measurement ([`BoundMode::PerMeasurement`]).
     pub crlb_std: Option<[f64; 6]>,
     /// The study's estimators on this measurement's readings (only with a sensor model on and a
-    /// study that does work per measurement, [`Study::per_measurement`]).
+    /// study that does work per measurement,
+    /// [`Study::per_measurement`](super::Study::per_measurement)).
     pub comparison: Option<Comparison>,
 }
 
-/// The study's estimators on the same readings, in the order of [`Method::ALL`].
+/// The study's estimators on the same readings, in the order of
+/// [`Method::ALL`](crate::estimation::Method::ALL).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Comparison {
     /// Where the bound handed along with the comparison was evaluated: this measurement's true

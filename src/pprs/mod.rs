@@ -211,7 +211,8 @@ impl Pprs {
     }
 
     /// Closed-form inverse kinematics (Eq. A6-A9) of a world platform pose on the working branch
-    /// `0 < phi_i < pi/2`. Joint limits are not checked here: see [`Pprs::check_limits`].
+    /// `0 < phi_i < pi/2`. Joint limits are not checked here: see
+    /// [`Kinematics::check_limits`](crate::mechanism::Kinematics::check_limits).
     pub fn inverse(&self, pose: &Pose) -> Result<IkSolution, IkError> {
         if !pose.is_finite() {
             return Err(IkError::NonFinite);
