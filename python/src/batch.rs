@@ -465,24 +465,8 @@ pub fn trial<'py>(
         .filter(|s| !s.is_none())
         .map(|s| convert::pose("start", s))
         .transpose()?;
-    let method = match estimator {
-        None => d.method,
-        Some(name) => Method::from_name(name).ok_or_else(|| {
-            value_error(format!(
-                "estimator={name:?}: expected \"paper\", \"paper-lsq\" or \"ml\""
-            ))
-        })?,
-    };
-    let start_mode = match start_mode {
-        None => d.start_mode,
-        Some("exact") => StartMode::Exact,
-        Some("from-home") => StartMode::FromHome,
-        Some(other) => {
-            return Err(value_error(format!(
-                "start_mode={other:?}: expected \"exact\" or \"from-home\""
-            )))
-        }
-    };
+    let method = estimator.map_or(Ok(d.method), method_arg)?;
+    let start_mode = start_mode.map_or(Ok(d.start_mode), start_mode_arg)?;
     let targets = convert::targets(targets)?;
     let opts = TrialOptions {
         eta: eta.unwrap_or(d.eta),
@@ -502,36 +486,61 @@ pub fn trial<'py>(
     };
     opts.validate().map_err(|e| value_error(e.to_string()))?;
     let seed = seed.unwrap_or(DEFAULT_SEED);
-    let setup =
-        losloc::report::trial::setup(&opts, "trial()").map_err(|e| match (&e, &targets) {
-            (
-                losloc::experiment::SpecError::Invalid {
-                    path,
-                    value,
-                    reason,
-                    ..
-                },
-                Some((_, pattern)),
-            ) if path.starts_with("sensing.targets_mm") => {
-                let given = pattern.clone().unwrap_or_else(|| "(points)".into());
-                value_error(format!(
-                    "targets={given}: expands to {path} = {value}: {reason}"
-                ))
-            }
-            _ => value_error(e.to_string()),
-        })?;
+    let setup = losloc::report::trial::setup(&opts, "trial()")
+        .map_err(|e| setup_error(&e, targets.as_ref().map(|(_, p)| p.as_ref())))?;
     let loc = losloc::report::trial::localizer(&setup);
     let start = start.map(Pose).unwrap_or_else(|| loc.mechanism.home_pose());
     let desired = Pose(desired);
     let report = py.detach(|| losloc::report::trial::run(&loc, &start, &desired, seed, 0));
-    let mut report = report.map_err(|e| {
-        let which = match e {
-            losloc::localization::PoseError::StartUnreachable(_) => "start",
-            _ => "desired",
-        };
-        let p = if which == "start" { start.0 } else { desired.0 };
-        value_error(format!("{which}={p:?}: {e}"))
-    })?;
+    let mut report = report.map_err(|e| pose_error(&e, &start, &desired))?;
     report.setup = losloc::report::trial::report_setup(&setup);
     pyserde::to_py(py, &report)
+}
+
+/// `estimator=`: a method's name.
+fn method_arg(name: &str) -> PyResult<Method> {
+    Method::from_name(name).ok_or_else(|| {
+        value_error(format!(
+            "estimator={name:?}: expected \"paper\", \"paper-lsq\" or \"ml\""
+        ))
+    })
+}
+
+/// `start_mode=`: `"exact"` or `"from-home"`.
+fn start_mode_arg(name: &str) -> PyResult<StartMode> {
+    match name {
+        "exact" => Ok(StartMode::Exact),
+        "from-home" => Ok(StartMode::FromHome),
+        other => Err(value_error(format!(
+            "start_mode={other:?}: expected \"exact\" or \"from-home\""
+        ))),
+    }
+}
+
+/// A trial set-up's error as `ValueError`; with `targets=` given (`Some`, with its pattern such as
+/// `"square:15"` where it was one), a bad target names the argument as the user gave it.
+fn setup_error(e: &losloc::experiment::SpecError, targets: Option<Option<&String>>) -> PyErr {
+    match e {
+        losloc::experiment::SpecError::Invalid {
+            path,
+            value,
+            reason,
+            ..
+        } if targets.is_some() && path.starts_with("sensing.targets_mm") => {
+            let given = targets.flatten().map_or("(points)", String::as_str);
+            value_error(format!(
+                "targets={given}: expands to {path} = {value}: {reason}"
+            ))
+        }
+        _ => value_error(e.to_string()),
+    }
+}
+
+/// A pose that cannot define the trial, named by its argument and value.
+fn pose_error(e: &losloc::localization::PoseError, start: &Pose, desired: &Pose) -> PyErr {
+    let (which, p) = match e {
+        losloc::localization::PoseError::StartUnreachable(_) => ("start", start.0),
+        _ => ("desired", desired.0),
+    };
+    value_error(format!("{which}={p:?}: {e}"))
 }
