@@ -13,15 +13,24 @@
 # state, with the fields that name the engine (engine, schema_version, experiment_hash) left out;
 # trial rows still byte for byte.
 #
-#   scripts/same-numbers.sh [--old-schema-2] OLD_BIN NEW_BIN
+# Across schema 3 to 4 (--old-schema-3: OLD_BIN writes schema 3, losloc 0.2), the new summaries
+# have blocks the old ones lack: where the platform really ends (`true_offset`, and in the state
+# `true_offset`, `true_offset_ended`, `true_within_tolerance_*`) and the outcome
+# `machine_invalid`, which must count 0. Those are checked and removed, and the rest compared by
+# value with the fields that name the engine left out; trial rows byte for byte.
+#
+#   scripts/same-numbers.sh [--old-schema-2 | --old-schema-3] OLD_BIN NEW_BIN
 set -uo pipefail
 by_value=0
 if [ "${1:-}" = --old-schema-2 ]; then
     by_value=1
     shift
+elif [ "${1:-}" = --old-schema-3 ]; then
+    by_value=3
+    shift
 fi
 if [ $# -ne 2 ]; then
-    echo "usage: $0 [--old-schema-2] OLD_BIN NEW_BIN" >&2
+    echo "usage: $0 [--old-schema-2 | --old-schema-3] OLD_BIN NEW_BIN" >&2
     exit 2
 fi
 S="$(cd "$(dirname "$0")" && pwd)"
@@ -84,7 +93,34 @@ pair() {
         fi
         [ $rows = 1 ] || : > "$d/$n.$w.csv"
     done
-    if [ $same = 1 ] && [ $by_value = 1 ]; then
+    if [ $same = 1 ] && [ $by_value = 3 ]; then
+        python3 - "$d/$n.old.json" "$d/$n.new.json" <<'PY' || same=0
+import json, sys
+NEW = ("true_offset", "true_offset_ended", "true_within_tolerance_converged",
+       "true_within_tolerance_ended")
+def strip(v, new):
+    if isinstance(v, dict):
+        out = {}
+        for k, x in v.items():
+            if k in ("engine", "schema_version", "experiment_hash"):
+                continue
+            if new and k in NEW:
+                continue
+            if new and k == "outcomes" and isinstance(x, dict) and "machine_invalid" in x:
+                if x["machine_invalid"] != 0:
+                    sys.exit("machine_invalid counts %s" % x["machine_invalid"])
+                x = {a: b for a, b in x.items() if a != "machine_invalid"}
+            out[k] = strip(x, new)
+        return out
+    if isinstance(v, list):
+        return [strip(x, new) for x in v]
+    return v
+a = strip(json.load(open(sys.argv[1])), False)
+b = strip(json.load(open(sys.argv[2])), True)
+sys.exit(0 if a == b else 1)
+PY
+        cmp -s "$d/$n.old.csv" "$d/$n.new.csv" || same=0
+    elif [ $same = 1 ] && [ $by_value = 1 ]; then
         python3 "$S/schema2to3.py" "$d/$n.old.json" "$d/$n.old3.json" || same=0
         python3 - "$d/$n.old3.json" "$d/$n.new.json" <<'PY' || same=0
 import json, sys

@@ -20,17 +20,31 @@ pub struct Actuation {
     pub sigma_mm: f64,
 }
 
+/// The paper's joint noise per move (micrometres): 3 sigma = 0.1 um.
+pub const PAPER_SIGMA_UM: f64 = 0.0333;
+
 impl Actuation {
     /// The paper's values: eta = 0.02, sigma = 0.0333 um.
     pub const PAPER: Actuation = Actuation {
         eta: 0.02,
-        sigma_mm: 0.0333e-3,
+        sigma_mm: PAPER_SIGMA_UM / 1000.0,
     };
 
     /// Executes the move `dq_cmd` from `q` (in place), drawing noise from `rng`.
     pub fn execute<R: Rng + ?Sized>(&self, q: &mut JointsMm, dq_cmd: &JointsMm, rng: &mut R) {
-        let gain = 1.0 + self.eta;
-        for (qi, dqi) in q.iter_mut().zip(dq_cmd) {
+        self.execute_with(&[1.0 + self.eta; 6], q, dq_cmd, rng);
+    }
+
+    /// [`Actuation::execute`] with a gain `1 + eta_i` per joint (a machine as built), the same
+    /// noise.
+    pub fn execute_with<R: Rng + ?Sized>(
+        &self,
+        gains: &[f64; 6],
+        q: &mut JointsMm,
+        dq_cmd: &JointsMm,
+        rng: &mut R,
+    ) {
+        for ((qi, dqi), gain) in q.iter_mut().zip(dq_cmd).zip(gains) {
             let noise = if self.sigma_mm > 0.0 {
                 let z: f64 = StandardNormal.sample(rng);
                 self.sigma_mm * z

@@ -123,6 +123,24 @@ impl Rot3 {
         let gamma = m[2][1].atan2(m[2][2]);
         (gamma, beta, alpha)
     }
+    /// The rotation by the rotation vector `omega` (angle `|omega|` radians about `omega / |omega|`,
+    /// Rodrigues' formula); the identity for the zero vector.
+    pub fn from_rotation_vector(omega: Vec3) -> Rot3 {
+        let theta = omega.norm();
+        let k = if theta > 0.0 {
+            omega * (1.0 / theta)
+        } else {
+            Vec3::ZERO
+        };
+        let (s, c) = theta.sin_cos();
+        let v = 1.0 - c;
+        let [x, y, z] = k.0;
+        Rot3([
+            [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
+            [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
+            [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
+        ])
+    }
     /// Builds a rotation from its three columns.
     pub fn from_columns(c1: Vec3, c2: Vec3, c3: Vec3) -> Rot3 {
         Rot3([

@@ -11,6 +11,7 @@
 //    estimation < localization;
 // 2. stats < summary;  3. experiment (the batch engine);  4. report (what is written for people).
 pub mod actuation;
+pub mod as_built;
 pub mod estimation;
 pub mod experiment;
 pub mod fisher;

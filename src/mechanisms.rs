@@ -11,7 +11,8 @@
 use crate::geometry::{Isometry, Pose};
 use crate::hexapod::{HexWarm, Hexapod};
 use crate::mechanism::{
-    FkError, ForwardSolution, IkError, IkSolution, JointsMm, Kinematics, RoundTrip,
+    BuildError, FkError, ForwardSolution, GeometryValues, IkError, IkSolution, JointsMm,
+    Kinematics, RoundTrip,
 };
 use crate::pprs::{FkWarm, Pprs};
 
@@ -157,6 +158,21 @@ impl Kinematics for Mechanism {
                 },
             ),
             _ => RoundTrip::WrongMode,
+        }
+    }
+
+    fn geometry(&self) -> GeometryValues {
+        dispatch!(self, m => m.geometry())
+    }
+
+    fn geometry_sigma(&self, sigma_mm: f64, index: usize, geometry: &GeometryValues) -> f64 {
+        dispatch!(self, m => m.geometry_sigma(sigma_mm, index, geometry))
+    }
+
+    fn built(&self, geometry: &GeometryValues) -> Result<(Mechanism, JointsMm), BuildError> {
+        match self {
+            Mechanism::Pprs(m) => m.built(geometry).map(|(b, s)| (Mechanism::Pprs(b), s)),
+            Mechanism::Hexapod(m) => m.built(geometry).map(|(b, s)| (Mechanism::Hexapod(b), s)),
         }
     }
 }

@@ -310,6 +310,27 @@ impl Default for SensorNoise {
     }
 }
 
+/// The PSD's response as built: a hit at `(x, z)` reads
+/// `((1 + sx) x (1 + k r^2), (1 + sz) z (1 + k r^2))`, `r^2 = x^2 + z^2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PsdResponse {
+    /// `[sx, sz]`.
+    pub scale_error: [f64; 2],
+    /// `k` (1/mm^2).
+    pub distortion_per_mm2: f64,
+}
+
+impl PsdResponse {
+    /// What the PSD reads for a hit at `[x, z]`.
+    pub fn read(&self, [x, z]: [f64; 2]) -> [f64; 2] {
+        let radial = 1.0 + self.distortion_per_mm2 * (x * x + z * z);
+        [
+            (1.0 + self.scale_error[0]) * x * radial,
+            (1.0 + self.scale_error[1]) * z * radial,
+        ]
+    }
+}
+
 /// The sensing set-up: target points, the PSD's active area and the sensor models.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sensing {
@@ -565,9 +586,29 @@ impl Sensing {
         rng: &mut R,
         out: &mut Readings,
     ) -> Result<(), PsdMiss> {
+        self.read_through_into(aim, world_from_psd, None, rng, out)
+    }
+
+    /// [`Sensing::read_noisy_into`] of a PSD whose response is `response` (`None`: the model's):
+    /// each hit goes through the response before the sensor models act on what it reads. The
+    /// active area bounds the hit, not the reading.
+    pub fn read_through_into<R: Rng + ?Sized>(
+        &self,
+        aim: &Aim,
+        world_from_psd: &Isometry,
+        response: Option<&PsdResponse>,
+        rng: &mut R,
+        out: &mut Readings,
+    ) -> Result<(), PsdMiss> {
         let n = &self.noise;
         if n.is_exact() {
-            return self.read_into(aim, world_from_psd, out);
+            self.read_into(aim, world_from_psd, out)?;
+            if let Some(response) = response {
+                for v in &mut out.xz[..aim.len()] {
+                    *v = response.read(*v);
+                }
+            }
+            return Ok(());
         }
         let repeats = n.readings_per_ray.max(1);
         out.len = aim.len();
@@ -584,6 +625,9 @@ impl Sensing {
                     *u
                 };
                 let mut r = self.on_psd(world_from_psd, dir, ray)?;
+                if let Some(response) = response {
+                    r = response.read(r);
+                }
                 if n.psd_sigma_mm > 0.0 {
                     for v in &mut r {
                         let z: f64 = StandardNormal.sample(rng);

@@ -22,6 +22,7 @@ const RANKS: &[(&str, u32)] = &[
     ("actuation", 2),
     ("sensing", 2),
     ("mechanisms", 3),
+    ("as_built", 3),
     ("fisher", 3),
     ("estimation", 4),
     ("localization", 5),
@@ -217,6 +218,7 @@ fn submodules_of_a_folder_import_each_other_without_circles() {
         "hexapod",
         "localization",
         "estimation",
+        "as_built",
     ] {
         assert!(folders.contains_key(folder), "{folder}/ not read");
     }

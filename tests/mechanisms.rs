@@ -177,7 +177,7 @@ fn table1_motion_with_the_papers_noise_converges_at_three_mostly_else_four() {
     assert_eq!(spec.mechanism.kind(), "6-UPS");
     assert_eq!(spec.trials(), 1000);
     assert_eq!(
-        (spec.actuation.eta, spec.actuation.sigma_um),
+        (spec.actuation.eta.mean(), spec.actuation.sigma_um),
         (0.02, 0.0333)
     );
     let v = parse_json(&run(dir.path(), &exp, "t1.json", &["--threads", "2"]));

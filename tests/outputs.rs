@@ -621,7 +621,7 @@ const DAMAGES: &[Damage] = &[
         )
     }),
     ("schema_version", |t| {
-        replace_first(t, "\"schema_version\": 3", "\"schema_version\": 2")
+        replace_first(t, "\"schema_version\": 4", "\"schema_version\": 3")
     }),
 ];
 

@@ -192,27 +192,13 @@ fn accumulate(
 }
 
 /// `exp([omega]x)` (Rodrigues).
-fn rotation_from_vector(omega: Vec3) -> Rot3 {
-    let theta = omega.norm();
-    let k = if theta > 0.0 {
-        omega * (1.0 / theta)
-    } else {
-        Vec3::ZERO
-    };
-    let (s, c) = theta.sin_cos();
-    let v = 1.0 - c;
-    let [x, y, z] = k.0;
-    Rot3([
-        [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
-        [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
-        [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
-    ])
-}
-
 fn apply(at: &Isometry, delta: &[f64; 6]) -> Isometry {
     let d = Vec3::new(delta[0], delta[1], delta[2]);
     let omega = Vec3::new(delta[3], delta[4], delta[5]);
-    Isometry::new(rotation_from_vector(omega).compose(&at.rot), at.trans + d)
+    Isometry::new(
+        Rot3::from_rotation_vector(omega).compose(&at.rot),
+        at.trans + d,
+    )
 }
 
 /// After this many iterations a start whose cost is still above [`ABANDON_FACTOR`] times the best
@@ -426,7 +412,7 @@ pub fn mirror(aim: &Aim, world_from_psd: &Isometry) -> Isometry {
         return *world_from_psd;
     }
     let angle = s.atan2(n.dot(reflected));
-    let tilt = rotation_from_vector(axis * (angle / s));
+    let tilt = Rot3::from_rotation_vector(axis * (angle / s));
     let centre = m * (n.dot(world_from_psd.trans) / n.dot(m));
     let local = world_from_psd.inverse_transform_point(centre);
     let rot = tilt.compose(r);

@@ -15,6 +15,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use crate::as_built::{BuildError, Built};
 use crate::experiment::rows::{KeepOffsets, RowSink, TrialRow};
 use crate::experiment::sampling::{self, Admitted, PoseBox, SamplingExhausted};
 use crate::experiment::spec::{ExperimentSpec, PoseSource};
@@ -100,6 +101,9 @@ pub struct TrialContext<'a, M: Kinematics = Mechanism> {
     home: Pose,
     /// Per case of an explicit list: its input, checked once.
     cases: Vec<Result<TrialInput<M::Warm>, PoseError>>,
+    /// The machine of the explicit as-built values, built once (every trial's, unless a
+    /// tolerance draws each trial's own).
+    machine: Result<Built<M>, BuildError>,
 }
 
 /// A trial's input and the draws its poses cost.
@@ -142,11 +146,13 @@ impl<'a, M: Kinematics> TrialContext<'a, M> {
                 .collect(),
             PoseSource::Random(_) => Vec::new(),
         };
+        let machine = localizer.machine::<streams::TrialRng>(None);
         TrialContext {
             spec,
             home,
             localizer,
             cases,
+            machine,
         }
     }
 
@@ -226,7 +232,15 @@ impl<'a, M: Kinematics> TrialContext<'a, M> {
         let poses = self.poses(index)?;
         let mut actuation = streams::actuation_rng(self.spec.seed, index);
         let mut sensing = streams::sensing_rng(self.spec.seed, index);
-        let result = self.localizer.trial(
+        let drawn;
+        let machine = if self.localizer.as_built.draws() {
+            drawn = machine_of_trial(&self.localizer, self.spec.seed, index);
+            drawn.as_ref()
+        } else {
+            self.machine.as_ref()
+        };
+        let result = self.localizer.trial_on(
+            machine,
             &poses.input,
             &mut actuation,
             &mut sensing,
@@ -235,6 +249,24 @@ impl<'a, M: Kinematics> TrialContext<'a, M> {
         acc.start_rejections += poses.start_rejections;
         acc.desired_rejections += poses.desired_rejections;
         Ok((poses, result))
+    }
+}
+
+/// The machine of trial `index` of an experiment of master seed `seed`: its tolerance draws from
+/// the trial's machine stream when the localizer's as-built description has any, the explicit
+/// values otherwise. Every path that runs an experiment's trial builds its machine here.
+///
+/// # Errors
+/// When the mechanism cannot be built to the (drawn) dimensions.
+pub fn machine_of_trial<M: Kinematics>(
+    localizer: &Localizer<M>,
+    seed: u64,
+    index: u64,
+) -> Result<Built<M>, BuildError> {
+    if localizer.as_built.draws() {
+        localizer.machine(Some(&mut streams::machine_rng(seed, index)))
+    } else {
+        localizer.machine::<streams::TrialRng>(None)
     }
 }
 

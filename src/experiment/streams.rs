@@ -13,7 +13,11 @@
 //!    `2^66` (`set_word_pos(1 << 66)`): disjoint from the actuation draws, which would need 2^66
 //!    words to reach it.
 //!
-//! Pose, actuation and sensing streams are separate, so changing eta, sigma or a sensor model
+//! 4. Its machine stream (the tolerance draws of its machine as built, drawn only when a
+//!    tolerance is set) is the pose stream's key and stream id started at word position `2^66`:
+//!    disjoint from the pose draws.
+//!
+//! Pose, actuation, sensing and machine streams are separate, so changing eta, sigma or a sensor model
 //! keeps every trial's pose pair and its other noise (common random numbers across variants of an
 //! experiment).
 
@@ -60,6 +64,13 @@ pub fn sensing_rng(seed: u64, index: u64) -> TrialRng {
     rng
 }
 
+/// Trial `index`'s machine stream (the tolerance draws of its machine as built).
+pub fn machine_rng(seed: u64, index: u64) -> TrialRng {
+    let mut rng = pose_rng(seed, index);
+    rng.set_word_pos(SENSING_WORD_POS);
+    rng
+}
+
 fn stream(seed: u64, id: u64) -> TrialRng {
     let mut rng = ChaCha8Rng::from_seed(key(seed));
     rng.set_stream(id);
@@ -77,6 +88,8 @@ mod tests {
         assert_eq!(a, pose_rng(1, 0).next_u64());
         assert_ne!(a, actuation_rng(1, 0).next_u64());
         assert_ne!(actuation_rng(1, 0).next_u64(), sensing_rng(1, 0).next_u64());
+        assert_ne!(a, machine_rng(1, 0).next_u64());
+        assert_ne!(sensing_rng(1, 0).next_u64(), machine_rng(1, 0).next_u64());
         assert_eq!(sensing_rng(1, 3).next_u64(), sensing_rng(1, 3).next_u64());
         assert_ne!(a, pose_rng(1, 1).next_u64());
         assert_ne!(a, pose_rng(2, 0).next_u64());

@@ -3,9 +3,13 @@
 //! the twist Jacobian's determinant as the singularity side, and a cold FK of its own (plain
 //! Newton from home) for the admissibility's round trip, within [`ROUND_TRIP_TOL`].
 
-use super::{HexFkError, HexIkError, HexWarm, Hexapod};
+use super::{
+    HexFkError, HexIkError, HexWarm, Hexapod, HexapodError, HexapodGeometry, HexapodParams,
+};
 use crate::geometry::Pose;
-use crate::mechanism::{self, FkError, ForwardSolution, IkSolution, JointsMm, Kinematics};
+use crate::mechanism::{
+    self, BuildError, FkError, ForwardSolution, GeometryValues, IkSolution, JointsMm, Kinematics,
+};
 
 /// The `kind` of `[mechanism]` for the hexapod.
 pub const KIND: &str = "6-UPS";
@@ -100,6 +104,50 @@ impl Kinematics for Hexapod {
 
     fn round_trip_tol(&self) -> f64 {
         ROUND_TRIP_TOL
+    }
+
+    /// The datasheet joints, base then platform, each `[a, b, c]` (36 values, mm).
+    fn geometry(&self) -> GeometryValues {
+        let (base, platform) = self.params().geometry.datasheet_joints();
+        let mut g = [0.0; 36];
+        for (k, p) in base.iter().chain(&platform).enumerate() {
+            g[3 * k..3 * k + 3].copy_from_slice(p);
+        }
+        GeometryValues::new(&g)
+    }
+
+    /// The hexapod of these datasheet joints, placed with the model's `D` and `H`; its joints
+    /// shift by the model's home legs minus its own, so that leg `i` is `l0_i + q_i` long with
+    /// the model's `l0_i`.
+    fn built(&self, geometry: &GeometryValues) -> Result<(Hexapod, JointsMm), BuildError> {
+        let g = geometry.as_slice();
+        if g.len() != 36 {
+            return Err(BuildError::Invalid {
+                reason: "wrong number of values",
+            });
+        }
+        let point = |k: usize| [g[3 * k], g[3 * k + 1], g[3 * k + 2]];
+        let params = HexapodParams {
+            geometry: HexapodGeometry::Joints {
+                base_joints_mm: std::array::from_fn(point),
+                platform_joints_mm: std::array::from_fn(|k| point(6 + k)),
+            },
+            ..*self.params()
+        };
+        let machine = Hexapod::new(params).map_err(|e| match e {
+            HexapodError::NonFinite { .. } => BuildError::NotFinite,
+            HexapodError::CoincidentJoints { .. } => BuildError::CoincidentJoints,
+            HexapodError::ShortLeg { .. } | HexapodError::StrokeTooLong { .. } => {
+                BuildError::ShortLeg
+            }
+            HexapodError::SingularHome { .. } => BuildError::SingularHome,
+            _ => BuildError::Invalid {
+                reason: "the hexapod's checks",
+            },
+        })?;
+        let (model, own) = (self.home_lengths_mm(), machine.home_lengths_mm());
+        let shift = std::array::from_fn(|i| model[i] - own[i]);
+        Ok((machine, shift))
     }
 }
 

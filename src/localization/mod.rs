@@ -21,6 +21,7 @@ use study::StudyObserver;
 use rand::Rng;
 
 use crate::actuation::Actuation;
+use crate::as_built::{AsBuilt, BuildError, Built, Drive};
 use crate::estimation::{Estimate, Estimator, EstimatorConfig, EstimatorWarm, Method};
 use crate::fisher;
 use crate::geometry::{Isometry, Pose};
@@ -109,6 +110,9 @@ pub struct Localizer<M = Mechanism> {
     pub config: LoopConfig,
     /// The observer's sensing study (opt-in; nothing by default).
     pub study: Study,
+    /// How the machine and the LOS system are built otherwise than modelled (nominal by
+    /// default; `docs/as-built.md`).
+    pub as_built: AsBuilt,
 }
 
 impl Localizer {
@@ -122,6 +126,7 @@ impl Localizer {
             actuation: Actuation::PAPER,
             config: LoopConfig::default(),
             study: Study::default(),
+            as_built: AsBuilt::NOMINAL,
         }
     }
 }
@@ -138,19 +143,46 @@ impl<M> Localizer<M> {
             actuation: self.actuation,
             config: self.config,
             study: self.study,
+            as_built: self.as_built,
         }
     }
 }
 
 impl<M: Kinematics> Localizer<M> {
-    /// The one trial loop: runs `input`, drawing actuation noise from `actuation` and sensing
-    /// noise (with a sensor model on) from `sensing`, reporting each measurement to `observer`.
-    /// Each step of a measurement is its own: command, measurement, estimation. The batch, the
-    /// single-trial report and the reproduction report all call it with the trial's own streams
-    /// (`crate::experiment::streams`), so every path replays the same trial bit for bit. With a
-    /// sensor model on, the study (`self.study`) observes beside `observer`.
+    /// The one trial loop: runs `input` on the machine of the explicit as-built values
+    /// ([`Localizer::machine`] without draws), drawing actuation noise from `actuation` and
+    /// sensing noise (with a sensor model on) from `sensing`, reporting each measurement to
+    /// `observer`. See [`Localizer::trial_on`].
     pub fn trial<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
+        input: &TrialInput<M::Warm>,
+        actuation: &mut A,
+        sensing: &mut S,
+        observer: &mut O,
+    ) -> TrialResult {
+        let built = self.machine::<rand_chacha::ChaCha8Rng>(None);
+        self.trial_on(built.as_ref(), input, actuation, sensing, observer)
+    }
+
+    /// The machine of one trial: the explicit as-built values, with the tolerance draws from
+    /// `rng` when given (`docs/as-built.md`).
+    ///
+    /// # Errors
+    /// When the mechanism cannot be built to the (drawn) dimensions.
+    pub fn machine<R: Rng + ?Sized>(&self, rng: Option<&mut R>) -> Result<Built<M>, BuildError> {
+        self.as_built
+            .build(&self.mechanism, self.actuation.eta, rng)
+    }
+
+    /// The one trial loop on the machine `built` (an error: the trial's machine could not be
+    /// built, a counted outcome). Each step of a measurement is its own: command, measurement,
+    /// estimation. The batch, the single-trial report and the reproduction report all call it
+    /// with the trial's own streams (`crate::experiment::streams`), so every path replays the
+    /// same trial bit for bit. With a sensor model on, the study (`self.study`) observes beside
+    /// `observer`.
+    pub fn trial_on<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        built: Result<&Built<M>, &BuildError>,
         input: &TrialInput<M::Warm>,
         actuation: &mut A,
         sensing: &mut S,
@@ -160,14 +192,34 @@ impl<M: Kinematics> Localizer<M> {
         let desired_psd = self.mechanism.world_from_psd(&input.desired.to_isometry());
         let aim = self.sensing.aim(&desired_psd);
         let (setup, mut result) = self.setup(input, &aim, &desired_psd);
-        let streams = (actuation, sensing);
-        let ended = if !self.sensing.noise.is_exact() && self.study.per_measurement() {
-            let mut study = StudyObserver::new(self.study, observer);
-            self.correct(input, &setup, &mut result, streams, &mut study)
-        } else {
-            self.correct(input, &setup, &mut result, streams, observer)
+        let ended = match built {
+            Err(error) => Err(Outcome::MachineInvalid { error: *error }),
+            Ok(built) => {
+                // The directions the source really sends (commanded by the nominal aim).
+                let steered = built.los.steering.map(|st| {
+                    let mut sent = aim;
+                    for d in &mut sent.directions[..aim.len()] {
+                        *d = st.sent(*d);
+                    }
+                    sent
+                });
+                let physical = Physical {
+                    built,
+                    sent: steered.as_ref().unwrap_or(&aim),
+                };
+                let streams = (actuation, sensing);
+                if !self.sensing.noise.is_exact() && self.study.per_measurement() {
+                    let mut study = StudyObserver::new(self.study, observer);
+                    self.correct(input, &setup, &physical, &mut result, streams, &mut study)
+                } else {
+                    self.correct(input, &setup, &physical, &mut result, streams, observer)
+                }
+            }
         };
         result.outcome = ended.unwrap_or_else(|stopped| stopped);
+        result.true_within_tolerance = result
+            .final_true_offset
+            .map(|o| self.config.within_tolerance(&o));
         observer.finished(&result);
         result
     }
@@ -210,6 +262,8 @@ impl<M: Kinematics> Localizer<M> {
             first_offset: None,
             final_offset: None,
             final_estimation_error: None,
+            final_true_offset: None,
+            true_within_tolerance: None,
             desired_joints_mm: input.desired_ik.joints,
             start_joints_mm: input.start_ik.joints,
             start_flags: input.start_flags,
@@ -225,14 +279,22 @@ impl<M: Kinematics> Localizer<M> {
         &self,
         input: &TrialInput<M::Warm>,
         setup: &Setup<'_>,
+        physical: &Physical<'_, M>,
         result: &mut TrialResult,
         (actuation, sensing): (&mut A, &mut S),
         observer: &mut O,
     ) -> Result<Outcome, Outcome> {
         let cfg = &self.config;
-        let mut q = input.start_ik.joints;
+        let built = physical.built;
+        let mut drive = Drive::new(input.start_ik.joints, built.backlash_mm);
         if cfg.start_mode == StartMode::FromHome {
-            q.iter_mut().for_each(|v| *v *= 1.0 + self.actuation.eta);
+            // From home to the start: each joint's gain, and the slack taken up (no noise).
+            drive
+                .motor
+                .iter_mut()
+                .zip(&built.gains)
+                .for_each(|(v, g)| *v *= g);
+            drive.follow(&[0.0; 6]);
         }
         // Carried across measurements: the FK's angles and factors, the estimator's factors.
         let mut fk = input.desired_ik.warm;
@@ -242,13 +304,20 @@ impl<M: Kinematics> Localizer<M> {
         let mut readings = Readings::zeros(setup.aim.len());
         for k in 1..=cfg.max_iterations.max(1) {
             // Command: IK(P_d) - IK(P_est), executed with the actuation error.
-            self.command(&mut q, &input.desired_ik.joints, &believed, actuation)
-                .map_err(|error| Outcome::JointLimitExceeded {
-                    iteration: k,
-                    error,
-                })?;
+            self.command(
+                &mut drive,
+                built,
+                &input.desired_ik.joints,
+                &believed,
+                actuation,
+            )
+            .map_err(|error| Outcome::JointLimitExceeded {
+                iteration: k,
+                error,
+            })?;
             // Measurement.
-            let truth = self.measure(&q, &mut fk, setup.aim, sensing, k, &mut readings)?;
+            let truth =
+                self.measure(&drive.output, physical, &mut fk, sensing, k, &mut readings)?;
             // Estimation.
             let estimates = setup.estimator.estimate(setup.aim, &readings, &mut warm);
             observer.measurement(&Measurement {
@@ -267,7 +336,15 @@ impl<M: Kinematics> Localizer<M> {
                     iteration: k,
                     error,
                 })?;
-            let offset = record(k, &est, &truth, &q, &input.desired, result, observer);
+            let offset = record(
+                k,
+                &est,
+                &truth,
+                &drive.output,
+                &input.desired,
+                result,
+                observer,
+            );
             if cfg.within_tolerance(&offset) && result.converged_at.is_none() {
                 result.converged_at = Some(k);
                 if !cfg.run_all {
@@ -288,42 +365,50 @@ impl<M: Kinematics> Localizer<M> {
         })
     }
 
-    /// Commands `IK(P_d) - believed` and executes it on `q`; an error when a joint ends beyond
-    /// its stroke.
+    /// Commands `IK(P_d) - believed` and executes it on the motors (each joint's gain, the
+    /// noise), the outputs following through the play; an error when an output ends beyond its
+    /// stroke.
     fn command<A: Rng + ?Sized>(
         &self,
-        q: &mut JointsMm,
+        drive: &mut Drive,
+        built: &Built<M>,
         desired: &JointsMm,
         believed: &JointsMm,
         actuation: &mut A,
     ) -> Result<(), JointLimitError> {
         let dq: JointsMm = std::array::from_fn(|i| desired[i] - believed[i]);
-        self.actuation.execute(q, &dq, actuation);
-        self.mechanism.check_limits(q)
+        let before = drive.motor;
+        self.actuation
+            .execute_with(&built.gains, &mut drive.motor, &dq, actuation);
+        drive.follow(&before);
+        self.mechanism.check_limits(&drive.output)
     }
 
-    /// The true pose of the joints `q` (FK from `fk`, which carries on), and the PSD readings there
-    /// written into `readings`.
+    /// The true pose of the outputs `q` on the machine as built (FK from `fk`, which carries
+    /// on), and what its PSD reads there of the rays really sent, written into `readings`.
     fn measure<S: Rng + ?Sized>(
         &self,
         q: &JointsMm,
+        physical: &Physical<'_, M>,
         fk: &mut M::Warm,
-        aim: &Aim,
         sensing: &mut S,
         k: usize,
         readings: &mut Readings,
     ) -> Result<Truth, Outcome> {
-        let m = &self.mechanism;
+        let built = physical.built;
+        let m = built.mechanism(&self.mechanism);
         let pose = m
-            .forward(q, fk)
+            .forward(&built.fk_joints(q), fk)
             .map(|s| s.pose)
             .map_err(|error| Outcome::FkFailed {
                 iteration: k,
                 error,
             })?;
         let psd = m.world_from_psd(&pose.to_isometry());
+        let frame = built.los.reading_frame(&psd);
+        let response = built.los.response.as_ref();
         self.sensing
-            .read_noisy_into(aim, &psd, sensing, readings)
+            .read_through_into(physical.sent, &frame, response, sensing, readings)
             .map_err(|miss| Outcome::PsdMiss { iteration: k, miss })?;
         Ok(Truth { pose, psd })
     }
@@ -342,6 +427,12 @@ impl LoopConfig {
             !(std[k] <= tol)
         })
     }
+}
+
+/// The trial's physical machine and the rays its source really sends.
+struct Physical<'a, M> {
+    built: &'a Built<M>,
+    sent: &'a Aim,
 }
 
 /// What a trial fixes before move 1.
@@ -373,6 +464,7 @@ fn record<O: Observer + ?Sized>(
     result.first_offset.get_or_insert(offset);
     result.final_offset = Some(offset);
     result.final_estimation_error = Some(estimation_error);
+    result.final_true_offset = Some(truth.pose.offset_from(desired));
     observer.iteration(&IterationRecord {
         iteration: k,
         offset,

@@ -1,7 +1,7 @@
 //! How a trial ends (every way is a counted outcome, never a panic) and what it reports.
 
 use crate::estimation::EstimationError;
-use crate::mechanism::{FkError, JointLimitError, JointsMm};
+use crate::mechanism::{BuildError, FkError, JointLimitError, JointsMm};
 use crate::sensing::PsdMiss;
 
 /// How a trial ended. Every variant is a counted outcome, never a panic.
@@ -48,6 +48,11 @@ pub enum Outcome {
         /// Measurement index.
         iteration: usize,
     },
+    /// The trial's machine as built (its drawn dimensions) is no valid mechanism: nothing moved.
+    MachineInvalid {
+        /// Why.
+        error: BuildError,
+    },
 }
 
 /// What kind of [`Outcome`] a trial had, without its payload: what summaries count.
@@ -67,11 +72,13 @@ pub enum OutcomeKind {
     EstimationFailed,
     /// [`Outcome::CorrectionUnreachable`].
     CorrectionUnreachable,
+    /// [`Outcome::MachineInvalid`].
+    MachineInvalid,
 }
 
 impl OutcomeKind {
     /// Every kind, in the order summaries list them.
-    pub const ALL: [OutcomeKind; 7] = [
+    pub const ALL: [OutcomeKind; 8] = [
         OutcomeKind::Converged,
         OutcomeKind::IterationLimit,
         OutcomeKind::JointLimitExceeded,
@@ -79,6 +86,7 @@ impl OutcomeKind {
         OutcomeKind::PsdMiss,
         OutcomeKind::EstimationFailed,
         OutcomeKind::CorrectionUnreachable,
+        OutcomeKind::MachineInvalid,
     ];
 
     /// A short stable name.
@@ -91,6 +99,7 @@ impl OutcomeKind {
             OutcomeKind::PsdMiss => "psd_miss",
             OutcomeKind::EstimationFailed => "estimation_failed",
             OutcomeKind::CorrectionUnreachable => "correction_unreachable",
+            OutcomeKind::MachineInvalid => "machine_invalid",
         }
     }
 }
@@ -106,6 +115,7 @@ impl Outcome {
             Outcome::PsdMiss { .. } => OutcomeKind::PsdMiss,
             Outcome::EstimationFailed { .. } => OutcomeKind::EstimationFailed,
             Outcome::CorrectionUnreachable { .. } => OutcomeKind::CorrectionUnreachable,
+            Outcome::MachineInvalid { .. } => OutcomeKind::MachineInvalid,
         }
     }
     /// A short stable name (its kind's).
@@ -139,6 +149,10 @@ pub struct TrialResult {
     pub final_offset: Option<[f64; 6]>,
     /// Estimated minus true pose at the last measurement.
     pub final_estimation_error: Option<[f64; 6]>,
+    /// True minus desired pose at the last measurement (where the platform really ends).
+    pub final_true_offset: Option<[f64; 6]>,
+    /// Whether that true offset is within the tolerance.
+    pub true_within_tolerance: Option<bool>,
     /// `IK(P_d)` (mm).
     pub desired_joints_mm: JointsMm,
     /// `IK(P_start)` (mm).

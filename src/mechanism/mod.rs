@@ -15,10 +15,12 @@
 //! user's own implements [`Kinematics`] outside the library (`examples/hexaglide/`).
 
 mod admissibility;
+mod build;
 mod error;
 mod joints;
 
 pub use admissibility::{round_trips, Admissibility, Extent, RoundTrip};
+pub use build::{BuildError, GeometryValues, MAX_GEOMETRY};
 pub use error::{FkError, IkError};
 pub use joints::{joints_within, JointLimitError, JointsMm};
 
@@ -156,5 +158,35 @@ pub trait Kinematics: Sync {
     /// `world_from_psd` for a given `world_from_platform`.
     fn world_from_psd(&self, world_from_platform: &Isometry) -> Isometry {
         world_from_platform.compose(&self.platform_from_psd())
+    }
+
+    /// The numbers the mechanism is built from, in its own order and units: what its as-built
+    /// geometry keys hold (`docs/as-built.md`). Default: none, and the mechanism is always built
+    /// as modelled.
+    fn geometry(&self) -> GeometryValues {
+        GeometryValues::NONE
+    }
+
+    /// The standard deviation of geometry value `index` in a tolerance draw of `sigma_mm` per
+    /// dimension, `geometry` holding the draw's means. Default: `sigma_mm` (a length); a value in
+    /// other units scales it (the 3xPPRS's rail angles move by `sigma / Rb`).
+    fn geometry_sigma(&self, sigma_mm: f64, index: usize, geometry: &GeometryValues) -> f64 {
+        let _ = (index, geometry);
+        sigma_mm
+    }
+
+    /// The mechanism built to `geometry` (the frames that put home where the model has it stay
+    /// the model's), and the shift (mm) that makes the machine's joints `q + shift` stand where
+    /// the model's `q` would (the hexapod's home legs differ: `l0_model - l0_machine`).
+    ///
+    /// # Errors
+    /// When `geometry` gives no valid mechanism, or (the default) when the mechanism cannot be
+    /// built otherwise than modelled.
+    fn built(&self, geometry: &GeometryValues) -> Result<(Self, JointsMm), BuildError>
+    where
+        Self: Sized,
+    {
+        let _ = geometry;
+        Err(BuildError::Unsupported)
     }
 }

@@ -13,7 +13,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg;
-use crate::mechanism::{self, FkError, JointsMm};
+use crate::mechanism::{self, BuildError, FkError, JointsMm};
 
 mod admissibility;
 mod seam;
@@ -97,6 +97,9 @@ pub struct FkSolution {
     pub residual: f64,
 }
 
+/// The model's rail directions `theta_i` (deg).
+pub const CHAIN_ANGLES_DEG: [f64; 3] = [0.0, 120.0, 240.0];
+
 /// Newton settings for forward kinematics.
 const FK_MAX_ITERATIONS: usize = 30;
 const FK_STEP_TOL: f64 = 1e-14;
@@ -121,6 +124,11 @@ pub struct Pprs {
     cos_theta: [f64; 3],
     sin_theta: [f64; 3],
     home_det_sign: f64,
+    /// Per chain: the link `L_i`, the base radius `Rb_i` (mm) and the rails' direction
+    /// `theta_i` (deg): the model's `L`, `Rb` and 0, 120, 240 deg, or a machine's as built.
+    links_mm: [f64; 3],
+    radii_mm: [f64; 3],
+    theta_deg: [f64; 3],
 }
 
 impl Pprs {
@@ -151,11 +159,47 @@ impl Pprs {
             cos_theta: theta.map(f64::cos),
             sin_theta: theta.map(f64::sin),
             home_det_sign: 1.0,
+            links_mm: [geometry.link_mm; 3],
+            radii_mm: [geometry.base_radius_mm; 3],
+            theta_deg: CHAIN_ANGLES_DEG,
         };
         let phi0 = [geometry.home_phi(); 3];
         let (_, jac) = m.constraints(&[0.0; 6], &phi0);
         m.home_det_sign = det3(&jac).signum();
         m
+    }
+
+    /// Per chain `[L_1..3, Rb_1..3, theta_1..3]` (mm, deg): the 3xPPRS's geometry values
+    /// (`docs/as-built.md`).
+    pub fn chain_geometry(&self) -> [f64; 9] {
+        let (l, r, t) = (self.links_mm, self.radii_mm, self.theta_deg);
+        [l[0], l[1], l[2], r[0], r[1], r[2], t[0], t[1], t[2]]
+    }
+
+    /// The machine built with chain geometry `[L_1..3, Rb_1..3, theta_1..3]` (Eq. A7 with
+    /// `Rz(theta_i)`, `Rb_i` and `L_i`): the platform, the frames and the working branch's side
+    /// are the model's, so that the model's `q = 0` is home.
+    ///
+    /// # Errors
+    /// A value that is not finite, or a link or radius that is not positive.
+    pub fn with_chain_geometry(&self, g: &[f64; 9]) -> Result<Pprs, BuildError> {
+        if !g.iter().all(|v| v.is_finite()) {
+            return Err(BuildError::NotFinite);
+        }
+        if !g[..6].iter().all(|v| *v > 0.0) {
+            return Err(BuildError::Invalid {
+                reason: "link or radius not positive",
+            });
+        }
+        let theta = [g[6], g[7], g[8]];
+        Ok(Pprs {
+            links_mm: [g[0], g[1], g[2]],
+            radii_mm: [g[3], g[4], g[5]],
+            theta_deg: theta,
+            cos_theta: theta.map(|t| t.to_radians().cos()),
+            sin_theta: theta.map(|t| t.to_radians().sin()),
+            ..*self
+        })
     }
 
     /// The home pose of the platform frame in the world (`q = 0`).
@@ -223,7 +267,6 @@ impl Pprs {
     /// [`Pprs::inverse`] from a `world_from_platform` transform.
     pub fn inverse_iso(&self, world_from_platform: &Isometry) -> Result<IkSolution, IkError> {
         let rc = self.root_from_centroid(world_from_platform);
-        let g = &self.geometry;
         let mut joints = [0.0; 6];
         let mut phi = [0.0; 3];
         for i in 0..3 {
@@ -231,13 +274,13 @@ impl Pprs {
             let (c, s) = (self.cos_theta[i], self.sin_theta[i]);
             // loc = Rz(theta_i)^T p
             let loc = [c * p.0[0] + s * p.0[1], -s * p.0[0] + c * p.0[1], p.0[2]];
-            let sin_phi = loc[2] / g.link_mm;
+            let sin_phi = loc[2] / self.links_mm[i];
             if !(sin_phi > 0.0 && sin_phi < 1.0) {
                 return Err(IkError::OffBranch { chain: i, sin_phi });
             }
             phi[i] = sin_phi.asin();
             joints[i] = loc[1];
-            joints[3 + i] = loc[0] - g.base_radius_mm + g.link_mm * phi[i].cos();
+            joints[3 + i] = loc[0] - self.radii_mm[i] + self.links_mm[i] * phi[i].cos();
         }
         Ok(IkSolution {
             joints,
@@ -251,14 +294,14 @@ impl Pprs {
     /// FK depending on how unrelated code split into codegen units).
     #[inline(always)]
     fn chain_point(&self, q: &JointsMm, i: usize, phi: f64) -> (Vec3, Vec3) {
-        let g = &self.geometry;
+        let (link, radius) = (self.links_mm[i], self.radii_mm[i]);
         let (sp, cp) = phi.sin_cos();
         let (c, s) = (self.cos_theta[i], self.sin_theta[i]);
-        let a = g.base_radius_mm + q[3 + i] - g.link_mm * cp;
+        let a = radius + q[3 + i] - link * cp;
         let b = q[i];
-        let h = g.link_mm * sp;
-        let da = g.link_mm * sp;
-        let dh = g.link_mm * cp;
+        let h = link * sp;
+        let da = link * sp;
+        let dh = link * cp;
         (
             Vec3::new(c * a - s * b, s * a + c * b, h),
             Vec3::new(c * da, s * da, dh),

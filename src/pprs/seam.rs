@@ -4,7 +4,9 @@
 
 use super::{FkWarm, IkError, IkSolution, Pprs, JOINT_NAMES};
 use crate::geometry::{Isometry, Pose};
-use crate::mechanism::{self, FkError, ForwardSolution, JointsMm, Kinematics, RoundTrip};
+use crate::mechanism::{
+    self, BuildError, FkError, ForwardSolution, GeometryValues, JointsMm, Kinematics, RoundTrip,
+};
 
 /// The `kind` of `[mechanism]` for the 3xPPRS.
 pub const KIND: &str = "3xPPRS";
@@ -73,5 +75,29 @@ impl Kinematics for Pprs {
 
     fn round_trip(&self, pose: &Pose, ik: &IkSolution) -> RoundTrip {
         Pprs::round_trip(self, pose, ik)
+    }
+
+    /// `[L_1..3, Rb_1..3, theta_1..3]` (mm, deg).
+    fn geometry(&self) -> GeometryValues {
+        GeometryValues::new(&self.chain_geometry())
+    }
+
+    /// A rail's tangential position moves by the draw: its angle by `sigma / Rb_i` (the mean
+    /// radius), in degrees.
+    fn geometry_sigma(&self, sigma_mm: f64, index: usize, geometry: &GeometryValues) -> f64 {
+        match index {
+            6..=8 => (sigma_mm / geometry.as_slice()[index - 3]).to_degrees(),
+            _ => sigma_mm,
+        }
+    }
+
+    fn built(&self, geometry: &GeometryValues) -> Result<(Pprs, JointsMm), BuildError> {
+        let g: [f64; 9] = geometry
+            .as_slice()
+            .try_into()
+            .map_err(|_| BuildError::Invalid {
+                reason: "wrong number of values",
+            })?;
+        Ok((self.with_chain_geometry(&g)?, [0.0; 6]))
     }
 }

@@ -10,7 +10,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::estimation::EstimationError;
 use crate::localization::Outcome;
-use crate::mechanism::FkError;
+use crate::mechanism::{BuildError, FkError};
 
 /// A failure detail of an [`Outcome`] other than a joint's ([`Counted::Joint`] names those by
 /// the mechanism's joints).
@@ -52,6 +52,18 @@ pub enum Detail {
     PsdMissRay5OrLater,
     /// A ray met the PSD's back face: counted for the trial's first ray that did.
     PsdBackFace,
+    /// [`BuildError::Unsupported`].
+    MachineUnsupported,
+    /// [`BuildError::NotFinite`].
+    MachineNotFinite,
+    /// [`BuildError::CoincidentJoints`].
+    MachineCoincidentJoints,
+    /// [`BuildError::ShortLeg`].
+    MachineShortLeg,
+    /// [`BuildError::SingularHome`].
+    MachineSingularHome,
+    /// [`BuildError::Invalid`].
+    MachineInvalid,
 }
 
 /// What a trial's outcome counts under: a detail of [`Detail`], or joint `index` of a
@@ -86,7 +98,7 @@ fn joint_detail_name(names: &[&'static str; 6], index: usize) -> String {
 
 impl Detail {
     /// Every detail, in declaration order.
-    pub const ALL: [Detail; 18] = [
+    pub const ALL: [Detail; 24] = [
         Detail::FkNotConverged,
         Detail::FkSingular,
         Detail::FkWrongAssembly,
@@ -105,6 +117,12 @@ impl Detail {
         Detail::PsdMissRay4,
         Detail::PsdMissRay5OrLater,
         Detail::PsdBackFace,
+        Detail::MachineUnsupported,
+        Detail::MachineNotFinite,
+        Detail::MachineCoincidentJoints,
+        Detail::MachineShortLeg,
+        Detail::MachineSingularHome,
+        Detail::MachineInvalid,
     ];
 
     /// The name summaries count it under.
@@ -128,6 +146,12 @@ impl Detail {
             Detail::PsdMissRay4 => "psd_miss_ray4",
             Detail::PsdMissRay5OrLater => "psd_miss_ray5_or_later",
             Detail::PsdBackFace => "psd_back_face",
+            Detail::MachineUnsupported => "machine_unsupported",
+            Detail::MachineNotFinite => "machine_not_finite",
+            Detail::MachineCoincidentJoints => "machine_coincident_joints",
+            Detail::MachineShortLeg => "machine_short_leg",
+            Detail::MachineSingularHome => "machine_singular_home",
+            Detail::MachineInvalid => "machine_invalid",
         }
     }
 
@@ -152,6 +176,7 @@ impl Detail {
                 Some(Counted::Fixed(Detail::PsdBackFace))
             }
             Outcome::PsdMiss { miss, .. } => Some(Counted::Fixed(Detail::of_ray(miss.ray))),
+            Outcome::MachineInvalid { error } => Some(Counted::Fixed(Detail::of_build(error))),
             _ => None,
         }
     }
@@ -164,6 +189,17 @@ impl Detail {
             2 => Detail::PsdMissRay3,
             3 => Detail::PsdMissRay4,
             _ => Detail::PsdMissRay5OrLater,
+        }
+    }
+
+    fn of_build(error: &BuildError) -> Detail {
+        match error {
+            BuildError::Unsupported => Detail::MachineUnsupported,
+            BuildError::NotFinite => Detail::MachineNotFinite,
+            BuildError::CoincidentJoints => Detail::MachineCoincidentJoints,
+            BuildError::ShortLeg => Detail::MachineShortLeg,
+            BuildError::SingularHome => Detail::MachineSingularHome,
+            _ => Detail::MachineInvalid,
         }
     }
 

@@ -25,8 +25,10 @@ pub use sensing::{EstimatorSummary, SensingStats, SensingSummary};
 /// counts outcomes and failure details by name (`outcomes` and `details` are maps, no positional
 /// slots and no `extra_details`), a joint's detail under the mechanism's own joint name
 /// (`joint_limit_l1` for the hexapod's first leg, not the 3xPPRS's `joint_limit_s1`), and the
-/// echoed `[mechanism]` always names its `kind`.
-pub const SCHEMA_VERSION: u32 = 3;
+/// echoed `[mechanism]` always names its `kind`. 4: the state keeps where the platform really
+/// ends (`true_offset`, `true_offset_ended`, the counts within tolerance), which a summary of
+/// schema 3 cannot supply.
+pub const SCHEMA_VERSION: u32 = 4;
 
 /// Names of the six offset axes, in the order of a pose vector.
 pub const AXES: [&str; 6] = ["x_mm", "y_mm", "z_mm", "gamma_deg", "beta_deg", "alpha_deg"];
@@ -112,7 +114,7 @@ pub struct Accumulator {
     /// Count per outcome, in the order of [`OutcomeKind::ALL`] (see [`Accumulator::outcome_count`]),
     /// written by name.
     #[serde(with = "named_outcomes")]
-    pub outcomes: [u64; 7],
+    pub outcomes: [u64; 8],
     /// Count per failure detail, by name (non-zero only).
     pub details: DetailCounts,
     /// Measurement at which converged trials converged.
@@ -125,6 +127,19 @@ pub struct Accumulator {
     pub first_offset: OffsetStats,
     /// Estimated minus true pose at the last measurement of every trial that made one.
     pub estimation_error: OffsetStats,
+    /// True minus desired pose at the last measurement of converged trials.
+    #[serde(default)]
+    pub true_offset: OffsetStats,
+    /// True minus desired pose at the last measurement of every trial that ended with an
+    /// estimate (converged, at the limit of measurements, or with an unreachable correction).
+    #[serde(default)]
+    pub true_offset_ended: OffsetStats,
+    /// Converged trials whose true offset is within the tolerance.
+    #[serde(default)]
+    pub true_within_tolerance_converged: u64,
+    /// Trials that ended with an estimate whose true offset is within the tolerance.
+    #[serde(default)]
+    pub true_within_tolerance_ended: u64,
     /// Trials whose start pose needs joints beyond their stroke.
     pub start_beyond_joint_limits: u64,
     /// Trials whose start pose lies beyond a singularity from home.
@@ -151,7 +166,7 @@ mod named_outcomes {
 
     use crate::localization::OutcomeKind;
 
-    pub fn serialize<S: Serializer>(counts: &[u64; 7], s: S) -> Result<S::Ok, S::Error> {
+    pub fn serialize<S: Serializer>(counts: &[u64; 8], s: S) -> Result<S::Ok, S::Error> {
         let map: BTreeMap<&str, u64> = OutcomeKind::ALL
             .iter()
             .map(|k| (k.name(), counts[*k as usize]))
@@ -159,9 +174,9 @@ mod named_outcomes {
         map.serialize(s)
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[u64; 7], D::Error> {
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[u64; 8], D::Error> {
         let map = BTreeMap::<String, u64>::deserialize(d)?;
-        let mut counts = [0; 7];
+        let mut counts = [0; 8];
         for (name, c) in map {
             let kind = OutcomeKind::ALL
                 .into_iter()
@@ -212,6 +227,21 @@ impl Accumulator {
         if let Some(e) = &r.final_estimation_error {
             self.estimation_error.add(e);
         }
+        let ended = matches!(
+            r.outcome,
+            Outcome::Converged { .. }
+                | Outcome::IterationLimit
+                | Outcome::CorrectionUnreachable { .. }
+        );
+        if let (true, Some(t)) = (ended, &r.final_true_offset) {
+            let within = u64::from(r.true_within_tolerance == Some(true));
+            self.true_offset_ended.add(t);
+            self.true_within_tolerance_ended += within;
+            if matches!(r.outcome, Outcome::Converged { .. }) {
+                self.true_offset.add(t);
+                self.true_within_tolerance_converged += within;
+            }
+        }
         self.start_beyond_joint_limits += u64::from(r.start_flags.beyond_joint_limits);
         self.start_beyond_singularity += u64::from(r.start_flags.beyond_singularity);
     }
@@ -238,6 +268,10 @@ impl Accumulator {
         self.final_offset.merge(&o.final_offset);
         self.first_offset.merge(&o.first_offset);
         self.estimation_error.merge(&o.estimation_error);
+        self.true_offset.merge(&o.true_offset);
+        self.true_offset_ended.merge(&o.true_offset_ended);
+        self.true_within_tolerance_converged += o.true_within_tolerance_converged;
+        self.true_within_tolerance_ended += o.true_within_tolerance_ended;
         self.start_beyond_joint_limits += o.start_beyond_joint_limits;
         self.start_beyond_singularity += o.start_beyond_singularity;
         self.start_rejections += o.start_rejections;
@@ -413,6 +447,30 @@ pub struct IterationsSummary {
     pub max: Option<u32>,
 }
 
+/// Where the platform really ends: the true offset (true minus desired pose) at each trial's
+/// last measurement, beside `final_offset`'s estimate of it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrueOffsetSummary {
+    /// Converged trials (as `final_offset`).
+    pub converged: OffsetSummary,
+    /// Every trial that ended with an estimate (converged, at the limit of measurements, or with
+    /// an unreachable correction).
+    pub ended_with_estimate: OffsetSummary,
+    /// How many of them are truly within the tolerance.
+    pub within_tolerance: TrueWithinTolerance,
+}
+
+/// Trials whose true offset is within the tolerance.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrueWithinTolerance {
+    /// Converged trials truly within it.
+    pub converged: u64,
+    /// Trials that ended with an estimate truly within it.
+    pub ended_with_estimate: u64,
+    /// `ended_with_estimate` over all trials (null without trials).
+    pub share_of_trials: Option<f64>,
+}
+
 /// Start-pose flags.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StartFlagCounts {
@@ -479,6 +537,8 @@ pub struct Summary<E> {
     pub first_offset: OffsetSummary,
     /// Estimated minus true pose at each trial's last measurement.
     pub estimation_error: OffsetSummary,
+    /// Where the platform really ends (true minus desired pose).
+    pub true_offset: TrueOffsetSummary,
     /// Per measurement index: how many trials made it and their absolute offsets (median, 5-95%).
     pub per_iteration: Vec<IterationProfile>,
     /// Start-pose flags.
@@ -579,6 +639,16 @@ impl<E: Serialize> Summary<E> {
             final_offset: acc.final_offset.summary(),
             first_offset: acc.first_offset.summary(),
             estimation_error: acc.estimation_error.summary(),
+            true_offset: TrueOffsetSummary {
+                converged: acc.true_offset.summary(),
+                ended_with_estimate: acc.true_offset_ended.summary(),
+                within_tolerance: TrueWithinTolerance {
+                    converged: acc.true_within_tolerance_converged,
+                    ended_with_estimate: acc.true_within_tolerance_ended,
+                    share_of_trials: (acc.trials > 0)
+                        .then(|| acc.true_within_tolerance_ended as f64 / acc.trials as f64),
+                },
+            },
             per_iteration: profile(&acc.per_iteration),
             start_flags: StartFlagCounts {
                 beyond_joint_limits: acc.start_beyond_joint_limits,
@@ -621,6 +691,8 @@ mod tests {
             first_offset: None,
             final_offset: None,
             final_estimation_error: None,
+            final_true_offset: None,
+            true_within_tolerance: None,
             desired_joints_mm: [0.0; 6],
             start_joints_mm: [0.0; 6],
             start_flags: Default::default(),
@@ -716,6 +788,8 @@ mod tests {
                 first_offset: Some(off),
                 final_offset: Some(off),
                 final_estimation_error: Some(off),
+                final_true_offset: Some(off),
+                true_within_tolerance: Some(true),
                 desired_joints_mm: [0.0; 6],
                 start_joints_mm: [0.0; 6],
                 start_flags: Default::default(),

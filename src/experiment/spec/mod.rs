@@ -15,6 +15,7 @@
 //! resolved form back. Read experiment files with [`ExperimentSpec::from_toml_str`] or
 //! [`ExperimentSpec::from_file`].
 
+mod as_built;
 mod error;
 mod mechanism;
 mod raw;
@@ -25,6 +26,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+pub use as_built::{Eta, MachineSpec};
 pub(crate) use error::closest;
 pub use error::{Location, SpecError};
 pub use mechanism::{MechanismSpec, PprsSpec, KINDS as MECHANISM_KINDS};
@@ -47,7 +49,7 @@ pub const EMBEDDED_DEFAULT_ORIGIN: &str = "<embedded default>";
 pub const DEFAULT_SEED: u64 = 1;
 
 /// Default joint noise per move, micrometres (`actuation.sigma_um`, the paper's: 3 sigma = 0.1 um).
-pub const DEFAULT_SIGMA_UM: f64 = 0.0333;
+pub const DEFAULT_SIGMA_UM: f64 = crate::actuation::PAPER_SIGMA_UM;
 
 /// Default number of trials of a random experiment.
 pub const DEFAULT_TRIALS: u64 = 10_000;
@@ -67,6 +69,9 @@ pub struct ExperimentSpec {
     pub trials: u64,
     /// The mechanism's dimensions and joint stroke.
     pub mechanism: MechanismSpec,
+    /// The mechanism as built (`docs/as-built.md`; absent: the model).
+    #[serde(default, skip_serializing_if = "MachineSpec::is_default")]
+    pub machine: MachineSpec,
     /// The actuation error model.
     pub actuation: ActuationSpec,
     /// LOS targets and PSD.
@@ -87,17 +92,25 @@ pub struct ExperimentSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ActuationSpec {
-    /// Systematic error per mm of move (0.02 = 20 um/mm).
-    pub eta: f64,
+    /// Systematic error per mm of move (0.02 = 20 um/mm), one for every joint or six.
+    pub eta: Eta,
     /// Joint noise standard deviation (micrometres).
     pub sigma_um: f64,
+    /// Tolerance of every joint's eta around `eta` (drawn per trial).
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub eta_sigma: f64,
+    /// Play between every joint's motor and its output (micrometres).
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub backlash_um: f64,
 }
 
 impl Default for ActuationSpec {
     fn default() -> Self {
         ActuationSpec {
-            eta: Actuation::PAPER.eta,
+            eta: Eta::One(Actuation::PAPER.eta),
             sigma_um: DEFAULT_SIGMA_UM,
+            eta_sigma: 0.0,
+            backlash_um: 0.0,
         }
     }
 }
@@ -138,6 +151,45 @@ pub struct SensingSpec {
     /// desired pose) or `"per-measurement"` (also at every measurement's true pose).
     #[serde(with = "BoundModeDef", skip_serializing_if = "is_desired")]
     pub bound: BoundMode,
+    /// The LOS source as built: the rays leave from this point (world, micrometres).
+    #[serde(skip_serializing_if = "as_built::all_zero")]
+    pub source_offset_um: [f64; 3],
+    /// Steering gain errors `[gx, gz]`.
+    #[serde(skip_serializing_if = "as_built::all_zero")]
+    pub steering_gain_error: [f64; 2],
+    /// Steering offsets `[ox, oz]` (microradians).
+    #[serde(skip_serializing_if = "as_built::all_zero")]
+    pub steering_offset_urad: [f64; 2],
+    /// The PSD's mounting offset in its nominal frame (micrometres).
+    #[serde(skip_serializing_if = "as_built::all_zero")]
+    pub psd_offset_um: [f64; 3],
+    /// The PSD's mounting rotation vector in its nominal frame (microradians).
+    #[serde(skip_serializing_if = "as_built::all_zero")]
+    pub psd_rotation_urad: [f64; 3],
+    /// The PSD's scale errors `[sx, sz]`.
+    #[serde(skip_serializing_if = "as_built::all_zero")]
+    pub psd_scale_error: [f64; 2],
+    /// The PSD's radial distortion `k` (1/mm^2).
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub psd_distortion_per_mm2: f64,
+    /// Tolerance of each source offset component (micrometres).
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub source_offset_sigma_um: f64,
+    /// Tolerance of each steering gain error.
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub steering_gain_sigma: f64,
+    /// Tolerance of each steering offset (microradians).
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub steering_offset_sigma_urad: f64,
+    /// Tolerance of each PSD offset component (micrometres).
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub psd_offset_sigma_um: f64,
+    /// Tolerance of each PSD rotation component (microradians).
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub psd_rotation_sigma_urad: f64,
+    /// Tolerance of each PSD scale error.
+    #[serde(skip_serializing_if = "as_built::is_zero")]
+    pub psd_scale_sigma: f64,
 }
 
 /// Largest `sensing.readings_per_ray`.
@@ -155,6 +207,19 @@ impl Default for SensingSpec {
             readings_per_ray: 1,
             compare: Vec::new(),
             bound: BoundMode::Desired,
+            source_offset_um: [0.0; 3],
+            steering_gain_error: [0.0; 2],
+            steering_offset_urad: [0.0; 2],
+            psd_offset_um: [0.0; 3],
+            psd_rotation_urad: [0.0; 3],
+            psd_scale_error: [0.0; 2],
+            psd_distortion_per_mm2: 0.0,
+            source_offset_sigma_um: 0.0,
+            steering_gain_sigma: 0.0,
+            steering_offset_sigma_urad: 0.0,
+            psd_offset_sigma_um: 0.0,
+            psd_rotation_sigma_urad: 0.0,
+            psd_scale_sigma: 0.0,
         }
     }
 }
@@ -520,8 +585,10 @@ impl ExperimentSpec {
     pub fn localizer(&self) -> Localizer {
         let (e, l) = (&self.estimator, &self.r#loop);
         let sensing = self.sensing.sensing();
+        let mechanism = self.mechanism();
         Localizer {
-            mechanism: self.mechanism(),
+            as_built: self.as_built_on(&mechanism),
+            mechanism,
             sensing,
             estimator: EstimatorConfig {
                 eq9: e.eq9,
@@ -534,7 +601,7 @@ impl ExperimentSpec {
             },
             method: e.method,
             actuation: Actuation {
-                eta: self.actuation.eta,
+                eta: self.actuation.eta.mean(),
                 sigma_mm: self.actuation.sigma_um / 1000.0,
             },
             config: LoopConfig {

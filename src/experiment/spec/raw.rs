@@ -24,6 +24,8 @@ pub(super) struct RawSpec {
     #[serde(default)]
     actuation: ActuationSpec,
     #[serde(default)]
+    machine: super::MachineSpec,
+    #[serde(default)]
     sensing: RawSensing,
     #[serde(default)]
     estimator: EstimatorSpec,
@@ -50,6 +52,32 @@ struct RawSensing {
     compare: Vec<crate::estimation::Method>,
     #[serde(default, with = "super::BoundModeDef")]
     bound: crate::localization::BoundMode,
+    #[serde(default)]
+    source_offset_um: [f64; 3],
+    #[serde(default)]
+    steering_gain_error: [f64; 2],
+    #[serde(default)]
+    steering_offset_urad: [f64; 2],
+    #[serde(default)]
+    psd_offset_um: [f64; 3],
+    #[serde(default)]
+    psd_rotation_urad: [f64; 3],
+    #[serde(default)]
+    psd_scale_error: [f64; 2],
+    #[serde(default)]
+    psd_distortion_per_mm2: f64,
+    #[serde(default)]
+    source_offset_sigma_um: f64,
+    #[serde(default)]
+    steering_gain_sigma: f64,
+    #[serde(default)]
+    steering_offset_sigma_urad: f64,
+    #[serde(default)]
+    psd_offset_sigma_um: f64,
+    #[serde(default)]
+    psd_rotation_sigma_urad: f64,
+    #[serde(default)]
+    psd_scale_sigma: f64,
 }
 
 impl RawSensing {
@@ -65,6 +93,19 @@ impl RawSensing {
             readings_per_ray: self.readings_per_ray.unwrap_or(d.readings_per_ray),
             compare: self.compare,
             bound: self.bound,
+            source_offset_um: self.source_offset_um,
+            steering_gain_error: self.steering_gain_error,
+            steering_offset_urad: self.steering_offset_urad,
+            psd_offset_um: self.psd_offset_um,
+            psd_rotation_urad: self.psd_rotation_urad,
+            psd_scale_error: self.psd_scale_error,
+            psd_distortion_per_mm2: self.psd_distortion_per_mm2,
+            source_offset_sigma_um: self.source_offset_sigma_um,
+            steering_gain_sigma: self.steering_gain_sigma,
+            steering_offset_sigma_urad: self.steering_offset_sigma_urad,
+            psd_offset_sigma_um: self.psd_offset_sigma_um,
+            psd_rotation_sigma_urad: self.psd_rotation_sigma_urad,
+            psd_scale_sigma: self.psd_scale_sigma,
         };
         let Some(pattern) = self.targets else {
             return Ok((spec, None));
@@ -204,6 +245,7 @@ pub(super) fn resolve(
         seed: raw.seed.unwrap_or(DEFAULT_SEED),
         trials,
         mechanism: super::mechanism::resolve(raw.mechanism, origin)?,
+        machine: raw.machine,
         actuation: raw.actuation,
         sensing,
         estimator: raw.estimator,

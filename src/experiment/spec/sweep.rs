@@ -54,6 +54,39 @@ pub struct SweepSpec {
     /// `poses.start_half_width_deg` values (random poses only).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub start_half_width_deg: Vec<f64>,
+    /// `machine.geometry_sigma_um` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub geometry_sigma_um: Vec<f64>,
+    /// `machine.joint_offset_sigma_um` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joint_offset_sigma_um: Vec<f64>,
+    /// `actuation.eta_sigma` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub eta_sigma: Vec<f64>,
+    /// `actuation.backlash_um` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub backlash_um: Vec<f64>,
+    /// `sensing.source_offset_sigma_um` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub source_offset_sigma_um: Vec<f64>,
+    /// `sensing.steering_gain_sigma` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub steering_gain_sigma: Vec<f64>,
+    /// `sensing.steering_offset_sigma_urad` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub steering_offset_sigma_urad: Vec<f64>,
+    /// `sensing.psd_offset_sigma_um` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub psd_offset_sigma_um: Vec<f64>,
+    /// `sensing.psd_rotation_sigma_urad` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub psd_rotation_sigma_urad: Vec<f64>,
+    /// `sensing.psd_scale_sigma` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub psd_scale_sigma: Vec<f64>,
+    /// `sensing.psd_distortion_per_mm2` values (the machine or the LOS system as built).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub psd_distortion_per_mm2: Vec<f64>,
 }
 
 /// Largest number of points a sweep may expand to.
@@ -175,14 +208,14 @@ struct Axis {
 impl SweepSpec {
     /// The swept parameters in expansion order (the last varies fastest), with their values.
     fn axes(&self) -> Vec<Axis> {
-        let all: [(&'static str, Vec<SweepValue>, Apply); 11] = [
+        let all: [(&'static str, Vec<SweepValue>, Apply); 22] = [
             (
                 "estimator",
                 self.estimator.iter().map(|m| m.as_str().into()).collect(),
                 set_estimator,
             ),
             ("eta", numbers(&self.eta), |s, v| {
-                number(s, v, |s, v| s.actuation.eta = v)
+                number(s, v, |s, v| s.actuation.eta = super::Eta::One(v))
             }),
             ("sigma_um", numbers(&self.sigma_um), |s, v| {
                 number(s, v, |s, v| s.actuation.sigma_um = v)
@@ -228,6 +261,55 @@ impl SweepSpec {
                 "start_half_width_deg",
                 numbers(&self.start_half_width_deg),
                 |s, v| number(s, v, |s, v| random_box(s, |r| r.start_half_width_deg = v)),
+            ),
+            (
+                "geometry_sigma_um",
+                numbers(&self.geometry_sigma_um),
+                |s, v| number(s, v, |s, v| s.machine.geometry_sigma_um = v),
+            ),
+            (
+                "joint_offset_sigma_um",
+                numbers(&self.joint_offset_sigma_um),
+                |s, v| number(s, v, |s, v| s.machine.joint_offset_sigma_um = v),
+            ),
+            ("eta_sigma", numbers(&self.eta_sigma), |s, v| {
+                number(s, v, |s, v| s.actuation.eta_sigma = v)
+            }),
+            ("backlash_um", numbers(&self.backlash_um), |s, v| {
+                number(s, v, |s, v| s.actuation.backlash_um = v)
+            }),
+            (
+                "source_offset_sigma_um",
+                numbers(&self.source_offset_sigma_um),
+                |s, v| number(s, v, |s, v| s.sensing.source_offset_sigma_um = v),
+            ),
+            (
+                "steering_gain_sigma",
+                numbers(&self.steering_gain_sigma),
+                |s, v| number(s, v, |s, v| s.sensing.steering_gain_sigma = v),
+            ),
+            (
+                "steering_offset_sigma_urad",
+                numbers(&self.steering_offset_sigma_urad),
+                |s, v| number(s, v, |s, v| s.sensing.steering_offset_sigma_urad = v),
+            ),
+            (
+                "psd_offset_sigma_um",
+                numbers(&self.psd_offset_sigma_um),
+                |s, v| number(s, v, |s, v| s.sensing.psd_offset_sigma_um = v),
+            ),
+            (
+                "psd_rotation_sigma_urad",
+                numbers(&self.psd_rotation_sigma_urad),
+                |s, v| number(s, v, |s, v| s.sensing.psd_rotation_sigma_urad = v),
+            ),
+            ("psd_scale_sigma", numbers(&self.psd_scale_sigma), |s, v| {
+                number(s, v, |s, v| s.sensing.psd_scale_sigma = v)
+            }),
+            (
+                "psd_distortion_per_mm2",
+                numbers(&self.psd_distortion_per_mm2),
+                |s, v| number(s, v, |s, v| s.sensing.psd_distortion_per_mm2 = v),
             ),
         ];
         all.into_iter()
@@ -385,7 +467,7 @@ mod tests {
         for p in &pts {
             assert_eq!(p.spec.seed, s.seed);
             assert!(p.spec.sweep.is_none());
-            assert_eq!(p.spec.actuation.eta, p.values["eta"]);
+            assert_eq!(p.spec.actuation.eta.mean(), p.values["eta"]);
             assert_eq!(p.spec.actuation.sigma_um, p.values["sigma_um"]);
         }
     }

@@ -39,12 +39,17 @@ fn fmt_array(v: &[f64]) -> String {
 }
 
 /// Collects the origin so that each check is one line.
-struct Checker<'a> {
+pub(super) struct Checker<'a> {
     origin: &'a str,
 }
 
 impl Checker<'_> {
-    fn invalid(&self, path: &str, value: String, reason: impl Into<String>) -> SpecError {
+    pub(super) fn invalid(
+        &self,
+        path: &str,
+        value: String,
+        reason: impl Into<String>,
+    ) -> SpecError {
         SpecError::Invalid {
             origin: self.origin.to_string(),
             path: path.to_string(),
@@ -53,7 +58,7 @@ impl Checker<'_> {
         }
     }
 
-    fn finite(&self, path: &str, v: f64) -> Result<(), SpecError> {
+    pub(super) fn finite(&self, path: &str, v: f64) -> Result<(), SpecError> {
         if v.is_finite() {
             Ok(())
         } else {
@@ -62,7 +67,7 @@ impl Checker<'_> {
     }
 
     /// Finite and `> 0`.
-    fn positive(&self, path: &str, v: f64) -> Result<(), SpecError> {
+    pub(super) fn positive(&self, path: &str, v: f64) -> Result<(), SpecError> {
         self.finite(path, v)?;
         if v > 0.0 {
             Ok(())
@@ -72,7 +77,7 @@ impl Checker<'_> {
     }
 
     /// Finite and `>= 0`.
-    fn non_negative(&self, path: &str, v: f64) -> Result<(), SpecError> {
+    pub(super) fn non_negative(&self, path: &str, v: f64) -> Result<(), SpecError> {
         self.finite(path, v)?;
         if v >= 0.0 {
             Ok(())
@@ -82,7 +87,7 @@ impl Checker<'_> {
     }
 
     /// `v` >= 0 and at most `max` (`what` says what `max` is, e.g. `1 m`).
-    fn within(&self, path: &str, v: f64, max: f64, what: &str) -> Result<(), SpecError> {
+    pub(super) fn within(&self, path: &str, v: f64, max: f64, what: &str) -> Result<(), SpecError> {
         self.non_negative(path, v)?;
         if v <= max {
             Ok(())
@@ -95,7 +100,7 @@ impl Checker<'_> {
         }
     }
 
-    fn count(&self, path: &str, v: u64, max: u64) -> Result<(), SpecError> {
+    pub(super) fn count(&self, path: &str, v: u64, max: u64) -> Result<(), SpecError> {
         if v == 0 {
             Err(self.invalid(path, v.to_string(), "must be >= 1"))
         } else if v > max {
@@ -120,6 +125,7 @@ pub(crate) fn spec(spec: &ExperimentSpec, origin: &str) -> Result<(), SpecError>
     mechanism(&c, spec)?;
     actuation(&c, spec)?;
     sensing(&c, spec)?;
+    super::as_built::validate(&c, spec)?;
     estimator_and_loop(&c, spec)?;
     match &spec.poses {
         PoseSource::Random(r) => {
@@ -210,18 +216,26 @@ fn pprs(c: &Checker, m: &PprsSpec) -> Result<(), SpecError> {
 
 fn actuation(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
     let a = &spec.actuation;
-    c.finite("actuation.eta", a.eta)?;
-    if a.eta <= -1.0 {
-        return Err(c.invalid("actuation.eta", fmt_f64(a.eta), "must be > -1"));
+    if let super::Eta::One(v) = a.eta {
+        eta(c, "actuation.eta", v)?;
     }
-    if a.eta > MAX_ETA {
+    c.within("actuation.sigma_um", a.sigma_um, MAX_LENGTH_UM, "1 m")
+}
+
+/// One proportional error: finite, in (-1, 1].
+pub(super) fn eta(c: &Checker, path: &str, v: f64) -> Result<(), SpecError> {
+    c.finite(path, v)?;
+    if v <= -1.0 {
+        return Err(c.invalid(path, fmt_f64(v), "must be > -1"));
+    }
+    if v > MAX_ETA {
         return Err(c.invalid(
-            "actuation.eta",
-            fmt_f64(a.eta),
+            path,
+            fmt_f64(v),
             "must be in (-1, 1] (at most a 100% systematic error per mm of move)",
         ));
     }
-    c.within("actuation.sigma_um", a.sigma_um, MAX_LENGTH_UM, "1 m")
+    Ok(())
 }
 
 /// Twice the area of triangle (a, b, c) relative to |b - a| |c - a|: the sine of the angle at a.

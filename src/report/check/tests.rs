@@ -186,7 +186,8 @@ fn json_differences_name_leaf_paths() {
 /// A summary's text: `trials` trials of the default experiment with this seed and eta.
 pub(crate) fn summary_text(trials: u64, seed: u64, eta: f64) -> String {
     let mut spec = ExperimentSpec::default_experiment();
-    (spec.trials, spec.seed, spec.actuation.eta) = (trials, seed, eta);
+    (spec.trials, spec.seed) = (trials, seed);
+    spec.actuation.eta = crate::experiment::spec::Eta::One(eta);
     let range = TrialRange {
         start: 0,
         end: trials,

@@ -6,7 +6,7 @@
 use crate::actuation::Actuation;
 use crate::estimation::Method;
 use crate::experiment::spec::{MechanismSpec, PprsSpec, MAX_ETA};
-use crate::experiment::streams;
+use crate::experiment::{runner, streams};
 use crate::experiment::{ExperimentSpec, SpecError};
 use crate::hexapod::HexapodParams;
 use crate::localization::{BoundMode, PoseError, StartMode, Study, TrialInput};
@@ -181,7 +181,7 @@ pub fn default_mechanism(kind: &str) -> Option<MechanismSpec> {
 pub fn setup(opts: &TrialOptions, origin: &str) -> Result<ExperimentSpec, SpecError> {
     let mut spec = ExperimentSpec::default_experiment();
     spec.mechanism = opts.mechanism.clone();
-    spec.actuation.eta = opts.eta;
+    spec.actuation.eta = crate::experiment::spec::Eta::One(opts.eta);
     spec.actuation.sigma_um = opts.sigma_um;
     let l = &mut spec.r#loop;
     l.tolerance_mm = opts.tolerance_mm;
@@ -237,7 +237,14 @@ pub fn run(
     let mut records = Vec::new();
     let mut actuation = streams::actuation_rng(seed, index);
     let mut sensing = streams::sensing_rng(seed, index);
-    let result = loc.trial(&input, &mut actuation, &mut sensing, &mut records);
+    let machine = runner::machine_of_trial(loc, seed, index);
+    let result = loc.trial_on(
+        machine.as_ref(),
+        &input,
+        &mut actuation,
+        &mut sensing,
+        &mut records,
+    );
     Ok(TrialReport::new(start, desired, &result, &records, |o| {
         loc.config.within_tolerance(o)
     }))
@@ -261,7 +268,7 @@ mod tests {
         assert_eq!(d.validate(), Ok(()));
         let paper = ExperimentSpec::default_experiment();
         assert_eq!(
-            (paper.actuation.eta, paper.actuation.sigma_um),
+            (paper.actuation.eta.mean(), paper.actuation.sigma_um),
             (d.eta, d.sigma_um)
         );
     }

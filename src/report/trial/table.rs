@@ -16,6 +16,8 @@ pub struct IterationReport {
     pub estimated_pose: [f64; 6],
     /// True platform pose (mm, deg).
     pub true_pose: [f64; 6],
+    /// `P_true - P_d` (mm, deg): where the platform really is against the desired pose.
+    pub true_offset: [f64; 6],
     /// `P_est - P_true` (mm, deg).
     pub estimation_error: [f64; 6],
     /// Actual joints s1 s2 s3 u1 u2 u3 (mm).
@@ -87,6 +89,7 @@ pub fn outcome_detail(o: &Outcome) -> Option<String> {
         Outcome::CorrectionUnreachable { iteration } => Some(format!(
             "measurement {iteration}: estimated pose has no inverse kinematics"
         )),
+        Outcome::MachineInvalid { error } => Some(format!("before move 1: {error}")),
     }
 }
 
@@ -117,6 +120,7 @@ impl TrialReport {
                     offset: r.offset,
                     estimated_pose: r.estimated_pose.0,
                     true_pose: r.true_pose.0,
+                    true_offset: r.true_pose.offset_from(desired),
                     estimation_error: r.estimation_error,
                     joints_mm: r.joints_mm,
                     within_tolerance: within(&r.offset),
@@ -159,6 +163,26 @@ impl TrialReport {
             s.push_str(
                 "note: the start pose lies beyond a direct-kinematic singularity from home\n",
             );
+        }
+        // Where the truth would print otherwise than the estimate (a machine or LOS system as
+        // built, sensor noise): the true offsets too.
+        if self.iterations.iter().any(|it| {
+            it.true_offset
+                .iter()
+                .zip(&it.offset)
+                .any(|(t, o)| (t - o).abs() >= 5e-7)
+        }) {
+            s.push_str("\nTrue offset (true minus desired pose):\n");
+            s.push_str(&table_header());
+            for it in &self.iterations {
+                s.push_str(&format!("{:>9}", it.iteration));
+                for (c, &v) in it.true_offset.iter().enumerate() {
+                    let v = if v.abs() < 5e-7 { 0.0 } else { v };
+                    let w = if c < 3 { 12 } else { 13 };
+                    s.push_str(&format!(" {:>w$.6}", v, w = w));
+                }
+                s.push('\n');
+            }
         }
         if self.iterations.iter().any(|it| it.crlb_std.is_some()) {
             s.push_str("\nCramer-Rao bound on the standard deviation of the estimate:\n");
@@ -253,6 +277,7 @@ mod tests {
             offset: [0.0; 6],
             estimated_pose: [0.0; 6],
             true_pose: [0.0; 6],
+            true_offset: [0.0; 6],
             estimation_error: [0.0; 6],
             joints_mm: [0.0; 6],
             within_tolerance: k == 2,

@@ -145,7 +145,7 @@ fn largest(rows: &[[f64; 6]]) -> (f64, f64) {
 
 fn noise_free(r: &Reproduction) -> String {
     let (hex, pprs) = (&r.hexapod.table1, &r.table1);
-    let eta = r.hexapod.noise.stop.summary.experiment.actuation.eta;
+    let eta = r.hexapod.noise.stop.summary.experiment.actuation.eta.mean();
     let mut s = String::from("### 5.1 Systematic error only\n\n");
     s.push_str(
         "Table 1's start (home), desired pose and eta, no noise, five measurements (all run): the \

@@ -56,7 +56,7 @@ the estimated minus the desired pose; measurement k is the paper's \"iteration\"
 the long-range move, each later one follows a correction).\n\n",
         version = env!("CARGO_PKG_VERSION"),
         eta = lp.actuation.eta,
-        eta_um = lp.actuation.eta * 1000.0,
+        eta_um = lp.actuation.eta.mean() * 1000.0,
         sigma = lp.actuation.sigma_um,
         tol_mm = lp.r#loop.tolerance_mm,
         tol_deg = lp.r#loop.tolerance_deg,
