@@ -8,7 +8,7 @@ use losloc::estimation::Method;
 use losloc::experiment::app::MAX_THREADS;
 use losloc::experiment::shard::Shard;
 use losloc::experiment::spec::MECHANISM_KINDS;
-use losloc::report::trial;
+use losloc::report::trial::{self, Range, TrialOption};
 use losloc::sensing::Targets;
 
 /// Monte Carlo studies of line-of-sight localization of parallel kinematic mechanisms (the paper's
@@ -104,13 +104,13 @@ pub struct CheckArgs {
     #[arg(long, value_name = "GOLDEN.json")]
     pub against: PathBuf,
     /// Critical |z| of rate tests and of quantiles' rank allowance.
-    #[arg(long, default_value_t = 4.0, allow_hyphen_values = true, value_parser = parse_positive)]
+    #[arg(long, default_value_t = 4.0, allow_hyphen_values = true, value_parser = parse_in(Range::Positive))]
     pub z: f64,
     /// Standard errors allowed between means.
-    #[arg(long, default_value_t = 4.0, allow_hyphen_values = true, value_parser = parse_positive)]
+    #[arg(long, default_value_t = 4.0, allow_hyphen_values = true, value_parser = parse_in(Range::Positive))]
     pub sigmas: f64,
     /// Extra relative slack of quantiles, beyond twice the sketch accuracy and the rank allowance.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_in(Range::NonNegative))]
     pub quantile_rtol: f64,
     /// Compare statistically even when the engine and experiment are the same.
     #[arg(long)]
@@ -206,13 +206,15 @@ pub struct TrialArgs {
     pub start: Option<[f64; 6]>,
     /// Desired pose x,y,z,gamma,beta,alpha (mm, deg).
     #[arg(long, value_name = "X,Y,Z,GAMMA,BETA,ALPHA", allow_hyphen_values = true, value_parser = parse_pose,
-          required_unless_present = "from_experiment")]
+          required_unless_present_any = ["from_experiment", "index"])]
     pub desired: Option<[f64; 6]>,
     /// Replay trial --index of this experiment exactly (its poses, noise stream and settings).
     #[arg(long, value_name = "FILE", requires = "index", conflicts_with_all = ["mechanism", "start", "desired", "eta", "sigma_um", "seed", "start_mode", "tolerance_mm", "tolerance_deg", "max_iterations", "estimator", "psd_noise_um", "psd_resolution_um", "pointing_noise_urad", "readings_per_ray", "targets"])]
     pub from_experiment: Option<PathBuf>,
-    /// Trial index to replay with --from-experiment.
-    #[arg(long, requires = "from_experiment", allow_hyphen_values = true, value_parser = parse_index)]
+    /// Trial index to replay with --from-experiment (which it needs).
+    // Not `requires = "from_experiment"`: clap would then also ask for --desired; the command
+    // says what --index needs.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_index)]
     pub index: Option<u64>,
     /// The mechanism, in its default geometry (docs/mechanisms.md): the paper's 3xPPRS or the 6-UPS
     /// hexapod. A mechanism of other dimensions (your own hexapod's joints): describe it in an
@@ -222,28 +224,28 @@ pub struct TrialArgs {
           value_parser = clap::builder::PossibleValuesParser::new(MECHANISM_KINDS))]
     pub mechanism: String,
     /// Systematic actuator error per mm of move (> -1, <= 1).
-    #[arg(long, default_value_t = trial::DEFAULT_ETA, allow_hyphen_values = true, value_parser = parse_eta)]
+    #[arg(long, default_value_t = trial::DEFAULT_ETA, allow_hyphen_values = true, value_parser = parse_option(TrialOption::Eta))]
     pub eta: f64,
     /// Standard deviation of the joint noise per move, in micrometres (0 disables noise).
-    #[arg(long, default_value_t = trial::DEFAULT_SIGMA_UM, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    #[arg(long, default_value_t = trial::DEFAULT_SIGMA_UM, allow_hyphen_values = true, value_parser = parse_option(TrialOption::SigmaUm))]
     pub sigma_um: f64,
     /// Seed of the noise stream (the stream of trial 0 of an experiment with this seed).
     #[arg(long, default_value_t = trial::DEFAULT_SEED)]
     pub seed: u64,
     /// Largest number of measurements.
-    #[arg(long, default_value_t = trial::DEFAULT_MAX_ITERATIONS, value_parser = clap::value_parser!(u32).range(1..=trial::MAX_COUNT as i64))]
+    #[arg(long, default_value_t = trial::DEFAULT_MAX_ITERATIONS, allow_hyphen_values = true, value_parser = parse_count(TrialOption::MaxIterations))]
     pub max_iterations: u32,
     /// Run exactly N measurements, without stopping at convergence.
-    #[arg(long, value_name = "N", conflicts_with = "max_iterations", value_parser = clap::value_parser!(u32).range(1..=trial::MAX_COUNT as i64))]
+    #[arg(long, value_name = "N", conflicts_with = "max_iterations", allow_hyphen_values = true, value_parser = parse_count(TrialOption::Iterations))]
     pub iterations: Option<u32>,
     /// Where the platform starts.
     #[arg(long, value_enum, default_value_t = StartModeArg::Exact)]
     pub start_mode: StartModeArg,
     /// Translation tolerance (mm, > 0).
-    #[arg(long, default_value_t = trial::DEFAULT_TOLERANCE_MM, allow_hyphen_values = true, value_parser = parse_positive)]
+    #[arg(long, default_value_t = trial::DEFAULT_TOLERANCE_MM, allow_hyphen_values = true, value_parser = parse_option(TrialOption::ToleranceMm))]
     pub tolerance_mm: f64,
     /// Rotation tolerance (deg, > 0).
-    #[arg(long, default_value_t = trial::DEFAULT_TOLERANCE_DEG, allow_hyphen_values = true, value_parser = parse_positive)]
+    #[arg(long, default_value_t = trial::DEFAULT_TOLERANCE_DEG, allow_hyphen_values = true, value_parser = parse_option(TrialOption::ToleranceDeg))]
     pub tolerance_deg: f64,
     /// The pose estimator.
     #[arg(long, value_enum, default_value_t = EstimatorArg::Paper)]
@@ -253,16 +255,16 @@ pub struct TrialArgs {
     #[arg(long, value_name = "PATTERN", allow_hyphen_values = true, value_parser = parse_targets)]
     pub targets: Option<TargetsArg>,
     /// Standard deviation of the PSD reading noise per coordinate, in micrometres (0: exact).
-    #[arg(long, value_name = "UM", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    #[arg(long, value_name = "UM", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_option(TrialOption::PsdNoiseUm))]
     pub psd_noise_um: f64,
     /// Quantization step of each PSD coordinate, in micrometres (0: none).
-    #[arg(long, value_name = "UM", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    #[arg(long, value_name = "UM", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_option(TrialOption::PsdResolutionUm))]
     pub psd_resolution_um: f64,
     /// Standard deviation of the galvanometer pointing error per ray and axis, in microradians.
-    #[arg(long, value_name = "URAD", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_non_negative)]
+    #[arg(long, value_name = "URAD", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_option(TrialOption::PointingNoiseUrad))]
     pub pointing_noise_urad: f64,
     /// Readings averaged per ray.
-    #[arg(long, value_name = "M", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=trial::MAX_COUNT as i64))]
+    #[arg(long, value_name = "M", default_value_t = 1, allow_hyphen_values = true, value_parser = parse_count(TrialOption::ReadingsPerRay))]
     pub readings_per_ray: u32,
     /// Print one JSON object instead of the table.
     #[arg(long)]
@@ -356,32 +358,39 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
     })
 }
 
-fn parse_eta(s: &str) -> Result<f64, String> {
-    let v = parse_f64(s)?;
-    if v > -1.0 && v <= losloc::experiment::spec::MAX_ETA {
-        Ok(v)
-    } else {
-        Err(format!(
-            "{} must be in (-1, 1] (at most a 100% systematic error per mm of move)",
-            fmt_num(v)
-        ))
+/// A number in `range` (the library's rules: [`Range`]), refused as `VALUE must be RULE`.
+fn parse_in(range: Range) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |s| {
+        let v = parse_f64(s)?;
+        if range.admits(v) {
+            Ok(v)
+        } else {
+            Err(format!("{} must be {}", fmt_num(v), range.rule()))
+        }
     }
 }
 
-fn parse_non_negative(s: &str) -> Result<f64, String> {
-    let v = parse_f64(s)?;
-    if v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("{} must be >= 0", fmt_num(v)))
-    }
+/// A flag of `losloc trial` for a numeric option, checked by the option's range in the library's
+/// one table of them ([`TrialOption::range`], which `TrialOptions::validate` checks too).
+fn parse_option(
+    option: TrialOption,
+) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    parse_in(option.range())
 }
 
-fn parse_positive(s: &str) -> Result<f64, String> {
-    let v = parse_f64(s)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("{} must be > 0", fmt_num(v)))
+/// A count flag of `losloc trial` (a whole number), checked as [`parse_option`] checks.
+fn parse_count(
+    option: TrialOption,
+) -> impl Fn(&str) -> Result<u32, String> + Clone + Send + Sync + 'static {
+    move |s| {
+        let v: i128 = s
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{s}' is not a whole number"))?;
+        let range = option.range();
+        match u32::try_from(v) {
+            Ok(n) if range.admits(n.into()) => Ok(n),
+            _ => Err(format!("{v} must be {}", range.rule())),
+        }
     }
 }

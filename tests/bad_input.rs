@@ -534,6 +534,71 @@ fn trial_bad_mechanism() {
     refused_with_output(dir.path(), &replay, &["--mechanism", "--from-experiment"]);
 }
 
+#[test]
+fn trial_index_without_an_experiment_says_what_it_needs() {
+    let dir = tempfile::tempdir().unwrap();
+    for extra in [&[][..], &["--desired", "9,306,-10,-5,7,-2"][..]] {
+        let mut args = vec!["trial".to_owned(), "--index".to_owned(), "3".to_owned()];
+        args.extend(extra.iter().map(|a| a.to_string()));
+        refused_with_output(
+            dir.path(),
+            &args,
+            &["Error: --index needs --from-experiment FILE", "--index 3"],
+        );
+        let e = refused(&args, &[]);
+        assert!(!e.contains("--desired"), "{e}");
+    }
+}
+
+#[test]
+fn every_trial_flag_is_checked_by_its_options_range() {
+    use losloc::report::trial::{Range, TrialOption, TrialOptions};
+    let dir = tempfile::tempdir().unwrap();
+    for option in TrialOption::ALL {
+        let range = option.range();
+        let bad = match range {
+            Range::Eta => "1.5",
+            Range::NonNegative => "-1",
+            Range::Positive | Range::Count => "0",
+            other => panic!("no bad value for {other:?}"),
+        };
+        let flag = format!("--{}", option.name().replace('_', "-"));
+        let rule = format!("{bad} must be {}", range.rule());
+        refused_with_output(
+            dir.path(),
+            &[
+                "trial",
+                "--desired",
+                "9,306,-10,-5,7,-2",
+                flag.as_str(),
+                bad,
+            ]
+            .map(str::to_owned),
+            &[&format!("invalid value '{bad}' for '{flag} <"), &rule],
+        );
+        // The library's check of the options refuses the same value by the same rule.
+        let v: f64 = bad.parse().unwrap();
+        let mut o = TrialOptions::default();
+        match option {
+            TrialOption::Eta => o.eta = v,
+            TrialOption::SigmaUm => o.sigma_um = v,
+            TrialOption::MaxIterations => o.max_iterations = v as u32,
+            TrialOption::Iterations => o.iterations = Some(v as u32),
+            TrialOption::ToleranceMm => o.tolerance_mm = v,
+            TrialOption::ToleranceDeg => o.tolerance_deg = v,
+            TrialOption::PsdNoiseUm => o.psd_noise_um = v,
+            TrialOption::PsdResolutionUm => o.psd_resolution_um = v,
+            TrialOption::PointingNoiseUrad => o.pointing_noise_urad = v,
+            TrialOption::ReadingsPerRay => o.readings_per_ray = v as u32,
+            other => panic!("no field for {other:?}"),
+        }
+        assert_eq!(
+            o.validate().map_err(|e| e.to_string()),
+            Err(format!("{}={bad}: must be {}", option.name(), range.rule()))
+        );
+    }
+}
+
 // ---- Issue 28, point 7: each input that showed a problem ----
 
 /// `losloc args` (no output file) refused with exit 2 and a first stderr line starting `start`.
@@ -643,6 +708,17 @@ fn negative_numbers_reach_the_range_checks() {
     let e = refused_first_line(
         &["trial", "--from-experiment", &s(&default), "--index", "-1"],
         "error: invalid value '-1' for '--index <INDEX>': -1 is out of range: trial indices start at 0",
+    );
+    assert!(!e.contains("unexpected argument"), "{e}");
+    let e = refused_first_line(
+        &[
+            "trial",
+            "--desired",
+            "9,306,-10,-5,7,-2",
+            "--max-iterations",
+            "-1",
+        ],
+        "error: invalid value '-1' for '--max-iterations <MAX_ITERATIONS>': -1 must be in 1..=1000",
     );
     assert!(!e.contains("unexpected argument"), "{e}");
     let g = common::repo_path("tests/golden/ci-small.json");

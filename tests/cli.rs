@@ -526,6 +526,49 @@ fn from_experiment_takes_the_experiments_mechanism() {
 }
 
 #[test]
+fn a_noisy_trial_reports_alike_from_an_experiment_and_from_flags() {
+    // The Table 1 motion with PSD noise (1 um), named two ways: trial 0 of an experiment and the
+    // flags of the same trial (seed 1, index 0). Both report the bound at every measurement.
+    let dir = tempfile::tempdir().unwrap();
+    let exp = dir.path().join("noisy.toml");
+    std::fs::write(
+        &exp,
+        format!(
+            "name = \"noisy\"\nseed = 1\n[sensing]\npsd_noise_um = 1\n[poses]\nsource = \"cases\"\n\
+             repeats = 1\ncases = [{{ start = [{HOME}], desired = [{TABLE1_DESIRED}] }}]\n"
+        ),
+    )
+    .unwrap();
+    let replay = losloc_ok(&[
+        "trial",
+        "--from-experiment",
+        exp.to_str().unwrap(),
+        "--index",
+        "0",
+        "--json",
+    ]);
+    let flags = losloc_ok(&[
+        "trial",
+        "--start",
+        HOME,
+        "--desired",
+        TABLE1_DESIRED,
+        "--psd-noise-um",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(replay, flags, "the two ways report different trials");
+    let v = parse_json(&replay);
+    let its = v["iterations"].as_array().unwrap();
+    assert!(!its.is_empty());
+    for it in its {
+        let bound = six_numbers(&it["crlb_std"], "crlb_std");
+        assert!(bound.iter().all(|b| *b > 0.0), "{bound:?}");
+    }
+    assert_eq!(v["setup"]["sensing"]["psd_noise_um"], 1.0);
+}
+
+#[test]
 fn from_experiment_index_beyond_the_trials_is_an_error() {
     for (file, index) in [
         ("experiments/default.toml", "99999999"),

@@ -55,8 +55,8 @@ fn trial_options(args: &TrialArgs) -> Result<TrialOptions, Failure> {
         pointing_noise_urad: args.pointing_noise_urad,
         readings_per_ray: args.readings_per_ray,
     };
-    // clap's parsers refuse most of these first, with clap's message; this is the library's one
-    // check of every range, in the flags' names.
+    // clap's parsers checked each flag by the library's table of ranges as they read it (so its
+    // message names the flag); the options' own check, by the same table, stays the last word.
     opts.validate().map_err(|e| {
         Failure::Usage(format!(
             "--{} {}: must be {}",
@@ -120,7 +120,9 @@ fn from_experiment(path: &Path, index: u64) -> Result<Trial, Failure> {
         })
     })?;
     Ok(Trial {
-        loc: ctx.localizer,
+        // A trial's report, as from flags: the bound at every measurement (the experiment's study
+        // is a batch's; it draws no random numbers, so the trial replays alike).
+        loc: trials::localizer(&spec),
         start: poses.input.start,
         desired: poses.input.desired,
         seed: spec.seed,
@@ -181,6 +183,11 @@ fn render(report: &TrialReport, json: bool) -> Result<String, Failure> {
 }
 
 pub fn trial(args: TrialArgs) -> Result<u8, Failure> {
+    if let (Some(index), None) = (args.index, &args.from_experiment) {
+        return Err(Failure::Usage(format!(
+            "--index needs --from-experiment FILE: --index {index} names a trial of that experiment"
+        )));
+    }
     let mut dests = Vec::new();
     dests.extend(args.output.as_deref().map(|p| Dest::new("-o", p)));
     dests.extend(args.plot.as_deref().map(|p| Dest::new("--plot", p)));

@@ -5,7 +5,7 @@
 
 use crate::actuation::Actuation;
 use crate::estimation::Method;
-use crate::experiment::spec::{MechanismSpec, PprsSpec, MAX_ETA};
+use crate::experiment::spec::{MechanismSpec, PprsSpec};
 use crate::experiment::streams;
 use crate::experiment::{ExperimentSpec, SpecError};
 use crate::hexapod::HexapodParams;
@@ -40,8 +40,10 @@ pub struct TrialOptionError {
     pub rule: &'static str,
 }
 
+mod ranges;
 mod table;
 
+pub use ranges::{Range, TrialOption};
 pub use table::{TrialReport, TrialSetup};
 
 /// The options of one trial (the flags of `losloc trial`), in their units.
@@ -100,67 +102,27 @@ impl Default for TrialOptions {
 }
 
 impl TrialOptions {
-    /// Checks every option's range, the one place they are checked (the mechanism, targets and
-    /// sensing are checked again by the experiment's rules in [`setup`]).
+    /// Checks every option's range, by the one table of them ([`TrialOption::range`]; the CLI's
+    /// parsers check its flags by the same table); the mechanism, targets and sensing are checked
+    /// again by the experiment's rules in [`setup`].
     ///
     /// # Errors
     /// The first option out of its range.
     pub fn validate(&self) -> Result<(), TrialOptionError> {
-        let real = |option, v: f64, ok: bool, rule| {
-            if v.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(TrialOptionError {
-                    option,
-                    value: v.to_string(),
-                    rule,
-                })
-            }
-        };
-        let count = |option, v: u32| {
-            if (1..=MAX_COUNT).contains(&v) {
-                Ok(())
-            } else {
-                Err(TrialOptionError {
-                    option,
-                    value: v.to_string(),
-                    rule: "in 1..=1000",
-                })
-            }
-        };
-        let eta_rule = "in (-1, 1] (at most a 100% systematic error per mm of move)";
-        real(
-            "eta",
-            self.eta,
-            self.eta > -1.0 && self.eta <= MAX_ETA,
-            eta_rule,
-        )?;
-        real("sigma_um", self.sigma_um, self.sigma_um >= 0.0, ">= 0")?;
-        count("max_iterations", self.max_iterations)?;
+        use TrialOption as O;
+        O::Eta.check(self.eta)?;
+        O::SigmaUm.check(self.sigma_um)?;
+        O::MaxIterations.check(self.max_iterations.into())?;
         if let Some(n) = self.iterations {
-            count("iterations", n)?;
+            O::Iterations.check(n.into())?;
         }
-        real(
-            "tolerance_mm",
-            self.tolerance_mm,
-            self.tolerance_mm > 0.0,
-            "> 0",
-        )?;
-        real(
-            "tolerance_deg",
-            self.tolerance_deg,
-            self.tolerance_deg > 0.0,
-            "> 0",
-        )?;
-        let sensing = [
-            ("psd_noise_um", self.psd_noise_um),
-            ("psd_resolution_um", self.psd_resolution_um),
-            ("pointing_noise_urad", self.pointing_noise_urad),
-        ];
-        for (option, v) in sensing {
-            real(option, v, v >= 0.0, ">= 0")?;
-        }
-        count("readings_per_ray", self.readings_per_ray)
+        O::ToleranceMm.check(self.tolerance_mm)?;
+        O::ToleranceDeg.check(self.tolerance_deg)?;
+        O::PsdNoiseUm.check(self.psd_noise_um)?;
+        O::PsdResolutionUm.check(self.psd_resolution_um)?;
+        O::PointingNoiseUrad.check(self.pointing_noise_urad)?;
+        O::ReadingsPerRay.check(self.readings_per_ray.into())?;
+        Ok(())
     }
 }
 
