@@ -87,3 +87,36 @@ fn the_declared_licences_are_in_the_repository() {
         assert!(citation.contains(license), "CITATION.cff lacks {license:?}");
     }
 }
+
+#[test]
+fn the_descriptions_and_the_help_name_every_shipped_mechanism() {
+    use losloc::experiment::spec::MECHANISM_KINDS;
+    let manifest = toml_file("Cargo.toml");
+    let pyproject = toml_file("python/pyproject.toml");
+    let help = assert_cmd::Command::cargo_bin("losloc")
+        .expect("the losloc binary is built")
+        .arg("--help")
+        .output()
+        .expect("losloc --help runs");
+    assert!(help.status.success(), "losloc --help: {:?}", help.status);
+    let texts = [
+        (
+            "Cargo.toml description",
+            toml_str(&manifest, "package", "description").unwrap_or_default(),
+        ),
+        (
+            "python/pyproject.toml description",
+            toml_str(&pyproject, "project", "description").unwrap_or_default(),
+        ),
+        (
+            "losloc --help",
+            String::from_utf8_lossy(&help.stdout).into_owned(),
+        ),
+    ];
+    assert!(MECHANISM_KINDS.len() >= 2, "{MECHANISM_KINDS:?}");
+    for (what, text) in &texts {
+        for kind in MECHANISM_KINDS {
+            assert!(text.contains(kind), "{what} does not name {kind}: {text:?}");
+        }
+    }
+}
