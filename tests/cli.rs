@@ -885,8 +885,26 @@ fn every_clap_type_is_in_cli_rs_which_imports_no_command() {
         "cli.rs holds the parser"
     );
     assert!(!cli.contains("crate::commands"), "cli.rs imports commands");
-    for entry in std::fs::read_dir(src.join("commands")).unwrap() {
-        let path = entry.unwrap().path();
+    // commands/ and its folders (commands/reproduce/).
+    let mut files = Vec::new();
+    let mut dirs = vec![src.join("commands")];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else {
+                files.push(path);
+            }
+        }
+    }
+    assert!(
+        files
+            .iter()
+            .any(|p| p.ends_with("commands/reproduce/text.rs")),
+        "{files:?}"
+    );
+    for path in files {
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(
             !text.contains("clap::") && !text.contains("use clap"),

@@ -287,7 +287,7 @@ fn the_scan_reads_the_places_it_names() {
         "docs/model.md",
         "docs/mechanisms.md",
         "docs/REPRODUCTION.md",
-        "src/report/reproduce/text/mod.rs",
+        "src/commands/reproduce/text.rs",
         "src/pprs/mod.rs",
         "python/tests/test_hexapod.py",
         "experiments/paper-b1.toml",

@@ -1,5 +1,6 @@
-//! The reproduction report: `docs/REPRODUCTION.md` and `docs/figures/` are exactly what the code
-//! makes now, the report's runs are the batch runner's trials, and its verdicts follow from the
+//! The reproduction report: `docs/REPRODUCTION.md` and `docs/figures/` are exactly what
+//! `losloc reproduce` makes now (the library computes the numbers and figures, the binary writes
+//! the prose), the report's runs are the batch runner's trials, and its verdicts follow from the
 //! numbers.
 //!
 //! After a change of the numerics, regenerate the committed report with
@@ -16,11 +17,20 @@ use losloc::experiment::spec::MechanismSpec;
 use losloc::experiment::{ExperimentSpec, PoseSource};
 use losloc::hexapod::HexapodParams;
 use losloc::localization::StartMode;
-use losloc::report::reproduce::{
-    self, paper, run_all, ReportFiles, FIGURES_DIR, HEXAPOD_TABLE1_NOISE_TOML, HEXAPOD_TABLE1_TOML,
-    REPORT_FILE,
-};
+use losloc::report::reproduce::{paper, run_all, HEXAPOD_TABLE1_NOISE_TOML, HEXAPOD_TABLE1_TOML};
 use losloc::summary::TrialRange;
+
+/// File name of the report in its folder (`losloc reproduce --out DIR` writes DIR/REPORT_FILE).
+const REPORT_FILE: &str = "REPRODUCTION.md";
+/// Folder of the figures, beside the report.
+const FIGURES_DIR: &str = "figures";
+
+/// A report folder's files: the Markdown, and `(file name, SVG)` of each figure, by name.
+#[derive(Debug, PartialEq)]
+struct ReportFiles {
+    markdown: String,
+    figures: Vec<(String, String)>,
+}
 
 const REGENERATE: &str = "regenerate it: cargo run --release -- reproduce --out docs \
 (or LOSLOC_BLESS=1 cargo test --release --test reproduce), review the diff and commit it";
@@ -29,12 +39,28 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// `losloc reproduce --out DIR`, run as a user runs it.
+fn write_report(dir: &Path) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_losloc"))
+        .args(["reproduce", "--out"])
+        .arg(dir)
+        .output()
+        .expect("losloc reproduce runs");
+    assert!(
+        out.status.success(),
+        "losloc reproduce --out {}: {:?}\n{}",
+        dir.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// The report written to a temporary folder once per test binary: (folder, files).
 fn fresh() -> &'static (tempfile::TempDir, ReportFiles) {
     static FRESH: OnceLock<(tempfile::TempDir, ReportFiles)> = OnceLock::new();
     FRESH.get_or_init(|| {
         let dir = tempfile::tempdir().expect("temp dir");
-        reproduce::write_report(dir.path(), 0).expect("report");
+        write_report(dir.path());
         let files = read_tree(dir.path());
         (dir, files)
     })
@@ -77,7 +103,7 @@ fn committed_report_is_up_to_date() {
     if std::env::var_os("LOSLOC_BLESS").is_some() {
         // Blessing writes the report and fails, so that a run with LOSLOC_BLESS set never passes
         // as a check.
-        reproduce::write_report(&docs, 0).expect("writing docs/");
+        write_report(&docs);
         panic!(
             "LOSLOC_BLESS is set: wrote docs/{REPORT_FILE} and docs/{FIGURES_DIR}/ without checking \
              them; review the diff, commit it, and rerun without LOSLOC_BLESS"

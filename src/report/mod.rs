@@ -1,6 +1,7 @@
 //! Everything written for people: the one trial's report ([`trial`]), merging shard summaries
-//! ([`merge`]), regression checks ([`check`]), plots ([`plot`]), reading summaries back ([`read`]), the reproduction report
-//! ([`reproduce`]) and crash-safe file writing ([`io`]).
+//! ([`merge`]), regression checks ([`check`]), plots ([`plot`]), reading summaries back
+//! ([`read`]), the reproduction report's numbers and figures ([`reproduce`]; its prose is the
+//! binary's) and crash-safe file writing ([`io`]).
 
 pub mod check;
 pub mod io;

@@ -4,7 +4,6 @@
 
 use std::collections::BTreeMap;
 
-use super::markdown::{f6, f6o, int, pct, pct_f, quantile, Table};
 use super::paper::{B1Case, TABLE_B1};
 use super::run::{run_all, RunRecord, TrialRecord};
 use super::ReproduceError;
@@ -13,14 +12,14 @@ use crate::localization::{LoopConfig, StartFlags, StartMode};
 
 /// `max(|x|, |y|, |z|)` (mm) and `max(|gamma|, |beta|, |alpha|)` (deg): the paper's "maximum
 /// offset" columns.
-pub(crate) fn max_offsets(o: &[f64; 6]) -> (f64, f64) {
+pub fn max_offsets(o: &[f64; 6]) -> (f64, f64) {
     let m = |s: &[f64]| s.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     (m(&o[..3]), m(&o[3..]))
 }
 
 /// The noise-free trial of a case (sigma = 0, measured four times).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct NoiseFree {
+pub struct NoiseFree {
     /// First measurement within tolerance.
     pub converged_at: Option<usize>,
     /// Maximum offsets at measurement 3 over their tolerances (mm axes, angles).
@@ -28,18 +27,25 @@ pub(crate) struct NoiseFree {
 }
 
 /// One case over its seeds.
-pub(crate) struct CaseStats {
+#[derive(Clone, Debug)]
+pub struct CaseStats {
+    /// The case's label (`B1-1` ..).
     pub label: String,
+    /// The paper's row.
     pub paper: B1Case,
+    /// Where the start pose lies (beyond the joint limits, beyond a singularity from home).
     pub flags: StartFlags,
+    /// Seeds run.
     pub seeds: u64,
     /// Convergence iteration -> seeds.
     pub histogram: BTreeMap<usize, u64>,
     /// Outcome name -> seeds, for the trials that did not converge.
     pub failures: BTreeMap<&'static str, u64>,
-    /// Maximum offsets at the converging measurement, ascending.
+    /// Maximum offsets (mm) at the converging measurement, ascending.
     pub max_mm: Vec<f64>,
+    /// The same in deg, ascending.
     pub max_deg: Vec<f64>,
+    /// The case without noise.
     pub noise_free: NoiseFree,
 }
 
@@ -110,6 +116,14 @@ impl CaseStats {
             .map(|(k, _)| *k)
     }
 
+    /// The larger of the noise-free maximum offsets at measurement 3 over their tolerances;
+    /// infinite when the trial had no measurement 3.
+    pub fn noise_free_ratio(&self) -> f64 {
+        self.noise_free
+            .k3_over_tolerance
+            .map_or(f64::INFINITY, |(m, d)| m.max(d))
+    }
+
     /// Share of converged seeds whose maximum offset is at most the paper's (mm, deg).
     pub fn paper_rank(&self) -> Option<(f64, f64)> {
         let n = self.max_mm.len();
@@ -125,9 +139,13 @@ impl CaseStats {
 }
 
 /// Table B1 in one start mode.
-pub(crate) struct B1Mode {
+#[derive(Clone, Debug)]
+pub struct B1Mode {
+    /// The start mode.
     pub mode: StartMode,
+    /// Every trial of the mode and its summary.
     pub run: RunRecord,
+    /// The cases, in the paper's order.
     pub cases: Vec<CaseStats>,
 }
 
@@ -184,6 +202,11 @@ fn noise_free(spec: &ExperimentSpec, threads: usize) -> Result<Vec<NoiseFree>, R
 }
 
 impl B1Mode {
+    /// Runs `spec` (Table B1's cases) in start mode `mode`, and its noise-free view, on
+    /// `threads` worker threads (0: all cores).
+    ///
+    /// # Errors
+    /// The experiment is not Table B1's, or a batch failed.
     pub fn compute(
         spec: &ExperimentSpec,
         mode: StartMode,
@@ -234,87 +257,32 @@ impl B1Mode {
         b
     }
 
+    /// Seeds run, over all cases.
     pub fn seeds(&self) -> u64 {
         self.cases.iter().map(|c| c.seeds).sum()
     }
 
-    pub fn render(&self) -> String {
-        let mut t = Table::new(&[
-            "case",
-            "start",
-            ">paper: k",
-            ">paper: max offset (mm, deg)",
-            ">k <= 3",
-            ">k = 4",
-            ">k >= 5",
-            ">not conv.",
-            ">seeds at paper's k",
-            ">max mm: median / p95",
-            ">max deg: median / p95",
-            ">paper's value: rank (mm, deg)",
-        ]);
-        for c in &self.cases {
-            let [a, b, d, e] = c.buckets();
-            let rank = c
-                .paper_rank()
-                .map_or("-".into(), |(m, g)| format!("{}, {}", pct_f(m), pct_f(g)));
-            t.row(vec![
-                c.label.clone(),
-                flags(&c.flags),
-                c.paper.iterations.to_string(),
-                format!(
-                    "{}, {}",
-                    f6(c.paper.max_offset_mm),
-                    f6(c.paper.max_offset_deg)
-                ),
-                pct(a, c.seeds),
-                pct(b, c.seeds),
-                pct(d, c.seeds),
-                pct(e, c.seeds),
-                pct(c.at_paper_count(), c.seeds),
-                format!(
-                    "{} / {}",
-                    f6o(quantile(&c.max_mm, 0.5)),
-                    f6o(quantile(&c.max_mm, 0.95))
-                ),
-                format!(
-                    "{} / {}",
-                    f6o(quantile(&c.max_deg, 0.5)),
-                    f6o(quantile(&c.max_deg, 0.95))
-                ),
-                rank,
-            ]);
-        }
-        let n = self.seeds();
-        let [a, b, d, e] = self.buckets();
-        let at_paper: u64 = self.cases.iter().map(|c| c.at_paper_count()).sum();
-        let mut all_mm: Vec<f64> = self.cases.iter().flat_map(|c| c.max_mm.clone()).collect();
-        let mut all_deg: Vec<f64> = self.cases.iter().flat_map(|c| c.max_deg.clone()).collect();
-        all_mm.sort_by(f64::total_cmp);
-        all_deg.sort_by(f64::total_cmp);
-        t.row(vec![
-            format!("all ({} seeds)", int(n)),
-            String::new(),
-            String::new(),
-            String::new(),
-            pct(a, n),
-            pct(b, n),
-            pct(d, n),
-            pct(e, n),
-            pct(at_paper, n),
-            format!(
-                "{} / {}",
-                f6o(quantile(&all_mm, 0.5)),
-                f6o(quantile(&all_mm, 0.95))
-            ),
-            format!(
-                "{} / {}",
-                f6o(quantile(&all_deg, 0.5)),
-                f6o(quantile(&all_deg, 0.95))
-            ),
-            String::new(),
-        ]);
-        t.render()
+    /// The maximum offsets at convergence of every converged seed of every case, ascending
+    /// (mm, deg).
+    pub fn pooled_max_offsets(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut mm: Vec<f64> = self.cases.iter().flat_map(|c| c.max_mm.clone()).collect();
+        let mut deg: Vec<f64> = self.cases.iter().flat_map(|c| c.max_deg.clone()).collect();
+        mm.sort_by(f64::total_cmp);
+        deg.sort_by(f64::total_cmp);
+        (mm, deg)
+    }
+
+    /// Cases whose paper value lies within losloc's 5-95% range of the maximum offset at
+    /// convergence, (mm, deg).
+    pub fn paper_inside_5_95(&self) -> (usize, usize) {
+        let ranks: Vec<(f64, f64)> = self.cases.iter().filter_map(|c| c.paper_rank()).collect();
+        let count = |f: fn(&(f64, f64)) -> f64| {
+            ranks
+                .iter()
+                .filter(|r| (0.05..=0.95).contains(&f(r)))
+                .count()
+        };
+        (count(|r| r.0), count(|r| r.1))
     }
 
     /// Outcomes of the seeds that did not converge, over all cases.
@@ -329,47 +297,26 @@ impl B1Mode {
     }
 }
 
-/// `J` beyond the joint limits, `S` beyond a singularity from home, `-` neither.
-pub(crate) fn flags(f: &StartFlags) -> String {
-    let mut s = String::new();
-    if f.beyond_joint_limits {
-        s.push('J');
+/// The element of rank `floor(q (n - 1))` of `sorted` (ascending), the rank convention of the
+/// summaries' quantiles; none for an empty slice.
+pub fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
     }
-    if f.beyond_singularity {
-        s.push('S');
-    }
-    if s.is_empty() {
-        s.push('-');
-    }
-    s
+    let rank = (q * (sorted.len() - 1) as f64).floor() as usize;
+    sorted.get(rank.min(sorted.len() - 1)).copied()
 }
 
-/// The noise-free table of both modes side by side.
-pub(crate) fn render_noise_free(exact: &B1Mode, home: &B1Mode) -> String {
-    let mut t = Table::new(&[
-        "case",
-        "start",
-        ">paper: k",
-        ">exact: noise-free k",
-        ">exact: k = 3 max offset / tolerance (mm, deg)",
-        ">from home: noise-free k",
-        ">from home: k = 3 max offset / tolerance (mm, deg)",
-    ]);
-    let k = |n: &NoiseFree| n.converged_at.map_or("> 4".into(), |k| k.to_string());
-    let r = |n: &NoiseFree| {
-        n.k3_over_tolerance
-            .map_or("-".into(), |(m, d)| format!("{m:.2}, {d:.2}"))
-    };
-    for (a, b) in exact.cases.iter().zip(&home.cases) {
-        t.row(vec![
-            a.label.clone(),
-            flags(&a.flags),
-            a.paper.iterations.to_string(),
-            k(&a.noise_free),
-            r(&a.noise_free),
-            k(&b.noise_free),
-            r(&b.noise_free),
-        ]);
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantile_uses_the_floor_rank() {
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
+        assert_eq!(quantile(&v, 0.5), Some(3.0));
+        assert_eq!(quantile(&v, 0.95), Some(4.0));
+        assert_eq!(quantile(&v, 1.0), Some(5.0));
+        assert_eq!(quantile(&[], 0.5), None);
     }
-    t.render()
 }

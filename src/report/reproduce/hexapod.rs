@@ -8,8 +8,7 @@
 //! names, nothing else changed (`tests/reproduce.rs` checks it). They run through the same
 //! library path as the 3xPPRS's ([`Table1::compute`], [`Table1Noise::compute`]).
 
-use super::b1::max_offsets;
-use super::markdown::quantile;
+use super::b1::{max_offsets, quantile};
 use super::run::RunRecord;
 use super::table1::{Table1, Table1Noise};
 use super::{spec, ReproduceError};
@@ -70,12 +69,19 @@ cases = [
 "#;
 
 /// The hexapod's Table 1 motion, noise-free and with noise.
-pub(crate) struct HexapodTable1 {
+#[derive(Clone, Debug)]
+pub struct HexapodTable1 {
+    /// Systematic error only ([`HEXAPOD_TABLE1_TOML`]).
     pub table1: Table1,
+    /// With the paper's noise ([`HEXAPOD_TABLE1_NOISE_TOML`]).
     pub noise: Table1Noise,
 }
 
 impl HexapodTable1 {
+    /// Runs both experiments on `threads` worker threads (0: all cores).
+    ///
+    /// # Errors
+    /// An embedded experiment does not validate, or a batch failed.
     pub fn compute(threads: usize) -> Result<HexapodTable1, ReproduceError> {
         let t1 = spec(HEXAPOD_TABLE1_TOML, "hexapod-table1.toml (embedded)")?;
         let t1n = spec(
@@ -91,12 +97,16 @@ impl HexapodTable1 {
 
 /// The maximum offsets (`max(|x|, |y|, |z|)` mm, `max(|gamma|, |beta|, |alpha|)` deg) at the
 /// converging measurement of every converged trial of a run, ascending.
-pub(crate) struct ConvergedOffsets {
+#[derive(Clone, Debug)]
+pub struct ConvergedOffsets {
+    /// `max(|x|, |y|, |z|)` (mm), ascending.
     pub max_mm: Vec<f64>,
+    /// `max(|gamma|, |beta|, |alpha|)` (deg), ascending.
     pub max_deg: Vec<f64>,
 }
 
 impl ConvergedOffsets {
+    /// The maxima of `run`'s converged trials.
     pub fn of(run: &RunRecord) -> ConvergedOffsets {
         let (mut max_mm, mut max_deg): (Vec<f64>, Vec<f64>) = run
             .trials
@@ -124,7 +134,7 @@ impl ConvergedOffsets {
 
 /// The smallest and largest ratio of a row of offsets to the previous one, over every axis and
 /// the rows `2 / 1` to `last / last - 1` (1-based); none when a row is missing.
-pub(crate) fn ratio_range(rows: &[[f64; 6]], last: usize) -> Option<(f64, f64)> {
+pub fn ratio_range(rows: &[[f64; 6]], last: usize) -> Option<(f64, f64)> {
     if rows.len() < last || last < 2 {
         return None;
     }

@@ -1,6 +1,8 @@
-//! The reproduction report: runs the paper's experiments and sets losloc's results beside the
-//! paper's Table 1, the Table 1 case with noise (Figure 5) and Table B1, in Markdown with SVG
-//! figures.
+//! The reproduction report's numbers and figures: runs the paper's experiments and computes what
+//! sets losloc's results beside the paper's Table 1, the Table 1 case with noise (Figure 5) and
+//! Table B1, as typed data ([`Reproduction`]), and draws its SVG figures ([`figures`]). The
+//! report's prose (the Markdown that `losloc reproduce` writes) is the binary's: it is built from
+//! these numbers alone.
 //!
 //! The experiments are the shipped files `experiments/paper-table1.toml`,
 //! `paper-table1-noise.toml` and `paper-b1.toml` (embedded at build time), run as they are; the
@@ -10,32 +12,25 @@
 //! A last section runs the Table 1 motion on the default 6-UPS hexapod (`docs/mechanisms.md`): the
 //! two Table 1 experiments with `[mechanism] kind = "6-UPS"` ([`HEXAPOD_TABLE1_TOML`],
 //! [`HEXAPOD_TABLE1_NOISE_TOML`]), beside the 3xPPRS; the paper has no numbers for it.
-//! Every trial is seeded, figures are deterministic, and the text has no dates or timings, so the
-//! same code gives the same bytes: `tests/reproduce.rs` checks `docs/REPRODUCTION.md` and
-//! `docs/figures/` against a fresh run.
+//! Every trial is seeded and figures are deterministic, so the same code gives the same bytes:
+//! `tests/reproduce.rs` checks `docs/REPRODUCTION.md` and `docs/figures/` against a fresh run of
+//! `losloc reproduce`.
 
-mod b1;
-mod hexapod;
-mod markdown;
+pub mod b1;
+pub mod hexapod;
 pub mod paper;
 mod run;
-mod table1;
-mod text;
-
-use std::path::{Path, PathBuf};
+pub mod table1;
 
 use crate::experiment::runner::RunError;
 use crate::experiment::{ExperimentSpec, SpecError};
 use crate::localization::StartMode;
 use crate::report::plot::{self, PlotError};
 
-pub use hexapod::{HEXAPOD_TABLE1_NOISE_TOML, HEXAPOD_TABLE1_TOML};
+pub use b1::{B1Mode, CaseStats, NoiseFree};
+pub use hexapod::{HexapodTable1, HEXAPOD_TABLE1_NOISE_TOML, HEXAPOD_TABLE1_TOML};
 pub use run::{run_all, RunRecord, TrialRecord};
-
-/// File name of the report in its folder.
-pub const REPORT_FILE: &str = "REPRODUCTION.md";
-/// Folder of the figures, beside the report.
-pub const FIGURES_DIR: &str = "figures";
+pub use table1::{Table1, Table1Noise, RUN_ALL};
 
 /// `experiments/paper-table1.toml`.
 pub const TABLE1_TOML: &str = include_str!("../../../experiments/paper-table1.toml");
@@ -60,14 +55,6 @@ pub enum ReproduceError {
     /// A figure could not be drawn.
     #[error("{0}")]
     Plot(#[from] PlotError),
-    /// Writing a file failed.
-    #[error("{}: {error}", .path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The error.
-        error: std::io::Error,
-    },
 }
 
 fn spec(text: &str, file: &str) -> Result<ExperimentSpec, ReproduceError> {
@@ -75,17 +62,28 @@ fn spec(text: &str, file: &str) -> Result<ExperimentSpec, ReproduceError> {
         .map_err(|e| ReproduceError::Spec(Box::new(e)))
 }
 
-/// Everything the report shows.
-pub(crate) struct Reproduction {
-    pub table1: table1::Table1,
-    pub noise: table1::Table1Noise,
-    pub exact: b1::B1Mode,
-    pub home: b1::B1Mode,
-    pub hexapod: hexapod::HexapodTable1,
+/// Everything the report shows, computed.
+#[derive(Clone, Debug)]
+pub struct Reproduction {
+    /// Table 1: `experiments/paper-table1.toml`.
+    pub table1: Table1,
+    /// Table 1 with noise (Figure 5): `experiments/paper-table1-noise.toml`.
+    pub noise: Table1Noise,
+    /// Table B1, exact start: `experiments/paper-b1.toml`.
+    pub exact: B1Mode,
+    /// Table B1, start from home.
+    pub home: B1Mode,
+    /// The Table 1 motion on the default 6-UPS hexapod.
+    pub hexapod: HexapodTable1,
 }
 
 impl Reproduction {
-    fn compute(threads: usize) -> Result<Reproduction, ReproduceError> {
+    /// Runs the paper's experiments on `threads` worker threads (0: all cores; the numbers are
+    /// the same at any count).
+    ///
+    /// # Errors
+    /// A shipped experiment does not validate or is not the paper's, or a batch failed.
+    pub fn compute(threads: usize) -> Result<Reproduction, ReproduceError> {
         let t1 = spec(TABLE1_TOML, "paper-table1.toml")?;
         let t1n = spec(TABLE1_NOISE_TOML, "paper-table1-noise.toml")?;
         let b1 = spec(B1_TOML, "paper-b1.toml")?;
@@ -97,15 +95,6 @@ impl Reproduction {
             hexapod: hexapod::HexapodTable1::compute(threads)?,
         })
     }
-}
-
-/// The report's text and figures, not yet written.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ReportFiles {
-    /// `REPRODUCTION.md`.
-    pub markdown: String,
-    /// `(file name, SVG)` of each figure, to be written under [`FIGURES_DIR`].
-    pub figures: Vec<(String, String)>,
 }
 
 fn case_shares(mode: &b1::B1Mode) -> Vec<plot::CaseShares> {
@@ -123,7 +112,11 @@ fn case_shares(mode: &b1::B1Mode) -> Vec<plot::CaseShares> {
         .collect()
 }
 
-fn figures(r: &Reproduction) -> Result<Vec<(String, String)>, ReproduceError> {
+/// The report's figures, `(file name, SVG)`, in the order the report shows them.
+///
+/// # Errors
+/// A figure could not be drawn.
+pub fn figures(r: &Reproduction) -> Result<Vec<(String, String)>, ReproduceError> {
     let tol = plot::Tolerance {
         mm: r.noise.tolerance.tolerance_mm,
         deg: r.noise.tolerance.tolerance_deg,
@@ -165,55 +158,4 @@ fn figures(r: &Reproduction) -> Result<Vec<(String, String)>, ReproduceError> {
         plot::iterations_svg(&r.hexapod.noise.stop.summary)?,
     ));
     Ok(out)
-}
-
-/// Runs the paper's experiments on `threads` worker threads (0: all cores; the report is the same
-/// at any count) and makes the report (text and figures), without writing them.
-pub fn generate(threads: usize) -> Result<ReportFiles, ReproduceError> {
-    let r = Reproduction::compute(threads)?;
-    Ok(ReportFiles {
-        markdown: text::render(&r),
-        figures: figures(&r)?,
-    })
-}
-
-/// `bytes` complete in a temporary file beside `path`, to be renamed to it.
-fn stage(
-    path: PathBuf,
-    bytes: &[u8],
-) -> Result<(tempfile::NamedTempFile, PathBuf), ReproduceError> {
-    use std::io::Write;
-    let io = |error| ReproduceError::Io {
-        path: path.clone(),
-        error,
-    };
-    let mut tmp = crate::report::io::temp_beside(&path).map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
-    Ok((tmp, path))
-}
-
-/// Runs the paper's experiments (as [`generate`]) and writes `out_dir/REPRODUCTION.md` and its
-/// figures under `out_dir/figures/` (creating the folders); returns the files written, report
-/// first.
-pub fn write_report(out_dir: &Path, threads: usize) -> Result<Vec<PathBuf>, ReproduceError> {
-    let files = generate(threads)?;
-    let fig_dir = out_dir.join(FIGURES_DIR);
-    std::fs::create_dir_all(&fig_dir).map_err(|error| ReproduceError::Io {
-        path: fig_dir.clone(),
-        error,
-    })?;
-    // Every file complete under a temporary name first, then renamed one by one: a failure
-    // leaves no report without its figures.
-    let mut staged = vec![stage(out_dir.join(REPORT_FILE), files.markdown.as_bytes())?];
-    for (name, svg) in &files.figures {
-        staged.push(stage(fig_dir.join(name), svg.as_bytes())?);
-    }
-    staged
-        .into_iter()
-        .map(|(tmp, path)| {
-            crate::report::io::persist(tmp, &path)
-                .map(|()| path.clone())
-                .map_err(|error| ReproduceError::Io { path, error })
-        })
-        .collect()
 }

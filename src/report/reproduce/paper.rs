@@ -19,6 +19,16 @@ pub const TABLE1: [[f64; 6]; 5] = [
     [0.000000, 0.000000, 0.000000, 0.000000, 0.000000, 0.000000],
 ];
 
+/// `v` as the paper prints an offset: six decimals, `-0.000000` printed `0.000000`.
+pub fn printed(v: f64) -> String {
+    let s = format!("{v:.6}");
+    if s == "-0.000000" {
+        "0.000000".into()
+    } else {
+        s
+    }
+}
+
 /// Table 1's start (home) and desired poses.
 pub const TABLE1_START: [f64; 6] = [0.0, 300.0, 0.0, 0.0, 0.0, 0.0];
 /// Table 1's desired pose.

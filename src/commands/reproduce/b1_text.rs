@@ -3,11 +3,12 @@
 
 use std::fmt::Write as _;
 
-use super::super::b1::{render_noise_free, B1Mode, CaseStats};
-use super::super::markdown::{f6, int, sci};
-use super::super::paper;
-use super::super::Reproduction;
-use super::{figure, inside, list};
+use losloc::localization::StartFlags;
+use losloc::report::reproduce::b1::quantile;
+use losloc::report::reproduce::{paper, B1Mode, CaseStats, NoiseFree, Reproduction};
+
+use super::markdown::{f6, f6o, int, pct, pct_f, sci, Table};
+use super::text::{figure, list};
 
 fn flagged(r: &Reproduction, pick: impl Fn(&CaseStats) -> bool) -> Vec<String> {
     r.exact
@@ -44,7 +45,7 @@ needs forward kinematics at the start pose.\n\n",
         ("3.2 Start from home", &r.home),
     ] {
         let _ = write!(s, "### {title}\n\n");
-        s.push_str(&m.render());
+        s.push_str(&mode_table(m));
         s.push('\n');
         s.push_str(&mode_notes(m));
         s.push_str(&figure(
@@ -153,14 +154,12 @@ states for Table B1 (its heading). The disagreement is reported, not fitted.\n\n
     s
 }
 
-fn ratio(c: &CaseStats) -> f64 {
-    c.noise_free
-        .k3_over_tolerance
-        .map_or(f64::INFINITY, |(m, d)| m.max(d))
-}
-
 fn threshold_notes(name: &str, m: &B1Mode) -> String {
-    let above: Vec<&CaseStats> = m.cases.iter().filter(|c| ratio(c) > 1.0).collect();
+    let above: Vec<&CaseStats> = m
+        .cases
+        .iter()
+        .filter(|c| c.noise_free_ratio() > 1.0)
+        .collect();
     let labels: Vec<String> = above.iter().map(|c| c.label.clone()).collect();
     let share4 = |c: &CaseStats| c.buckets()[1] as f64 / c.seeds.max(1) as f64;
     let lo = above
@@ -184,11 +183,11 @@ fn threshold_notes(name: &str, m: &B1Mode) -> String {
     s.push_str(". ");
     let fours: Vec<&CaseStats> = m.cases.iter().filter(|c| c.paper.iterations == 4).collect();
     for f in fours {
-        let r4 = ratio(f);
+        let r4 = f.noise_free_ratio();
         let bigger: Vec<String> = m
             .cases
             .iter()
-            .filter(|c| c.paper.iterations == 3 && ratio(c) > r4)
+            .filter(|c| c.paper.iterations == 3 && c.noise_free_ratio() > r4)
             .map(|c| c.label.clone())
             .collect();
         if bigger.is_empty() {
@@ -239,7 +238,7 @@ tolerance like losloc's, which are bounded by it by definition.\n\n",
 }
 
 fn offset_notes(name: &str, m: &B1Mode) -> String {
-    let (in_mm, in_deg) = inside(m);
+    let (in_mm, in_deg) = m.paper_inside_5_95();
     let cases = m.cases.iter().filter(|c| c.paper_rank().is_some()).count();
     let beyond: Vec<&CaseStats> = m
         .cases
@@ -274,4 +273,112 @@ that the paper prints at measurement 3",
     }
     s.push_str(".\n\n");
     s
+}
+
+/// One start mode's table: per case the paper's row and losloc's distribution over the seeds,
+/// then all cases pooled.
+fn mode_table(m: &B1Mode) -> String {
+    let mut t = Table::new(&[
+        "case",
+        "start",
+        ">paper: k",
+        ">paper: max offset (mm, deg)",
+        ">k <= 3",
+        ">k = 4",
+        ">k >= 5",
+        ">not conv.",
+        ">seeds at paper's k",
+        ">max mm: median / p95",
+        ">max deg: median / p95",
+        ">paper's value: rank (mm, deg)",
+    ]);
+    let median_p95 = |v: &[f64]| format!("{} / {}", f6o(quantile(v, 0.5)), f6o(quantile(v, 0.95)));
+    for c in &m.cases {
+        let [a, b, d, e] = c.buckets();
+        let rank = c
+            .paper_rank()
+            .map_or("-".into(), |(m, g)| format!("{}, {}", pct_f(m), pct_f(g)));
+        t.row(vec![
+            c.label.clone(),
+            flags(&c.flags),
+            c.paper.iterations.to_string(),
+            format!(
+                "{}, {}",
+                f6(c.paper.max_offset_mm),
+                f6(c.paper.max_offset_deg)
+            ),
+            pct(a, c.seeds),
+            pct(b, c.seeds),
+            pct(d, c.seeds),
+            pct(e, c.seeds),
+            pct(c.at_paper_count(), c.seeds),
+            median_p95(&c.max_mm),
+            median_p95(&c.max_deg),
+            rank,
+        ]);
+    }
+    let n = m.seeds();
+    let [a, b, d, e] = m.buckets();
+    let at_paper: u64 = m.cases.iter().map(|c| c.at_paper_count()).sum();
+    let (all_mm, all_deg) = m.pooled_max_offsets();
+    t.row(vec![
+        format!("all ({} seeds)", int(n)),
+        String::new(),
+        String::new(),
+        String::new(),
+        pct(a, n),
+        pct(b, n),
+        pct(d, n),
+        pct(e, n),
+        pct(at_paper, n),
+        median_p95(&all_mm),
+        median_p95(&all_deg),
+        String::new(),
+    ]);
+    t.render()
+}
+
+/// `J` beyond the joint limits, `S` beyond a singularity from home, `-` neither.
+fn flags(f: &StartFlags) -> String {
+    let mut s = String::new();
+    if f.beyond_joint_limits {
+        s.push('J');
+    }
+    if f.beyond_singularity {
+        s.push('S');
+    }
+    if s.is_empty() {
+        s.push('-');
+    }
+    s
+}
+
+/// The noise-free table of both modes side by side.
+fn render_noise_free(exact: &B1Mode, home: &B1Mode) -> String {
+    let mut t = Table::new(&[
+        "case",
+        "start",
+        ">paper: k",
+        ">exact: noise-free k",
+        ">exact: k = 3 max offset / tolerance (mm, deg)",
+        ">from home: noise-free k",
+        ">from home: k = 3 max offset / tolerance (mm, deg)",
+    ]);
+    let k = |n: &NoiseFree| n.converged_at.map_or("> 4".into(), |k| k.to_string());
+    let r = |n: &NoiseFree| {
+        n.k3_over_tolerance
+            .map_or("-".into(), |(m, d)| format!("{m:.2}, {d:.2}"))
+    };
+    for (a, b) in exact.cases.iter().zip(&home.cases) {
+        t.row(vec![
+            a.label.clone(),
+            flags(&a.flags),
+            a.paper.iterations.to_string(),
+            k(&a.noise_free),
+            r(&a.noise_free),
+            k(&b.noise_free),
+            r(&b.noise_free),
+        ]);
+    }
+    t.render()
 }

@@ -1,6 +1,8 @@
 //! Small Markdown helpers for the report: tables and number formats (fixed formats only, so the
 //! report's bytes depend on the numbers alone).
 
+use losloc::report::reproduce::paper;
+
 /// A Markdown table.
 pub(crate) struct Table {
     header: Vec<String>,
@@ -67,12 +69,7 @@ pub(crate) fn pct_f(share: f64) -> String {
 
 /// Six decimals, as the paper prints offsets; `-0.000000` is printed `0.000000`.
 pub(crate) fn f6(v: f64) -> String {
-    let s = format!("{v:.6}");
-    if s == "-0.000000" {
-        "0.000000".into()
-    } else {
-        s
-    }
+    paper::printed(v)
 }
 
 /// An optional value with six decimals, `-` for none.
@@ -91,16 +88,6 @@ pub(crate) fn int(n: u64) -> String {
     indicatif::HumanCount(n).to_string()
 }
 
-/// The element of rank `floor(q (n - 1))` of `sorted` (ascending), the rank convention of the
-/// summaries' quantiles; none for an empty slice.
-pub(crate) fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let rank = (q * (sorted.len() - 1) as f64).floor() as usize;
-    sorted.get(rank.min(sorted.len() - 1)).copied()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -115,15 +102,6 @@ mod tests {
         assert_eq!(int(20000), "20,000");
         assert_eq!(int(999), "999");
         assert_eq!(int(1000000), "1,000,000");
-    }
-
-    #[test]
-    fn quantile_uses_the_floor_rank() {
-        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
-        assert_eq!(quantile(&v, 0.5), Some(3.0));
-        assert_eq!(quantile(&v, 0.95), Some(4.0));
-        assert_eq!(quantile(&v, 1.0), Some(5.0));
-        assert_eq!(quantile(&[], 0.5), None);
     }
 
     #[test]

@@ -1,17 +1,14 @@
 //! The report's Markdown: every sentence that states a result is built from the computed numbers,
 //! so the text stays true when the numbers change.
 
-mod b1_text;
-mod hexapod_text;
-
 use std::fmt::Write as _;
 
-use super::b1::B1Mode;
-use super::markdown::{int, pct, sci};
-use super::paper;
-use super::table1::RUN_ALL;
-use super::{Reproduction, FIGURES_DIR};
-use crate::report::plot::AXIS_LABELS;
+use losloc::report::plot::AXIS_LABELS;
+use losloc::report::reproduce::{paper, B1Mode, Reproduction, Table1, Table1Noise, RUN_ALL};
+use losloc::summary::AXES;
+
+use super::markdown::{f6, int, pct, sci, Table};
+use super::{b1_text, hexapod_text, FIGURES_DIR};
 
 /// `a, b and c`.
 pub(super) fn list(items: &[String]) -> String {
@@ -26,7 +23,7 @@ pub(super) fn figure(name: &str, alt: &str) -> String {
     format!("![{alt}]({FIGURES_DIR}/{name})\n\n")
 }
 
-pub(crate) fn render(r: &Reproduction) -> String {
+pub(super) fn render(r: &Reproduction) -> String {
     let mut s = String::new();
     s.push_str(&header(r));
     s.push_str(&glance(r));
@@ -132,21 +129,9 @@ fn glance(r: &Reproduction) -> String {
     s
 }
 
-/// Cases whose paper value lies within losloc's 5-95% range, (mm, deg).
-pub(super) fn inside(m: &B1Mode) -> (usize, usize) {
-    let ranks: Vec<(f64, f64)> = m.cases.iter().filter_map(|c| c.paper_rank()).collect();
-    let count = |f: fn(&(f64, f64)) -> f64| {
-        ranks
-            .iter()
-            .filter(|r| (0.05..=0.95).contains(&f(r)))
-            .count()
-    };
-    (count(|r| r.0), count(|r| r.1))
-}
-
 fn offsets_line(r: &Reproduction) -> String {
-    let (a, b) = inside(&r.exact);
-    let (c, d) = inside(&r.home);
+    let (a, b) = r.exact.paper_inside_5_95();
+    let (c, d) = r.home.paper_inside_5_95();
     format!(
         "the paper's value within losloc's 5-95% range in {a} (mm) and {b} (deg) of 20 cases, exact \
 start; {c} and {d}, from home"
@@ -156,8 +141,8 @@ start; {c} and {d}, from home"
 /// With 20 draws from losloc's distribution, 15 or more fall in its 5-95% range with probability
 /// 0.99 (binomial, p = 0.9).
 fn offsets_verdict(r: &Reproduction) -> &'static str {
-    let (a, b) = inside(&r.exact);
-    let (c, d) = inside(&r.home);
+    let (a, b) = r.exact.paper_inside_5_95();
+    let (c, d) = r.home.paper_inside_5_95();
     if [a, b, c, d].iter().all(|n| *n >= 15) {
         "consistent with one draw per case from losloc's distribution (15 or more of 20 inside in 99% of such draws)"
     } else {
@@ -189,7 +174,7 @@ last three columns alpha, beta, gamma; they hold gamma, beta, alpha ([docs/model
 here under the names of what they hold. \"difference\" is the printed value minus losloc's \
 unrounded one.\n\n",
     );
-    s.push_str(&t1.render());
+    s.push_str(&table1_rows(t1));
     let _ = write!(
         s,
         "\nThe largest difference is {} (row {}, {}), below one unit of the printed sixth decimal",
@@ -214,7 +199,7 @@ long-range move overshoots by eta, and each correction, commanded from an exact 
 overshoots the remaining error by eta again. The paper's ratios are computed from its printed \
 values where both have at least two significant digits (\"-\" otherwise).\n\n",
     );
-    s.push_str(&t1.render_ratios());
+    s.push_str(&table1_ratios(t1));
     s.push('\n');
     s.push_str(&figure(
         "table1.svg",
@@ -236,7 +221,7 @@ pose, within the noise tolerance level, by the third iteration and ... remained 
         nz.stop.summary.experiment.actuation.sigma_um,
         int(n)
     );
-    s.push_str(&nz.render_histogram());
+    s.push_str(&noise_histogram(nz));
     s.push('\n');
     s.push_str(&figure(
         "table1-noise-iterations.svg",
@@ -252,7 +237,7 @@ the median absolute offset per axis:\n\n",
         pct(stayed, conv),
         int(conv)
     );
-    s.push_str(&nz.render_profile());
+    s.push_str(&noise_profile(nz));
     let _ = write!(
         s,
         "\nThe noise floor and the tolerance are of the same order (the paper derives its tolerance \
@@ -285,4 +270,98 @@ with `docs/REPRODUCTION.md` and `docs/{FIGURES_DIR}/`.\n",
         int(r.noise.trials()),
         int(b1_trials),
     )
+}
+
+/// Table 1: per measurement the paper's row, losloc's and their difference.
+fn table1_rows(t1: &Table1) -> String {
+    let mut t = Table::new(&[
+        ">k",
+        "",
+        ">x [mm]",
+        ">y [mm]",
+        ">z [mm]",
+        ">gamma [deg]",
+        ">beta [deg]",
+        ">alpha [deg]",
+    ]);
+    for (k, p) in paper::TABLE1.iter().enumerate() {
+        let l = t1.rows.get(k).copied().unwrap_or([f64::NAN; 6]);
+        let cells = |v: &[f64; 6]| v.iter().map(|x| f6(*x)).collect::<Vec<_>>();
+        let mut r = vec![(k + 1).to_string(), "paper".into()];
+        r.extend(cells(p));
+        t.row(r);
+        let mut r = vec![String::new(), "losloc".into()];
+        r.extend(cells(&l));
+        t.row(r);
+        let mut r = vec![String::new(), "difference".into()];
+        r.extend((0..6).map(|a| sci(p[a] - l[a])));
+        t.row(r);
+    }
+    t.render()
+}
+
+/// The ratio of each row to the previous one, paper (where both printed values have at least
+/// two significant digits) and losloc.
+fn table1_ratios(t1: &Table1) -> String {
+    let mut t = Table::new(&["rows", "", ">x", ">y", ">z", ">gamma", ">beta", ">alpha"]);
+    for k in 1..paper::TABLE1.len().min(t1.rows.len()) {
+        let (p0, p1) = (paper::TABLE1[k - 1], paper::TABLE1[k]);
+        let mut r = vec![format!("{} / {}", k + 1, k), "paper".into()];
+        r.extend((0..6).map(|a| {
+            if p0[a].abs() >= 1e-5 && p1[a].abs() >= 1e-5 {
+                format!("{:.4}", p1[a] / p0[a])
+            } else {
+                "-".into()
+            }
+        }));
+        t.row(r);
+        let (l0, l1) = (t1.rows[k - 1], t1.rows[k]);
+        let mut r = vec![String::new(), "losloc".into()];
+        r.extend((0..6).map(|a| format!("{:.4}", l1[a] / l0[a])));
+        t.row(r);
+    }
+    t.render()
+}
+
+/// The histogram of the convergence measurement, with the seeds that did not converge.
+fn noise_histogram(nz: &Table1Noise) -> String {
+    let h = &nz.stop.summary.state.converged_at;
+    let n = nz.trials();
+    let mut t = Table::new(&["measurement at convergence", ">seeds", ">share"]);
+    for (k, c) in h.iter() {
+        t.row(vec![k.to_string(), int(c), pct(c, n)]);
+    }
+    let failed = n - h.count();
+    if failed > 0 {
+        t.row(vec!["not converged".into(), int(failed), pct(failed, n)]);
+    }
+    t.render()
+}
+
+/// Per measurement of the run-all view: share within tolerance and median |offset| per axis.
+fn noise_profile(nz: &Table1Noise) -> String {
+    let n = nz.all.trials.len() as u64;
+    let mut cols = vec!["k", ">within tolerance"];
+    let names = [
+        ">median abs x [mm]",
+        ">y [mm]",
+        ">z [mm]",
+        ">gamma [deg]",
+        ">beta [deg]",
+        ">alpha [deg]",
+    ];
+    cols.extend(names);
+    let mut t = Table::new(&cols);
+    for it in &nz.all.summary.per_iteration {
+        let k = it.iteration;
+        let mut r = vec![k.to_string(), pct(nz.within_tolerance_at(k), n)];
+        r.extend(AXES.iter().map(|a| {
+            it.abs_offset
+                .get(*a)
+                .and_then(|b| b.p50)
+                .map_or("-".into(), sci)
+        }));
+        t.row(r);
+    }
+    t.render()
 }

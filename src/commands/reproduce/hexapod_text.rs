@@ -3,13 +3,14 @@
 
 use std::fmt::Write as _;
 
-use super::super::hexapod::{ratio_range, ConvergedOffsets};
-use super::super::markdown::{f6, f6o, int, pct, Table};
-use super::super::table1::{Table1, Table1Noise, RUN_ALL};
-use super::super::Reproduction;
-use super::figure;
-use crate::experiment::spec::MechanismSpec;
-use crate::hexapod::HexapodGeometry;
+use losloc::experiment::spec::MechanismSpec;
+use losloc::hexapod::HexapodGeometry;
+use losloc::report::reproduce::b1::max_offsets;
+use losloc::report::reproduce::hexapod::{ratio_range, ConvergedOffsets};
+use losloc::report::reproduce::{Reproduction, Table1, Table1Noise, RUN_ALL};
+
+use super::markdown::{f6, f6o, int, pct, Table};
+use super::text::figure;
 
 /// The mechanisms' names, hexapod first.
 const HEX: &str = "6-UPS";
@@ -139,8 +140,7 @@ fn near_minus_eta(rows: &[[f64; 6]], eta: f64) -> bool {
 }
 
 fn largest(rows: &[[f64; 6]]) -> (f64, f64) {
-    rows.first()
-        .map_or((f64::NAN, f64::NAN), super::super::b1::max_offsets)
+    rows.first().map_or((f64::NAN, f64::NAN), max_offsets)
 }
 
 fn noise_free(r: &Reproduction) -> String {
