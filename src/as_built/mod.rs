@@ -183,16 +183,15 @@ impl<M> Built<M> {
     }
 }
 
-/// Each joint's motor and output with the play between them (`docs/as-built.md`): the output
+/// Each joint's motor and its output with the play between them (`docs/as-built.md`): the output
 /// follows the motor by the play operator `y <- min(max(y, m - b/2), m + b/2)`, the slack taken up
 /// in the direction of each joint's first nonzero move (which then loses nothing). Until its first
-/// move a joint's output stands at its motor.
+/// move a joint's output stands at its motor. Without play the output is the motor, and only it
+/// is kept.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Drive {
-    /// The motors (mm).
-    pub motor: JointsMm,
-    /// The outputs (mm): what the joint limits and the FK see.
-    pub output: JointsMm,
+    motor: JointsMm,
+    output: JointsMm,
     engaged: [bool; 6],
     half_play_mm: f64,
 }
@@ -208,13 +207,34 @@ impl Drive {
         }
     }
 
-    /// The outputs follow the motors, which stood at `before` and stand at `self.motor` now.
-    pub fn follow(&mut self, before: &JointsMm) {
-        let b = self.half_play_mm;
-        if b == 0.0 {
-            self.output = self.motor;
+    /// The motors (mm).
+    pub fn motor(&self) -> &JointsMm {
+        if self.half_play_mm == 0.0 {
+            &self.output
+        } else {
+            &self.motor
+        }
+    }
+
+    /// The outputs (mm): what the joint limits and the FK see.
+    pub fn output(&self) -> &JointsMm {
+        &self.output
+    }
+
+    /// Moves the motors by `step` (which changes them in place) and lets the outputs follow.
+    pub fn drive(&mut self, step: impl FnOnce(&mut JointsMm)) {
+        if self.half_play_mm == 0.0 {
+            step(&mut self.output);
             return;
         }
+        let before = self.motor;
+        step(&mut self.motor);
+        self.follow(&before);
+    }
+
+    /// The outputs follow the motors, which stood at `before`.
+    fn follow(&mut self, before: &JointsMm) {
+        let b = self.half_play_mm;
         for i in 0..6 {
             let m = self.motor[i];
             if !self.engaged[i] {

@@ -6,32 +6,25 @@ use crate::mechanisms::Mechanism;
 fn the_play_loses_nothing_on_the_first_move_and_up_to_b_on_a_reversal() {
     let b = 0.004;
     let mut d = Drive::new([1.0; 6], b);
-    let before = d.motor;
-    d.motor = [1.01, 0.99, 1.0, 1.002, 1.0, 1.0];
-    d.follow(&before);
+    d.drive(|m| *m = [1.01, 0.99, 1.0, 1.002, 1.0, 1.0]);
     // The first move of a joint takes up the slack in its direction and loses nothing.
-    assert!((d.output[0] - (1.01 - b / 2.0)).abs() < 1e-15);
-    assert!((d.output[1] - (0.99 + b / 2.0)).abs() < 1e-15);
+    assert!((d.output()[0] - (1.01 - b / 2.0)).abs() < 1e-15);
+    assert!((d.output()[1] - (0.99 + b / 2.0)).abs() < 1e-15);
     // An unmoved joint stands at its motor.
-    assert_eq!(d.output[2], 1.0);
+    assert_eq!(d.output()[2], 1.0);
     // Joint 0 reverses by less than the play: the output does not move.
-    let out0 = d.output[0];
-    let before = d.motor;
-    d.motor[0] -= 0.003;
-    d.follow(&before);
-    assert_eq!(d.output[0], out0);
+    let out0 = d.output()[0];
+    d.drive(|m| m[0] -= 0.003);
+    assert_eq!(d.output()[0], out0);
     // ... and by more: it loses exactly the play.
-    let before = d.motor;
-    d.motor[0] -= 0.003;
-    d.follow(&before);
-    let moved = d.output[0] - out0;
+    d.drive(|m| m[0] -= 0.003);
+    let moved = d.output()[0] - out0;
     assert!((moved - (-0.006 + b)).abs() < 1e-12, "{moved}");
     // No play: the outputs are the motors.
     let mut n = Drive::new([0.5; 6], 0.0);
-    let before = n.motor;
-    n.motor = [0.7; 6];
-    n.follow(&before);
-    assert_eq!(n.output, n.motor);
+    n.drive(|m| *m = [0.7; 6]);
+    assert_eq!(n.output(), n.motor());
+    assert_eq!(n.output(), &[0.7; 6]);
 }
 
 #[test]

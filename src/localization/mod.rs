@@ -289,12 +289,7 @@ impl<M: Kinematics> Localizer<M> {
         let mut drive = Drive::new(input.start_ik.joints, built.backlash_mm);
         if cfg.start_mode == StartMode::FromHome {
             // From home to the start: each joint's gain, and the slack taken up (no noise).
-            drive
-                .motor
-                .iter_mut()
-                .zip(&built.gains)
-                .for_each(|(v, g)| *v *= g);
-            drive.follow(&[0.0; 6]);
+            drive.drive(|q| q.iter_mut().zip(&built.gains).for_each(|(v, g)| *v *= g));
         }
         // Carried across measurements: the FK's angles and factors, the estimator's factors.
         let mut fk = input.desired_ik.warm;
@@ -317,7 +312,7 @@ impl<M: Kinematics> Localizer<M> {
             })?;
             // Measurement.
             let truth =
-                self.measure(&drive.output, physical, &mut fk, sensing, k, &mut readings)?;
+                self.measure(drive.output(), physical, &mut fk, sensing, k, &mut readings)?;
             // Estimation.
             let estimates = setup.estimator.estimate(setup.aim, &readings, &mut warm);
             observer.measurement(&Measurement {
@@ -340,7 +335,7 @@ impl<M: Kinematics> Localizer<M> {
                 k,
                 &est,
                 &truth,
-                &drive.output,
+                drive.output(),
                 &input.desired,
                 result,
                 observer,
@@ -377,11 +372,8 @@ impl<M: Kinematics> Localizer<M> {
         actuation: &mut A,
     ) -> Result<(), JointLimitError> {
         let dq: JointsMm = std::array::from_fn(|i| desired[i] - believed[i]);
-        let before = drive.motor;
-        self.actuation
-            .execute_with(&built.gains, &mut drive.motor, &dq, actuation);
-        drive.follow(&before);
-        self.mechanism.check_limits(&drive.output)
+        drive.drive(|q| self.actuation.execute_with(&built.gains, q, &dq, actuation));
+        self.mechanism.check_limits(drive.output())
     }
 
     /// The true pose of the outputs `q` on the machine as built (FK from `fk`, which carries

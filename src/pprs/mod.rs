@@ -16,9 +16,11 @@ use crate::linalg;
 use crate::mechanism::{self, BuildError, FkError, JointsMm};
 
 mod admissibility;
+mod params;
 mod seam;
 
 pub use admissibility::{admissible_cold_fk, ROUND_TRIP_TOL};
+pub use params::PprsParams;
 pub use seam::KIND;
 
 /// The seam's IK solution of the 3xPPRS: the joints and the FK warm start at the pose's own

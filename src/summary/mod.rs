@@ -62,6 +62,16 @@ impl OffsetStats {
         self.rotation_norm_deg
             .add((v[3] * v[3] + v[4] * v[4] + v[5] * v[5]).sqrt());
     }
+    /// Adds one 6-vector whose sketch buckets and norms were found before (to add the same
+    /// vector to several blocks); the same as [`OffsetStats::add`] of its values.
+    pub fn add_offset(&mut self, v: &KeyedOffset) {
+        for (m, x) in self.axes.iter_mut().zip(&v.axes) {
+            m.add_keyed(*x);
+        }
+        self.translation_norm_mm.add_keyed(v.translation_norm_mm);
+        self.rotation_norm_deg.add_keyed(v.rotation_norm_deg);
+    }
+
     /// Merges another accumulator into this one.
     pub fn merge(&mut self, o: &OffsetStats) {
         for (m, x) in self.axes.iter_mut().zip(&o.axes) {
@@ -81,6 +91,25 @@ impl OffsetStats {
             alpha_deg: self.axes[5].summary(),
             translation_norm_mm: self.translation_norm_mm.summary(),
             rotation_norm_deg: self.rotation_norm_deg.summary(),
+        }
+    }
+}
+
+/// A 6-vector with the sketch buckets of its values and of its norms, found once.
+#[derive(Clone, Copy, Debug)]
+pub struct KeyedOffset {
+    axes: [Keyed; 6],
+    translation_norm_mm: Keyed,
+    rotation_norm_deg: Keyed,
+}
+
+impl KeyedOffset {
+    /// The buckets of `v` and of its translation and rotation norms.
+    pub fn new(v: &[f64; 6]) -> KeyedOffset {
+        KeyedOffset {
+            axes: v.map(Keyed::new),
+            translation_norm_mm: Keyed::new((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()),
+            rotation_norm_deg: Keyed::new((v[3] * v[3] + v[4] * v[4] + v[5] * v[5]).sqrt()),
         }
     }
 }
@@ -235,10 +264,12 @@ impl Accumulator {
         );
         if let (true, Some(t)) = (ended, &r.final_true_offset) {
             let within = u64::from(r.true_within_tolerance == Some(true));
-            self.true_offset_ended.add(t);
+            // The sketch buckets found once for both blocks (the same values, the same buckets).
+            let keyed = KeyedOffset::new(t);
+            self.true_offset_ended.add_offset(&keyed);
             self.true_within_tolerance_ended += within;
             if matches!(r.outcome, Outcome::Converged { .. }) {
-                self.true_offset.add(t);
+                self.true_offset.add_offset(&keyed);
                 self.true_within_tolerance_converged += within;
             }
         }

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::SpecError;
 use crate::hexapod::{Hexapod, HexapodParams};
 use crate::mechanisms::Mechanism;
-use crate::pprs::{Geometry, Pprs};
+pub use crate::pprs::PprsParams as PprsSpec;
 
 /// The kinds `[mechanism] kind` takes.
 pub use crate::mechanisms::KINDS;
@@ -38,35 +38,6 @@ pub enum MechanismSpec {
     Pprs(PprsSpec),
     /// `kind = "6-UPS"`.
     Hexapod(HexapodParams),
-}
-
-/// The 3xPPRS's `[mechanism]`: dimensions (mm) and joint stroke.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PprsSpec {
-    /// Link length L (mm).
-    pub link_mm: f64,
-    /// Platform radius Rp (mm).
-    pub platform_radius_mm: f64,
-    /// Base radius Rb (mm).
-    pub base_radius_mm: f64,
-    /// Distance of the LOS source from the PSD at home (mm).
-    pub source_distance_mm: f64,
-    /// Every joint is limited to `[-limit, limit]` (mm).
-    pub joint_limit_mm: f64,
-}
-
-impl Default for PprsSpec {
-    fn default() -> Self {
-        let g = Geometry::PAPER;
-        PprsSpec {
-            link_mm: g.link_mm,
-            platform_radius_mm: g.platform_radius_mm,
-            base_radius_mm: g.base_radius_mm,
-            source_distance_mm: g.source_distance_mm,
-            joint_limit_mm: 30.0,
-        }
-    }
 }
 
 impl Default for MechanismSpec {
@@ -107,15 +78,7 @@ impl MechanismSpec {
     /// (a spec built by hand and never validated).
     pub fn mechanism(&self) -> Mechanism {
         match self {
-            MechanismSpec::Pprs(m) => {
-                let geometry = Geometry {
-                    link_mm: m.link_mm,
-                    platform_radius_mm: m.platform_radius_mm,
-                    base_radius_mm: m.base_radius_mm,
-                    source_distance_mm: m.source_distance_mm,
-                };
-                Mechanism::Pprs(Pprs::new(geometry, m.joint_limit_mm))
-            }
+            MechanismSpec::Pprs(m) => Mechanism::Pprs(m.mechanism()),
             MechanismSpec::Hexapod(h) => Mechanism::Hexapod(
                 Hexapod::new(*h).expect("the hexapod's parameters were validated with the spec"),
             ),

@@ -76,14 +76,17 @@ fn every_shipped_experiment_parses() {
     }
     names.sort();
     let expected = [
+        "backlash",
         "ci-small",
         "default",
         "hexapod-default",
         "hexapod-table1-noise",
+        "hexapod-tolerances",
         "monte-carlo-1m",
         "paper-b1",
         "paper-table1",
         "paper-table1-noise",
+        "psd-calibration",
         "sweep-eta-sigma",
         "sweep-psd-noise",
         "sweep-psd-noise-hexapod",
