@@ -287,6 +287,8 @@ fn sweep_draws_one_line_per_other_parameter() {
         ]),
         mean_iterations: Some(3.0 + 10.0 * eta + sigma),
         convergence_rate: Some(1.0 - sigma),
+        converged: 1000,
+        trials: 1000,
     };
     let samples: Vec<SweepSample> = [0.01, 0.02, 0.03]
         .iter()
@@ -414,4 +416,117 @@ fn nothing_to_draw_is_an_error() {
         Err(PlotError::NoData { .. })
     ));
     assert!(plot::case_shares_svg("t", &[]).is_err());
+}
+
+/// A sweep over `psd_noise_um` with two lines, the last point of the first line the mean of
+/// `few` converged trials out of 5,000.
+fn psd_sweep_samples(few: u64) -> Vec<SweepSample> {
+    let mut out = Vec::new();
+    for (m, method) in ["paper", "ml"].iter().enumerate() {
+        for (i, psd) in [0.0, 0.001, 0.01, 0.1].iter().enumerate() {
+            let converged = if m == 0 && i == 3 {
+                few
+            } else {
+                4000 - 1000 * i as u64
+            };
+            out.push(SweepSample {
+                values: BTreeMap::from([
+                    ("estimator".into(), (*method).into()),
+                    ("psd_noise_um".into(), (*psd).into()),
+                ]),
+                mean_iterations: Some(3.5 + i as f64),
+                convergence_rate: Some(converged as f64 / 5000.0),
+                converged,
+                trials: 5000,
+            });
+        }
+    }
+    out
+}
+
+#[test]
+fn sweep_points_of_few_trials_are_hollow_and_show_their_n() {
+    let els = parse(&plot::sweep_svg("psd_noise_um", &psd_sweep_samples(3)).unwrap());
+    let color = hex(&AXIS_COLORS[0]);
+    // Points in the panels (above the legend's strip, which has a swatch of each line).
+    let circles = |fill: &str, stroke: &str| {
+        els.iter()
+            .filter(|e| e.name == "circle" && e.attr("fill") == fill && e.attr("stroke") == stroke)
+            .filter(|e| e.num("cy") < 440)
+            .count()
+    };
+    // One hollow point (the mean of 3 trials, left panel; its rate is of 5,000 trials), written
+    // with its n; the other seven of the line's eight points (two panels) filled.
+    assert_eq!(circles("none", &color), 1, "{els:?}");
+    assert_eq!(circles(&color, "none"), 7);
+    let t = texts(&els);
+    assert_eq!(t.iter().filter(|s| s.starts_with("n=")).count(), 1, "{t:?}");
+    assert!(t.contains(&"n=3"), "{t:?}");
+    assert!(t
+        .iter()
+        .any(|s| s.starts_with("hollow: computed from fewer than 30")));
+    // At the threshold, every point is filled and no key is drawn.
+    let els = parse(&plot::sweep_svg("psd_noise_um", &psd_sweep_samples(30)).unwrap());
+    let t = texts(&els);
+    assert!(
+        !t.iter()
+            .any(|s| s.starts_with("n=") || s.starts_with("hollow")),
+        "{t:?}"
+    );
+}
+
+#[test]
+fn sweep_legend_lies_below_every_panel_off_the_data() {
+    let els = parse(&plot::sweep_svg("psd_noise_um", &psd_sweep_samples(3)).unwrap());
+    // The lowest pixel of the data (lines and points) and of the axes' labels.
+    let data_bottom = els
+        .iter()
+        .filter(|e| e.name == "polyline" && e.points().len() > 2)
+        .flat_map(|e| e.points().into_iter().map(|p| p.1))
+        .max()
+        .expect("lines");
+    let axis_label = els
+        .iter()
+        .find(|e| e.name == "text" && e.text.starts_with("PSD noise sigma [um]"))
+        .expect("the x axis' label");
+    for label in ["estimator = paper", "estimator = ml"] {
+        let e = els
+            .iter()
+            .find(|e| e.name == "text" && e.text == label)
+            .unwrap_or_else(|| panic!("{label} in the legend"));
+        assert!(
+            e.num("y") > data_bottom,
+            "{label} at y {} over the data",
+            e.num("y")
+        );
+        assert!(
+            e.num("y") > axis_label.num("y"),
+            "{label} above the axis label"
+        );
+    }
+}
+
+#[test]
+fn sweep_axes_are_named_with_their_units() {
+    assert_eq!(plot::axis_label("psd_noise_um"), "PSD noise sigma [um]");
+    assert_eq!(
+        plot::axis_label("actuation.sigma_um"),
+        "actuation noise sigma [um]"
+    );
+    assert_eq!(plot::axis_label("eta"), "actuation error ratio eta [-]");
+    assert_eq!(plot::axis_label("something_else"), "something_else");
+    let t_of = |x: &str, s: &[SweepSample]| -> Vec<String> {
+        texts(&parse(&plot::sweep_svg(x, s).unwrap()))
+            .into_iter()
+            .map(String::from)
+            .collect()
+    };
+    let t = t_of("psd_noise_um", &psd_sweep_samples(3));
+    // Both panels, on a log axis (the noise spans two decades).
+    let n = t
+        .iter()
+        .filter(|s| *s == "PSD noise sigma [um] (log scale)")
+        .count();
+    assert_eq!(n, 2, "{t:?}");
+    assert!(!t.iter().any(|s| s == "psd_noise_um"), "{t:?}");
 }

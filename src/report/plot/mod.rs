@@ -29,7 +29,7 @@ use crate::summary::Summary;
 
 pub use bars::{case_shares_svg, CaseShares};
 pub use profile::{trial_svg, trial_svg_with_tolerance, Tolerance};
-pub use sweep::{sweep_samples, sweep_svg, SweepSample};
+pub use sweep::{axis_label, sweep_samples, sweep_svg, SweepSample, FEW_TRIALS};
 
 /// Why a figure could not be drawn.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -6,6 +6,11 @@
 //! each resolved experiment by a dotted key path such as `actuation.sigma_um`
 //! ([`SweepSample::from_summary`]). The x axis is a numeric parameter; a named one (such as
 //! `estimator`) labels the lines.
+//!
+//! The axes carry the parameter's name and unit ([`axis_label`]: `psd_noise_um` is "PSD noise
+//! sigma [um]"); the legend lies below both panels, off the data; a point computed from fewer
+//! than [`FEW_TRIALS`] trials (a mean iteration of few converged trials, a rate of few trials) is
+//! drawn hollow, with its `n` beside it.
 
 use std::collections::BTreeMap;
 
@@ -27,6 +32,34 @@ pub struct SweepSample {
     pub mean_iterations: Option<f64>,
     /// Share of trials that converged.
     pub convergence_rate: Option<f64>,
+    /// Trials that converged: the `n` of the mean iteration.
+    pub converged: u64,
+    /// Trials: the `n` of the convergence rate.
+    pub trials: u64,
+}
+
+/// Below this many trials a point is drawn hollow, its `n` written beside it.
+pub const FEW_TRIALS: u64 = 30;
+
+/// The axis label of a swept parameter (a sweep key, or the last part of a dotted key path):
+/// its name and unit, e.g. "PSD noise sigma [um]"; an unknown key is its own label.
+pub fn axis_label(key: &str) -> String {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let label = match last {
+        "eta" => "actuation error ratio eta [-]",
+        "sigma_um" => "actuation noise sigma [um]",
+        "psd_noise_um" => "PSD noise sigma [um]",
+        "psd_resolution_um" => "PSD resolution [um]",
+        "pointing_noise_urad" => "pointing noise sigma [urad]",
+        "readings_per_ray" => "readings per ray [-]",
+        "tolerance_mm" => "tolerance [mm]",
+        "tolerance_deg" => "tolerance [deg]",
+        "target_half_spacing_mm" => "target half-spacing [mm]",
+        "start_half_width_mm" => "start box half-width [mm]",
+        "start_half_width_deg" => "start box half-width [deg]",
+        _ => return key.to_string(),
+    };
+    label.to_string()
 }
 
 fn lookup<'a>(json: &'a serde_json::Value, path: &str) -> Result<&'a serde_json::Value, String> {
@@ -59,6 +92,8 @@ impl SweepSample {
             values: BTreeMap::from([(path.to_string(), value)]),
             mean_iterations: summary.iterations.mean,
             convergence_rate: summary.iterations.convergence_rate,
+            converged: summary.iterations.converged,
+            trials: summary.trials,
         })
     }
 }
@@ -81,6 +116,8 @@ pub fn sweep_samples(sweep: &SweepSummary) -> Vec<SweepSample> {
             values: p.values.clone(),
             mean_iterations: p.summary.iterations.mean,
             convergence_rate: p.summary.iterations.convergence_rate,
+            converged: p.summary.iterations.converged,
+            trials: p.summary.trials,
         })
         .collect()
 }
@@ -100,8 +137,8 @@ fn numeric_keys(s: &SweepSample) -> String {
     }
 }
 
-/// `(x, mean iterations, convergence rate)`.
-type Row = (f64, Option<f64>, Option<f64>);
+/// `(x, mean iterations, convergence rate, converged, trials)`.
+type Row = (f64, Option<f64>, Option<f64>, u64, u64);
 
 /// One line: the other parameters' values, and its rows sorted by x.
 type Series = (String, Vec<Row>);
@@ -130,7 +167,13 @@ fn series(x: &str, samples: &[SweepSample]) -> Result<Vec<Series>, PlotError> {
             .map(|(k, v)| format!("{k} = {v}"))
             .collect::<Vec<_>>()
             .join(", ");
-        let point = (v, s.mean_iterations, s.convergence_rate);
+        let point = (
+            v,
+            s.mean_iterations,
+            s.convergence_rate,
+            s.converged,
+            s.trials,
+        );
         match out.iter_mut().find(|(l, _)| *l == label) {
             Some((_, pts)) => pts.push(point),
             None => out.push((label, vec![point])),
@@ -185,6 +228,8 @@ struct Panel<'a> {
     y_desc: &'a str,
     y: std::ops::Range<f64>,
     pick: fn(&Row) -> Option<f64>,
+    /// The number of trials the value was computed from.
+    n: fn(&Row) -> u64,
 }
 
 /// The label of the tick at `10^n`: plain from 0.0001 to 10000, `1e{n}` beyond (not hundreds of
@@ -230,61 +275,117 @@ fn draw_panel(
         .y_desc(p.y_desc)
         .draw()
         .map_err(drawing)?;
-    for (i, (label, pts)) in all.iter().enumerate() {
-        let color = AXIS_COLORS[i % AXIS_COLORS.len()];
-        let xy: Vec<(f64, f64)> = pts
-            .iter()
-            .filter_map(|q| Some((q.0, (p.pick)(q)?)))
-            .collect();
-        let anno = chart
-            .draw_series(LineSeries::new(xy.iter().copied(), color.stroke_width(2)))
-            .map_err(drawing)?;
-        if !label.is_empty() {
-            anno.label(label.as_str()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-        }
-        chart
-            .draw_series(xy.iter().map(|q| Circle::new(*q, 4, color.filled())))
-            .map_err(drawing)?;
-    }
-    if all.iter().any(|(l, _)| !l.is_empty()) {
-        draw_legend(&mut chart, p, all)?;
+    for (i, (_, pts)) in all.iter().enumerate() {
+        draw_series(&mut chart, p, pts, i)?;
     }
     Ok(())
 }
 
-/// The legend, in a lower corner away from where the lines end (lower left when they end low:
-/// falling curves leave it empty).
-fn draw_legend<'a, 'b: 'a>(
-    chart: &mut SweepChart<'a, 'b>,
+/// Line `index` of a panel: its points filled, or hollow with their `n` beside them when
+/// computed from fewer than [`FEW_TRIALS`] trials (the `n` of the lines raised in turn, so that
+/// two hollow points at one place keep their labels apart).
+fn draw_series(
+    chart: &mut SweepChart<'_, '_>,
     p: &Panel<'_>,
-    all: &[Series],
+    pts: &[Row],
+    index: usize,
 ) -> Result<(), PlotError> {
-    let ends: Vec<f64> = all
+    let color = AXIS_COLORS[index % AXIS_COLORS.len()];
+    let raise = 14 + 11 * (index % 3) as i32;
+    let xy: Vec<((f64, f64), u64)> = pts
         .iter()
-        .filter_map(|(_, pts)| pts.iter().rev().find_map(|q| (p.pick)(q)))
+        .filter_map(|q| Some(((q.0, (p.pick)(q)?), (p.n)(q))))
         .collect();
-    let mid = 0.5 * (p.y.start + p.y.end);
-    let high = !ends.is_empty() && ends.iter().sum::<f64>() / ends.len() as f64 > mid;
-    let corner = if high {
-        SeriesLabelPosition::LowerRight
-    } else {
-        SeriesLabelPosition::LowerLeft
-    };
     chart
-        .configure_series_labels()
-        .position(corner)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font(("sans-serif", 12))
-        .draw()
-        .map_err(drawing)
+        .draw_series(LineSeries::new(
+            xy.iter().map(|(q, _)| *q),
+            color.stroke_width(2),
+        ))
+        .map_err(drawing)?;
+    let (many, few): (Vec<_>, Vec<_>) = xy.iter().partition(|(_, n)| *n >= FEW_TRIALS);
+    chart
+        .draw_series(many.iter().map(|(q, _)| Circle::new(*q, 4, color.filled())))
+        .map_err(drawing)?;
+    chart
+        .draw_series(few.iter().map(|(q, n)| {
+            EmptyElement::at(*q)
+                + Circle::new((0, 0), 5, WHITE.filled())
+                + Circle::new((0, 0), 5, color.stroke_width(2))
+                + Text::new(
+                    format!("n={n}"),
+                    (7, -raise),
+                    ("sans-serif", 11).into_font().color(&color),
+                )
+        }))
+        .map_err(drawing)?;
+    Ok(())
 }
 
 /// A sweep panel's chart: the swept parameter (or its log10) against a linear axis.
 type SweepChart<'a, 'b> =
     ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The height of one legend row, and of the strip's margins.
+const LEGEND_ROW: u32 = 18;
+
+/// The legend's rows: one per line (none for a single unlabelled line), then the hollow
+/// points' key when a point is hollow.
+fn legend_rows(all: &[Series]) -> Vec<(Option<RGBColor>, String)> {
+    let mut rows: Vec<(Option<RGBColor>, String)> = all
+        .iter()
+        .enumerate()
+        .filter(|(_, (l, _))| !l.is_empty())
+        .map(|(i, (l, _))| (Some(AXIS_COLORS[i % AXIS_COLORS.len()]), l.clone()))
+        .collect();
+    let hollow = all
+        .iter()
+        .flat_map(|(_, p)| p.iter())
+        .any(|q| (q.1.is_some() && q.3 < FEW_TRIALS) || (q.2.is_some() && q.4 < FEW_TRIALS));
+    if hollow {
+        rows.push((
+            None,
+            format!(
+                "hollow: computed from fewer than {FEW_TRIALS} trials (n beside it: converged \
+                 trials for the mean, all trials for the rate)"
+            ),
+        ));
+    }
+    rows
+}
+
+/// The legend, in two columns in its own strip below the panels (never over the data).
+fn draw_legend(area: &Area<'_>, rows: &[(Option<RGBColor>, String)]) -> Result<(), PlotError> {
+    let half = rows.iter().filter(|r| r.0.is_some()).count().div_ceil(2);
+    for (i, (color, label)) in rows.iter().enumerate() {
+        // Lines: the first half in the left column, the rest in the right; the key below them.
+        let (x, row) = match color {
+            Some(_) if i >= half => (PANEL_W as i32 + 60, i - half),
+            Some(_) => (60, i),
+            None => (60, half),
+        };
+        let row_y = 4 + row as i32 * LEGEND_ROW as i32;
+        let mid = row_y + LEGEND_ROW as i32 / 2;
+        if let Some(c) = color {
+            area.draw(&PathElement::new(
+                vec![(x, mid), (x + 24, mid)],
+                c.stroke_width(2),
+            ))
+            .map_err(drawing)?;
+            area.draw(&Circle::new((x + 12, mid), 4, c.filled()))
+                .map_err(drawing)?;
+        } else {
+            area.draw(&Circle::new((x + 12, mid), 5, BLACK.stroke_width(2)))
+                .map_err(drawing)?;
+        }
+        area.draw(&Text::new(
+            label.clone(),
+            (x + 32, row_y + 3),
+            ("sans-serif", 12).into_font(),
+        ))
+        .map_err(drawing)?;
+    }
+    Ok(())
+}
 
 /// Mean convergence iteration and convergence rate against the swept parameter `x`, one line per
 /// combination of the other swept parameters (samples in any order).
@@ -304,25 +405,36 @@ pub fn sweep_svg(x: &str, samples: &[SweepSample]) -> Result<String, PlotError> 
         + 1.0;
     let title = format!("Sweep over {x} ({} points)", samples.len());
     let xr = x_range(&all);
+    let x_desc = axis_label(x);
     let mean = Panel {
-        x_desc: x,
+        x_desc: &x_desc,
         title: "Mean convergence iteration",
         y_desc: "measurement at convergence",
         y: 0.0..top,
         pick: |q| q.1,
+        n: |q| q.3,
     };
     let rate = Panel {
-        x_desc: x,
+        x_desc: &x_desc,
         title: "Convergence rate",
         y_desc: "converged [%]",
         y: 0.0..105.0,
         pick: |q| q.2.map(|r| 100.0 * r),
+        n: |q| q.4,
     };
-    render((2 * PANEL_W, PANEL_H + 40), &title, |root| {
-        let root = root.titled(&title, ("sans-serif", 22)).map_err(drawing)?;
-        let (left, right) = root.split_horizontally(PANEL_W);
+    let legend = legend_rows(&all);
+    let colored = legend.iter().filter(|r| r.0.is_some()).count();
+    let legend_h = match legend.len() {
+        0 => 0,
+        n => (colored.div_ceil(2) + n - colored) as u32 * LEGEND_ROW + 12,
+    };
+    render((2 * PANEL_W, PANEL_H + 40 + legend_h), &title, |root| {
+        let (top, strip) = root.split_vertically(PANEL_H + 40);
+        let panels = top.titled(&title, ("sans-serif", 22)).map_err(drawing)?;
+        let (left, right) = panels.split_horizontally(PANEL_W);
         draw_panel(&left, &mean, &all, xr.clone(), log_zero)?;
-        draw_panel(&right, &rate, &all, xr, log_zero)
+        draw_panel(&right, &rate, &all, xr, log_zero)?;
+        draw_legend(&strip, &legend)
     })
 }
 
@@ -346,6 +458,8 @@ mod tests {
             ]),
             mean_iterations: Some(mean),
             convergence_rate: Some(1.0),
+            converged: 100,
+            trials: 100,
         }
     }
 
@@ -354,7 +468,9 @@ mod tests {
         let mk = |xs: &[f64]| -> Vec<Series> {
             vec![(
                 String::new(),
-                xs.iter().map(|x| (*x, Some(1.0), Some(1.0))).collect(),
+                xs.iter()
+                    .map(|x| (*x, Some(1.0), Some(1.0), 100, 100))
+                    .collect(),
             )]
         };
         let mut wide = mk(&[0.0, 0.001, 0.01, 1.0]);
@@ -423,6 +539,8 @@ mod tests {
             ]),
             mean_iterations: Some(mean),
             convergence_rate: Some(0.5),
+            converged: 50,
+            trials: 100,
         }
     }
 
