@@ -40,9 +40,14 @@ pub enum Command {
 pub struct RunArgs {
     /// Experiment file (TOML) [default: the embedded default experiment, experiments/default.toml].
     pub experiment: Option<PathBuf>,
-    /// Write the summary here (atomically) instead of stdout.
+    /// Write the summary here (atomically) [default: stdout; on a terminal, runs/NAME.json with
+    /// NAME the experiment's name, and a short report on stdout].
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Print the summary (JSON) on stdout even on a terminal, instead of the short report and
+    /// runs/NAME.json (off a terminal, stdout gets the JSON anyway).
+    #[arg(long, conflicts_with = "output")]
+    pub json: bool,
     /// Worker threads [default: all cores].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_THREADS as i64))]
     pub threads: Option<u32>,

@@ -7,6 +7,7 @@ pub mod output;
 mod plot;
 mod reproduce;
 mod run;
+mod terminal;
 mod trial;
 
 use std::fmt;

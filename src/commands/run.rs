@@ -16,6 +16,7 @@ use losloc::summary::Summary;
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 
 use super::output::{self, Dest, Output};
+use super::terminal::{self, Mode};
 use super::{load_spec, usage, Failure};
 use crate::cli::RunArgs;
 use crate::progress::{self, Progress};
@@ -53,19 +54,25 @@ pub fn run(args: RunArgs) -> Result<u8, Failure> {
     // Before any temporary file exists: from here a stopping signal only sets a flag.
     let cancel = signals::install().map_err(Failure::Runtime)?;
     let spec = resolved_spec(&args, &origin)?;
+    let mode = terminal::mode(
+        args.output.as_deref(),
+        args.json,
+        &spec,
+        args.experiment.as_deref(),
+    );
     if spec.sweep.is_some() {
         check_sweep_flags(&args, &origin)?;
-        let outputs = outputs(&args)?;
-        return run_sweep(&args, &origin, &spec, outputs.summary);
+        let outputs = outputs(&args, &mode)?;
+        return run_sweep(&args, &origin, &spec, outputs.summary, &mode);
     }
     let plan = plan(&args, &spec)?;
-    let outputs = outputs(&args)?;
+    let outputs = outputs(&args, &mode)?;
     let outcome = execute(&spec, plan, &args, &outputs, cancel);
     let Some(done) = completed(outcome, &args, &origin, &outputs, &spec)? else {
         return Ok(stopped_by());
     };
     let interrupted = done.interrupted;
-    write_summary(&args, outputs, done)?;
+    write_summary(&args, &origin, outputs, done, &mode)?;
     Ok(if interrupted { stopped_by() } else { 0 })
 }
 
@@ -96,9 +103,19 @@ fn log_every(args: &RunArgs) -> Option<Duration> {
 }
 
 /// The summary's and the trial rows' destinations, checked against the experiment file and each
-/// other.
-fn outputs(args: &RunArgs) -> Result<Outputs, Failure> {
-    let mut dests = vec![output::or_stdout("-o", args.output.as_deref())];
+/// other (the default `runs/NAME.json` of a terminal made first: see [`terminal`]).
+fn outputs(args: &RunArgs, mode: &Mode) -> Result<Outputs, Failure> {
+    let summary = match mode {
+        Mode::Report {
+            file,
+            default: true,
+        } => {
+            terminal::make_runs_dir(file)?;
+            Dest::new("the default output", file)
+        }
+        _ => output::or_stdout("-o", args.output.as_deref()),
+    };
+    let mut dests = vec![summary];
     dests.extend(
         args.trials_out
             .as_deref()
@@ -263,8 +280,14 @@ fn completed(
 }
 
 /// Writes the summary (and moves the trial rows into place), then, on a terminal, says what was
-/// written.
-fn write_summary(args: &RunArgs, outputs: Outputs, done: Completed) -> Result<(), Failure> {
+/// written: the short report on stdout ([`terminal`]), or the end-of-run lines on stderr.
+fn write_summary(
+    args: &RunArgs,
+    origin: &str,
+    outputs: Outputs,
+    done: Completed,
+    mode: &Mode,
+) -> Result<(), Failure> {
     let mut summary = done.summary;
     let wall_s = summary.timing.as_ref().map_or(0.0, |t| t.wall_s);
     if args.no_timing {
@@ -274,6 +297,9 @@ fn write_summary(args: &RunArgs, outputs: Outputs, done: Completed) -> Result<()
         csv.commit()?;
     }
     outputs.summary.write_all(summary.to_json()?.as_bytes())?;
+    if let Mode::Report { file, .. } = mode {
+        return stdio::to_stdout(terminal::report(&summary, origin, file).as_bytes());
+    }
     let Some(out) = args
         .output
         .as_deref()
@@ -316,6 +342,7 @@ fn run_sweep(
     origin: &str,
     spec: &ExperimentSpec,
     summary: Output,
+    mode: &Mode,
 ) -> Result<u8, Failure> {
     let threads = threads(args)?;
     // A sweep cannot stop part-way: a stopping signal removes its temporary file and exits.
@@ -342,5 +369,8 @@ fn run_sweep(
         out.timing = None;
     }
     summary.write_all(out.to_json()?.as_bytes())?;
+    if let Mode::Report { file, .. } = mode {
+        stdio::to_stdout(terminal::sweep_report(&out, origin, file).as_bytes())?;
+    }
     Ok(0)
 }
