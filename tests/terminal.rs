@@ -64,37 +64,68 @@ fn piped(dir: &Path, args: &[&str]) -> Output {
         .expect("losloc runs")
 }
 
-/// The terminal's text: lines without their carriage returns, and what the progress bar left
-/// (cursor moves, erased lines) removed.
+/// The lines a terminal shows after `bytes`, non-empty ones only: a small emulation of what the
+/// progress bar uses (carriage return, line feed, cursor up and down `ESC[nA`/`ESC[nB`, erase
+/// line `ESC[2K`), so that a bar drawn and erased leaves nothing, as on a real terminal.
 fn screen_lines(bytes: &[u8]) -> Vec<String> {
     let text = String::from_utf8_lossy(bytes);
-    text.split('\n')
-        .map(|l| {
-            let l = l.rsplit('\r').find(|s| !s.is_empty()).unwrap_or("");
-            strip_escapes(l)
-        })
-        .filter(|l| !l.trim().is_empty())
+    let mut rows: Vec<Vec<char>> = vec![Vec::new()];
+    let (mut row, mut col) = (0usize, 0usize);
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\n' => {
+                row += 1;
+                col = 0;
+                if rows.len() <= row {
+                    rows.push(Vec::new());
+                }
+            }
+            '\r' => col = 0,
+            '\u{1b}' if chars.peek() == Some(&'[') => {
+                chars.next();
+                let mut param = String::new();
+                let mut last = ' ';
+                for d in chars.by_ref() {
+                    if ('@'..='~').contains(&d) {
+                        last = d;
+                        break;
+                    }
+                    param.push(d);
+                }
+                let n: usize = param.parse().unwrap_or(1);
+                match last {
+                    'A' => row = row.saturating_sub(n),
+                    'B' => {
+                        row += n;
+                        while rows.len() <= row {
+                            rows.push(Vec::new());
+                        }
+                    }
+                    'K' => rows[row].clear(),
+                    _ => {}
+                }
+            }
+            c => {
+                let line = &mut rows[row];
+                if line.len() <= col {
+                    line.resize(col + 1, ' ');
+                }
+                line[col] = c;
+                col += 1;
+            }
+        }
+    }
+    rows.into_iter()
+        .map(|r| r.into_iter().collect::<String>().trim_end().to_string())
+        .filter(|l| !l.is_empty())
         .collect()
 }
 
-fn strip_escapes(s: &str) -> String {
-    let mut out = String::new();
-    let mut chars = s.chars();
-    while let Some(c) = chars.next() {
-        if c == '\u{1b}' {
-            // CSI: ESC [ parameters, then one final byte in @..~.
-            if chars.next() == Some('[') {
-                for d in chars.by_ref() {
-                    if ('@'..='~').contains(&d) {
-                        break;
-                    }
-                }
-            }
-        } else {
-            out.push(c);
-        }
-    }
-    out
+#[test]
+fn the_terminal_emulation_erases_what_the_bar_erases() {
+    let shown = screen_lines(b"bar 1\n\x1b[1A\r\x1b[2Kbar 2\n\x1b[1A\r\x1b[2Kreport\r\nend\r\n");
+    assert_eq!(shown, ["report", "end"]);
 }
 
 #[test]
@@ -139,6 +170,19 @@ fn the_readme_first_command_shows_a_report_on_one_screen_and_the_json_in_runs() 
         "80 columns:\n{text}"
     );
     assert!(!text.contains('{'), "no JSON on the terminal:\n{text}");
+    // The README shows this report as it is, the wall time and rate aside.
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let shown = readme
+        .split_once("```text\nlosloc run: default")
+        .and_then(|(_, b)| b.split_once("\n```"))
+        .map(|(b, _)| format!("losloc run: default{b}"))
+        .expect("the README's report");
+    let timing = |l: &&str| !l.contains(" s wall, ");
+    assert_eq!(
+        shown.lines().filter(timing).collect::<Vec<_>>(),
+        text.lines().filter(timing).collect::<Vec<_>>(),
+        "the README's report is this command's"
+    );
     let json = std::fs::read_to_string(dir.path().join("runs/default.json")).expect("the JSON");
     let v: serde_json::Value = serde_json::from_str(&json).expect("a JSON summary");
     assert_eq!(v["schema_version"], 3);
