@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Regenerates docs/summaries/ (the summaries of the shipped experiments whose numbers the README
+# cites, checked by tests/claims.rs) and the figures docs/summaries/FIGURES lists (drawn from
+# them, checked by tests/figures.rs). Run it after a change that moves a number, then review the
+# diff and the README's claims (`cargo test --test claims` names each one that moved).
+#
+# The summaries are written with --no-timing, so that they change only with results; a single
+# experiment's mergeable `state` (hundreds of KB, read by nothing here) is left out, every other
+# byte kept as `losloc run` wrote it. A sweep's points hold no state: it is kept whole, as
+# `losloc plot` reads it.
+#
+#   scripts/update-claims.sh [LOSLOC_BIN]     (default: a release build, made if needed)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ $# -ge 1 ]; then
+    bin=$1
+else
+    cargo build --release --locked --bin losloc
+    bin=target/release/losloc
+fi
+out=docs/summaries
+d=$(mktemp -d)
+trap 'rm -rf "$d"' EXIT
+for e in default paper-table1-noise paper-b1 hexapod-default sensing-quantization; do
+    "$bin" run "experiments/$e.toml" --quiet --no-timing --json > "$d/$e.json"
+    # Drop the top-level "state": the lines from `  "state": {` to its closing `  },`.
+    awk '/^  "state": \{$/ { skip = 1; next } skip && /^  },?$/ { skip = 0; next } !skip' \
+        "$d/$e.json" > "$out/$e.json"
+    echo "$out/$e.json"
+done
+for e in sweep-eta-sigma sweep-psd-noise; do
+    "$bin" run "experiments/$e.toml" --quiet --no-timing --json > "$out/$e.json"
+    echo "$out/$e.json"
+done
+grep -v '^#' "$out/FIGURES" | while read -r figure args; do
+    # shellcheck disable=SC2086 # the arguments are words
+    "$bin" $args -o "$figure"
+    echo "$figure"
+done
