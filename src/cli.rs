@@ -60,7 +60,7 @@ pub struct RunArgs {
     /// Stream one CSV row per trial to this file.
     #[arg(long, value_name = "FILE.csv")]
     pub trials_out: Option<PathBuf>,
-    /// No progress bar, and no end-of-run lines.
+    /// No progress bar, no report (on a terminal) and no end-of-run lines.
     #[arg(short, long)]
     pub quiet: bool,
     /// Print a progress line on stderr (trials done, trials/s, elapsed, ETA) when the first

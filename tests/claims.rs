@@ -6,7 +6,8 @@
 //!
 //! A mark is an HTML comment right after the number, invisible on the rendered page:
 //!
-//! - `NUMBER<!--= SUMMARY EXPR FORMAT -->`: `SUMMARY` names `docs/summaries/SUMMARY.json`;
+//! - `NUMBER<!--= SUMMARY EXPR FORMAT -->`: `SUMMARY` names the summary `SUMMARY.json` of
+//!   `docs/summaries/`;
 //!   `EXPR` (no spaces) is arithmetic (`+ - * /`, parentheses, `min(...)`, `max(...)`) over
 //!   numbers and key paths such as `iterations.histogram.3`; in a path, `[k=v,...]` picks the
 //!   element of an array whose `values` (a sweep point's) match and `*` takes every element;

@@ -474,8 +474,22 @@ fn on_a_terminal(args: &str) -> String {
 fn on_a_terminal_a_run_with_output_ends_with_what_it_wrote_and_the_headline() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("s.json");
-    let text = on_a_terminal(&format!(
+    // stdout and stderr on the terminal: the report on stdout names the file and has the headline.
+    let report = on_a_terminal(&format!(
         "run --trials 3000 --threads 1 -o {}",
+        out.display()
+    ));
+    assert!(
+        report.contains(&format!("\nsummary (JSON): {}\n", out.display())),
+        "{report:?}"
+    );
+    assert!(
+        report.contains("converged: 2,990 of 3,000 (99.7%), mean 3.68 measurements\n"),
+        "{report:?}"
+    );
+    // stdout redirected, stderr on the terminal: the end-of-run lines on stderr, as before.
+    let text = on_a_terminal(&format!(
+        "run --trials 3000 --threads 1 -o {} > /dev/null",
         out.display()
     ));
     let v = common::parse_json(&read(&out));
@@ -489,7 +503,7 @@ fn on_a_terminal_a_run_with_output_ends_with_what_it_wrote_and_the_headline() {
     );
     assert!(text.contains(&headline), "{text:?}");
     assert!(text.trim_end().ends_with(" s wall"), "{text:?}");
-    // -q: nothing at all.
+    // -q: nothing at all (the report neither).
     let quiet = on_a_terminal(&format!(
         "run --trials 3000 --threads 1 -q -o {}",
         out.display()

@@ -207,6 +207,15 @@ fn the_file_holds_the_bytes_stdout_would_and_json_or_o_dash_keeps_stdout_json() 
     assert!(out.status.success(), "{out:?}");
     let file = std::fs::read(dir.path().join("runs/default.json")).unwrap();
     assert_eq!(file, piped_json, "the same summary, byte for byte");
+    // -q: the same file, and nothing on the terminal.
+    std::fs::remove_file(dir.path().join("runs/default.json")).unwrap();
+    let mut quiet = args.to_vec();
+    quiet.push("-q");
+    let out = on_terminal(dir.path(), &quiet);
+    assert!(out.status.success(), "{out:?}");
+    assert_eq!(screen_lines(&out.stdout), Vec::<String>::new());
+    let file = std::fs::read(dir.path().join("runs/default.json")).unwrap();
+    assert_eq!(file, piped_json, "-q: the same summary");
     // -o FILE on a terminal: the report names it; no runs/default.json is rewritten.
     std::fs::remove_file(dir.path().join("runs/default.json")).unwrap();
     let mut with_o = args.to_vec();

@@ -298,6 +298,9 @@ fn write_summary(
     }
     outputs.summary.write_all(summary.to_json()?.as_bytes())?;
     if let Mode::Report { file, .. } = mode {
+        if args.quiet {
+            return Ok(());
+        }
         return stdio::to_stdout(terminal::report(&summary, origin, file).as_bytes());
     }
     let Some(out) = args
@@ -370,7 +373,9 @@ fn run_sweep(
     }
     summary.write_all(out.to_json()?.as_bytes())?;
     if let Mode::Report { file, .. } = mode {
-        stdio::to_stdout(terminal::sweep_report(&out, origin, file).as_bytes())?;
+        if !args.quiet {
+            stdio::to_stdout(terminal::sweep_report(&out, origin, file).as_bytes())?;
+        }
     }
     Ok(0)
 }

@@ -3,6 +3,8 @@
 //! headline, the convergence histogram, the final offsets' quantiles and where the JSON went. Off
 //! a terminal, or with `--json`, stdout gets the JSON as before, so pipes and scripts keep working.
 //!
+//! With `--quiet` the JSON still goes to its file, and nothing is printed.
+//!
 //! The report cannot be mistaken for data: its first line starts with `losloc run:` (not JSON, not
 //! CSV), and its last two lines name the file that holds the summary and say that the report is
 //! not it. Its lines fit 80 columns.

@@ -84,6 +84,7 @@ fn every_shipped_experiment_parses() {
         "paper-b1",
         "paper-table1",
         "paper-table1-noise",
+        "sensing-quantization",
         "sweep-eta-sigma",
         "sweep-psd-noise",
         "sweep-psd-noise-hexapod",
