@@ -7,8 +7,8 @@
 //! ([`SweepSample::from_summary`]). The x axis is a numeric parameter; a named one (such as
 //! `estimator`) labels the lines.
 //!
-//! The axes carry the parameter's name and unit ([`axis_label`]: `psd_noise_um` is "PSD noise
-//! sigma [um]"); the legend lies below both panels, off the data; a point computed from fewer
+//! The axes carry the parameter's name and unit ([`axis_label`]: `psd_noise_um` is
+//! `"PSD noise sigma [um]"`); the legend lies below both panels, off the data; a point computed from fewer
 //! than [`FEW_TRIALS`] trials (a mean iteration of few converged trials, a rate of few trials) is
 //! drawn hollow, with its `n` beside it.
 
@@ -42,7 +42,7 @@ pub struct SweepSample {
 pub const FEW_TRIALS: u64 = 30;
 
 /// The axis label of a swept parameter (a sweep key, or the last part of a dotted key path):
-/// its name and unit, e.g. "PSD noise sigma [um]"; an unknown key is its own label.
+/// its name and unit, e.g. `"PSD noise sigma [um]"`; an unknown key is its own label.
 pub fn axis_label(key: &str) -> String {
     let last = key.rsplit('.').next().unwrap_or(key);
     let label = match last {
