@@ -87,6 +87,7 @@ fn every_shipped_experiment_parses() {
         "paper-table1",
         "paper-table1-noise",
         "psd-calibration",
+        "sensing-quantization",
         "sweep-eta-sigma",
         "sweep-psd-noise",
         "sweep-psd-noise-hexapod",
