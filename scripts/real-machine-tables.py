@@ -4,36 +4,48 @@
     scripts/real-machine-tables.py backlash.json hexapod-tolerances.json psd-calibration.json
 
 Each summary is a sweep summary of the experiment of the same name under experiments/ (run with
-`losloc run experiments/NAME.toml -o NAME.json`). Per point: the share of trials that converged on
+`losloc run experiments/NAME.toml -o NAME.json`; docs/summaries/ holds them, written by
+scripts/update-claims.sh). Every cell carries the claim mark that tests/claims.rs checks. Per point: the share of trials that converged on
 their estimate, the mean measurement at convergence, the share of all trials whose *true* offset
 (true minus desired pose) is within the tolerance, and the 95th percentile of the true translation
 and rotation offsets of the trials that ended with an estimate.
 """
 import json
+import os
 import sys
 
 
-def rows(path):
+def rows(path, name, keys):
     s = json.load(open(path))
     for p in s["points"]:
         sm = p["summary"]
         it, t = sm["iterations"], sm["true_offset"]
         e = t["ended_with_estimate"]
+        sel = "[" + ",".join(f"{k}={p['values'][k]:g}" for k in keys) + "]"
+
+        def cell(text, expr, fmt):
+            # The claim mark that tests/claims.rs checks against the summary of that name in docs/summaries.
+            return f"{text}<!--= {name} {sel}.{expr} {fmt} -->"
+
         yield p["values"], [
-            f"{100 * it['convergence_rate']:.1f}%",
-            f"{it['mean']:.2f}",
-            f"{100 * t['within_tolerance']['share_of_trials']:.1f}%",
-            f"{1000 * e['translation_norm_mm']['p95']:.3f}",
-            f"{e['rotation_norm_deg']['p95']:.5f}",
+            cell(f"{100 * it['convergence_rate']:.1f}%", "iterations.convergence_rate", "%1"),
+            cell(f"{it['mean']:.2f}", "iterations.mean", ".2"),
+            cell(f"{100 * t['within_tolerance']['share_of_trials']:.1f}%",
+                 "true_offset.within_tolerance.share_of_trials", "%1"),
+            cell(f"{1000 * e['translation_norm_mm']['p95']:.3f}",
+                 "true_offset.ended_with_estimate.translation_norm_mm.p95*1000", ".3"),
+            cell(f"{e['rotation_norm_deg']['p95']:.5f}",
+                 "true_offset.ended_with_estimate.rotation_norm_deg.p95", ".5"),
         ]
 
 
 def table(path, keys, heads):
+    name = os.path.splitext(os.path.basename(path))[0]
     cols = heads + ["converged", "mean measurement", "truly within tolerance",
                     "true translation p95 [um]", "true rotation p95 [deg]"]
     print("| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
-    for values, cells in rows(path):
+    for values, cells in rows(path, name, keys):
         print("| " + " | ".join([f"{values[k]:g}" for k in keys] + cells) + " |")
     print()
 

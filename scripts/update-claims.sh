@@ -28,7 +28,7 @@ for e in default paper-table1-noise paper-b1 hexapod-default sensing-quantizatio
         "$d/$e.json" > "$out/$e.json"
     echo "$out/$e.json"
 done
-for e in sweep-eta-sigma sweep-psd-noise; do
+for e in sweep-eta-sigma sweep-psd-noise backlash hexapod-tolerances psd-calibration; do
     "$bin" run "experiments/$e.toml" --quiet --no-timing --json > "$out/$e.json"
     echo "$out/$e.json"
 done

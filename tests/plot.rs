@@ -289,6 +289,7 @@ fn sweep_draws_one_line_per_other_parameter() {
         convergence_rate: Some(1.0 - sigma),
         converged: 1000,
         trials: 1000,
+        truly_within: Some(0.9 - sigma),
     };
     let samples: Vec<SweepSample> = [0.01, 0.02, 0.03]
         .iter()
@@ -301,11 +302,15 @@ fn sweep_draws_one_line_per_other_parameter() {
         t.contains(&"sigma_um = 0.1") && t.contains(&"sigma_um = 0.5"),
         "{t:?}"
     );
-    assert!(t.contains(&"Mean convergence iteration") && t.contains(&"Convergence rate"));
+    assert!(
+        t.contains(&"Mean convergence iteration")
+            && t.contains(&"Convergence rate")
+            && t.contains(&"Truly within tolerance")
+    );
     for c in &AXIS_COLORS[..2] {
-        // One line in each of the two panels, three points each.
+        // One line in each of the three panels, three points each.
         let lines = series(&els, &hex(c));
-        assert_eq!(lines.len(), 2, "{}", hex(c));
+        assert_eq!(lines.len(), 3, "{}", hex(c));
         assert!(lines.iter().all(|l| l.points().len() == 3));
     }
     // Separate summaries, the parameter read from their experiments.
@@ -351,7 +356,7 @@ fn a_sweep_over_estimators_and_psd_noise_draws_a_line_per_estimator() {
     );
     for c in &AXIS_COLORS[..2] {
         let lines = series(&els, &hex(c));
-        assert_eq!(lines.len(), 2, "{}", hex(c));
+        assert_eq!(lines.len(), 3, "{}", hex(c));
         assert!(lines.iter().all(|l| l.points().len() == 3));
     }
     let e = plot::sweep_svg("estimator", &samples).unwrap_err();
@@ -438,6 +443,7 @@ fn psd_sweep_samples(few: u64) -> Vec<SweepSample> {
                 convergence_rate: Some(converged as f64 / 5000.0),
                 converged,
                 trials: 5000,
+                truly_within: Some(converged as f64 / 5000.0),
             });
         }
     }
@@ -456,9 +462,9 @@ fn sweep_points_of_few_trials_are_hollow_and_show_their_n() {
             .count()
     };
     // One hollow point (the mean of 3 trials, left panel; its rate is of 5,000 trials), written
-    // with its n; the other seven of the line's eight points (two panels) filled.
+    // with its n; the other eleven of the line's twelve points (three panels) filled.
     assert_eq!(circles("none", &color), 1, "{els:?}");
-    assert_eq!(circles(&color, "none"), 7);
+    assert_eq!(circles(&color, "none"), 11);
     let t = texts(&els);
     assert_eq!(t.iter().filter(|s| s.starts_with("n=")).count(), 1, "{t:?}");
     assert!(t.contains(&"n=3"), "{t:?}");
@@ -522,11 +528,11 @@ fn sweep_axes_are_named_with_their_units() {
             .collect()
     };
     let t = t_of("psd_noise_um", &psd_sweep_samples(3));
-    // Both panels, on a log axis (the noise spans two decades).
+    // All three panels, on a log axis (the noise spans two decades).
     let n = t
         .iter()
         .filter(|s| *s == "PSD noise sigma [um] (log scale)")
         .count();
-    assert_eq!(n, 2, "{t:?}");
+    assert_eq!(n, 3, "{t:?}");
     assert!(!t.iter().any(|s| s == "psd_noise_um"), "{t:?}");
 }

@@ -36,6 +36,8 @@ pub struct SweepSample {
     pub converged: u64,
     /// Trials: the `n` of the convergence rate.
     pub trials: u64,
+    /// Share of trials whose true offset (true minus desired pose) is within the tolerance.
+    pub truly_within: Option<f64>,
 }
 
 /// Below this many trials a point is drawn hollow, its `n` written beside it.
@@ -57,6 +59,17 @@ pub fn axis_label(key: &str) -> String {
         "target_half_spacing_mm" => "target half-spacing [mm]",
         "start_half_width_mm" => "start box half-width [mm]",
         "start_half_width_deg" => "start box half-width [deg]",
+        "geometry_sigma_um" => "joint positions sigma [um]",
+        "joint_offset_sigma_um" => "encoder zeros sigma [um]",
+        "eta_sigma" => "eta sigma per joint [-]",
+        "backlash_um" => "backlash [um]",
+        "source_offset_sigma_um" => "source offset sigma [um]",
+        "steering_gain_sigma" => "steering gain sigma [-]",
+        "steering_offset_sigma_urad" => "steering offset sigma [urad]",
+        "psd_offset_sigma_um" => "PSD offset sigma [um]",
+        "psd_rotation_sigma_urad" => "PSD rotation sigma [urad]",
+        "psd_scale_sigma" => "PSD scale sigma [-]",
+        "psd_distortion_per_mm2" => "PSD distortion k [1/mm^2]",
         _ => return key.to_string(),
     };
     label.to_string()
@@ -94,6 +107,7 @@ impl SweepSample {
             convergence_rate: summary.iterations.convergence_rate,
             converged: summary.iterations.converged,
             trials: summary.trials,
+            truly_within: summary.true_offset.within_tolerance.share_of_trials,
         })
     }
 }
@@ -118,6 +132,7 @@ pub fn sweep_samples(sweep: &SweepSummary) -> Vec<SweepSample> {
             convergence_rate: p.summary.iterations.convergence_rate,
             converged: p.summary.iterations.converged,
             trials: p.summary.trials,
+            truly_within: p.summary.true_offset.within_tolerance.share_of_trials,
         })
         .collect()
 }
@@ -137,8 +152,8 @@ fn numeric_keys(s: &SweepSample) -> String {
     }
 }
 
-/// `(x, mean iterations, convergence rate, converged, trials)`.
-type Row = (f64, Option<f64>, Option<f64>, u64, u64);
+/// `(x, mean iterations, convergence rate, converged, trials, truly within tolerance)`.
+type Row = (f64, Option<f64>, Option<f64>, u64, u64, Option<f64>);
 
 /// One line: the other parameters' values, and its rows sorted by x.
 type Series = (String, Vec<Row>);
@@ -173,6 +188,7 @@ fn series(x: &str, samples: &[SweepSample]) -> Result<Vec<Series>, PlotError> {
             s.convergence_rate,
             s.converged,
             s.trials,
+            s.truly_within,
         );
         match out.iter_mut().find(|(l, _)| *l == label) {
             Some((_, pts)) => pts.push(point),
@@ -387,8 +403,9 @@ fn draw_legend(area: &Area<'_>, rows: &[(Option<RGBColor>, String)]) -> Result<(
     Ok(())
 }
 
-/// Mean convergence iteration and convergence rate against the swept parameter `x`, one line per
-/// combination of the other swept parameters (samples in any order).
+/// Mean convergence iteration, convergence rate (on the estimate) and the share truly within
+/// tolerance (the true offset's) against the swept parameter `x`, one line per combination of the
+/// other swept parameters (samples in any order).
 pub fn sweep_svg(x: &str, samples: &[SweepSample]) -> Result<String, PlotError> {
     if samples.is_empty() {
         return Err(PlotError::NoData {
@@ -422,18 +439,28 @@ pub fn sweep_svg(x: &str, samples: &[SweepSample]) -> Result<String, PlotError> 
         pick: |q| q.2.map(|r| 100.0 * r),
         n: |q| q.4,
     };
+    let truth = Panel {
+        x_desc: &x_desc,
+        title: "Truly within tolerance",
+        y_desc: "true offset within tolerance [%]",
+        y: 0.0..105.0,
+        pick: |q| q.5.map(|r| 100.0 * r),
+        n: |q| q.4,
+    };
     let legend = legend_rows(&all);
     let colored = legend.iter().filter(|r| r.0.is_some()).count();
     let legend_h = match legend.len() {
         0 => 0,
         n => (colored.div_ceil(2) + n - colored) as u32 * LEGEND_ROW + 12,
     };
-    render((2 * PANEL_W, PANEL_H + 40 + legend_h), &title, |root| {
+    render((3 * PANEL_W, PANEL_H + 40 + legend_h), &title, |root| {
         let (top, strip) = root.split_vertically(PANEL_H + 40);
         let panels = top.titled(&title, ("sans-serif", 22)).map_err(drawing)?;
-        let (left, right) = panels.split_horizontally(PANEL_W);
+        let (left, rest) = panels.split_horizontally(PANEL_W);
+        let (middle, right) = rest.split_horizontally(PANEL_W);
         draw_panel(&left, &mean, &all, xr.clone(), log_zero)?;
-        draw_panel(&right, &rate, &all, xr, log_zero)?;
+        draw_panel(&middle, &rate, &all, xr.clone(), log_zero)?;
+        draw_panel(&right, &truth, &all, xr, log_zero)?;
         draw_legend(&strip, &legend)
     })
 }
@@ -458,6 +485,7 @@ mod tests {
             ]),
             mean_iterations: Some(mean),
             convergence_rate: Some(1.0),
+            truly_within: Some(1.0),
             converged: 100,
             trials: 100,
         }
@@ -469,7 +497,7 @@ mod tests {
             vec![(
                 String::new(),
                 xs.iter()
-                    .map(|x| (*x, Some(1.0), Some(1.0), 100, 100))
+                    .map(|x| (*x, Some(1.0), Some(1.0), 100, 100, Some(1.0)))
                     .collect(),
             )]
         };
@@ -539,6 +567,7 @@ mod tests {
             ]),
             mean_iterations: Some(mean),
             convergence_rate: Some(0.5),
+            truly_within: Some(0.5),
             converged: 50,
             trials: 100,
         }
