@@ -185,7 +185,7 @@ fn the_readme_first_command_shows_a_report_on_one_screen_and_the_json_in_runs() 
     );
     let json = std::fs::read_to_string(dir.path().join("runs/default.json")).expect("the JSON");
     let v: serde_json::Value = serde_json::from_str(&json).expect("a JSON summary");
-    assert_eq!(v["schema_version"], 3);
+    assert_eq!(v["schema_version"], losloc::summary::SCHEMA_VERSION);
     assert_eq!(v["outcomes"]["converged"], 9972);
 
     // Without a terminal: the JSON on stdout, and no runs/.
