@@ -151,6 +151,12 @@ pub struct PlotArgs {
     /// else against its first numeric swept parameter; named parameters (estimator) label lines.
     #[arg(long, value_name = "KEY")]
     pub sweep: Option<String>,
+    /// Draw one statistic of the summary's map (`[map]`) as a heatmap over its two axes: a
+    /// dotted path into the map's grids, e.g. convergence_rate, trials, outcomes.converged,
+    /// converged_at_mean, final_offset.x_mm.rms, sensing.bound.gamma_deg.mean,
+    /// sensing.above_tolerance_share.any.
+    #[arg(long, value_name = "STATISTIC", conflicts_with = "sweep")]
+    pub map: Option<String>,
 }
 
 #[derive(Debug, Args)]

@@ -784,3 +784,107 @@ fn a_case_outside_the_workspace_is_named_as_the_file_names_it() {
         "{e}"
     );
 }
+
+// ---- [map] ----
+
+const MAP_BASE: &str = "name = \"x\"\ntrials = 5\n[map]\n";
+
+#[test]
+fn map_with_an_unknown_axis() {
+    bad_experiment(
+        "map-axis.toml",
+        &format!("{MAP_BASE}axes = [\"x\", \"q\"]\nbins = [4, 4]\n"),
+        &["map.axes[1]", "\"q\"", "\"gamma\""],
+    );
+}
+
+#[test]
+fn map_with_one_axis_or_the_same_twice() {
+    bad_experiment(
+        "map-one-axis.toml",
+        &format!("{MAP_BASE}axes = [\"x\"]\nbins = [4, 4]\n"),
+        &["map.axes", "[\"x\"]", "two axes"],
+    );
+    bad_experiment(
+        "map-same-axis.toml",
+        &format!("{MAP_BASE}axes = [\"z\", \"z\"]\nbins = [4, 4]\n"),
+        &["map.axes", "[\"z\", \"z\"]", "two different axes"],
+    );
+}
+
+#[test]
+fn map_bins_outside_their_range() {
+    for (bins, path, value) in [
+        ("[0, 4]", "map.bins[0]", "0"),
+        ("[4, 513]", "map.bins[1]", "513"),
+    ] {
+        bad_experiment(
+            "map-bins.toml",
+            &format!("{MAP_BASE}axes = [\"x\", \"z\"]\nbins = {bins}\n"),
+            &[path, value, "1..=512"],
+        );
+    }
+    bad_experiment(
+        "map-bins-count.toml",
+        &format!("{MAP_BASE}axes = [\"x\", \"z\"]\nbins = [4, 4, 4]\n"),
+        &["map.bins", "[4, 4, 4]", "each of the two axes"],
+    );
+    bad_experiment(
+        "map-bins-negative.toml",
+        &format!("{MAP_BASE}axes = [\"x\", \"z\"]\nbins = [-1, 4]\n"),
+        &["map.bins[0]", "-1"],
+    );
+}
+
+#[test]
+fn map_with_an_unknown_key_or_a_missing_one() {
+    bad_experiment(
+        "map-key.toml",
+        &format!("{MAP_BASE}axes = [\"x\", \"z\"]\nbin = [4, 4]\n"),
+        &["'map.bin'", "did you mean 'bins'"],
+    );
+    bad_experiment(
+        "map-missing.toml",
+        &format!("{MAP_BASE}axes = [\"x\", \"z\"]\n"),
+        &["map.bins", "missing"],
+    );
+}
+
+#[test]
+fn plot_map_of_an_unknown_statistic_or_a_summary_without_a_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write(
+        dir.path(),
+        "mapped.toml",
+        &format!("{MAP_BASE}axes = [\"x\", \"z\"]\nbins = [3, 3]\n"),
+    );
+    let mapped = dir.path().join("mapped.json");
+    losloc_ok(&["run", &s(&exp), "-q", "-o", &s(&mapped)]);
+    refused_with_output(
+        dir.path(),
+        &[
+            "plot".to_owned(),
+            s(&mapped),
+            "--map".to_owned(),
+            "final_offset.q_mm.mean".to_owned(),
+        ],
+        &[
+            "mapped.json",
+            "'final_offset.q_mm.mean'",
+            "final_offset.x_mm.mean",
+        ],
+    );
+    let plain = write(dir.path(), "plain.toml", "name = \"x\"\ntrials = 5\n");
+    let unmapped = dir.path().join("plain.json");
+    losloc_ok(&["run", &s(&plain), "-q", "-o", &s(&unmapped)]);
+    refused_with_output(
+        dir.path(),
+        &[
+            "plot".to_owned(),
+            s(&unmapped),
+            "--map".to_owned(),
+            "trials".to_owned(),
+        ],
+        &["plain.json", "no maps", "[map]"],
+    );
+}

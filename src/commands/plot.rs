@@ -71,12 +71,21 @@ fn summaries_sweep_figure(inputs: &[PathBuf], key: &str) -> Result<String, Failu
 fn one_input_figure(path: &Path, args: &PlotArgs) -> Result<String, Failure> {
     let key = args.sweep.as_deref();
     let s = match (read_summary(path)?, key) {
+        (SummaryFile::Sweep(_), _) if args.map.is_some() => {
+            return Err(Failure::Usage(format!(
+                "{}: a sweep summary: --map draws one summary's map (run one point, e.g.                  without [sweep])",
+                path.display()
+            )))
+        }
         (SummaryFile::Sweep(w), _) => {
             return sweep_summary_figure(path, &plot::sweep_samples(&w), key)
         }
         (SummaryFile::Single(_), Some(k)) => return summaries_sweep_figure(&args.inputs, k),
         (SummaryFile::Single(s), None) => s,
     };
+    if let Some(statistic) = args.map.as_deref() {
+        return plot::map_svg(&s, statistic).map_err(in_file(path));
+    }
     match args.figure {
         FigureArg::All => plot::summary_svg(&s),
         FigureArg::Profile => plot::profile_svg(&s),

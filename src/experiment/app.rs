@@ -220,12 +220,13 @@ fn timing(
 fn summary(
     spec: ExperimentSpec,
     range: TrialRange,
-    acc: crate::summary::Accumulator,
+    batch: runner::Batch,
     timing: Timing,
 ) -> Result<Summary<ExperimentSpec>, AppError> {
     let random = spec.random_poses();
-    let mut s =
-        Summary::build(spec, range, acc, random).map_err(|e| AppError::Run(RunError::Json(e)))?;
+    let mut s = Summary::build(spec, range, batch.acc, random)
+        .map_err(|e| AppError::Run(RunError::Json(e)))?
+        .with_map(batch.map);
     s.timing = Some(timing);
     Ok(s)
 }
@@ -249,17 +250,22 @@ pub fn run(
         rows: request.rows,
         cancel: request.cancel,
     };
-    match runner::run(&spec, range, opts) {
-        Ok(acc) => {
+    match runner::run_batch(&spec, range, opts) {
+        Ok(batch) => {
             let t = timing(started, range.len(), request.threads, facts);
-            summary(spec, range, acc, t)
+            summary(spec, range, batch, t)
         }
         Err(RunError::Cancelled {
             completed,
             accumulator,
+            map,
         }) => {
             let t = timing(started, completed.len(), request.threads, facts);
-            let partial = summary(spec, completed, *accumulator, t)?;
+            let batch = runner::Batch {
+                acc: *accumulator,
+                map: map.map(|m| *m),
+            };
+            let partial = summary(spec, completed, batch, t)?;
             Err(AppError::Cancelled {
                 partial: Box::new(partial),
             })

@@ -23,6 +23,7 @@ use crate::geometry::Pose;
 use crate::localization::{Localizer, Observer, PoseError, TrialInput, TrialResult};
 use crate::mechanism::Kinematics;
 use crate::mechanisms::{Mechanism, Warm};
+use crate::summary::map::{MapGeometry, MapMismatch, MapState};
 use crate::summary::{Accumulator, TrialRange};
 
 pub use crate::experiment::rows::CSV_HEADER;
@@ -81,6 +82,8 @@ pub enum RunError {
         completed: TrialRange,
         /// Their statistics.
         accumulator: Box<Accumulator>,
+        /// Their map, when the experiment asks for one (`[map]`).
+        map: Option<Box<MapState>>,
     },
     /// The thread pool could not be built.
     #[error("thread pool: {0}")]
@@ -298,13 +301,57 @@ fn tasks_of(chunks: &[Range<u64>], out: &mut Vec<Range<u64>>) {
     }
 }
 
-/// Runs trials `range` of `spec`.
+/// A batch's exact statistics: the accumulator, and the map when the experiment asks for one.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Batch {
+    /// The summary's state.
+    pub acc: Accumulator,
+    /// The map's state (`[map]`), each trial in the bin of its desired pose.
+    pub map: Option<MapState>,
+}
+
+impl Batch {
+    fn new(map: Option<MapGeometry>) -> Batch {
+        Batch {
+            acc: Accumulator::default(),
+            map: map.map(MapState::new),
+        }
+    }
+
+    /// Adds another batch's statistics (exact: order and grouping do not matter).
+    ///
+    /// # Errors
+    /// When both have maps of different geometries (nothing is merged then).
+    pub fn merge(&mut self, o: &Batch) -> Result<(), MapMismatch> {
+        match (self.map.as_mut(), &o.map) {
+            (Some(a), Some(b)) => a.merge(b)?,
+            (None, Some(b)) => self.map = Some(b.clone()),
+            _ => {}
+        }
+        self.acc.merge(&o.acc);
+        Ok(())
+    }
+}
+
+/// Runs trials `range` of `spec`: the accumulator alone (a `[map]` is not kept: see
+/// [`run_batch`]).
 pub fn run(
     spec: &ExperimentSpec,
     range: TrialRange,
     opts: RunOptions<'_>,
 ) -> Result<Accumulator, RunError> {
-    run_in(&TrialContext::new(spec), range, opts)
+    run_in(&TrialContext::new(spec), range, opts, None).map(|b| b.acc)
+}
+
+/// Runs trials `range` of `spec` with the experiment's map (`[map]`, [`ExperimentSpec::map_geometry`])
+/// when it asks for one: byte-identical at any thread count, and the maps of shards merge to
+/// the map of one run.
+pub fn run_batch(
+    spec: &ExperimentSpec,
+    range: TrialRange,
+    opts: RunOptions<'_>,
+) -> Result<Batch, RunError> {
+    run_in(&TrialContext::new(spec), range, opts, spec.map_geometry())
 }
 
 /// Runs trials `range` of `spec` on `mechanism` (a user's own [`Kinematics`]), as
@@ -316,7 +363,13 @@ pub fn run_with<M: Kinematics>(
     range: TrialRange,
     opts: RunOptions<'_>,
 ) -> Result<Accumulator, RunError> {
-    run_in(&TrialContext::with_mechanism(spec, mechanism), range, opts)
+    run_in(
+        &TrialContext::with_mechanism(spec, mechanism),
+        range,
+        opts,
+        None,
+    )
+    .map(|b| b.acc)
 }
 
 /// Runs trials `range` of a resolved experiment.
@@ -324,7 +377,8 @@ fn run_in<M: Kinematics>(
     ctx: &TrialContext<'_, M>,
     range: TrialRange,
     opts: RunOptions<'_>,
-) -> Result<Accumulator, RunError> {
+    map: Option<MapGeometry>,
+) -> Result<Batch, RunError> {
     let spec = ctx.spec;
     if range.end > spec.trials() || range.start > range.end {
         return Err(RunError::Range {
@@ -339,8 +393,8 @@ fn run_in<M: Kinematics>(
     let mut batch: Vec<Range<u64>> = Vec::with_capacity(wave);
     let mut tasks: Vec<Range<u64>> = Vec::with_capacity(wave * (CHUNK_SIZE / TASK_SIZE) as usize);
     // One accumulator per worker, reused across chunks: no allocation per trial once warm.
-    let workers: Vec<Mutex<Accumulator>> = (0..pool.current_num_threads().max(1))
-        .map(|_| Mutex::new(Accumulator::default()))
+    let workers: Vec<Mutex<Batch>> = (0..pool.current_num_threads().max(1))
+        .map(|_| Mutex::new(Batch::new(map)))
         .collect();
     let mut sink = opts.rows;
     if let Some(w) = sink.as_mut() {
@@ -359,12 +413,14 @@ fn run_in<M: Kinematics>(
     while next < end_chunk {
         next_wave(&span, &mut next, end_chunk, wave as u64, &mut batch);
         if opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            let done = merge_workers(workers);
             return Err(RunError::Cancelled {
                 completed: TrialRange {
                     start: range.start,
                     end: done_until,
                 },
-                accumulator: Box::new(merge_workers(workers)),
+                accumulator: Box::new(done.acc),
+                map: done.map.map(Box::new),
             });
         }
         tasks_of(&batch, &mut tasks);
@@ -373,8 +429,8 @@ fn run_in<M: Kinematics>(
                 .par_iter()
                 .map(|task| {
                     let worker = rayon::current_thread_index().unwrap_or(0) % workers.len();
-                    let mut acc = workers[worker].lock().unwrap_or_else(|p| p.into_inner());
-                    let rows = run_task(ctx, task.clone(), &mut acc, want)?;
+                    let mut w = workers[worker].lock().unwrap_or_else(|p| p.into_inner());
+                    let rows = run_task(ctx, task.clone(), &mut w, want)?;
                     progress.tick(task.end - task.start);
                     Ok(rows)
                 })
@@ -409,28 +465,32 @@ struct Want {
     offsets: bool,
 }
 
-/// The trials of one task into `acc`, with their rows when the sink wants them.
+/// The trials of one task into `batch` (each into its map's bin too), with their rows when the
+/// sink wants them.
 fn run_task<M: Kinematics>(
     ctx: &TrialContext<'_, M>,
     task: Range<u64>,
-    acc: &mut Accumulator,
+    batch: &mut Batch,
     want: Want,
 ) -> Result<TaskRows, RunError> {
     let mut rows = TaskRows {
         rows: Vec::new(),
         offsets: Vec::new(),
     };
+    let acc = &mut batch.acc;
     for i in task {
-        if !want.rows {
-            ctx.run_trial(i, acc, &mut ())?;
-            continue;
-        }
         let from = rows.offsets.len();
         let (p, r) = if want.offsets {
             ctx.run_trial(i, acc, &mut KeepOffsets(&mut rows.offsets))?
         } else {
             ctx.run_trial(i, acc, &mut ())?
         };
+        if let Some(m) = batch.map.as_mut() {
+            m.record(&p.input.desired.0, &r);
+        }
+        if !want.rows {
+            continue;
+        }
         let to = rows.offsets.len();
         rows.rows
             .push((i, p.input.start, p.input.desired, r, from..to));
@@ -484,10 +544,19 @@ impl Ticks<'_> {
     }
 }
 
-fn merge_workers(workers: Vec<Mutex<Accumulator>>) -> Accumulator {
-    let mut total = Accumulator::default();
+fn merge_workers(workers: Vec<Mutex<Batch>>) -> Batch {
+    let mut total = Batch::default();
     for w in workers {
-        total.merge(&w.into_inner().unwrap_or_else(|p| p.into_inner()));
+        let w = w.into_inner().unwrap_or_else(|p| p.into_inner());
+        total.acc.merge(&w.acc);
+        match (total.map.as_mut(), w.map) {
+            (None, map) => total.map = map,
+            // The workers' maps share the experiment's geometry.
+            (Some(a), Some(b)) => {
+                let _ = a.merge(&b);
+            }
+            (Some(_), None) => {}
+        }
     }
     total
 }

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::runner::{self, RunError, RunOptions};
 use super::spec::sweep::{points, SweepValue};
 use super::spec::ExperimentSpec;
+use crate::summary::map::MapState;
 use crate::summary::{Engine, Summary, Timing, TrialRange, SCHEMA_VERSION};
 
 /// One point of a sweep's output.
@@ -75,12 +76,15 @@ pub fn run_sweep_cancellable(
             rows: None,
             cancel,
         };
-        let acc = runner::run(&p.spec, range, opts)?;
+        let batch = runner::run_batch(&p.spec, range, opts)?;
         let random = p.spec.random_poses();
-        let mut summary = Summary::build(p.spec, range, acc, random)?;
+        let mut summary = Summary::build(p.spec, range, batch.acc, random)?.with_map(batch.map);
         // Sweep points are not merged, so they leave out the mergeable state (most of a
-        // summary's size); every derived statistic is there.
+        // summary's size); every derived statistic is there, a map's grids too.
         summary.state = Default::default();
+        for m in &mut summary.maps {
+            m.state = MapState::new(*m.state.geometry());
+        }
         out.push(SweepPointSummary {
             values: p.values,
             summary,

@@ -27,6 +27,7 @@ use crate::experiment::shard::Shard;
 use crate::experiment::ExperimentSpec;
 use crate::report::check::{json_differences, JsonDifference};
 use crate::report::read;
+use crate::summary::map::MapState;
 use crate::summary::{experiment_hash, Accumulator, Engine, Summary, Timing, TrialRange};
 
 /// A summary read for merging, with the trials it covers.
@@ -222,8 +223,10 @@ fn check_derived(
 ) -> Result<(), MergeError> {
     let random = s.experiment.random_poses();
     let cannot = |e: serde_json::Error| invalid(name, format!("cannot re-derive: {e}"));
+    let map = s.maps.first().map(|m| m.state.clone());
     let mut rebuilt = Summary::build(s.experiment.clone(), s.trial_range, s.state.clone(), random)
-        .map_err(cannot)?;
+        .map_err(cannot)?
+        .with_map(map);
     rebuilt.missing_ranges = s.missing_ranges.clone();
     let mut rebuilt: Value =
         serde_json::from_str(&rebuilt.to_json().map_err(cannot)?).map_err(cannot)?;
@@ -238,6 +241,33 @@ fn check_derived(
             name,
             format!("its statistics do not follow from its state (edited or damaged?): {d}"),
         )),
+    }
+}
+
+/// Checks that a summary has the map its experiment asks for (`[map]`: its geometry), holding
+/// its trials, and no other.
+fn check_map(name: &str, s: &Summary<ExperimentSpec>) -> Result<(), MergeError> {
+    let want = s.experiment.map_geometry();
+    let have: Vec<_> = s.maps.iter().map(|m| *m.state.geometry()).collect();
+    if have != want.into_iter().collect::<Vec<_>>() {
+        return Err(invalid(
+            name,
+            format!(
+                "its maps ({} of them) are not the one its experiment's [map] asks for                  (edited or damaged?)",
+                have.len()
+            ),
+        ));
+    }
+    match s.maps.first() {
+        Some(m) if m.state.trials() != s.state.trials => Err(invalid(
+            name,
+            format!(
+                "its map holds {} trials, its state {} (edited or damaged?)",
+                m.state.trials(),
+                s.state.trials
+            ),
+        )),
+        _ => Ok(()),
     }
 }
 
@@ -292,6 +322,7 @@ pub fn read_part(name: &str, text: &str) -> Result<Part, MergeError> {
             ),
         ));
     }
+    check_map(name, &summary)?;
     check_derived(name, value, &summary)?;
     Ok(Part {
         name: name.to_string(),
@@ -338,6 +369,8 @@ pub struct Merger {
     /// Covered ranges and the file covering each.
     pieces: Vec<(TrialRange, String)>,
     acc: Accumulator,
+    /// The sum of the inputs' map states (`[map]`), when the experiment asks for one.
+    map: Option<MapState>,
     timing: TimingSum,
     inputs: usize,
 }
@@ -419,6 +452,14 @@ impl Merger {
         self.check_distinct(p)?;
         self.pieces
             .extend(p.covered.iter().map(|r| (*r, p.name.clone())));
+        if let Some(m) = p.summary.maps.first() {
+            match self.map.as_mut() {
+                None => self.map = Some(m.state.clone()),
+                Some(a) => a
+                    .merge(&m.state)
+                    .map_err(|e| invalid(&p.name, e.to_string()))?,
+            }
+        }
         self.acc.merge(&p.summary.state);
         if let Some(t) = &p.summary.timing {
             self.add_timing(t);
@@ -530,8 +571,9 @@ impl Merger {
             end: trials,
         };
         let acc = std::mem::take(&mut self.acc);
-        let mut summary =
-            Summary::build(experiment, all, acc, random).map_err(MergeError::from_json)?;
+        let mut summary = Summary::build(experiment, all, acc, random)
+            .map_err(MergeError::from_json)?
+            .with_map(self.map.take());
         summary.missing_ranges = gaps;
         summary.timing = self.merged_timing(summary.trials);
         Ok(summary)

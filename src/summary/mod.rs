@@ -14,6 +14,7 @@ use crate::localization::{IterationRecord, Observer, Outcome, OutcomeKind, Trial
 use crate::stats::{Histogram, Keyed, LogSketch, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
 
 pub mod detail;
+pub mod map;
 pub mod sensing;
 
 pub use detail::{Counted, Detail, DetailCounts};
@@ -492,6 +493,11 @@ pub struct Summary<E> {
     /// `bound`): the compared estimators on the same readings, the bound per measurement.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensing: Option<SensingSummary>,
+    /// Maps of the trials over two axes of the desired pose (only when the experiment asks for
+    /// one, `[map]`): per bin, the trials, outcomes, convergence, residuals and bound, each map
+    /// with its own exact mergeable state ([`map::MapSummary`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub maps: Vec<map::MapSummary>,
     /// The exact mergeable state everything above is derived from.
     pub state: Accumulator,
     /// Non-deterministic facts of the run.
@@ -592,9 +598,16 @@ impl<E: Serialize> Summary<E> {
             },
             quantile_relative_accuracy: SKETCH_RELATIVE_ACCURACY,
             sensing: acc.sensing.as_ref().map(|s| s.summary()),
+            maps: Vec::new(),
             state: acc,
             timing: None,
         })
+    }
+
+    /// The summary with the grids of `map` (if any) under `maps`.
+    pub fn with_map(mut self, map: Option<map::MapState>) -> Self {
+        self.maps = map.map(map::MapSummary::of).into_iter().collect();
+        self
     }
 
     /// Pretty JSON with a trailing newline.

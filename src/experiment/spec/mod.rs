@@ -16,6 +16,7 @@
 //! [`ExperimentSpec::from_file`].
 
 mod error;
+pub mod map;
 mod mechanism;
 mod raw;
 pub mod sweep;
@@ -27,6 +28,7 @@ use serde::{Deserialize, Serialize};
 
 pub(crate) use error::closest;
 pub use error::{Location, SpecError};
+pub use map::MapSpec;
 pub use mechanism::{MechanismSpec, PprsSpec, KINDS as MECHANISM_KINDS};
 pub use validate::{MAX_ANGLE_URAD, MAX_ETA, MAX_LENGTH_UM};
 
@@ -78,6 +80,9 @@ pub struct ExperimentSpec {
     pub r#loop: LoopSpec,
     /// Where the (start, desired) pose pairs come from.
     pub poses: PoseSource,
+    /// A map of the trials over two axes of the desired pose (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<MapSpec>,
     /// Parameters to sweep (absent: a single run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<sweep::SweepSpec>,
@@ -505,6 +510,9 @@ impl ExperimentSpec {
     /// [`ExperimentSpec::validate`] with errors naming `origin`.
     pub fn validate_as(&self, origin: &str) -> Result<(), SpecError> {
         validate::spec(self, origin)?;
+        if let Some(m) = &self.map {
+            map::validate(m, origin)?;
+        }
         match &self.sweep {
             Some(sweep) => sweep::validate(self, sweep, origin),
             None => Ok(()),

@@ -31,6 +31,7 @@ pub(super) struct RawSpec {
     r#loop: LoopSpec,
     #[serde(default)]
     poses: RawPoses,
+    map: Option<super::MapSpec>,
     sweep: Option<crate::experiment::spec::sweep::SweepSpec>,
 }
 
@@ -209,6 +210,7 @@ pub(super) fn resolve(
         estimator: raw.estimator,
         r#loop: raw.r#loop,
         poses,
+        map: raw.map,
         sweep: raw.sweep,
     };
     Ok((spec, pattern))

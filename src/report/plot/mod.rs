@@ -8,7 +8,7 @@
 //! [`profile_svg`], [`iterations_svg`] and [`residuals_svg`] draw them alone. [`trial_svg`] draws
 //! one trial's offsets, [`sweep_svg`] the mean iterations and convergence rate of several summaries
 //! against a swept parameter, [`case_shares_svg`] the share of seeds converging at each iteration
-//! per case (Table B1).
+//! per case (Table B1), [`map_svg`] one statistic of a summary's map as a heatmap.
 //!
 //! Text is written as SVG `<text>` elements and laid out with plotters' built-in estimate of text
 //! width (no font files are read), so the figures build on machines without fontconfig; the viewer
@@ -17,6 +17,7 @@
 //! the axis) are drawn on the bottom of the log axis.
 
 mod bars;
+mod map;
 mod panels;
 mod profile;
 mod residuals;
@@ -28,6 +29,7 @@ use crate::experiment::ExperimentSpec;
 use crate::summary::Summary;
 
 pub use bars::{case_shares_svg, CaseShares};
+pub use map::map_svg;
 pub use profile::{trial_svg, trial_svg_with_tolerance, Tolerance};
 pub use sweep::{sweep_samples, sweep_svg, SweepSample};
 
@@ -43,6 +45,17 @@ pub enum PlotError {
     NoData {
         /// The missing data, e.g. `"per_iteration"`.
         what: &'static str,
+    },
+    /// A map has no statistic of that name.
+    #[error(
+        "the map has no statistic '{statistic}' (it has: {})",
+        .known.join(", ")
+    )]
+    MapStatistic {
+        /// The statistic asked for.
+        statistic: String,
+        /// Those the map has.
+        known: Vec<String>,
     },
     /// A sweep's parameter could not be read from a summary's experiment.
     #[error("sweep parameter '{path}': {reason}")]
