@@ -208,6 +208,8 @@ impl Heatmap<'_> {
             .disable_x_axis()
             .y_desc(unit_of(self.statistic))
             .y_label_formatter(&tick)
+            .label_style(("sans-serif", 12))
+            .axis_desc_style(("sans-serif", 14))
             .draw()
             .map_err(drawing)?;
         const STEPS: usize = 64;
