@@ -124,3 +124,30 @@ fn a_trial_with_sensor_models_and_every_estimator_allocates_nothing() {
     );
     assert!(records[0].crlb_std.is_none() && records[0].comparison.is_none());
 }
+
+#[test]
+fn recording_a_trial_into_a_warm_map_bin_allocates_nothing() {
+    use losloc::summary::map::{MapGeometry, MapState, PoseAxis};
+    let loc = Localizer::paper();
+    let start = loc.mechanism.home_pose();
+    let desired = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
+    let input = TrialInput::new(&loc.mechanism, &start, &desired).unwrap();
+    let mut rng = streams::actuation_rng(42, 7);
+    let mut sensing = streams::sensing_rng(42, 7);
+    let r = loc.trial(&input, &mut rng, &mut sensing, &mut ());
+    assert!(r.final_offset.is_some());
+    let mut map = MapState::new(MapGeometry {
+        axes: [PoseAxis::X, PoseAxis::Z],
+        bins: [24, 24],
+        range: [[-15.0, 15.0], [-15.0, 15.0]],
+    });
+    // The first trial of a bin allocates it (and its histogram's slot).
+    assert!(allocations_during(|| map.record(&desired.0, &r)) > 0);
+    let n = allocations_during(|| {
+        for _ in 0..10 {
+            map.record(&desired.0, &r);
+        }
+    });
+    assert_eq!(n, 0, "heap allocations recording 10 trials into a warm bin");
+    assert_eq!(map.trials(), 11);
+}

@@ -140,6 +140,12 @@ fn run_error(origin: &str, e: AppError) -> PyErr {
 /// experiment. `output`, if given, also receives the JSON text (written to a temporary file
 /// beside it, then renamed: an interrupted run leaves no file).
 ///
+/// An experiment with a `[map]` has its summary's `maps` (a list of one map) as numpy arrays:
+/// each grid (`trials`, `outcomes[name]`, `convergence_rate`, `converged_at_mean`,
+/// `final_offset[axis]["mean"|"rms"]`, `sensing`'s) is 2-D, rows the first axis's bins, columns
+/// the second's; counts `uint64`, the rest `float64` with NaN in bins with nothing to average;
+/// `edges` is a list of two `float64` arrays; `state` stays as in the JSON.
+///
 /// The GIL is released while the batch runs; Ctrl-C stops it at the next wave of chunks and
 /// raises `KeyboardInterrupt`. A bad experiment raises `ValueError` with the CLI's message (for a
 /// dict, naming the key path and the value given); a missing file `FileNotFoundError`.
@@ -195,7 +201,7 @@ pub fn run<'py>(
             .then(|| out.to_json())
             .transpose()
             .map_err(json_error)?;
-        (pyserde::to_py(py, &out)?, json)
+        (summary_dict(py, &out)?, json)
     } else {
         let summary = interruptible(py, &cancel, || {
             let request = Request {
@@ -212,7 +218,7 @@ pub fn run<'py>(
             .then(|| summary.to_json())
             .transpose()
             .map_err(json_error)?;
-        (pyserde::to_py(py, &summary)?, json)
+        (summary_dict(py, &summary)?, json)
     };
     if let (Some(mut tmp), Some(path), Some(json)) = (tmp, &output, json) {
         let io = |e: std::io::Error| PyOSError::new_err(format!("{}: {e}", path.display()));
@@ -220,6 +226,13 @@ pub fn run<'py>(
         losloc::report::io::persist(tmp, path).map_err(io)?;
     }
     Ok(summary)
+}
+
+/// A summary (or sweep summary) as a dict, its maps' grids as numpy arrays.
+fn summary_dict<'py, T: serde::Serialize>(py: Python<'py>, s: &T) -> PyResult<Bound<'py, PyAny>> {
+    let d = pyserde::to_py(py, s)?;
+    crate::maps::as_numpy(&d)?;
+    Ok(d)
 }
 
 /// The fully resolved experiment (every default filled in), as a dict with the structure that

@@ -4,6 +4,7 @@
 
 mod batch;
 mod convert;
+mod maps;
 mod model;
 mod pyserde;
 

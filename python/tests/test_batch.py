@@ -170,3 +170,33 @@ def test_the_default_experiment_is_the_embedded_one():
     resolved = losloc.resolve()
     assert resolved["name"] == "default"
     assert resolved == losloc.resolve(ROOT / "experiments" / "default.toml")
+
+
+MAPPED = SMALL + """
+[map]
+axes = ["x", "gamma"]
+bins = [4, 3]
+"""
+
+
+def test_a_map_comes_as_numpy_grids_equal_to_the_cli_json(cli, tmp_path):
+    exp = tmp_path / "mapped.toml"
+    exp.write_text(MAPPED)
+    summary = losloc.run(str(exp), threads=1)
+    (m,) = summary["maps"]
+    assert m["axes"] == ["x_mm", "gamma_deg"]
+    assert m["trials"].dtype == np.uint64 and m["trials"].shape == (4, 3)
+    assert int(m["trials"].sum()) == summary["trials"] == 300
+    assert m["outcomes"]["converged"].dtype == np.uint64
+    rate = m["convergence_rate"]
+    assert rate.dtype == np.float64 and rate.shape == (4, 3)
+    assert m["final_offset"]["x_mm"]["rms"].shape == (4, 3)
+    assert [e.shape for e in m["edges"]] == [(5,), (4,)]
+    # The same numbers as the CLI's JSON (null there is NaN here).
+    out = tmp_path / "mapped.json"
+    cli("run", str(exp), "-q", "--threads", "1", "-o", str(out))
+    want = json.loads(out.read_text())["maps"][0]
+    assert m["trials"].tolist() == want["trials"]
+    got = [[None if math.isnan(v) else v for v in row] for row in rate.tolist()]
+    assert got == want["convergence_rate"]
+    assert m["state"] == want["state"]
