@@ -9,7 +9,8 @@ names of ``Mechanism.joint_names`` (``s1 s2 s3 u1 u2 u3`` for the 3xPPRS, the si
 length changes ``l1 .. l6`` for the hexapod), PSD readings ``(x, z)`` in mm on the PSD. Numbers
 go in as numpy array-likes (lists, tuples, arrays) and come out as numpy arrays.
 
-Batches: :func:`run` (the summary of ``losloc run``), :func:`trials` (the per-trial rows of
+Batches: :func:`run` (the summary of ``losloc run``; an experiment's ``[map]`` comes as numpy
+grids under ``summary["maps"]``), :func:`trials` (the per-trial rows of
 ``losloc run --trials-out`` as numpy columns), :func:`trial` (``losloc trial --json``; its
 defaults: :func:`trial_defaults`), :func:`resolve` (an experiment with its defaults filled in).
 Hardware pieces: :class:`Mechanism` (``ik``, ``fk``), :func:`aim`, :func:`read`, :func:`estimate`.

@@ -21,6 +21,8 @@ StartMode = Literal["exact", "from-home"]
 
 class EstimationError(ArithmeticError): ...
 
+# The summary dict of `losloc run`; with a [map], summary["maps"][0]'s grids are 2-D numpy arrays
+# (counts uint64, statistics float64 with NaN in empty bins) and its "edges" two float64 arrays.
 def run(
     experiment: Experiment = None,
     *,
