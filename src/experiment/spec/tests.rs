@@ -80,6 +80,8 @@ fn every_shipped_experiment_parses() {
         "default",
         "hexapod-default",
         "hexapod-table1-noise",
+        "map-default",
+        "map-hexapod",
         "monte-carlo-1m",
         "paper-b1",
         "paper-table1",
@@ -89,6 +91,22 @@ fn every_shipped_experiment_parses() {
         "sweep-psd-noise-hexapod",
     ];
     assert_eq!(names, expected);
+}
+
+#[test]
+fn the_map_experiments_are_their_bases_with_a_map() {
+    let mut spec = shipped("map-default.toml");
+    assert!(spec.map.is_some());
+    spec.name = "default".into();
+    spec.map = None;
+    assert_eq!(spec, ExperimentSpec::default_experiment());
+    let mut spec = shipped("map-hexapod.toml");
+    assert!(spec.map_geometry().is_some());
+    assert_eq!(spec.sensing.psd_noise_um, 0.003);
+    spec.name = "hexapod-default".into();
+    spec.map = None;
+    spec.sensing.psd_noise_um = 0.0;
+    assert_eq!(spec, shipped("hexapod-default.toml"));
 }
 
 #[test]
