@@ -88,7 +88,20 @@ fn the_bins_sum_to_the_summarys_totals() {
         let whole = &s.state.final_offset.axes[k];
         assert_eq!(&sum, whole.sum(), "axis {k}");
         assert_eq!(n, whole.count(), "axis {k}");
+        // Where the platform really ends, likewise.
+        let mut sum = ExactSum::new();
+        let mut n = 0;
+        for b in &bins {
+            sum.merge(&b.true_offset.axes[k].sum);
+            n += b.true_offset.axes[k].count;
+        }
+        let whole = &s.state.true_offset.axes[k];
+        assert_eq!(&sum, whole.sum(), "true offset, axis {k}");
+        assert_eq!(n, whole.count(), "true offset, axis {k}");
     }
+    let truly: u64 = bins.iter().map(|b| b.truly_within_tolerance).sum();
+    assert_eq!(truly, s.true_offset.within_tolerance.ended_with_estimate);
+    assert!(truly > 0);
     let sensing = s.state.sensing.as_ref().expect("a sensor model is on");
     for k in 0..6 {
         let above: u64 = bins

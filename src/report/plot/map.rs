@@ -278,6 +278,11 @@ mod tests {
         assert_eq!(unit_of("trials"), "trials");
         assert_eq!(unit_of("outcomes.converged"), "trials");
         assert_eq!(unit_of("final_offset.x_mm.mean"), "mm");
+        assert_eq!(unit_of("true_offset.rotation_norm_deg.mean"), "deg");
+        assert_eq!(
+            unit_of("truly_within_tolerance_share"),
+            "share of the bin's trials"
+        );
         assert_eq!(unit_of("sensing.bound.gamma_deg.rms"), "deg");
         assert_eq!(
             unit_of("sensing.above_tolerance_share.x_mm"),

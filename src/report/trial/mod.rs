@@ -5,8 +5,8 @@
 
 use crate::actuation::Actuation;
 use crate::estimation::Method;
-use crate::experiment::spec::{MechanismSpec, PprsSpec, MAX_ETA};
-use crate::experiment::streams;
+use crate::experiment::spec::{MechanismSpec, PprsSpec};
+use crate::experiment::{runner, streams};
 use crate::experiment::{ExperimentSpec, SpecError};
 use crate::hexapod::HexapodParams;
 use crate::localization::{BoundMode, PoseError, StartMode, Study, TrialInput};
@@ -40,8 +40,10 @@ pub struct TrialOptionError {
     pub rule: &'static str,
 }
 
+mod ranges;
 mod table;
 
+pub use ranges::{Range, TrialOption};
 pub use table::{TrialReport, TrialSetup};
 
 /// The options of one trial (the flags of `losloc trial`), in their units.
@@ -100,67 +102,27 @@ impl Default for TrialOptions {
 }
 
 impl TrialOptions {
-    /// Checks every option's range, the one place they are checked (the mechanism, targets and
-    /// sensing are checked again by the experiment's rules in [`setup`]).
+    /// Checks every option's range, by the one table of them ([`TrialOption::range`]; the CLI's
+    /// parsers check its flags by the same table); the mechanism, targets and sensing are checked
+    /// again by the experiment's rules in [`setup`].
     ///
     /// # Errors
     /// The first option out of its range.
     pub fn validate(&self) -> Result<(), TrialOptionError> {
-        let real = |option, v: f64, ok: bool, rule| {
-            if v.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(TrialOptionError {
-                    option,
-                    value: v.to_string(),
-                    rule,
-                })
-            }
-        };
-        let count = |option, v: u32| {
-            if (1..=MAX_COUNT).contains(&v) {
-                Ok(())
-            } else {
-                Err(TrialOptionError {
-                    option,
-                    value: v.to_string(),
-                    rule: "in 1..=1000",
-                })
-            }
-        };
-        let eta_rule = "in (-1, 1] (at most a 100% systematic error per mm of move)";
-        real(
-            "eta",
-            self.eta,
-            self.eta > -1.0 && self.eta <= MAX_ETA,
-            eta_rule,
-        )?;
-        real("sigma_um", self.sigma_um, self.sigma_um >= 0.0, ">= 0")?;
-        count("max_iterations", self.max_iterations)?;
+        use TrialOption as O;
+        O::Eta.check(self.eta)?;
+        O::SigmaUm.check(self.sigma_um)?;
+        O::MaxIterations.check(self.max_iterations.into())?;
         if let Some(n) = self.iterations {
-            count("iterations", n)?;
+            O::Iterations.check(n.into())?;
         }
-        real(
-            "tolerance_mm",
-            self.tolerance_mm,
-            self.tolerance_mm > 0.0,
-            "> 0",
-        )?;
-        real(
-            "tolerance_deg",
-            self.tolerance_deg,
-            self.tolerance_deg > 0.0,
-            "> 0",
-        )?;
-        let sensing = [
-            ("psd_noise_um", self.psd_noise_um),
-            ("psd_resolution_um", self.psd_resolution_um),
-            ("pointing_noise_urad", self.pointing_noise_urad),
-        ];
-        for (option, v) in sensing {
-            real(option, v, v >= 0.0, ">= 0")?;
-        }
-        count("readings_per_ray", self.readings_per_ray)
+        O::ToleranceMm.check(self.tolerance_mm)?;
+        O::ToleranceDeg.check(self.tolerance_deg)?;
+        O::PsdNoiseUm.check(self.psd_noise_um)?;
+        O::PsdResolutionUm.check(self.psd_resolution_um)?;
+        O::PointingNoiseUrad.check(self.pointing_noise_urad)?;
+        O::ReadingsPerRay.check(self.readings_per_ray.into())?;
+        Ok(())
     }
 }
 
@@ -181,7 +143,7 @@ pub fn default_mechanism(kind: &str) -> Option<MechanismSpec> {
 pub fn setup(opts: &TrialOptions, origin: &str) -> Result<ExperimentSpec, SpecError> {
     let mut spec = ExperimentSpec::default_experiment();
     spec.mechanism = opts.mechanism.clone();
-    spec.actuation.eta = opts.eta;
+    spec.actuation.eta = crate::experiment::spec::Eta::One(opts.eta);
     spec.actuation.sigma_um = opts.sigma_um;
     let l = &mut spec.r#loop;
     l.tolerance_mm = opts.tolerance_mm;
@@ -237,7 +199,14 @@ pub fn run(
     let mut records = Vec::new();
     let mut actuation = streams::actuation_rng(seed, index);
     let mut sensing = streams::sensing_rng(seed, index);
-    let result = loc.trial(&input, &mut actuation, &mut sensing, &mut records);
+    let machine = runner::machine_of_trial(loc, seed, index);
+    let result = loc.trial_on(
+        machine.as_ref(),
+        &input,
+        &mut actuation,
+        &mut sensing,
+        &mut records,
+    );
     Ok(TrialReport::new(start, desired, &result, &records, |o| {
         loc.config.within_tolerance(o)
     }))
@@ -261,7 +230,7 @@ mod tests {
         assert_eq!(d.validate(), Ok(()));
         let paper = ExperimentSpec::default_experiment();
         assert_eq!(
-            (paper.actuation.eta, paper.actuation.sigma_um),
+            (paper.actuation.eta.mean(), paper.actuation.sigma_um),
             (d.eta, d.sigma_um)
         );
     }

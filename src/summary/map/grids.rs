@@ -54,6 +54,12 @@ pub struct MapSummary {
     pub converged_at_mean: Grid<Option<f64>>,
     /// Residual offset at convergence (converged trials), per axis and norm: mean and rms.
     pub final_offset: BTreeMap<String, MeanRms>,
+    /// Where the platform really ends (true pose minus desired) of converged trials, per axis
+    /// and norm: mean and rms (the final offset's on a machine built as modelled).
+    pub true_offset: BTreeMap<String, MeanRms>,
+    /// The share of the bin's trials that ended with an estimate and are truly within the
+    /// tolerance (the summary's `true_offset.within_tolerance.share_of_trials`, per bin).
+    pub truly_within_tolerance_share: Grid<Option<f64>>,
     /// Sensing grids (only with a sensor model on).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensing: Option<SensingGrids>,
@@ -148,6 +154,10 @@ impl MapSummary {
             }),
             converged_at_mean: grid(s, None, |b| b.converged_at.mean()),
             final_offset: offset_grids(s, |b| &b.final_offset),
+            true_offset: offset_grids(s, |b| &b.true_offset),
+            truly_within_tolerance_share: grid(s, None, |b| {
+                share(b.truly_within_tolerance, b.trials)
+            }),
             sensing: sensing_grids(s),
             state,
         }

@@ -24,6 +24,9 @@ use crate::stats::{ExactSum, Histogram};
 
 pub use grids::{MapSummary, MeanRms};
 
+/// Number of outcome kinds ([`OutcomeKind::ALL`]).
+const OUTCOMES: usize = OutcomeKind::ALL.len();
+
 /// Largest number of bins along one axis of a map.
 pub const MAX_BINS: u32 = 512;
 
@@ -307,10 +310,9 @@ impl BinSensing {
 
 /// The exact statistics of one bin's trials.
 ///
-/// An offset block is one [`OffsetMeans`] field: to add one (e.g. the true pose minus the
-/// desired), add the field, its line in [`BinStats::record`] and in [`BinStats::merge`], and its
-/// grids' field in [`MapSummary`] (one line in [`MapSummary::of`]); the plot's statistics
-/// follow from the grids.
+/// An offset block is one [`OffsetMeans`] field: to add one, add the field, its line in
+/// [`BinStats::record`] and in [`BinStats::merge`], and its grids' field in [`MapSummary`] (one
+/// line in [`MapSummary::of`]); the plot's statistics follow from the grids.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BinStats {
@@ -318,12 +320,19 @@ pub struct BinStats {
     pub trials: u64,
     /// Count per outcome, in the order of [`OutcomeKind::ALL`], written by name (non-zero only).
     #[serde(with = "outcome_counts")]
-    pub outcomes: [u64; 7],
+    pub outcomes: [u64; OUTCOMES],
     /// Measurement at which converged trials converged.
     pub converged_at: Histogram,
     /// Offset at the last measurement of converged trials (the residual, as the summary's
     /// `final_offset`).
     pub final_offset: OffsetMeans,
+    /// Where the platform really ends, the true pose minus the desired, of converged trials (the
+    /// summary's `true_offset.converged`; the final offset's equal on a machine built as modelled).
+    pub true_offset: OffsetMeans,
+    /// Trials that ended with an estimate (converged, at the iteration limit, or with an
+    /// unreachable correction) whose true pose is within the tolerance (the summary's
+    /// `true_offset.within_tolerance.ended_with_estimate`).
+    pub truly_within_tolerance: u64,
     /// Sensing statistics (only with a sensor model on).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensing: Option<BinSensing>,
@@ -339,6 +348,18 @@ impl BinStats {
             if let Some(o) = &r.final_offset {
                 self.final_offset.add(o);
             }
+            if let Some(t) = &r.final_true_offset {
+                self.true_offset.add(t);
+            }
+        }
+        let ended = matches!(
+            r.outcome,
+            Outcome::Converged { .. }
+                | Outcome::IterationLimit
+                | Outcome::CorrectionUnreachable { .. }
+        );
+        if ended && r.final_true_offset.is_some() {
+            self.truly_within_tolerance += u64::from(r.true_within_tolerance == Some(true));
         }
         if let Some(above) = &r.bound_above_tolerance {
             self.sensing
@@ -355,6 +376,8 @@ impl BinStats {
         }
         self.converged_at.merge(&o.converged_at);
         self.final_offset.merge(&o.final_offset);
+        self.true_offset.merge(&o.true_offset);
+        self.truly_within_tolerance += o.truly_within_tolerance;
         if let Some(s) = &o.sensing {
             self.sensing.get_or_insert_with(Default::default).merge(s);
         }
@@ -373,9 +396,10 @@ mod outcome_counts {
 
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+    use super::OUTCOMES;
     use crate::localization::OutcomeKind;
 
-    pub fn serialize<S: Serializer>(counts: &[u64; 7], s: S) -> Result<S::Ok, S::Error> {
+    pub fn serialize<S: Serializer>(counts: &[u64; OUTCOMES], s: S) -> Result<S::Ok, S::Error> {
         let map: BTreeMap<&str, u64> = OutcomeKind::ALL
             .iter()
             .map(|k| (k.name(), counts[*k as usize]))
@@ -384,9 +408,9 @@ mod outcome_counts {
         map.serialize(s)
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[u64; 7], D::Error> {
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[u64; OUTCOMES], D::Error> {
         let map = BTreeMap::<String, u64>::deserialize(d)?;
-        let mut counts = [0; 7];
+        let mut counts = [0; OUTCOMES];
         for (name, c) in map {
             let kind = OutcomeKind::ALL
                 .into_iter()

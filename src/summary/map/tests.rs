@@ -43,6 +43,8 @@ fn result(k: u32) -> TrialResult {
             false,
             false,
         ]),
+        final_true_offset: Some(off.map(|v| v * 2.0)),
+        true_within_tolerance: Some(k % 4 == 0),
     }
 }
 
