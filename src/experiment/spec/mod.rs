@@ -17,6 +17,7 @@
 
 mod as_built;
 mod error;
+pub mod map;
 mod mechanism;
 mod raw;
 pub mod sweep;
@@ -29,6 +30,7 @@ use serde::{Deserialize, Serialize};
 pub use as_built::{Eta, MachineSpec};
 pub(crate) use error::closest;
 pub use error::{Location, SpecError};
+pub use map::MapSpec;
 pub use mechanism::{MechanismSpec, PprsSpec, KINDS as MECHANISM_KINDS};
 pub use validate::{MAX_ANGLE_URAD, MAX_ETA, MAX_LENGTH_UM};
 
@@ -83,6 +85,9 @@ pub struct ExperimentSpec {
     pub r#loop: LoopSpec,
     /// Where the (start, desired) pose pairs come from.
     pub poses: PoseSource,
+    /// A map of the trials over two axes of the desired pose (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<MapSpec>,
     /// Parameters to sweep (absent: a single run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<sweep::SweepSpec>,
@@ -570,6 +575,9 @@ impl ExperimentSpec {
     /// [`ExperimentSpec::validate`] with errors naming `origin`.
     pub fn validate_as(&self, origin: &str) -> Result<(), SpecError> {
         validate::spec(self, origin)?;
+        if let Some(m) = &self.map {
+            map::validate(m, origin)?;
+        }
         match &self.sweep {
             Some(sweep) => sweep::validate(self, sweep, origin),
             None => Ok(()),

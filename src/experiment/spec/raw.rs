@@ -33,6 +33,7 @@ pub(super) struct RawSpec {
     r#loop: LoopSpec,
     #[serde(default)]
     poses: RawPoses,
+    map: Option<super::MapSpec>,
     sweep: Option<crate::experiment::spec::sweep::SweepSpec>,
 }
 
@@ -251,6 +252,7 @@ pub(super) fn resolve(
         estimator: raw.estimator,
         r#loop: raw.r#loop,
         poses,
+        map: raw.map,
         sweep: raw.sweep,
     };
     Ok((spec, pattern))
