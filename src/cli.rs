@@ -34,6 +34,9 @@ pub enum Command {
     Plot(PlotArgs),
     /// Run the paper's experiments and write DIR/REPRODUCTION.md with its figures.
     Reproduce(ReproduceArgs),
+    /// Choose the LOS target points on the PSD that minimize a criterion of the Cramér-Rao bound
+    /// over the experiment's desired poses, and write them (JSON) with what they buy.
+    Design(DesignArgs),
 }
 
 #[derive(Debug, Args)]
@@ -161,6 +164,72 @@ pub struct ReproduceArgs {
     /// Worker threads [default: all cores]; the report is the same at any count.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub threads: Option<u32>,
+}
+
+/// `losloc design --criterion`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CriterionArg {
+    /// Mean trace of the bound covariance, each axis scaled by its tolerance (minimized).
+    A,
+    /// Mean worst axis of the scaled bound covariance (minimized).
+    E,
+    /// Mean log-determinant of the scaled bound covariance (minimized).
+    D,
+    /// Share of poses whose bound is within the tolerance on every axis (maximized).
+    Reach,
+}
+
+impl CriterionArg {
+    pub fn criterion(self) -> losloc::design::Criterion {
+        use losloc::design::Criterion;
+        match self {
+            CriterionArg::A => Criterion::A,
+            CriterionArg::E => Criterion::E,
+            CriterionArg::D => Criterion::D,
+            CriterionArg::Reach => Criterion::Reach,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// Experiment file (TOML), with a sensor model on [default: the embedded default experiment,
+    /// whose readings are exact and so has no bound to design for].
+    pub experiment: Option<PathBuf>,
+    /// Number of target points [default: the experiment's].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(losloc::sensing::MIN_RAYS as i64..=losloc::sensing::MAX_RAYS as i64))]
+    pub rays: Option<u32>,
+    /// The criterion of the bound to optimize.
+    #[arg(long, value_enum, default_value_t = CriterionArg::A)]
+    pub criterion: CriterionArg,
+    /// Desired poses drawn from the experiment's box (a cases experiment uses its listed poses).
+    #[arg(long, value_name = "M", default_value_t = losloc::design::DEFAULT_POSES as u32,
+          value_parser = clap::value_parser!(u32).range(1..=losloc::design::MAX_POSES as i64))]
+    pub poses: u32,
+    /// Seed of the pose draws and of the search's random starts [default: the experiment's].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Starts of the search (the experiment's layout, a ring, then random layouts).
+    #[arg(long, default_value_t = losloc::design::DEFAULT_STARTS as u32,
+          value_parser = clap::value_parser!(u32).range(1..=losloc::design::MAX_STARTS as i64))]
+    pub starts: u32,
+    /// Nelder-Mead iterations per start.
+    #[arg(long, value_name = "N", default_value_t = losloc::design::DEFAULT_MAX_ITERATIONS,
+          value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+    pub max_iterations: u64,
+    /// The layout to compare against and start from instead of the experiment's targets_mm:
+    /// square:H, ring:N:R or list:x1,z1;x2,z2;... (mm).
+    #[arg(long, value_name = "PATTERN", allow_hyphen_values = true, value_parser = parse_targets)]
+    pub targets: Option<TargetsArg>,
+    /// Worker threads [default: all cores]; the design is the same at any count.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_THREADS as i64))]
+    pub threads: Option<u32>,
+    /// Also draw the layout on the PSD and its bound map beside the experiment's (SVG).
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+    /// Write the design (JSON) here (atomically) instead of stdout.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -29,6 +29,7 @@ const RANKS: &[(&str, u32)] = &[
     ("summary", 7),
     ("experiment", 8),
     ("report", 9),
+    ("design", 9),
 ];
 
 /// The binary's modules (the `mod x;` lines of `src/main.rs`): they may import anything.

@@ -2,6 +2,7 @@
 //! failure every one of them reports.
 
 mod check;
+mod design;
 mod merge;
 pub mod output;
 mod plot;
@@ -117,5 +118,6 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
         Command::Check(args) => check::check(args),
         Command::Plot(args) => plot::plot(args),
         Command::Reproduce(args) => reproduce::reproduce(args),
+        Command::Design(args) => design::design(args),
     }
 }
