@@ -11,7 +11,8 @@ go in as numpy array-likes (lists, tuples, arrays) and come out as numpy arrays.
 
 Batches: :func:`run` (the summary of ``losloc run``), :func:`trials` (the per-trial rows of
 ``losloc run --trials-out`` as numpy columns), :func:`trial` (``losloc trial --json``; its
-defaults: :func:`trial_defaults`), :func:`resolve` (an experiment with its defaults filled in).
+defaults: :func:`trial_defaults`), :func:`resolve` (an experiment with its defaults filled in),
+:func:`design` (the target layout of ``losloc design``, with numpy arrays).
 Hardware pieces: :class:`Mechanism` (``ik``, ``fk``), :func:`aim`, :func:`read`, :func:`estimate`.
 
 Bad input raises ``ValueError`` with the CLI's message (the key path and the value), a missing
@@ -26,6 +27,7 @@ from ._losloc import (
     Mechanism,
     __version__,
     aim,
+    design,
     estimate,
     read,
     resolve,
@@ -41,6 +43,7 @@ __all__ = [
     "Mechanism",
     "__version__",
     "aim",
+    "design",
     "estimate",
     "read",
     "resolve",

@@ -42,6 +42,19 @@ def trials(
 
 def resolve(experiment: Experiment = None) -> Dict[str, Any]: ...
 
+def design(
+    experiment: Experiment = None,
+    *,
+    rays: Optional[int] = None,
+    criterion: Literal["a", "e", "d", "reach"] = "a",
+    poses: int = 128,
+    seed: Optional[int] = None,
+    starts: int = 6,
+    max_iterations: int = 4000,
+    targets: Union[None, str, PointsLike] = None,
+    threads: Optional[int] = None,
+) -> Dict[str, Any]: ...
+
 def trial(
     start: Optional[PoseLike] = None,
     desired: Optional[PoseLike] = None,

@@ -4,6 +4,7 @@
 
 mod batch;
 mod convert;
+mod design;
 mod model;
 mod pyserde;
 
@@ -25,6 +26,7 @@ fn _losloc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::trial, m)?)?;
     m.add_function(wrap_pyfunction!(batch::trial_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(batch::resolve, m)?)?;
+    m.add_function(wrap_pyfunction!(design::design, m)?)?;
     m.add_class::<model::Mechanism>()?;
     m.add_class::<model::Aim>()?;
     m.add_function(wrap_pyfunction!(model::aim, m)?)?;
