@@ -9,8 +9,8 @@
 // 1. the model, flat and named for the paper: geometry, linalg < mechanism (the seam) < pprs,
 //    hexapod (one folder per mechanism), actuation, sensing < mechanisms (the shipped list), fisher <
 //    estimation < localization;
-// 2. stats < summary;  3. experiment (the batch engine);  4. design (the target layout designer),
-//    report (what is written for people).
+// 2. stats < summary;  3. experiment (the batch engine);  4. report (what is written for people);
+// 5. design (the target layout designer, drawn with report's plotting).
 pub mod actuation;
 pub mod design;
 pub mod estimation;

@@ -4,8 +4,8 @@
 //! Layers, lowest first (as `src/lib.rs` lists them): the model (geometry and linalg, the
 //! mechanism seam, each mechanism's folder with actuation and sensing, the list of shipped
 //! mechanisms with fisher, estimation, localization), stats, summary, the batch engine
-//! (`experiment`), what is written for people (`report`). Inside `experiment/` and `report/` the
-//! submodules must import each other without circles too. Only the library's non-test code
+//! (`experiment`), what is written for people (`report`), the layout designer (`design`). Inside
+//! `experiment/` and `report/` the submodules must import each other without circles too. Only the library's non-test code
 //! counts: comments, `#[cfg(test)]` modules and `tests.rs` files are left out.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -29,7 +29,7 @@ const RANKS: &[(&str, u32)] = &[
     ("summary", 7),
     ("experiment", 8),
     ("report", 9),
-    ("design", 9),
+    ("design", 10),
 ];
 
 /// The binary's modules (the `mod x;` lines of `src/main.rs`): they may import anything.

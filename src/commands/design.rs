@@ -4,7 +4,6 @@
 use std::path::Path;
 
 use losloc::design::{self, DesignError, DesignSettings};
-use losloc::report::plot;
 
 use super::output::{self, Dest};
 use super::{load_spec, usage, Failure};
@@ -64,7 +63,7 @@ pub fn design(args: DesignArgs) -> Result<u8, Failure> {
     let svg = match plot_out {
         Some(out) => Some((
             out,
-            plot::design_svg(&d, spec.sensing.psd_half_size_mm).map_err(usage)?,
+            design::design_svg(&d, spec.sensing.psd_half_size_mm).map_err(usage)?,
         )),
         None => None,
     };

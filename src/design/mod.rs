@@ -27,6 +27,7 @@
 mod criterion;
 mod document;
 pub mod margin;
+mod plot;
 mod poses;
 mod search;
 
@@ -35,6 +36,7 @@ use serde::Serialize;
 pub use criterion::{Evaluation, Problem};
 pub use document::{BeforeAfter, DesignDocument};
 pub use margin::Margin;
+pub use plot::design_svg;
 
 use crate::experiment::ExperimentSpec;
 use crate::geometry::Pose;

@@ -78,6 +78,8 @@ fn every_shipped_experiment_parses() {
     let expected = [
         "ci-small",
         "default",
+        "design-4",
+        "design-square4",
         "hexapod-default",
         "hexapod-table1-noise",
         "monte-carlo-1m",

@@ -17,7 +17,6 @@
 //! the axis) are drawn on the bottom of the log axis.
 
 mod bars;
-mod design;
 mod panels;
 mod profile;
 mod residuals;
@@ -29,7 +28,6 @@ use crate::experiment::ExperimentSpec;
 use crate::summary::Summary;
 
 pub use bars::{case_shares_svg, CaseShares};
-pub use design::design_svg;
 pub use profile::{trial_svg, trial_svg_with_tolerance, Tolerance};
 pub use sweep::{sweep_samples, sweep_svg, SweepSample};
 

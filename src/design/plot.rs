@@ -6,8 +6,8 @@
 
 use plotters::prelude::*;
 
-use super::{drawing, render, Area, PlotError, PANEL_H};
-use crate::design::Design;
+use super::Design;
+use crate::report::plot::{drawing, render, Area, PlotError, PANEL_H};
 
 const OWN: RGBColor = RGBColor(0x7f, 0x7f, 0x7f);
 const NEW: RGBColor = RGBColor(0xd6, 0x27, 0x28);
