@@ -7,11 +7,13 @@
 
 // Layers, lowest first; a module imports only its own layer or lower ones (tests/layers.rs checks):
 // 1. the model, flat and named for the paper: geometry, linalg < mechanism (the seam) < pprs,
-//    hexapod (one folder per mechanism), actuation, sensing < mechanisms (the shipped list), fisher <
-//    estimation < localization;
-// 2. stats < summary;  3. experiment (the batch engine);  4. report (what is written for people).
+//    hexapod (one folder per mechanism), actuation, sensing < mechanisms (the shipped list), as_built
+//    (the machine as built), fisher < estimation < localization;
+// 2. stats < summary;  3. experiment (the batch engine);  4. report (what is written for people);
+// 5. design (the target layout designer, drawn with report's plotting).
 pub mod actuation;
 pub mod as_built;
+pub mod design;
 pub mod estimation;
 pub mod experiment;
 pub mod fisher;

@@ -79,6 +79,8 @@ fn every_shipped_experiment_parses() {
         "backlash",
         "ci-small",
         "default",
+        "design-4",
+        "design-square4",
         "hexapod-default",
         "hexapod-table1-noise",
         "hexapod-tolerances",
