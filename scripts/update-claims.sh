@@ -21,7 +21,8 @@ fi
 out=docs/summaries
 d=$(mktemp -d)
 trap 'rm -rf "$d"' EXIT
-for e in default paper-table1-noise paper-b1 hexapod-default sensing-quantization; do
+for e in default paper-table1-noise paper-b1 hexapod-default sensing-quantization design-4 \
+    design-square4; do
     "$bin" run "experiments/$e.toml" --quiet --no-timing --json > "$d/$e.json"
     # Drop the top-level "state": the lines from `  "state": {` to its closing `  },`.
     awk '/^  "state": \{$/ { skip = 1; next } skip && /^  },?$/ { skip = 0; next } !skip' \
@@ -32,8 +33,29 @@ for e in sweep-eta-sigma sweep-psd-noise backlash hexapod-tolerances psd-calibra
     "$bin" run "experiments/$e.toml" --quiet --no-timing --json > "$out/$e.json"
     echo "$out/$e.json"
 done
-grep -v '^#' "$out/FIGURES" | while read -r figure args; do
+# The layouts the README's design table compares: `losloc design` of the paper's set-up.
+mkdir -p "$out/designs"
+while read -r name args; do
     # shellcheck disable=SC2086 # the arguments are words
-    "$bin" $args -o "$figure"
+    "$bin" design experiments/design-square4.toml $args -o "$out/designs/$name.json"
+    echo "$out/designs/$name.json"
+done <<'EOF'
+rays4 --rays 4
+rays6 --rays 6
+rays8 --rays 8
+square8 --rays 8 --targets square:8
+ring12-6 --rays 8 --targets ring:12:6
+EOF
+grep -v '^#' "$out/FIGURES" | while read -r figure kind input args; do
+    # shellcheck disable=SC2086 # the arguments are words
+    case $kind in
+    plot) "$bin" plot "$input" $args -o "$figure" ;;
+    run)
+        "$bin" run "$input" --quiet --no-timing -o "$d/run.json"
+        "$bin" plot "$d/run.json" ${args#plot } -o "$figure"
+        ;;
+    design) "$bin" design "$input" $args -o "$d/design.json" --plot "$figure" ;;
+    *) echo "FIGURES: unknown kind $kind" >&2; exit 1 ;;
+    esac
     echo "$figure"
 done

@@ -1,6 +1,7 @@
 //! The machine and the LOS system as built (`docs/as-built.md`): the facts the specification
 //! states, and the Table 1 motion on each mechanism with every as-built term set, checked per
 //! measurement against the equations written out here, independently of the library.
+#![allow(clippy::needless_range_loop)] // the equations written out per axis and joint read best indexed
 
 use losloc::actuation::Actuation;
 use losloc::as_built::{AsBuilt, LosErrors};

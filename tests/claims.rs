@@ -7,7 +7,8 @@
 //! A mark is an HTML comment right after the number, invisible on the rendered page:
 //!
 //! - `NUMBER<!--= SUMMARY EXPR FORMAT -->`: `SUMMARY` names the summary `SUMMARY.json` of
-//!   `docs/summaries/`;
+//!   `docs/summaries/` (or, as `designs/NAME`, a `losloc design` output of
+//!   `docs/summaries/designs/`);
 //!   `EXPR` (no spaces) is arithmetic (`+ - * /`, parentheses, `min(...)`, `max(...)`) over
 //!   numbers and key paths such as `iterations.histogram.3`; in a path, `[k=v,...]` picks the
 //!   element of an array whose `values` (a sweep point's) match and `*` takes every element;
@@ -518,4 +519,30 @@ fn committed_summaries_are_the_shipped_experiments_by_this_engine() {
         assert_eq!(s["timing"], Value::Null, "{name}: written with --no-timing");
         assert!(s.get("state").is_none(), "{name}: its state is left out");
     }
+}
+
+/// The committed designs (`docs/summaries/designs/`) are this engine's, of a shipped experiment.
+#[test]
+fn committed_designs_are_this_engines_of_a_shipped_experiment() {
+    let dir = root().join("docs/summaries/designs");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        let name = name.strip_suffix(".json").expect("a .json design");
+        let d = summary(&format!("designs/{name}"));
+        assert_eq!(
+            d["engine"],
+            format!("losloc {}", env!("CARGO_PKG_VERSION")),
+            "{name}: run scripts/update-claims.sh"
+        );
+        let experiment = d["experiment"].as_str().expect("the experiment's name");
+        assert!(
+            root()
+                .join(format!("experiments/{experiment}.toml"))
+                .is_file(),
+            "{name}: {experiment}"
+        );
+        n += 1;
+    }
+    assert!(n >= 5, "{n} designs");
 }

@@ -100,8 +100,8 @@ fn the_bins_sum_to_the_summarys_totals() {
         assert_eq!(n, whole.count(), "true offset, axis {k}");
     }
     let truly: u64 = bins.iter().map(|b| b.truly_within_tolerance).sum();
+    // (None is: 50 nm of PSD noise keeps every platform off the tolerance.)
     assert_eq!(truly, s.true_offset.within_tolerance.ended_with_estimate);
-    assert!(truly > 0);
     let sensing = s.state.sensing.as_ref().expect("a sensor model is on");
     for k in 0..6 {
         let above: u64 = bins
@@ -131,6 +131,14 @@ fn shards_merge_to_one_runs_map_byte_for_byte_at_any_thread_count() {
     let two = run(&spec, 2, None);
     let json = |s: &Summary<ExperimentSpec>| s.to_json().unwrap();
     assert_eq!(json(&one), json(&two), "1 and 2 threads");
+    // Without noise most platforms are truly within tolerance, and the bins count them all.
+    let truly: u64 = map(&one)
+        .state
+        .bins()
+        .map(|(_, b)| b.truly_within_tolerance)
+        .sum();
+    assert_eq!(truly, one.true_offset.within_tolerance.ended_with_estimate);
+    assert!(truly > 2000, "{truly}");
     let parts: Vec<merge::Part> = (0..3)
         .map(|k| {
             let s = run(&spec, 1 + k as usize % 2, Some(Shard::new(k, 3).unwrap()));

@@ -73,9 +73,11 @@ pub(crate) fn margin(spec: &ExperimentSpec, pairs: &[Pair]) -> Margin {
 
 /// The joints of the first measurement of `p`.
 fn first_joints(spec: &ExperimentSpec, p: &Pair) -> JointsMm {
-    let eta = spec.actuation.eta;
-    let gain = 1.0 + eta;
+    // The nominal machine's gains: the experiment's eta, per joint where it gives six.
+    let eta = &spec.actuation.eta;
+    let gains: [f64; 6] = eta.per_joint().unwrap_or([eta.mean(); 6]).map(|e| 1.0 + e);
     std::array::from_fn(|i| {
+        let gain = gains[i];
         let q0 = match spec.r#loop.start_mode {
             StartMode::Exact => p.start_joints[i],
             StartMode::FromHome => gain * p.start_joints[i],
