@@ -33,6 +33,19 @@ for e in sweep-eta-sigma sweep-psd-noise backlash hexapod-tolerances psd-calibra
     "$bin" run "experiments/$e.toml" --quiet --no-timing --json > "$out/$e.json"
     echo "$out/$e.json"
 done
+# The maps' summaries: their grids only (each map's exact per-bin state, megabytes read by
+# nothing here, left out with the summary's; tests/figures.rs draws their figures from a run).
+for e in map-default map-hexapod; do
+    "$bin" run "experiments/$e.toml" --quiet --no-timing --json |
+        python3 -c 'import json, sys
+s = json.load(sys.stdin)
+del s["state"]
+for m in s["maps"]:
+    del m["state"]
+json.dump(s, sys.stdout, indent=2)
+print()' > "$out/$e.json"
+    echo "$out/$e.json"
+done
 # The layouts the README's design table compares: `losloc design` of the paper's set-up.
 mkdir -p "$out/designs"
 while read -r name args; do

@@ -9,7 +9,8 @@
 //! - `NUMBER<!--= SUMMARY EXPR FORMAT -->`: `SUMMARY` names the summary `SUMMARY.json` of
 //!   `docs/summaries/` (or, as `designs/NAME`, a `losloc design` output of
 //!   `docs/summaries/designs/`);
-//!   `EXPR` (no spaces) is arithmetic (`+ - * /`, parentheses, `min(...)`, `max(...)`) over
+//!   `EXPR` (no spaces) is arithmetic (`+ - * /`, parentheses, `min(...)`, `max(...)` of
+//!   comma-separated expressions) over
 //!   numbers and key paths such as `iterations.histogram.3`; in a path, `[k=v,...]` picks the
 //!   element of an array whose `values` (a sweep point's) match and `*` takes every element;
 //!   at the top of a sweep summary, `[k=v,...]` alone picks the point and enters its summary.
@@ -160,7 +161,11 @@ impl<'a> Eval<'a> {
         ] {
             if self.text[self.at..].starts_with(name) {
                 self.at += name.len();
-                let v = self.expr();
+                // The values of every comma-separated expression.
+                let mut v = self.expr();
+                while self.eat(',') {
+                    v.extend(self.expr());
+                }
                 assert!(self.eat(')'), "{}: ')' expected", self.text);
                 assert!(!v.is_empty(), "{}: {name}) of nothing", self.text);
                 return vec![v.iter().copied().fold(v[0], f)];
@@ -174,7 +179,7 @@ impl<'a> Eval<'a> {
                 ']' => depth -= 1,
                 // `.*` is a path's wildcard, any other `*` a product.
                 '*' if depth == 0 && !self.text[..self.at].ends_with('.') => break,
-                '+' | '-' | '/' | '(' | ')' if depth == 0 => break,
+                '+' | '-' | '/' | '(' | ')' | ',' if depth == 0 => break,
                 _ => {}
             }
             self.at += c.len_utf8();
@@ -491,6 +496,8 @@ fn marks_parse_numbers_formats_and_paths() {
     assert_eq!(eval("[eta=0.02].a.y/([eta=0.02].a.x+1)"), vec![1.5]);
     assert_eq!(eval("max(points.*.summary.a.y)"), vec![5.0]);
     assert_eq!(eval("min([eta=0.05].a.*)-1"), vec![1.0]);
+    assert_eq!(eval("max([eta=0.02].a.x,[eta=0.05].a.*)"), vec![5.0]);
+    assert_eq!(eval("min([eta=0.02].a.y,[eta=0.05].a.x)*2"), vec![4.0]);
 }
 
 /// The committed summaries are the shipped experiments' as they are now, by this engine: each
