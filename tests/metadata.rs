@@ -41,6 +41,12 @@ fn citation_python_and_crate_have_one_version() {
         toml_str(&toml_file("Cargo.toml"), "package", "version").expect("Cargo.toml version");
     let citation = yaml_top_level(&read("CITATION.cff"), "version").expect("CITATION.cff version");
     assert_eq!(citation, crate_version, "CITATION.cff against Cargo.toml");
+    // The README's citation in words names the same version.
+    let in_words = format!("- losloc, version {crate_version}, the losloc developers");
+    assert!(
+        read("README.md").contains(&in_words),
+        "the README's 'Citing' lacks {in_words:?}"
+    );
 
     // The wheel's version: maturin reads python/Cargo.toml (pyproject's `dynamic = ["version"]`).
     let python_crate = toml_str(&toml_file("python/Cargo.toml"), "package", "version")
