@@ -286,11 +286,7 @@ impl<M: Kinematics> Localizer<M> {
     ) -> Result<Outcome, Outcome> {
         let cfg = &self.config;
         let built = physical.built;
-        let mut drive = Drive::new(input.start_ik.joints, built.backlash_mm);
-        if cfg.start_mode == StartMode::FromHome {
-            // From home to the start: each joint's gain, and the slack taken up (no noise).
-            drive.drive(|q| q.iter_mut().zip(&built.gains).for_each(|(v, g)| *v *= g));
-        }
+        let mut drive = self.start_drive(&input.start_ik.joints, built);
         // Carried across measurements: the FK's angles and factors, the estimator's factors.
         let mut fk = input.desired_ik.warm;
         let mut warm = EstimatorWarm::default();
@@ -358,6 +354,16 @@ impl<M: Kinematics> Localizer<M> {
             Some(at) => Outcome::Converged { at },
             None => Outcome::IterationLimit,
         })
+    }
+
+    /// The joints' drive at the start: at the start joints, or, from home, each joint's gain
+    /// applied to the move there and the slack taken up (no noise).
+    fn start_drive(&self, start: &JointsMm, built: &Built<M>) -> Drive {
+        let mut drive = Drive::new(*start, built.backlash_mm);
+        if self.config.start_mode == StartMode::FromHome {
+            drive.drive(|q| q.iter_mut().zip(&built.gains).for_each(|(v, g)| *v *= g));
+        }
+        drive
     }
 
     /// Commands `IK(P_d) - believed` and executes it on the motors (each joint's gain, the

@@ -256,7 +256,27 @@ fn sigma(max: f64, what: &'static str) -> impl Fn(&Checker, &str, f64) -> Result
 /// The as-built keys' ranges, the geometry keys of the experiment's own kind only, and the
 /// explicit machine buildable.
 pub(super) fn validate(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
-    let (m, a, s) = (&spec.machine, &spec.actuation, &spec.sensing);
+    validate_machine(c, spec)?;
+    validate_actuation(c, &spec.actuation)?;
+    validate_sensing(c, &spec.sensing)?;
+    let a = &spec.actuation;
+    let model = spec.mechanism();
+    if let Err(e) = spec
+        .as_built_on(&model)
+        .build::<_, rand_chacha::ChaCha8Rng>(&model, a.eta.mean(), None)
+    {
+        return Err(c.invalid(
+            "machine",
+            "(its explicit values)".to_string(),
+            e.to_string(),
+        ));
+    }
+    Ok(())
+}
+
+/// `[machine]`: only the geometry keys of the experiment's kind, and every value in range.
+fn validate_machine(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
+    let m = &spec.machine;
     let kind = spec.mechanism.kind();
     let pprs_keys = [
         ("link_mm", m.link_mm.is_some()),
@@ -315,6 +335,11 @@ pub(super) fn validate(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecErr
         &[m.joint_offset_sigma_um],
         sigma(MAX_UM, "1 m"),
     )?;
+    Ok(())
+}
+
+/// `[actuation]`'s as-built keys: eta per joint, its sigma and the backlash.
+fn validate_actuation(c: &Checker, a: &super::ActuationSpec) -> Result<(), SpecError> {
     if let Eta::PerJoint(v) = a.eta {
         for (i, e) in v.iter().enumerate() {
             super::validate::eta(c, &format!("actuation.eta[{i}]"), *e)?;
@@ -332,6 +357,11 @@ pub(super) fn validate(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecErr
         &[a.backlash_um],
         sigma(MAX_UM, "1 m"),
     )?;
+    Ok(())
+}
+
+/// `[sensing]`'s as-built keys: the LOS system's errors and their tolerances.
+fn validate_sensing(c: &Checker, s: &super::SensingSpec) -> Result<(), SpecError> {
     each(
         c,
         "sensing.source_offset_um",
@@ -408,17 +438,6 @@ pub(super) fn validate(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecErr
         ),
     ] {
         each(c, &format!("sensing.{key}"), &[v], sigma(max, what))?;
-    }
-    let model = spec.mechanism();
-    if let Err(e) = spec
-        .as_built_on(&model)
-        .build::<_, rand_chacha::ChaCha8Rng>(&model, a.eta.mean(), None)
-    {
-        return Err(c.invalid(
-            "machine",
-            "(its explicit values)".to_string(),
-            e.to_string(),
-        ));
     }
     Ok(())
 }

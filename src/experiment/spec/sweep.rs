@@ -206,9 +206,24 @@ struct Axis {
 }
 
 impl SweepSpec {
-    /// The swept parameters in expansion order (the last varies fastest), with their values.
+    /// The swept parameters in expansion order (the last varies fastest), with their values:
+    /// the model's, then the machine's as built.
     fn axes(&self) -> Vec<Axis> {
-        let all: [(&'static str, Vec<SweepValue>, Apply); 22] = [
+        self.model_axes()
+            .into_iter()
+            .chain(self.as_built_axes())
+            .filter(|(_, v, _)| !v.is_empty())
+            .map(|(name, values, apply)| Axis {
+                name,
+                values,
+                apply,
+            })
+            .collect()
+    }
+
+    /// The estimator, the actuation, the loop's tolerance, the sensing and the start box.
+    fn model_axes(&self) -> [(&'static str, Vec<SweepValue>, Apply); 11] {
+        [
             (
                 "estimator",
                 self.estimator.iter().map(|m| m.as_str().into()).collect(),
@@ -262,6 +277,12 @@ impl SweepSpec {
                 numbers(&self.start_half_width_deg),
                 |s, v| number(s, v, |s, v| random_box(s, |r| r.start_half_width_deg = v)),
             ),
+        ]
+    }
+
+    /// The as-built machine's tolerances (`docs/as-built.md`).
+    fn as_built_axes(&self) -> [(&'static str, Vec<SweepValue>, Apply); 11] {
+        [
             (
                 "geometry_sigma_um",
                 numbers(&self.geometry_sigma_um),
@@ -311,15 +332,7 @@ impl SweepSpec {
                 numbers(&self.psd_distortion_per_mm2),
                 |s, v| number(s, v, |s, v| s.sensing.psd_distortion_per_mm2 = v),
             ),
-        ];
-        all.into_iter()
-            .filter(|(_, v, _)| !v.is_empty())
-            .map(|(name, values, apply)| Axis {
-                name,
-                values,
-                apply,
-            })
-            .collect()
+        ]
     }
 
     /// Number of points (1 when nothing is swept).
