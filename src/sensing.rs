@@ -489,6 +489,17 @@ fn hit(world_from_psd: &Isometry, u: Vec3) -> Hit {
     Hit::Front([local.0[0], local.0[2]])
 }
 
+/// Where ray `u` (a unit direction from the origin) meets the face of the PSD at
+/// `world_from_psd`, in PSD coordinates `[x, z]`, the active area unbounded: the exact reading's
+/// geometry ([`Sensing::read`] also bounds the area). `None`: the ray is parallel to the plane,
+/// meets it behind the source or on its back face.
+pub fn front_hit(world_from_psd: &Isometry, u: Vec3) -> Option<[f64; 2]> {
+    match hit(world_from_psd, u) {
+        Hit::Front(xz) => Some(xz),
+        Hit::Back | Hit::Nowhere => None,
+    }
+}
+
 /// Two unit vectors perpendicular to `u` and to each other (`e1 x e2 = u`).
 pub fn perpendicular_basis(u: Vec3) -> (Vec3, Vec3) {
     let a = if u.0[2].abs() < 0.9 {

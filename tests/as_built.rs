@@ -1,6 +1,8 @@
 //! The machine and the LOS system as built (`docs/as-built.md`): the facts the specification
 //! states, and the Table 1 motion on each mechanism with every as-built term set, checked per
 //! measurement against the equations written out here, independently of the library.
+// Index loops over fixed-size arrays read like the equations (as in the library, src/lib.rs).
+#![allow(clippy::needless_range_loop)]
 
 use losloc::actuation::Actuation;
 use losloc::as_built::{AsBuilt, LosErrors};

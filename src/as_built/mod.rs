@@ -114,27 +114,69 @@ impl AsBuilt {
         eta: f64,
         rng: Option<&mut R>,
     ) -> Result<Built<M>, BuildError> {
-        let nominal = model.geometry();
-        let mut geometry = self.geometry.unwrap_or(nominal);
-        let mut offsets = self.joint_offset_mm;
-        let mut etas = self.eta.unwrap_or([eta; 6]);
-        let mut los = self.los;
+        self.values(model, eta, rng).build(model)
+    }
+
+    /// The values of one trial's machine (what [`AsBuilt::build`] builds): the explicit values
+    /// plus the tolerance draws from `rng` when given, in the order of [`AsBuilt::build`].
+    pub fn values<M: Kinematics, R: Rng + ?Sized>(
+        &self,
+        model: &M,
+        eta: f64,
+        rng: Option<&mut R>,
+    ) -> MachineValues {
+        let mut v = MachineValues {
+            geometry: self.geometry.unwrap_or(model.geometry()),
+            joint_offset_mm: self.joint_offset_mm,
+            eta: self.eta.unwrap_or([eta; 6]),
+            backlash_mm: self.backlash_mm,
+            los: self.los,
+        };
         if let Some(rng) = rng {
             let t = &self.tolerances;
-            let mean = geometry;
+            let mean = v.geometry;
             perturb(
-                geometry.as_mut_slice(),
+                v.geometry.as_mut_slice(),
                 |i| model.geometry_sigma(t.geometry_sigma_mm, i, &mean),
                 rng,
             );
-            perturb(&mut offsets, |_| t.joint_offset_sigma_mm, rng);
-            perturb(&mut etas, |_| t.eta_sigma, rng);
-            los.perturb(&t.los, rng);
+            perturb(&mut v.joint_offset_mm, |_| t.joint_offset_sigma_mm, rng);
+            perturb(&mut v.eta, |_| t.eta_sigma, rng);
+            v.los.perturb(&t.los, rng);
         }
-        let (mechanism, shift) = if geometry.same_bits(&nominal) {
+        v
+    }
+}
+
+/// The values one machine is built from (explicit and drawn): library units, mm and rad (the
+/// geometry in the mechanism's own units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MachineValues {
+    /// The geometry ([`Kinematics::geometry`]'s order and units).
+    pub geometry: GeometryValues,
+    /// Joint zero errors (mm).
+    pub joint_offset_mm: JointsMm,
+    /// The proportional error of each joint.
+    pub eta: [f64; 6],
+    /// The play of every joint (mm).
+    pub backlash_mm: f64,
+    /// The LOS system's errors.
+    pub los: LosErrors,
+}
+
+impl MachineValues {
+    /// The machine of these values on `model`: every transform whose values equal the model's
+    /// (bit for bit) is skipped.
+    ///
+    /// # Errors
+    /// When the mechanism cannot be built to the geometry.
+    pub fn build<M: Kinematics>(&self, model: &M) -> Result<Built<M>, BuildError> {
+        let nominal = model.geometry();
+        let offsets = self.joint_offset_mm;
+        let (mechanism, shift) = if self.geometry.same_bits(&nominal) {
             (None, None)
         } else {
-            let (m, shift) = model.built(&geometry)?;
+            let (m, shift) = model.built(&self.geometry)?;
             (Some(m), Some(shift))
         };
         let joint_shift_mm = match (shift, offsets.iter().any(|v| *v != 0.0)) {
@@ -145,9 +187,9 @@ impl AsBuilt {
         Ok(Built {
             mechanism,
             joint_shift_mm,
-            gains: etas.map(|e| 1.0 + e),
+            gains: self.eta.map(|e| 1.0 + e),
             backlash_mm: self.backlash_mm,
-            los: los.built(),
+            los: self.los.built(),
         })
     }
 }

@@ -15,7 +15,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::as_built::{BuildError, Built};
+use crate::as_built::{BuildError, Built, MachineValues};
 use crate::experiment::rows::{KeepOffsets, RowSink, TrialRow};
 use crate::experiment::sampling::{self, Admitted, PoseBox, SamplingExhausted};
 use crate::experiment::spec::{ExperimentSpec, PoseSource};
@@ -267,6 +267,25 @@ pub fn machine_of_trial<M: Kinematics>(
         localizer.machine(Some(&mut streams::machine_rng(seed, index)))
     } else {
         localizer.machine::<streams::TrialRng>(None)
+    }
+}
+
+/// The values trial `index`'s machine is built from ([`machine_of_trial`] builds them): its
+/// tolerance draws from the same stream, the explicit values otherwise.
+pub fn machine_values_of_trial<M: Kinematics>(
+    localizer: &Localizer<M>,
+    seed: u64,
+    index: u64,
+) -> MachineValues {
+    let (ab, m, eta) = (
+        &localizer.as_built,
+        &localizer.mechanism,
+        localizer.actuation.eta,
+    );
+    if ab.draws() {
+        ab.values(m, eta, Some(&mut streams::machine_rng(seed, index)))
+    } else {
+        ab.values::<M, streams::TrialRng>(m, eta, None)
     }
 }
 

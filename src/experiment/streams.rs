@@ -71,6 +71,25 @@ pub fn machine_rng(seed: u64, index: u64) -> TrialRng {
     rng
 }
 
+/// Word position where trial `index`'s campaign streams start (`losloc campaign`): the pose
+/// stream's key and id for the campaign's poses, the noise stream's for its readings' noise,
+/// both at `2^67`, disjoint from every other stream.
+pub const CAMPAIGN_WORD_POS: u128 = 1 << 67;
+
+/// Trial `index`'s campaign pose stream.
+pub fn campaign_pose_rng(seed: u64, index: u64) -> TrialRng {
+    let mut rng = pose_rng(seed, index);
+    rng.set_word_pos(CAMPAIGN_WORD_POS);
+    rng
+}
+
+/// Trial `index`'s campaign sensing stream.
+pub fn campaign_sensing_rng(seed: u64, index: u64) -> TrialRng {
+    let mut rng = actuation_rng(seed, index);
+    rng.set_word_pos(CAMPAIGN_WORD_POS);
+    rng
+}
+
 fn stream(seed: u64, id: u64) -> TrialRng {
     let mut rng = ChaCha8Rng::from_seed(key(seed));
     rng.set_stream(id);
