@@ -34,6 +34,61 @@ pub enum Command {
     Plot(PlotArgs),
     /// Run the paper's experiments and write DIR/REPRODUCTION.md with its figures.
     Reproduce(ReproduceArgs),
+    /// Simulate a calibration campaign: trial I's machine as built, driven to N poses, its LOS
+    /// readings written as a readings file (and FILE's .truth.json beside it).
+    Campaign(CampaignArgs),
+    /// Fit the machine's as-built values to a readings file (docs/calibration.md).
+    Calibrate(CalibrateArgs),
+}
+
+/// How `losloc campaign` chooses its poses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum DesignArg {
+    /// Uniform in the experiment's desired box, admissible.
+    Random,
+    /// Chosen from candidates to maximize the determinant of the Fisher information (not yet
+    /// implemented).
+    DOptimal,
+}
+
+#[derive(Debug, Args)]
+pub struct CampaignArgs {
+    /// Experiment file (TOML): the machine, its tolerances, the sensing, the desired box.
+    pub experiment: PathBuf,
+    /// Measurement poses.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub poses: u32,
+    /// The trial whose machine is measured (its as-built draws).
+    #[arg(long, default_value_t = 0)]
+    pub index: u64,
+    /// How the poses are chosen.
+    #[arg(long, value_enum, default_value_t = DesignArg::Random)]
+    pub design: DesignArg,
+    /// The readings file to write (and FILE's stem + .truth.json: the drawn values).
+    #[arg(short, long, value_name = "FILE.csv")]
+    pub output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Experiment file (TOML): the model the fit starts from, its tolerances (the prior).
+    pub experiment: PathBuf,
+    /// The readings file (CSV, docs/calibration.md).
+    #[arg(value_name = "FILE.csv")]
+    pub readings: PathBuf,
+    /// The groups fitted, comma-separated: joint-offsets, geometry, source, steering,
+    /// psd-mounting, psd-scale, psd-distortion [default: all].
+    #[arg(long, value_name = "GROUPS")]
+    pub fit: Option<String>,
+    /// Poses (the file's last ones) left out of the fit, for their prediction error.
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    pub holdout: usize,
+    /// Print the fitted values on stdout as an experiment fragment ([machine], [sensing]).
+    #[arg(long)]
+    pub toml: bool,
+    /// Write the report (JSON) here, atomically [default: stdout, unless --toml].
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -29,6 +29,7 @@ const RANKS: &[(&str, u32)] = &[
     ("stats", 6),
     ("summary", 7),
     ("experiment", 8),
+    ("calibration", 8),
     ("report", 9),
 ];
 

@@ -1,6 +1,8 @@
 //! What each subcommand does, given its checked arguments: one file per subcommand, and the
 //! failure every one of them reports.
 
+mod calibrate;
+mod campaign;
 mod check;
 mod merge;
 pub mod output;
@@ -118,5 +120,7 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
         Command::Check(args) => check::check(args),
         Command::Plot(args) => plot::plot(args),
         Command::Reproduce(args) => reproduce::reproduce(args),
+        Command::Campaign(args) => campaign::campaign(args),
+        Command::Calibrate(args) => calibrate::calibrate(args),
     }
 }
