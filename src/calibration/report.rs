@@ -130,6 +130,15 @@ pub struct Calibration {
     /// The fitted machine's values (for `--toml`).
     #[serde(skip)]
     pub values: MachineValues,
+    /// The fitted parameters' definitions.
+    #[serde(skip)]
+    pub params: Vec<Parameter>,
+    /// Their values at the solution (library units).
+    #[serde(skip)]
+    pub theta: Vec<f64>,
+    /// The split of parameter space at the solution.
+    #[serde(skip)]
+    pub split: Split,
 }
 
 fn termination_name(t: Termination) -> &'static str {
@@ -273,6 +282,9 @@ impl Calibration {
             rms_whitened: (chi_square / n.max(1) as f64).sqrt(),
             holdout,
             values: with_values(problem.params, &problem.base, &r.theta),
+            params: problem.params.to_vec(),
+            theta: r.theta.clone(),
+            split: r.split.clone(),
         }
     }
 
