@@ -9,8 +9,8 @@
 // 1. the model, flat and named for the paper: geometry, linalg < mechanism (the seam) < pprs,
 //    hexapod (one folder per mechanism), actuation, sensing < mechanisms (the shipped list), fisher <
 //    estimation < localization;
-// 2. stats < summary;  3. experiment (the batch engine), calibration (campaigns and fits from the
-//    LOS readings, beside it);  4. report (what is written for people).
+// 2. stats < summary;  3. experiment (the batch engine) < calibration (campaigns on the engine's
+//    draws, and fits from the LOS readings);  4. report (what is written for people).
 pub mod actuation;
 pub mod as_built;
 pub mod calibration;

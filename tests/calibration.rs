@@ -8,12 +8,15 @@ use std::path::Path;
 use assert_cmd::Command;
 use losloc::as_built::{AsBuilt, GeometryValues, LosErrors};
 use losloc::calibration::campaign::{campaign, Campaign, Design};
+use losloc::calibration::readings::RayReading;
 use losloc::calibration::{calibrate, params, readings, Calibration, Group, Options, Start};
 use losloc::experiment::sampling::PoseBox;
 use losloc::experiment::spec::PoseSource;
 use losloc::experiment::streams::TrialRng;
 use losloc::experiment::ExperimentSpec;
+use losloc::geometry::{Isometry, Rot3, Vec3};
 use losloc::mechanism::Kinematics;
+use losloc::mechanisms::Mechanism;
 
 /// Every LOS term set.
 const LOS: LosErrors = LosErrors {
@@ -141,6 +144,52 @@ fn assert_predicted(c: &Campaign, cal: &Calibration) {
     }
 }
 
+/// What the PSD reads for a row, from the equations of `docs/as-built.md` written again: the
+/// row's steering command through the gain and offset, the ray from the source point, met by
+/// the mounted PSD at the true pose (the library's FK of the machine as built), the response.
+fn reading_by_hand(c: &Campaign, model: &Mechanism, r: &RayReading) -> [f64; 2] {
+    let built = c.truth.build(model).unwrap();
+    let m = built.mechanism(model);
+    let pose = m.forward_cold(&built.fk_joints(&r.q_mm)).unwrap().pose;
+    let los = &c.truth.los;
+    let [rx, ry, rz] = los.psd_rotation_rad;
+    let [tx, ty, tz] = los.psd_offset_mm;
+    let mount = Isometry::new(
+        Rot3::from_rotation_vector(Vec3::new(rx, ry, rz)),
+        Vec3::new(tx, ty, tz),
+    );
+    let psd = m.world_from_psd(&pose.to_isometry()).compose(&mount);
+    let [sx, sy, sz] = los.source_offset_mm;
+    let s = Vec3::new(sx, sy, sz);
+    let (g, o) = (los.steering_gain_error, los.steering_offset_rad);
+    let ax = (1.0 + g[0]) * r.steering_rad[0] + o[0];
+    let az = (1.0 + g[1]) * r.steering_rad[1] + o[1];
+    let v = Vec3::new(ax.tan(), 1.0, az.tan()).normalized();
+    let n = psd.rot.column(1);
+    let local = psd.inverse_transform_point(s + v * (n.dot(psd.trans - s) / n.dot(v)));
+    let (x, z) = (local.0[0], local.0[2]);
+    let k = 1.0 + los.psd_distortion_per_mm2 * (x * x + z * z);
+    [
+        (1.0 + los.psd_scale_error[0]) * x * k,
+        (1.0 + los.psd_scale_error[1]) * z * k,
+    ]
+}
+
+/// Every reading of a noiseless campaign is the equations' (the campaign and the fit share the
+/// forward model, so a wrong term there would fit itself: this is what checks it).
+fn assert_readings_by_hand(c: &Campaign, model: &Mechanism) {
+    for (i, r) in c.rows.iter().enumerate() {
+        let hand = reading_by_hand(c, model, r);
+        for k in 0..2 {
+            assert!(
+                (hand[k] - r.xz_mm[k]).abs() < 1e-9,
+                "row {i}: {hand:?} {:?}",
+                r.xz_mm
+            );
+        }
+    }
+}
+
 /// The share of the scaled change `dtheta` (library units) that lies in the unidentifiable
 /// directions.
 fn null_share(cal: &Calibration, dtheta: &[f64]) -> f64 {
@@ -185,6 +234,7 @@ fn a_noiseless_hexapod_campaign_recovers_every_identifiable_combination() {
     // is checked as the held-out poses' predictions and the parameters identified alone.
     assert_eq!(cal.rank, 58 - 9, "{:?}", cal.relative_singular_values);
     assert_predicted(&c, &cal);
+    assert_readings_by_hand(&c, &model);
     // The source offset against a shift of the whole base: world (x, y, z) is the base's
     // datasheet (x, z, -y) (base z = world -y, base x = world x).
     for axis in 0..3 {
@@ -243,6 +293,7 @@ fn a_noiseless_pprs_campaign_recovers_every_identifiable_combination() {
     // Every degeneracy of the 3xPPRS is linear in the parameters: the combinations themselves.
     assert_recovered(&c, &cal);
     assert_predicted(&c, &cal);
+    assert_readings_by_hand(&c, &s.mechanism());
     for chain in 0..3 {
         let mut d = vec![0.0; cal.params.len()];
         d[index_of(&cal, &format!("machine.base_radius_mm[{chain}]"))] = 0.01;

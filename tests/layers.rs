@@ -4,7 +4,8 @@
 //! Layers, lowest first (as `src/lib.rs` lists them): the model (geometry and linalg, the
 //! mechanism seam, each mechanism's folder with actuation and sensing, the list of shipped
 //! mechanisms with fisher, estimation, localization), stats, summary, the batch engine
-//! (`experiment`), what is written for people (`report`). Inside `experiment/` and `report/` the
+//! (`experiment`), calibration (`calibration`: campaigns on the engine's draws, fits), what is
+//! written for people (`report`). Inside `experiment/` and `report/` the
 //! submodules must import each other without circles too. Only the library's non-test code
 //! counts: comments, `#[cfg(test)]` modules and `tests.rs` files are left out.
 
@@ -29,8 +30,8 @@ const RANKS: &[(&str, u32)] = &[
     ("stats", 6),
     ("summary", 7),
     ("experiment", 8),
-    ("calibration", 8),
-    ("report", 9),
+    ("calibration", 9),
+    ("report", 10),
 ];
 
 /// The binary's modules (the `mod x;` lines of `src/main.rs`): they may import anything.
@@ -220,6 +221,7 @@ fn submodules_of_a_folder_import_each_other_without_circles() {
         "localization",
         "estimation",
         "as_built",
+        "calibration",
     ] {
         assert!(folders.contains_key(folder), "{folder}/ not read");
     }

@@ -156,8 +156,8 @@ pub struct FitResult {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum FitError {
-    /// The model cannot predict the readings at the start.
-    #[error("at the start values: {0}")]
+    /// The model cannot predict the readings (its Jacobian at the start or at an accepted step).
+    #[error("{0}")]
     Prediction(#[from] PredictionError),
     /// The singular value decomposition failed (a Jacobian that is not finite).
     #[error("the singular value decomposition of the Jacobian failed (not finite?)")]

@@ -71,8 +71,8 @@ pub enum CalibrationError {
     /// No group to fit.
     #[error("--fit: no group to fit")]
     NoGroups,
-    /// The model cannot predict the readings at the start.
-    #[error("the model cannot predict the readings at the start values: {0}")]
+    /// The model cannot predict the readings (at the start, or at the values the fit reached).
+    #[error("the model cannot predict the readings: {0}")]
     Prediction(PredictionError),
     /// The fit failed numerically.
     #[error("{0}")]

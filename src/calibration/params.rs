@@ -221,9 +221,6 @@ fn group_parameters<M: Kinematics>(
     g: Group,
     out: &mut Vec<Parameter>,
 ) {
-    let s = &tol.los;
-    let xyz = ["x", "y", "z"];
-    let xz = ["x", "z"];
     match g {
         Group::JointOffsets => (0..6).for_each(|i| {
             let name = format!("machine.joint_offset_um[{i}]");
@@ -247,6 +244,16 @@ fn group_parameters<M: Kinematics>(
                 push(out, g, Slot::Geometry(i), name, (unit, 1.0), step, sigma);
             }
         }
+        _ => los_parameters(tol, g, out),
+    }
+}
+
+fn los_parameters(tol: &Tolerances, g: Group, out: &mut Vec<Parameter>) {
+    let s = &tol.los;
+    let xyz = ["x", "y", "z"];
+    let xz = ["x", "z"];
+    match g {
+        Group::JointOffsets | Group::Geometry => {}
         Group::Source => (0..3).for_each(|i| {
             let name = format!("sensing.source_offset_um.{}", xyz[i]);
             let (slot, sigma) = (Slot::Source(i), s.source_offset_mm);
