@@ -8,16 +8,16 @@
 //! `r` identifiable combinations and the directions that change no reading to first order. The
 //! fit moves only along the first: `theta = start + D^-1 V_r z`, so every unidentifiable
 //! direction stays at its start value. LM on `z`: `(Jz^T Jz + lambda diag(Jz^T Jz)) dz = -Jz^T r`
-//! (Marquardt 1963), the damping schedule of the `ml` estimator (`crate::estimation::ml`: start
-//! 1e-3, / 3 on a step that lowers the cost, x 4 on one that does not, x 10 on a singular
-//! system, given up past 1e12) and its [`Termination`] reasons. The covariance of the identified
+//! (Marquardt 1963), with the damping schedule and the stop reasons the `ml` estimator's fit uses
+//! too (`crate::linalg::lm`: [`Damping`], [`Termination`]). The covariance of the identified
 //! values is `D^-1 V_r (Jz^T Jz)^-1 V_r^T D^-1` (the Gauss-Newton approximation; Jz with the
 //! prior's rows).
 
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
-pub use crate::estimation::ml::Termination;
+use crate::linalg::lm::Damping;
+pub use crate::linalg::lm::Termination;
 
 use super::model::{PredictionError, Problem};
 use crate::mechanism::Kinematics;
@@ -265,23 +265,22 @@ impl<M: Kinematics> Problem<'_, M> {
         s: &Split,
         start: &[f64],
     ) -> Result<(Point, usize, Termination), FitError> {
-        let mut lambda = 1e-3;
+        let mut damping = Damping::START;
         let mut travelled = vec![0.0; s.rank];
-        let mut fresh = true;
+        let mut jac_current = true;
         for it in 0..MAX_ITERATIONS {
             if at.data.iter().all(|r| r.abs() <= RESIDUAL_FLOOR) {
                 return Ok((at, it, Termination::CostFloor));
             }
-            if !fresh {
+            if !jac_current {
                 jac = self.jacobian(&at.theta)?;
             }
             let (jz, r) = self.reduced(&jac, &at, start, s);
-            let Some(dz) = damped_step(&jz, &r, lambda) else {
-                lambda *= 10.0;
-                if lambda > 1e12 {
+            let Some(dz) = damped_step(&jz, &r, damping.lambda()) else {
+                if !damping.singular() {
                     return Ok((at, it + 1, Termination::DampingLimit));
                 }
-                fresh = true;
+                jac_current = true;
                 continue;
             };
             let norm_travelled = travelled.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -298,8 +297,8 @@ impl<M: Kinematics> Problem<'_, M> {
                     let decrease = at.cost - next.cost;
                     at = next;
                     travelled.iter_mut().zip(&dz).for_each(|(t, d)| *t += d);
-                    lambda = (lambda / 3.0).max(1e-12);
-                    fresh = false;
+                    damping.accepted();
+                    jac_current = false;
                     if small {
                         return Ok((at, it + 1, Termination::SmallStep));
                     }
@@ -309,9 +308,8 @@ impl<M: Kinematics> Problem<'_, M> {
                 }
                 None if small => return Ok((at, it + 1, Termination::SmallStep)),
                 None => {
-                    lambda *= 4.0;
-                    fresh = true;
-                    if lambda > 1e12 {
+                    jac_current = true;
+                    if !damping.rejected() {
                         return Ok((at, it + 1, Termination::DampingLimit));
                     }
                 }
@@ -332,7 +330,7 @@ fn damped_step(jz: &Mat<f64>, r: &Mat<f64>, lambda: f64) -> Option<Vec<f64>> {
     let g = jz.transpose() * r;
     let damped = Mat::from_fn(k, k, |i, j| {
         if i == j {
-            a[(i, j)] * (1.0 + lambda)
+            a[(i, j)] + lambda * a[(i, j)]
         } else {
             a[(i, j)]
         }

@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::fit::{FitResult, Split, Termination, RANK_RTOL};
+use super::fit::{FitResult, Split, RANK_RTOL};
 use super::model::{PoseRays, Problem};
 use super::params::{with_values, Parameter};
 use super::{chi2, Options, DEFAULT_SIGMA_MM};
@@ -141,16 +141,6 @@ pub struct Calibration {
     pub split: Split,
 }
 
-fn termination_name(t: Termination) -> &'static str {
-    match t {
-        Termination::CostFloor => "cost_floor",
-        Termination::SmallStep => "small_step",
-        Termination::Stalled => "stalled",
-        Termination::DampingLimit => "damping_limit",
-        Termination::MaxIterations => "max_iterations",
-    }
-}
-
 fn directions(params: &[Parameter], s: &Split) -> Vec<Direction> {
     let top = s.singular_values.first().copied().unwrap_or(0.0);
     (s.rank..s.params())
@@ -262,7 +252,7 @@ impl Calibration {
             readings: n,
             sigma: sigma_source(opts),
             iterations: r.iterations,
-            termination: termination_name(r.termination),
+            termination: r.termination.name(),
             cost: r.cost,
             parameter_count: s.params(),
             rank: s.rank,

@@ -221,21 +221,8 @@ struct Stop {
 /// distance left is smaller still), which changes no estimate's error statistics.
 const WHITENED_DECREASE_TOL: f64 = 1e-8;
 
-/// Why a Levenberg-Marquardt fit stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Termination {
-    /// The cost reached the readings' rounding level.
-    CostFloor,
-    /// A step within the step tolerance (accepted, or not lowering the cost: the minimum to
-    /// rounding).
-    SmallStep,
-    /// An accepted step lowered the cost by at most the fit's decrease tolerance.
-    Stalled,
-    /// The damping grew past its limit without a step that lowers the cost.
-    DampingLimit,
-    /// The iteration limit.
-    MaxIterations,
-}
+use crate::linalg::lm::Damping;
+pub use crate::linalg::lm::Termination;
 
 /// A fit's result: the PSD pose, its cost, the iterations it took and why it stopped.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -253,7 +240,7 @@ struct Lm {
     cost: f64,
     normal: Normal,
     terms: Terms,
-    lambda: f64,
+    damping: Damping,
     lu: linalg::LuFactors<6>,
     kept: bool,
     last_decrease: f64,
@@ -271,7 +258,7 @@ impl Lm {
                 jtr: [0.0; 6],
             },
             terms: Terms::Stale,
-            lambda: 1e-3,
+            damping: Damping::START,
             lu: linalg::LuFactors::<6>::default(),
             kept: false,
             last_decrease: f64::INFINITY,
@@ -285,7 +272,7 @@ impl Lm {
             // Column-major `J^T J + lambda diag(J^T J)` (symmetric: rows and columns alike).
             let mut a = self.normal.jtj;
             for (p, col) in a.iter_mut().enumerate() {
-                col[p] += self.lambda * self.normal.jtj[p][p];
+                col[p] += self.damping.lambda() * self.normal.jtj[p][p];
             }
             self.lu.refactor(&a).is_ok()
         };
@@ -295,12 +282,6 @@ impl Lm {
         } else {
             None
         }
-    }
-
-    /// Raises the damping by `factor`; `false` past its limit.
-    fn damp(&mut self, factor: f64) -> bool {
-        self.lambda *= factor;
-        self.lambda <= 1e12
     }
 }
 
@@ -348,7 +329,7 @@ fn fit(
             lm.terms = need;
         }
         let Some(b) = lm.step(reuse) else {
-            if !lm.damp(10.0) {
+            if !lm.damping.singular() {
                 return Some(done(lm, it + 1, Termination::DampingLimit));
             }
             continue;
@@ -361,7 +342,7 @@ fn fit(
                 let decrease = lm.cost - next;
                 let stalled = decrease <= COST_RTOL * lm.cost || decrease <= stop.decrease;
                 (lm.at, lm.cost, lm.terms) = (cand, next, Terms::Stale);
-                lm.lambda = (lm.lambda / 3.0).max(1e-12);
+                lm.damping.accepted();
                 if small || stalled {
                     let why = if small {
                         Termination::SmallStep
@@ -375,7 +356,9 @@ fn fit(
             }
             // A step this small that does not lower the cost: the minimum to rounding.
             None if small => return Some(done(lm, it + 1, Termination::SmallStep)),
-            None if !lm.damp(4.0) => return Some(done(lm, it + 1, Termination::DampingLimit)),
+            None if !lm.damping.rejected() => {
+                return Some(done(lm, it + 1, Termination::DampingLimit))
+            }
             None => {}
         }
     }

@@ -34,6 +34,7 @@ use faer::perm::PermRef;
 use faer::{Conj, MatMut, MatRef, Par};
 
 mod kernel3;
+pub mod lm;
 
 /// Largest system order [`solve_in_place`] accepts.
 pub const MAX_ORDER: usize = 8;
