@@ -46,8 +46,8 @@ pub enum Command {
 pub enum DesignArg {
     /// Uniform in the experiment's desired box, admissible.
     Random,
-    /// Chosen from candidates to maximize the determinant of the Fisher information (not yet
-    /// implemented).
+    /// Chosen greedily from ten times as many admissible candidates to maximize the determinant
+    /// of the identification's Fisher information (at the experiment's explicit values).
     DOptimal,
 }
 

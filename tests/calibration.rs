@@ -56,6 +56,7 @@ fn design(s: &ExperimentSpec, poses: usize) -> Design {
         seed: s.seed,
         index: 0,
         poses,
+        d_optimal: false,
     }
 }
 
@@ -269,6 +270,56 @@ fn a_noiseless_hexapod_campaign_recovers_every_identifiable_combination() {
     {
         assert!(p.identified, "{}", p.name);
     }
+}
+
+#[test]
+fn a_d_optimal_campaign_knows_the_machine_better_than_a_random_one() {
+    let s = spec(HEXAPOD);
+    let truth = AsBuilt {
+        joint_offset_mm: OFFSETS_MM,
+        los: LOS,
+        ..AsBuilt::NOMINAL
+    };
+    let mut loc = s.localizer();
+    loc.as_built = truth;
+    let nominal = s.localizer();
+    let start = Start {
+        model: &nominal.mechanism,
+        values: nominal
+            .as_built
+            .values::<_, TrialRng>(&nominal.mechanism, 0.0, None),
+        tolerances: nominal.as_built.tolerances,
+    };
+    let opts = Options {
+        groups: Group::ALL.to_vec(),
+        holdout: 0,
+        sensor_sigma_mm: Some(1e-5),
+    };
+    // The sum of the identified parameters' log standard errors (the readings are exact; the
+    // errors are those of 10 nm readings).
+    let spread = |d_optimal: bool| {
+        let d = Design {
+            d_optimal,
+            ..design(&s, 16)
+        };
+        let c = campaign(&loc, &d).unwrap();
+        assert_eq!(c, campaign(&loc, &d).unwrap(), "the same campaign twice");
+        let rows = readings::parse_with_lines(&readings::write(&c.rows, &[])).unwrap();
+        let cal = calibrate(&start, &rows, &opts).unwrap();
+        assert_eq!(cal.rank, 58 - 9);
+        cal.parameters
+            .iter()
+            .filter_map(|p| p.std_error)
+            .map(f64::ln)
+            .sum::<f64>()
+    };
+    let (random, optimal) = (spread(false), spread(true));
+    // Measured: -47.26 against -42.90 (the product of the errors e^4.4 times smaller); the
+    // design choosing the worst candidate instead gives -35.44.
+    assert!(
+        optimal < random - 1.0,
+        "d-optimal {optimal}, random {random}"
+    );
 }
 
 const PPRS: &str = "name = \"pprs\"\nseed = 5\ntrials = 4\n";

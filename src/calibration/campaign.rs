@@ -12,6 +12,7 @@
 
 use rand::Rng;
 
+use super::design::{self, Greedy};
 use super::model::steering_angles;
 use super::readings::RayReading;
 use crate::as_built::{BuildError, Built, MachineValues};
@@ -40,6 +41,9 @@ pub struct Design {
     pub index: u64,
     /// Poses measured.
     pub poses: usize,
+    /// Choose the poses d-optimally from [`design::CANDIDATES_PER_POSE`] times as many
+    /// candidates ([`design`]) instead of taking them as drawn.
+    pub d_optimal: bool,
 }
 
 /// A campaign's readings and the machine they were read on.
@@ -129,34 +133,95 @@ pub fn campaign<M: Kinematics>(
 ) -> Result<Campaign, CampaignError> {
     let truth = runner::machine_values_of_trial(loc, design.seed, design.index);
     let built = truth.build(&loc.mechanism)?;
-    let mut poses_rng = streams::campaign_pose_rng(design.seed, design.index);
-    let mut sensing_rng = streams::campaign_sensing_rng(design.seed, design.index);
-    let mut rows = Vec::new();
-    let (mut measured, mut redrawn) = (0u64, 0u64);
-    while measured < design.poses as u64 {
-        let a = sampling::draw_admissible(
-            &mut poses_rng,
-            &loc.mechanism,
-            &design.home,
-            &design.pose_box,
-            design.margin_mm,
-            design.max_draws,
-            "campaign",
-        )?;
-        let before = rows.len();
-        if measure(loc, &built, (measured, &a), &mut sensing_rng, &mut rows).is_some() {
-            measured += 1;
-        } else {
-            rows.truncate(before);
-            redrawn += 1;
-            if redrawn > design.max_draws {
-                return Err(CampaignError::Misses { redrawn });
-            }
-        }
+    let mut run = Run {
+        loc,
+        design,
+        built: &built,
+        poses_rng: streams::campaign_pose_rng(design.seed, design.index),
+        sensing_rng: streams::campaign_sensing_rng(design.seed, design.index),
+        rows: Vec::new(),
+        redrawn: 0,
+    };
+    if design.d_optimal {
+        run.d_optimal()?;
+    } else {
+        run.random()?;
     }
     Ok(Campaign {
-        rows,
+        rows: run.rows,
         truth,
-        redrawn,
+        redrawn: run.redrawn,
     })
+}
+
+/// A campaign in progress.
+struct Run<'a, M: Kinematics> {
+    loc: &'a Localizer<M>,
+    design: &'a Design,
+    built: &'a Built<M>,
+    poses_rng: streams::TrialRng,
+    sensing_rng: streams::TrialRng,
+    rows: Vec<RayReading>,
+    redrawn: u64,
+}
+
+impl<M: Kinematics> Run<'_, M> {
+    fn draw(&mut self) -> Result<Admitted<M::Warm>, SamplingExhausted> {
+        let d = self.design;
+        sampling::draw_admissible(
+            &mut self.poses_rng,
+            &self.loc.mechanism,
+            &d.home,
+            &d.pose_box,
+            d.margin_mm,
+            d.max_draws,
+            "campaign",
+        )
+    }
+
+    /// Measures `a` as pose `pose`; false (counted, nothing kept) when it misses.
+    fn measure(&mut self, pose: u64, a: &Admitted<M::Warm>) -> Result<bool, CampaignError> {
+        let before = self.rows.len();
+        let (loc, built) = (self.loc, self.built);
+        if measure(loc, built, (pose, a), &mut self.sensing_rng, &mut self.rows).is_some() {
+            return Ok(true);
+        }
+        self.rows.truncate(before);
+        self.redrawn += 1;
+        if self.redrawn > self.design.max_draws {
+            return Err(CampaignError::Misses {
+                redrawn: self.redrawn,
+            });
+        }
+        Ok(false)
+    }
+
+    fn random(&mut self) -> Result<(), CampaignError> {
+        let mut measured = 0u64;
+        while measured < self.design.poses as u64 {
+            let a = self.draw()?;
+            measured += u64::from(self.measure(measured, &a)?);
+        }
+        Ok(())
+    }
+
+    fn d_optimal(&mut self) -> Result<(), CampaignError> {
+        let count = design::CANDIDATES_PER_POSE * self.design.poses;
+        let candidates = (0..count)
+            .map(|_| self.draw())
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut greedy = Greedy::new(self.loc, &candidates);
+        let mut measured = 0u64;
+        while measured < self.design.poses as u64 {
+            let Some(i) = greedy.best() else {
+                return Err(CampaignError::Misses {
+                    redrawn: self.redrawn,
+                });
+            };
+            let ok = self.measure(measured, &candidates[i])?;
+            greedy.take(i, ok);
+            measured += u64::from(ok);
+        }
+        Ok(())
+    }
 }

@@ -8,6 +8,7 @@
 
 pub mod campaign;
 mod chi2;
+pub mod design;
 pub mod fit;
 pub mod model;
 pub mod params;

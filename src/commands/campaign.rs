@@ -18,11 +18,6 @@ pub fn truth_path(csv: &Path) -> PathBuf {
 }
 
 fn design(spec: &ExperimentSpec, args: &CampaignArgs) -> Result<Design, Failure> {
-    if args.design == DesignArg::DOptimal {
-        return Err(Failure::Usage(
-            "--design d-optimal: not implemented yet (use --design random)".into(),
-        ));
-    }
     let PoseSource::Random(r) = &spec.poses else {
         return Err(Failure::Usage(format!(
             "{}: a campaign draws its poses in [poses]'s desired box, and this experiment lists \
@@ -49,6 +44,7 @@ fn design(spec: &ExperimentSpec, args: &CampaignArgs) -> Result<Design, Failure>
         seed: spec.seed,
         index: args.index,
         poses: args.poses as usize,
+        d_optimal: args.design == DesignArg::DOptimal,
     })
 }
 
@@ -69,9 +65,14 @@ pub fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
     let comments = [
         format!("losloc {} campaign", env!("CARGO_PKG_VERSION")),
         format!(
-            "experiment {} (seed {}), trial {}'s machine, {} poses uniform in the desired box \
-             (design random), {} redrawn",
-            spec.name, spec.seed, d.index, d.poses, c.redrawn
+            "experiment {} (seed {}), trial {}'s machine, {} poses in the desired box (design {}), \
+             {} redrawn",
+            spec.name,
+            spec.seed,
+            d.index,
+            d.poses,
+            if d.d_optimal { "d-optimal" } else { "random" },
+            c.redrawn
         ),
         format!("the drawn as-built values: {}", truth.display()),
     ];
