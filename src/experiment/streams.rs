@@ -17,6 +17,10 @@
 //!    tolerance is set) is the pose stream's key and stream id started at word position `2^66`:
 //!    disjoint from the pose draws.
 //!
+//! 5. Its campaign streams (`losloc campaign`, `crate::calibration::campaign`): the pose stream's
+//!    key and id at word position `2^67` for the campaign's poses, the noise stream's at `2^67`
+//!    for its readings' noise: disjoint from every stream above.
+//!
 //! Pose, actuation, sensing and machine streams are separate, so changing eta, sigma or a sensor model
 //! keeps every trial's pose pair and its other noise (common random numbers across variants of an
 //! experiment).
