@@ -8,7 +8,7 @@
 
 use std::fmt::Write as _;
 
-/// The columns every file has, in the order [`write`] puts them.
+/// The columns every file has, in the order [`write()`] puts them.
 pub const REQUIRED_COLUMNS: [&str; 11] = [
     "pose", "q1", "q2", "q3", "q4", "q5", "q6", "ax_rad", "az_rad", "x_mm", "z_mm",
 ];

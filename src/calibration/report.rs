@@ -36,7 +36,7 @@ pub struct Weight {
 pub struct Direction {
     /// Its singular value over the largest.
     pub relative_singular_value: f64,
-    /// The parameters it moves, largest weight first (those of at least [`WEIGHT_LISTED`]).
+    /// The parameters it moves, largest weight first (those of at least 0.01 in absolute value).
     pub weights: Vec<Weight>,
 }
 
@@ -115,7 +115,7 @@ pub struct Calibration {
     pub unidentifiable: Vec<Direction>,
     /// Every fitted parameter.
     pub parameters: Vec<FittedParameter>,
-    /// Correlations of identified parameters above [`CORRELATION_REPORTED`].
+    /// Correlations of identified parameters above 0.9 in absolute value.
     pub correlations: Vec<Correlation>,
     /// The data's whitened sum of squares at the solution.
     pub chi_square: f64,
