@@ -358,6 +358,70 @@ fn a_noiseless_pprs_campaign_recovers_every_identifiable_combination() {
     }
 }
 
+const PPRS_TOLERANCES: &str = "name = \"pprs-tol\"\nseed = 21\ntrials = 100\n[machine]\n\
+    geometry_sigma_um = 20.0\njoint_offset_sigma_um = 10.0\n[sensing]\npsd_noise_um = 0.01\n\
+    source_offset_sigma_um = 20.0\nsteering_gain_sigma = 1e-4\nsteering_offset_sigma_urad = 20.0\n\
+    psd_offset_sigma_um = 20.0\npsd_rotation_sigma_urad = 50.0\npsd_scale_sigma = 1e-4\n";
+
+/// Over 100 machines drawn from the tolerances (which are also the prior), 10 nm readings: per
+/// group, the mean squared normalized error `((identified - true) / std_error)^2` of the
+/// parameters identified alone is 1 within four of its standard errors (`sqrt(2 / n)`), and so is
+/// the mean chi-square per degree of freedom.
+#[test]
+fn the_standard_errors_are_the_spread_of_the_identified_values() {
+    let s = spec(PPRS_TOLERANCES);
+    let loc = s.localizer();
+    let start = Start {
+        model: &loc.mechanism,
+        values: loc
+            .as_built
+            .values::<_, TrialRng>(&loc.mechanism, loc.actuation.eta, None),
+        tolerances: loc.as_built.tolerances,
+    };
+    let opts = Options {
+        groups: Group::ALL.to_vec(),
+        holdout: 0,
+        sensor_sigma_mm: None,
+    };
+    let mut z2: std::collections::BTreeMap<&str, (f64, usize)> = Default::default();
+    let (mut chi2, mut dof) = (0.0, 0);
+    for index in 0..100 {
+        let c = campaign(
+            &loc,
+            &Design {
+                index,
+                ..design(&s, 20)
+            },
+        )
+        .unwrap();
+        let rows = readings::parse_with_lines(&readings::write(&c.rows, &[])).unwrap();
+        let cal = calibrate(&start, &rows, &opts).unwrap();
+        let truth = params::get_all(&cal.params, &c.truth);
+        for (j, p) in cal.parameters.iter().enumerate() {
+            if let Some(se) = p.std_error {
+                let z = (cal.theta[j] - truth[j]) * cal.params[j].per_library_unit / se;
+                let e = z2.entry(p.group).or_default();
+                (e.0, e.1) = (e.0 + z * z, e.1 + 1);
+            }
+        }
+        (chi2, dof) = (chi2 + cal.chi_square, dof + cal.dof);
+    }
+    for (group, (sum, n)) in &z2 {
+        let mean = sum / *n as f64;
+        let tol = 4.0 * (2.0 / *n as f64).sqrt();
+        assert!(
+            (mean - 1.0).abs() <= tol,
+            "{group}: {mean} over {n} (+-{tol})"
+        );
+    }
+    assert!(z2.len() >= 5, "{z2:?}");
+    let per_dof = chi2 / dof as f64;
+    assert!(
+        (per_dof - 1.0).abs() <= 4.0 * (2.0 / dof as f64).sqrt(),
+        "{per_dof}"
+    );
+}
+
 fn losloc() -> Command {
     Command::cargo_bin("losloc").unwrap()
 }
