@@ -4,8 +4,10 @@
 //! Layers, lowest first (as `src/lib.rs` lists them): the model (geometry and linalg, the
 //! mechanism seam, each mechanism's folder with actuation and sensing, the list of shipped
 //! mechanisms with fisher, estimation, localization), stats, summary, the batch engine
-//! (`experiment`), what is written for people (`report`), the layout designer (`design`). Inside
-//! `experiment/` and `report/` the submodules must import each other without circles too. Only the library's non-test code
+//! (`experiment`), calibration (`calibration`: campaigns on the engine's draws, fits), what is
+//! written for people (`report`), the layout designer (`design`). Inside `experiment/` and
+//! `report/` the submodules must import each other without circles too. Only the library's
+//! non-test code
 //! counts: comments, `#[cfg(test)]` modules and `tests.rs` files are left out.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -29,8 +31,9 @@ const RANKS: &[(&str, u32)] = &[
     ("stats", 6),
     ("summary", 7),
     ("experiment", 8),
-    ("report", 9),
-    ("design", 10),
+    ("calibration", 9),
+    ("report", 10),
+    ("design", 11),
 ];
 
 /// The binary's modules (the `mod x;` lines of `src/main.rs`): they may import anything.
@@ -220,6 +223,7 @@ fn submodules_of_a_folder_import_each_other_without_circles() {
         "localization",
         "estimation",
         "as_built",
+        "calibration",
     ] {
         assert!(folders.contains_key(folder), "{folder}/ not read");
     }

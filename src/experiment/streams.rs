@@ -17,6 +17,10 @@
 //!    tolerance is set) is the pose stream's key and stream id started at word position `2^66`:
 //!    disjoint from the pose draws.
 //!
+//! 5. Its campaign streams (`losloc campaign`, `crate::calibration::campaign`): the pose stream's
+//!    key and id at word position `2^67` for the campaign's poses, the noise stream's at `2^67`
+//!    for its readings' noise: disjoint from every stream above.
+//!
 //! Pose, actuation, sensing and machine streams are separate, so changing eta, sigma or a sensor model
 //! keeps every trial's pose pair and its other noise (common random numbers across variants of an
 //! experiment).
@@ -68,6 +72,25 @@ pub fn sensing_rng(seed: u64, index: u64) -> TrialRng {
 pub fn machine_rng(seed: u64, index: u64) -> TrialRng {
     let mut rng = pose_rng(seed, index);
     rng.set_word_pos(SENSING_WORD_POS);
+    rng
+}
+
+/// Word position where trial `index`'s campaign streams start (`losloc campaign`): the pose
+/// stream's key and id for the campaign's poses, the noise stream's for its readings' noise,
+/// both at `2^67`, disjoint from every other stream.
+pub const CAMPAIGN_WORD_POS: u128 = 1 << 67;
+
+/// Trial `index`'s campaign pose stream.
+pub fn campaign_pose_rng(seed: u64, index: u64) -> TrialRng {
+    let mut rng = pose_rng(seed, index);
+    rng.set_word_pos(CAMPAIGN_WORD_POS);
+    rng
+}
+
+/// Trial `index`'s campaign sensing stream.
+pub fn campaign_sensing_rng(seed: u64, index: u64) -> TrialRng {
+    let mut rng = actuation_rng(seed, index);
+    rng.set_word_pos(CAMPAIGN_WORD_POS);
     rng
 }
 
