@@ -43,6 +43,8 @@ def table(path, keys, heads):
     name = os.path.splitext(os.path.basename(path))[0]
     cols = heads + ["converged", "mean measurement", "truly within tolerance",
                     "true translation p95 [um]", "true rotation p95 [deg]"]
+    # Brackets escaped: rustdoc reads the README (src/lib.rs) and would take [um] for a link.
+    cols = [c.replace("[", "\\[").replace("]", "\\]") for c in cols]
     print("| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for values, cells in rows(path, name, keys):

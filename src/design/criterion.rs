@@ -29,7 +29,7 @@ pub struct Problem {
 /// A layout's criterion and its share within tolerance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Evaluation {
-    /// What the search minimizes: the criterion (a/e/d, [`PENALTY`] when a pose has no bound) or
+    /// What the search minimizes: the criterion (a/e/d, a penalty of 1e30 when a pose has no bound) or
     /// `-share` plus the tie-break (reach).
     pub cost: f64,
     /// The criterion's value (for reach, the share); `None` when a pose has no bound (a/e/d).

@@ -5,7 +5,7 @@
 pub const MAX_GEOMETRY: usize = 36;
 
 /// A mechanism's geometry as numbers, in its own order and units (the values its as-built keys
-/// hold; [`Kinematics::geometry`]).
+/// hold; [`Kinematics::geometry`](super::Kinematics::geometry)).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GeometryValues {
     values: [f64; MAX_GEOMETRY],

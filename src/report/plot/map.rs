@@ -233,8 +233,8 @@ impl Heatmap<'_> {
     }
 }
 
-/// The heatmap of `statistic` (a dotted path, see the [module documentation](self)) of the first
-/// map of `summary`.
+/// The heatmap of `statistic` (a dotted path into the map's grids, e.g. `converged_at_mean`,
+/// `final_offset.x_mm.mean`, `sensing.bound.gamma_deg.rms`) of the first map of `summary`.
 ///
 /// # Errors
 /// [`PlotError::NoData`] when the summary has no map, [`PlotError::MapStatistic`] when it has no
