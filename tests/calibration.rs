@@ -614,3 +614,36 @@ fn bad_input_exits_2_naming_the_row_and_the_column_and_writes_nothing() {
         .unwrap()
         .contains("--fit: unknown group `lens`"));
 }
+
+#[test]
+fn a_sweep_is_refused_by_campaign_and_calibrate() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write(
+        dir.path(),
+        "s.toml",
+        "name = \"s\"\n[sweep]\ngeometry_sigma_um = [0.0, 10.0]\n",
+    );
+    let csv = write(
+        dir.path(),
+        "ok.csv",
+        &format!("{HEAD}\n0,0,0,0,0,0,0,0.01,0.01,1,1\n"),
+    );
+    let out = dir.path().join("out.csv");
+    for args in [
+        vec!["campaign", exp.to_str().unwrap(), "--poses", "4"],
+        vec!["calibrate", exp.to_str().unwrap(), csv.to_str().unwrap()],
+    ] {
+        let err = losloc()
+            .args(&args)
+            .arg("-o")
+            .arg(&out)
+            .assert()
+            .code(2)
+            .get_output()
+            .stderr
+            .clone();
+        let err = String::from_utf8(err).unwrap();
+        assert!(err.contains("has a [sweep] of 2 points"), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?}: written");
+    }
+}

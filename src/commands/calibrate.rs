@@ -5,7 +5,7 @@ use losloc::experiment::streams::TrialRng;
 use losloc::experiment::ExperimentSpec;
 use losloc::report::read::read_text;
 
-use super::{load_spec, output, usage, Failure};
+use super::{load_one_spec, output, usage, Failure};
 use crate::cli::CalibrateArgs;
 
 /// The groups of `--fit` (every group without it).
@@ -62,7 +62,7 @@ fn fit(spec: &ExperimentSpec, args: &CalibrateArgs) -> Result<Calibration, Failu
 }
 
 pub fn calibrate(args: CalibrateArgs) -> Result<u8, Failure> {
-    let spec = load_spec(Some(&args.experiment))?;
+    let spec = load_one_spec(&args.experiment, "a calibration")?;
     if args.toml && args.output.is_none() {
         return Err(usage(
             "--toml prints the fragment on stdout: name the report's file with -o",

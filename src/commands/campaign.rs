@@ -9,7 +9,7 @@ use losloc::experiment::sampling::PoseBox;
 use losloc::experiment::spec::PoseSource;
 use losloc::experiment::ExperimentSpec;
 
-use super::{load_spec, output, Failure};
+use super::{load_one_spec, output, Failure};
 use crate::cli::{CampaignArgs, PoseDesignArg};
 
 /// `x.csv`'s truth file: `x.truth.json`.
@@ -49,7 +49,7 @@ fn design(spec: &ExperimentSpec, args: &CampaignArgs) -> Result<Design, Failure>
 }
 
 pub fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
-    let spec = load_spec(Some(&args.experiment))?;
+    let spec = load_one_spec(&args.experiment, "a campaign")?;
     let d = design(&spec, &args)?;
     let truth = truth_path(&args.output);
     let mut outs = output::prepare(

@@ -81,6 +81,21 @@ fn load_spec(path: Option<&Path>) -> Result<ExperimentSpec, Failure> {
     }
 }
 
+/// The experiment at `path`, of one machine: a `[sweep]` is refused (`command` names the
+/// command that needs one experiment).
+fn load_one_spec(path: &Path, command: &str) -> Result<ExperimentSpec, Failure> {
+    let spec = load_spec(Some(path))?;
+    match &spec.sweep {
+        Some(sweep) => Err(Failure::Usage(format!(
+            "{}: has a [sweep] of {} points; {command} measures one experiment's machine: set \
+             the point's values in a copy without [sweep]",
+            path.display(),
+            sweep.len()
+        ))),
+        None => Ok(spec),
+    }
+}
+
 /// Runs the command.
 /// Refuses a summary that `merge` would refuse: when written by this engine, its
 /// `experiment_hash` must match its experiment and its statistics follow from its `state`

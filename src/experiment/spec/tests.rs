@@ -81,6 +81,7 @@ fn every_shipped_experiment_parses() {
         "default",
         "design-4",
         "design-square4",
+        "hexapod-campaign",
         "hexapod-default",
         "hexapod-table1-noise",
         "hexapod-tolerances",
