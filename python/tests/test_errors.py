@@ -41,7 +41,10 @@ def test_a_bad_dict_names_the_key_and_value():
 DICT_TYPES = [
     # (the dict, the message: the dict's key path and the Python value given, no TOML line)
     ({"name": "bad", "actuation": {"eta": "abc"}},
-     "<dict>: actuation.eta: expected a number, got 'abc'"),
+     "<dict>: actuation.eta: expected a number or a list of six numbers (one per joint), "
+     "got 'abc'"),
+    ({"name": "bad", "actuation": {"eta": [0.02, "x", 0.02, 0.02, 0.02, 0.02]}},
+     "<dict>: actuation.eta[1]: expected a number, got 'x'"),
     ({"name": "bad", "trials": -5}, "<dict>: trials: expected a non-negative integer, got -5"),
     ({"name": "bad", "trials": 2.5}, "<dict>: trials: expected a non-negative integer, got 2.5"),
     ({"name": "bad", "sensing": {"targets_mm": [[-4, -4], [4, -4], [4, "up"], [-4, 4]]}},
