@@ -9,13 +9,16 @@
 // 1. the model, flat and named for the paper: geometry, linalg < mechanism (the seam) < pprs,
 //    hexapod (one folder per mechanism), actuation, sensing < mechanisms (the shipped list), as_built
 //    (the machine as built), fisher < estimation < localization;
-// 2. stats < summary;  3. experiment (the batch engine) < calibration (campaigns on the engine's
-//    draws, and fits from the LOS readings);  4. report (what is written for people);
+// 2. draws (the trials' streams, pose sampling and machines), stats < summary;  3. calibration
+//    (campaigns on the trials' draws, and fits from the LOS readings) < experiment (the batch
+//    engine, whose calibration study calibrates every trial's machine);  4. report (what is
+//    written for people);
 // 5. design (the target layout designer, drawn with report's plotting).
 pub mod actuation;
 pub mod as_built;
 pub mod calibration;
 pub mod design;
+pub mod draws;
 pub mod estimation;
 pub mod experiment;
 pub mod fisher;

@@ -3,9 +3,10 @@
 //!
 //! Layers, lowest first (as `src/lib.rs` lists them): the model (geometry and linalg, the
 //! mechanism seam, each mechanism's folder with actuation and sensing, the list of shipped
-//! mechanisms with fisher, estimation, localization), stats, summary, the batch engine
-//! (`experiment`), calibration (`calibration`: campaigns on the engine's draws, fits), what is
-//! written for people (`report`), the layout designer (`design`). Inside `experiment/` and
+//! mechanisms with fisher, estimation, localization), the trials' draws (`draws`) and stats,
+//! summary, calibration (`calibration`: campaigns on the trials' draws, fits), the batch engine
+//! (`experiment`, whose calibration study calls calibration), what is written for people
+//! (`report`), the layout designer (`design`). Inside `experiment/` and
 //! `report/` the submodules must import each other without circles too. Only the library's
 //! non-test code
 //! counts: comments, `#[cfg(test)]` modules and `tests.rs` files are left out.
@@ -28,10 +29,11 @@ const RANKS: &[(&str, u32)] = &[
     ("fisher", 3),
     ("estimation", 4),
     ("localization", 5),
+    ("draws", 6),
     ("stats", 6),
     ("summary", 7),
-    ("experiment", 8),
-    ("calibration", 9),
+    ("calibration", 8),
+    ("experiment", 9),
     ("report", 10),
     ("design", 11),
 ];

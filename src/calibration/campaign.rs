@@ -1,5 +1,5 @@
 //! A simulated calibration campaign (`losloc campaign`): trial `index`'s machine as built (the
-//! values a run builds it from, [`runner::machine_values_of_trial`]), driven to admissible poses
+//! values a run builds it from, [`draws::machine_values_of_trial`]), driven to admissible poses
 //! drawn uniformly in the experiment's desired box from the trial's campaign pose stream
 //! ([`streams::campaign_pose_rng`]), its rays aimed by the nominal aim at the pose the controller
 //! believes, sent by the source as built and read by the PSD as built through the experiment's
@@ -16,9 +16,8 @@ use super::design::{self, Greedy};
 use super::model::steering_angles;
 use super::readings::RayReading;
 use crate::as_built::{BuildError, Built, MachineValues};
-use crate::experiment::runner;
-use crate::experiment::sampling::{self, Admitted, PoseBox, SamplingExhausted};
-use crate::experiment::streams;
+use crate::draws::sampling::{self, Admitted, PoseBox, SamplingExhausted};
+use crate::draws::{self, streams};
 use crate::geometry::Pose;
 use crate::localization::Localizer;
 use crate::mechanism::Kinematics;
@@ -131,7 +130,7 @@ pub fn campaign<M: Kinematics>(
     loc: &Localizer<M>,
     design: &Design,
 ) -> Result<Campaign, CampaignError> {
-    let truth = runner::machine_values_of_trial(loc, design.seed, design.index);
+    let truth = draws::machine_values_of_trial(loc, design.seed, design.index);
     let built = truth.build(&loc.mechanism)?;
     let mut run = Run {
         loc,

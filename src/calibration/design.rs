@@ -14,8 +14,8 @@ use faer::{Mat, Side};
 use super::fit::split;
 use super::model::{commanded_direction, steering_angles, PoseRays, Problem, Ray};
 use super::params::{self, Group};
-use crate::experiment::sampling::Admitted;
-use crate::experiment::streams::TrialRng;
+use crate::draws::sampling::Admitted;
+use crate::draws::streams::TrialRng;
 use crate::localization::Localizer;
 use crate::mechanism::Kinematics;
 

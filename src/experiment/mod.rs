@@ -1,5 +1,6 @@
 //! The batch engine: the typed, validated experiment file ([`spec`], with its `[sweep]` part in
-//! [`spec::sweep`]), pose sampling ([`sampling`]), the per-trial random streams ([`streams`]), the
+//! [`spec::sweep`]), pose sampling ([`sampling`]) and the per-trial random streams ([`streams`]) (re-exported
+//! from [`crate::draws`]), the
 //! runner that turns a spec into trials and a summary ([`runner`]), its typed per-trial rows
 //! ([`rows`]), shards ([`shard`]) and the
 //! sweep runner ([`sweep`]).
@@ -11,10 +12,9 @@
 pub mod app;
 pub mod rows;
 pub mod runner;
-pub mod sampling;
 pub mod shard;
 pub mod spec;
-pub mod streams;
 pub mod sweep;
 
+pub use crate::draws::{sampling, streams};
 pub use spec::{ExperimentSpec, PoseSource, SpecError};

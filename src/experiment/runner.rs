@@ -15,11 +15,12 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::as_built::{BuildError, Built, MachineValues};
+use crate::as_built::{BuildError, Built};
+use crate::draws::sampling::{self, Admitted, PoseBox, SamplingExhausted};
+use crate::draws::streams;
+pub use crate::draws::{machine_of_trial, machine_values_of_trial};
 use crate::experiment::rows::{KeepOffsets, RowSink, TrialRow};
-use crate::experiment::sampling::{self, Admitted, PoseBox, SamplingExhausted};
 use crate::experiment::spec::{ExperimentSpec, PoseSource};
-use crate::experiment::streams;
 use crate::geometry::Pose;
 use crate::localization::{Localizer, Observer, PoseError, TrialInput, TrialResult};
 use crate::mechanism::Kinematics;
@@ -252,43 +253,6 @@ impl<'a, M: Kinematics> TrialContext<'a, M> {
         acc.start_rejections += poses.start_rejections;
         acc.desired_rejections += poses.desired_rejections;
         Ok((poses, result))
-    }
-}
-
-/// The machine of trial `index` of an experiment of master seed `seed`: its tolerance draws from
-/// the trial's machine stream when the localizer's as-built description has any, the explicit
-/// values otherwise. Every path that runs an experiment's trial builds its machine here.
-///
-/// # Errors
-/// When the mechanism cannot be built to the (drawn) dimensions.
-pub fn machine_of_trial<M: Kinematics>(
-    localizer: &Localizer<M>,
-    seed: u64,
-    index: u64,
-) -> Result<Built<M>, BuildError> {
-    if localizer.as_built.draws() {
-        localizer.machine(Some(&mut streams::machine_rng(seed, index)))
-    } else {
-        localizer.machine::<streams::TrialRng>(None)
-    }
-}
-
-/// The values trial `index`'s machine is built from ([`machine_of_trial`] builds them): its
-/// tolerance draws from the same stream, the explicit values otherwise.
-pub fn machine_values_of_trial<M: Kinematics>(
-    localizer: &Localizer<M>,
-    seed: u64,
-    index: u64,
-) -> MachineValues {
-    let (ab, m, eta) = (
-        &localizer.as_built,
-        &localizer.mechanism,
-        localizer.actuation.eta,
-    );
-    if ab.draws() {
-        ab.values(m, eta, Some(&mut streams::machine_rng(seed, index)))
-    } else {
-        ab.values::<M, streams::TrialRng>(m, eta, None)
     }
 }
 

@@ -94,7 +94,7 @@ pub fn draw_admissible<R: Rng + ?Sized, M: Kinematics>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiment::streams;
+    use crate::draws::streams;
     use crate::mechanisms::Mechanism;
 
     /// Which parts of admissibility `pose` passes, each checked on its own: IK on the working
