@@ -329,6 +329,31 @@ impl PsdResponse {
             (1.0 + self.scale_error[1]) * z * radial,
         ]
     }
+
+    /// The hit that reads `reading` ([`PsdResponse::read`]'s inverse): the scale divided out,
+    /// then the radius `r` of `rho = r (1 + k r^2)` by Newton's method from `r = rho` (to the
+    /// last bits within a few steps for any `|k| r^2` a PSD has; exact when `k = 0`).
+    pub fn hit(&self, [a, b]: [f64; 2]) -> [f64; 2] {
+        let (u, w) = (
+            a / (1.0 + self.scale_error[0]),
+            b / (1.0 + self.scale_error[1]),
+        );
+        let k = self.distortion_per_mm2;
+        let rho = (u * u + w * w).sqrt();
+        if k == 0.0 || rho == 0.0 {
+            return [u, w];
+        }
+        let mut r = rho;
+        for _ in 0..8 {
+            let step = (r * (1.0 + k * r * r) - rho) / (1.0 + 3.0 * k * r * r);
+            r -= step;
+            if step.abs() <= 1e-16 * rho {
+                break;
+            }
+        }
+        let radial = 1.0 + k * r * r;
+        [u / radial, w / radial]
+    }
 }
 
 /// The sensing set-up: target points, the PSD's active area and the sensor models.

@@ -146,6 +146,15 @@ impl Steering {
         let az = (1.0 + self.gain_error[1]) * z.atan2(y) + self.offset_rad[1];
         Vec3::new(ax.tan(), 1.0, az.tan()).normalized()
     }
+
+    /// The direction to command for the ray to be sent along the unit direction `u`
+    /// ([`Steering::sent`]'s inverse: each angle `a'` of `u` commanded as `(a' - o) / (1 + g)`).
+    pub fn commanded_for(&self, u: Vec3) -> Vec3 {
+        let [x, y, z] = u.0;
+        let ax = (x.atan2(y) - self.offset_rad[0]) / (1.0 + self.gain_error[0]);
+        let az = (z.atan2(y) - self.offset_rad[1]) / (1.0 + self.gain_error[1]);
+        Vec3::new(ax.tan(), 1.0, az.tan()).normalized()
+    }
 }
 
 /// The LOS system as built, as transforms (each `None`: skipped).

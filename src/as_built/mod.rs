@@ -11,8 +11,10 @@
 //! Every transform whose values are all at their defaults is skipped, not applied as an
 //! identity: with an [`AsBuilt::NOMINAL`] description a trial is today's trial bit for bit.
 
+mod belief;
 mod los;
 
+pub use belief::Belief;
 pub use los::{BuiltLos, LosErrors, LosSigmas, PsdResponse, Steering};
 
 use rand::Rng;

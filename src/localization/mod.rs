@@ -21,7 +21,7 @@ use study::StudyObserver;
 use rand::Rng;
 
 use crate::actuation::Actuation;
-use crate::as_built::{AsBuilt, BuildError, Built, Drive};
+use crate::as_built::{AsBuilt, Belief, BuildError, Built, Drive};
 use crate::estimation::{Estimate, Estimator, EstimatorConfig, EstimatorWarm, Method};
 use crate::fisher;
 use crate::geometry::{Isometry, Pose};
@@ -188,21 +188,45 @@ impl<M: Kinematics> Localizer<M> {
         sensing: &mut S,
         observer: &mut O,
     ) -> TrialResult {
+        self.trial_believing(built, None, input, actuation, sensing, observer)
+    }
+
+    /// [`Localizer::trial_on`] with the controller and the estimator working with `belief`
+    /// instead of the model (`None`: the model, the same trial bit for bit). With a belief the
+    /// start and desired joints are the believed mechanism's IK less its joint shift (a pose it
+    /// cannot reach: [`Outcome::CorrectionUnreachable`] at measurement 0), the rays are aimed
+    /// at the believed PSD from the believed source and commanded through the believed
+    /// steering's inverse, each reading goes through the believed response's inverse before
+    /// the estimator, which finds the believed mounted PSD, and each correction is the believed
+    /// IK of the estimate.
+    pub fn trial_believing<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
+        &self,
+        built: Result<&Built<M>, &BuildError>,
+        belief: Option<&Belief<M>>,
+        input: &TrialInput<M::Warm>,
+        actuation: &mut A,
+        sensing: &mut S,
+        observer: &mut O,
+    ) -> TrialResult {
+        let believed_input = belief.map(|b| self.believed_input(b, input));
+        let input = match &believed_input {
+            Some(Ok(i)) => i,
+            _ => input,
+        };
         // The aim (2 KiB) stays in this frame; the loop borrows it.
-        let desired_psd = self.mechanism.world_from_psd(&input.desired.to_isometry());
+        let desired = input.desired.to_isometry();
+        let desired_psd = match belief {
+            None => self.mechanism.world_from_psd(&desired),
+            Some(b) => b.reading_frame(&self.mechanism, &desired),
+        };
         let aim = self.sensing.aim(&desired_psd);
-        let (setup, mut result) = self.setup(input, &aim, &desired_psd);
-        let ended = match built {
-            Err(error) => Err(Outcome::MachineInvalid { error: *error }),
-            Ok(built) => {
-                // The directions the source really sends (commanded by the nominal aim).
-                let steered = built.los.steering.map(|st| {
-                    let mut sent = aim;
-                    for d in &mut sent.directions[..aim.len()] {
-                        *d = st.sent(*d);
-                    }
-                    sent
-                });
+        let (setup, mut result) = self.setup(input, &aim, &desired_psd, belief);
+        let ended = match (built, &believed_input) {
+            (Err(error), _) => Err(Outcome::MachineInvalid { error: *error }),
+            (_, Some(Err(()))) => Err(Outcome::CorrectionUnreachable { iteration: 0 }),
+            (Ok(built), _) => {
+                // The directions the source really sends (commanded by the aim).
+                let steered = self.sent(built, belief, &aim);
                 let physical = Physical {
                     built,
                     sent: steered.as_ref().unwrap_or(&aim),
@@ -224,6 +248,39 @@ impl<M: Kinematics> Localizer<M> {
         result
     }
 
+    /// `input` with the joints the controller commands under `belief` (an error: a pose the
+    /// believed mechanism cannot reach).
+    fn believed_input(
+        &self,
+        belief: &Belief<M>,
+        input: &TrialInput<M::Warm>,
+    ) -> Result<TrialInput<M::Warm>, ()> {
+        let joints = |p: &Pose| belief.joints(&self.mechanism, p).map(|ik| ik.joints);
+        let mut out = *input;
+        out.start_ik.joints = joints(&input.start).map_err(|_| ())?;
+        out.desired_ik.joints = joints(&input.desired).map_err(|_| ())?;
+        Ok(out)
+    }
+
+    /// The directions the source of `built` really sends for the `aim` commanded through the
+    /// believed steering's inverse (`None`: the aim's own, when neither steering acts).
+    fn sent(&self, built: &Built<M>, belief: Option<&Belief<M>>, aim: &Aim) -> Option<Aim> {
+        let believed = belief.filter(|b| b.los.steering.is_some());
+        if built.los.steering.is_none() && believed.is_none() {
+            return None;
+        }
+        let mut sent = *aim;
+        for d in &mut sent.directions[..aim.len()] {
+            if let Some(b) = believed {
+                *d = b.commanded(*d);
+            }
+            if let Some(st) = &built.los.steering {
+                *d = st.sent(*d);
+            }
+        }
+        Some(sent)
+    }
+
     /// What a trial fixes before move 1, given the aim at the desired pose (`desired_psd`): the
     /// loop's estimator (its noise level from the aimed ray lengths), and with a sensor model on
     /// the bound at the desired pose.
@@ -232,7 +289,8 @@ impl<M: Kinematics> Localizer<M> {
         input: &TrialInput<M::Warm>,
         aim: &'a Aim,
         desired_psd: &Isometry,
-    ) -> (Setup<'a>, TrialResult) {
+        belief: Option<&'a Belief<M>>,
+    ) -> (Setup<'a, M>, TrialResult) {
         let m = &self.mechanism;
         let noise = self.sensing.noise;
         let noisy = !noise.is_exact();
@@ -248,7 +306,10 @@ impl<M: Kinematics> Localizer<M> {
             method: self.method,
             config,
             noise,
-            platform_from_psd: m.platform_from_psd(),
+            platform_from_psd: match belief {
+                None => m.platform_from_psd(),
+                Some(b) => b.platform_from_psd(m),
+            },
         };
         let desired_crlb_std = if noisy {
             fisher::crlb(aim, &noise, &input.desired, desired_psd).map(|b| b.std)
@@ -270,7 +331,14 @@ impl<M: Kinematics> Localizer<M> {
             desired_crlb_std,
             bound_above_tolerance: desired_crlb_std.map(|b| self.config.above_tolerance(&b)),
         };
-        (Setup { aim, estimator }, result)
+        (
+            Setup {
+                aim,
+                estimator,
+                belief,
+            },
+            result,
+        )
     }
 
     /// The correction loop: measurement `k` commands a move, measures, estimates, and stops
@@ -278,7 +346,7 @@ impl<M: Kinematics> Localizer<M> {
     fn correct<A: Rng + ?Sized, S: Rng + ?Sized, O: Observer + ?Sized>(
         &self,
         input: &TrialInput<M::Warm>,
-        setup: &Setup<'_>,
+        setup: &Setup<'_, M>,
         physical: &Physical<'_, M>,
         result: &mut TrialResult,
         (actuation, sensing): (&mut A, &mut S),
@@ -309,8 +377,14 @@ impl<M: Kinematics> Localizer<M> {
             // Measurement.
             let truth =
                 self.measure(drive.output(), physical, &mut fk, sensing, k, &mut readings)?;
+            if let Some(b) = setup.belief.filter(|b| b.los.response.is_some()) {
+                readings.iter_mut().for_each(|r| *r = b.hit(*r));
+            }
             // Estimation.
-            let estimates = setup.estimator.estimate(setup.aim, &readings, &mut warm);
+            let mut estimates = setup.estimator.estimate(setup.aim, &readings, &mut warm);
+            if let (Some(b), Ok(e)) = (setup.belief, estimates.result.as_mut()) {
+                e.pose = b.from_reading_frame(e.pose);
+            }
             observer.measurement(&Measurement {
                 iteration: k,
                 aim: setup.aim,
@@ -345,7 +419,11 @@ impl<M: Kinematics> Localizer<M> {
             if k == cfg.max_iterations {
                 break;
             }
-            believed = match self.mechanism.inverse(&est.pose) {
+            let ik = match setup.belief {
+                None => self.mechanism.inverse(&est.pose),
+                Some(b) => b.joints(&self.mechanism, &est.pose),
+            };
+            believed = match ik {
                 Ok(ik) => ik.joints,
                 Err(_) => return Err(Outcome::CorrectionUnreachable { iteration: k }),
             };
@@ -434,9 +512,11 @@ struct Physical<'a, M> {
 }
 
 /// What a trial fixes before move 1.
-struct Setup<'a> {
+struct Setup<'a, M> {
     aim: &'a Aim,
     estimator: Estimator,
+    /// What the controller and the estimator work with (`None`: the model).
+    belief: Option<&'a Belief<M>>,
 }
 
 /// The truth at a measurement: the true pose and its PSD frame (the readings there are in the

@@ -125,6 +125,11 @@ pub struct Pprs {
     platform_from_centroid: Isometry,
     cos_theta: [f64; 3],
     sin_theta: [f64; 3],
+    /// The platform's joints' directions around its centroid (Eq. A9): the model's 0, 120,
+    /// 240 deg, whatever the rails' angles of a machine as built (the platform is one rigid
+    /// triangle, and the FK's frame of its three joints, Eq. A11-A15, assumes it).
+    platform_cos: [f64; 3],
+    platform_sin: [f64; 3],
     home_det_sign: f64,
     /// Per chain: the link `L_i`, the base radius `Rb_i` (mm) and the rails' direction
     /// `theta_i` (deg): the model's `L`, `Rb` and 0, 120, 240 deg, or a machine's as built.
@@ -160,6 +165,8 @@ impl Pprs {
             platform_from_centroid: centroid_from_platform.inverse(),
             cos_theta: theta.map(f64::cos),
             sin_theta: theta.map(f64::sin),
+            platform_cos: theta.map(f64::cos),
+            platform_sin: theta.map(f64::sin),
             home_det_sign: 1.0,
             links_mm: [geometry.link_mm; 3],
             radii_mm: [geometry.base_radius_mm; 3],
@@ -253,7 +260,7 @@ impl Pprs {
     /// Platform joint `i` in the centroid frame (Eq. A9).
     fn platform_joint(&self, i: usize) -> Vec3 {
         let rp = self.geometry.platform_radius_mm;
-        Vec3::new(rp * self.cos_theta[i], rp * self.sin_theta[i], 0.0)
+        Vec3::new(rp * self.platform_cos[i], rp * self.platform_sin[i], 0.0)
     }
 
     /// Closed-form inverse kinematics (Eq. A6-A9) of a world platform pose on the working branch
