@@ -127,6 +127,9 @@ pub struct Calibration {
     pub rms_whitened: f64,
     /// The held-out poses' prediction error.
     pub holdout: Option<Holdout>,
+    /// The fitted groups' values in the keys of an experiment's `[calibrated]` section (those of
+    /// `[machine]` and `[sensing]`): what `[calibrated] file = "THIS.json"` reads.
+    pub calibrated: serde_json::Map<String, serde_json::Value>,
     /// The fitted machine's values (for `--toml`).
     #[serde(skip)]
     pub values: MachineValues,
@@ -271,6 +274,12 @@ impl Calibration {
             p_value: chi2::survival(dof, chi_square),
             rms_whitened: (chi_square / n.max(1) as f64).sqrt(),
             holdout,
+            calibrated: {
+                let v = with_values(problem.params, &problem.base, &r.theta);
+                let mut keys = super::sections::machine(&v, &opts.groups);
+                keys.extend(super::sections::sensing(&v, &opts.groups));
+                keys
+            },
             values: with_values(problem.params, &problem.base, &r.theta),
             params: problem.params.to_vec(),
             theta: r.theta.clone(),

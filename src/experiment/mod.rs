@@ -14,6 +14,7 @@ pub mod rows;
 pub mod runner;
 pub mod shard;
 pub mod spec;
+mod study;
 pub mod sweep;
 
 pub use crate::draws::{sampling, streams};

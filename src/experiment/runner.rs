@@ -15,12 +15,13 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::as_built::{BuildError, Built};
+use crate::as_built::{Belief, BuildError, Built};
 use crate::draws::sampling::{self, Admitted, PoseBox, SamplingExhausted};
 use crate::draws::streams;
 pub use crate::draws::{machine_of_trial, machine_values_of_trial};
 use crate::experiment::rows::{KeepOffsets, RowSink, TrialRow};
 use crate::experiment::spec::{ExperimentSpec, PoseSource};
+use crate::experiment::study::Study;
 use crate::geometry::Pose;
 use crate::localization::{Localizer, Observer, PoseError, TrialInput, TrialResult};
 use crate::mechanism::Kinematics;
@@ -108,6 +109,10 @@ pub struct TrialContext<'a, M: Kinematics = Mechanism> {
     /// The machine of the explicit as-built values, built once (every trial's, unless a
     /// tolerance draws each trial's own).
     machine: Result<Built<M>, BuildError>,
+    /// What the controller and the estimator believe (`[calibrated]`; `None`: the model).
+    belief: Option<Result<Belief<M>, BuildError>>,
+    /// The calibration study (`[calibration]`).
+    study: Option<Study>,
 }
 
 /// A trial's input and the draws its poses cost.
@@ -151,12 +156,16 @@ impl<'a, M: Kinematics> TrialContext<'a, M> {
             PoseSource::Random(_) => Vec::new(),
         };
         let machine = localizer.machine::<streams::TrialRng>(None);
+        let belief = spec.calibrated.as_ref().map(|c| c.values_on(m).belief(m));
+        let study = Study::of(spec, &localizer);
         TrialContext {
             spec,
             home,
             localizer,
             cases,
             machine,
+            belief,
+            study,
         }
     }
 
@@ -243,13 +252,25 @@ impl<'a, M: Kinematics> TrialContext<'a, M> {
         } else {
             self.machine.as_ref()
         };
-        let result = self.localizer.trial_on(
+        // A belief that cannot be built on this mechanism (a user's own) leaves nothing to run.
+        let (machine, belief) = match &self.belief {
+            None => (machine, None),
+            Some(Ok(b)) => (machine, Some(b)),
+            Some(Err(e)) => (Err(e), None),
+        };
+        let result = self.localizer.trial_believing(
             machine,
+            belief,
             &poses.input,
             &mut actuation,
             &mut sensing,
             &mut (acc.observer(), observer),
         );
+        if let Some(study) = &self.study {
+            let stats = acc.calibration.get_or_insert_with(Default::default);
+            let input = (index, &poses.input);
+            study.run(&self.localizer, input, machine, &result, stats);
+        }
         acc.start_rejections += poses.start_rejections;
         acc.desired_rejections += poses.desired_rejections;
         Ok((poses, result))

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::localization::{IterationRecord, Observer, Outcome, OutcomeKind, TrialResult};
 use crate::stats::{Histogram, Keyed, LogSketch, Moments, ScalarSummary, SKETCH_RELATIVE_ACCURACY};
 
+pub mod calibration;
 pub mod detail;
 pub mod map;
 pub mod sensing;
@@ -185,6 +186,9 @@ pub struct Accumulator {
     /// Sensing statistics (only with a sensor model on).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensing: Option<Box<SensingStats>>,
+    /// The calibration study's statistics (only with `[calibration]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<Box<calibration::CalibrationStats>>,
 }
 
 /// The state's outcome counts as a map from [`OutcomeKind::name`] to the count (every kind, in
@@ -310,6 +314,11 @@ impl Accumulator {
         self.desired_rejections += o.desired_rejections;
         if let Some(os) = &o.sensing {
             self.sensing.get_or_insert_with(Default::default).merge(os);
+        }
+        if let Some(oc) = &o.calibration {
+            self.calibration
+                .get_or_insert_with(Default::default)
+                .merge(oc);
         }
         if self.per_iteration.len() < o.per_iteration.len() {
             self.per_iteration
@@ -589,10 +598,54 @@ pub struct Summary<E> {
     /// with its own exact mergeable state ([`map::MapSummary`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub maps: Vec<map::MapSummary>,
+    /// The calibration study (only with `[calibration]`): per group how often the readings
+    /// identify it and its identification error, and the loop believing each trial's
+    /// calibration beside the loop believing the model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<calibration::CalibrationSummary>,
     /// The exact mergeable state everything above is derived from.
     pub state: Accumulator,
     /// Non-deterministic facts of the run.
     pub timing: Option<Timing>,
+}
+
+/// Outcome name -> count, every kind.
+fn outcomes_of(acc: &Accumulator) -> BTreeMap<String, u64> {
+    OutcomeKind::ALL
+        .iter()
+        .map(|k| (k.name().to_string(), acc.outcome_count(*k)))
+        .collect()
+}
+
+/// The convergence iterations of `acc`.
+fn iterations_of(acc: &Accumulator) -> IterationsSummary {
+    let h = &acc.converged_at;
+    let converged = h.count();
+    IterationsSummary {
+        histogram: h.iter().collect(),
+        converged,
+        convergence_rate: (acc.trials > 0).then(|| converged as f64 / acc.trials as f64),
+        mean: h.mean(),
+        p50: h.quantile(0.5),
+        p90: h.quantile(0.9),
+        p95: h.quantile(0.95),
+        p99: h.quantile(0.99),
+        max: h.quantile(1.0),
+    }
+}
+
+/// Where the platform of `acc`'s trials really ends.
+fn true_offset_of(acc: &Accumulator) -> TrueOffsetSummary {
+    TrueOffsetSummary {
+        converged: acc.true_offset.summary(),
+        ended_with_estimate: acc.true_offset_ended.summary(),
+        within_tolerance: TrueWithinTolerance {
+            converged: acc.true_within_tolerance_converged,
+            ended_with_estimate: acc.true_within_tolerance_ended,
+            share_of_trials: (acc.trials > 0)
+                .then(|| acc.true_within_tolerance_ended as f64 / acc.trials as f64),
+        },
+    }
 }
 
 /// FNV-1a 64-bit hash, hex.
@@ -643,24 +696,9 @@ impl<E: Serialize> Summary<E> {
     ) -> Result<Summary<E>, serde_json::Error> {
         let engine = Engine::current();
         let experiment_hash = experiment_hash(&engine, &experiment)?;
-        let outcomes = OutcomeKind::ALL
-            .iter()
-            .map(|k| (k.name().to_string(), acc.outcome_count(*k)))
-            .collect();
+        let outcomes = outcomes_of(&acc);
         let outcome_details = acc.details.by_name();
-        let h = &acc.converged_at;
-        let converged = h.count();
-        let iterations = IterationsSummary {
-            histogram: h.iter().collect(),
-            converged,
-            convergence_rate: (acc.trials > 0).then(|| converged as f64 / acc.trials as f64),
-            mean: h.mean(),
-            p50: h.quantile(0.5),
-            p90: h.quantile(0.9),
-            p95: h.quantile(0.95),
-            p99: h.quantile(0.99),
-            max: h.quantile(1.0),
-        };
+        let iterations = iterations_of(&acc);
         let pose_draws = 2 * acc.trials + acc.start_rejections + acc.desired_rejections;
         Ok(Summary {
             schema_version: SCHEMA_VERSION,
@@ -676,16 +714,7 @@ impl<E: Serialize> Summary<E> {
             final_offset: acc.final_offset.summary(),
             first_offset: acc.first_offset.summary(),
             estimation_error: acc.estimation_error.summary(),
-            true_offset: TrueOffsetSummary {
-                converged: acc.true_offset.summary(),
-                ended_with_estimate: acc.true_offset_ended.summary(),
-                within_tolerance: TrueWithinTolerance {
-                    converged: acc.true_within_tolerance_converged,
-                    ended_with_estimate: acc.true_within_tolerance_ended,
-                    share_of_trials: (acc.trials > 0)
-                        .then(|| acc.true_within_tolerance_ended as f64 / acc.trials as f64),
-                },
-            },
+            true_offset: true_offset_of(&acc),
             per_iteration: profile(&acc.per_iteration),
             start_flags: StartFlagCounts {
                 beyond_joint_limits: acc.start_beyond_joint_limits,
@@ -699,6 +728,7 @@ impl<E: Serialize> Summary<E> {
             },
             quantile_relative_accuracy: SKETCH_RELATIVE_ACCURACY,
             sensing: acc.sensing.as_ref().map(|s| s.summary()),
+            calibration: acc.calibration.as_ref().map(|c| c.summary(&acc)),
             maps: Vec::new(),
             state: acc,
             timing: None,

@@ -143,10 +143,9 @@ pub(super) fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
-impl ExperimentSpec {
-    /// The machine's geometry values as built (`None`: the model's), on `model`.
-    fn geometry_values<M: Kinematics>(&self, model: &M) -> Option<GeometryValues> {
-        let m = &self.machine;
+/// The geometry values of `[machine]`-style keys `m` (`None`: the model's), on `model`.
+pub(super) fn geometry_of<M: Kinematics>(m: &MachineSpec, model: &M) -> Option<GeometryValues> {
+    {
         let mut g = model.geometry();
         let mut set = |at: usize, v: &[f64]| {
             if let Some(slot) = g.as_mut_slice().get_mut(at..at + v.len()) {
@@ -171,6 +170,13 @@ impl ExperimentSpec {
             }
         }
         any.then_some(g)
+    }
+}
+
+impl ExperimentSpec {
+    /// The machine's geometry values as built (`None`: the model's), on `model`.
+    fn geometry_values<M: Kinematics>(&self, model: &M) -> Option<GeometryValues> {
+        geometry_of(&self.machine, model)
     }
 
     /// The as-built description of these keys on `model`: micrometres to mm (/ 1000),
@@ -256,9 +262,9 @@ fn sigma(max: f64, what: &'static str) -> impl Fn(&Checker, &str, f64) -> Result
 /// The as-built keys' ranges, the geometry keys of the experiment's own kind only, and the
 /// explicit machine buildable.
 pub(super) fn validate(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
-    validate_machine(c, spec)?;
+    validate_machine_keys(c, "machine", &spec.machine, spec.mechanism.kind())?;
     validate_actuation(c, &spec.actuation)?;
-    validate_sensing(c, &spec.sensing)?;
+    validate_los_keys(c, "sensing", &spec.sensing)?;
     let a = &spec.actuation;
     let model = spec.mechanism();
     if let Err(e) = spec
@@ -274,10 +280,14 @@ pub(super) fn validate(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecErr
     Ok(())
 }
 
-/// `[machine]`: only the geometry keys of the experiment's kind, and every value in range.
-fn validate_machine(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError> {
-    let m = &spec.machine;
-    let kind = spec.mechanism.kind();
+/// `[machine]`'s keys (in `section`): only the geometry keys of the experiment's `kind`, and
+/// every value in range.
+pub(super) fn validate_machine_keys(
+    c: &Checker,
+    section: &str,
+    m: &MachineSpec,
+    kind: &str,
+) -> Result<(), SpecError> {
     let pprs_keys = [
         ("link_mm", m.link_mm.is_some()),
         ("base_radius_mm", m.base_radius_mm.is_some()),
@@ -294,44 +304,51 @@ fn validate_machine(c: &Checker, spec: &ExperimentSpec) -> Result<(), SpecError>
     };
     if let Some((key, _)) = other.iter().find(|(_, set)| *set) {
         return Err(c.invalid(
-            &format!("machine.{key}"),
+            &format!("{section}.{key}"),
             "(set)".to_string(),
             format!("a key of kind = \"{theirs}\", but [mechanism] kind = \"{kind}\""),
         ));
     }
     each(
         c,
-        "machine.joint_offset_um",
+        &format!("{section}.joint_offset_um"),
         &m.joint_offset_um,
         bounded(MAX_UM),
     )?;
     for (key, v) in [("link_mm", m.link_mm), ("base_radius_mm", m.base_radius_mm)] {
         if let Some(v) = v {
-            each(c, &format!("machine.{key}"), &v, |c, p, x| c.positive(p, x))?;
+            each(c, &format!("{section}.{key}"), &v, |c, p, x| {
+                c.positive(p, x)
+            })?;
         }
     }
     if let Some(v) = m.chain_angle_deg {
-        each(c, "machine.chain_angle_deg", &v, |c, p, x| c.finite(p, x))?;
+        each(c, &format!("{section}.chain_angle_deg"), &v, |c, p, x| {
+            c.finite(p, x)
+        })?;
     }
     for (key, v) in [
         ("base_joints_mm", m.base_joints_mm),
         ("platform_joints_mm", m.platform_joints_mm),
     ] {
         if let Some(v) = v {
-            each(c, &format!("machine.{key}"), v.as_flattened(), |c, p, x| {
-                c.finite(p, x)
-            })?;
+            each(
+                c,
+                &format!("{section}.{key}"),
+                v.as_flattened(),
+                |c, p, x| c.finite(p, x),
+            )?;
         }
     }
     each(
         c,
-        "machine.geometry_sigma_um",
+        &format!("{section}.geometry_sigma_um"),
         &[m.geometry_sigma_um],
         sigma(MAX_UM, "1 m"),
     )?;
     each(
         c,
-        "machine.joint_offset_sigma_um",
+        &format!("{section}.joint_offset_sigma_um"),
         &[m.joint_offset_sigma_um],
         sigma(MAX_UM, "1 m"),
     )?;
@@ -360,47 +377,51 @@ fn validate_actuation(c: &Checker, a: &super::ActuationSpec) -> Result<(), SpecE
     Ok(())
 }
 
-/// `[sensing]`'s as-built keys: the LOS system's errors and their tolerances.
-fn validate_sensing(c: &Checker, s: &super::SensingSpec) -> Result<(), SpecError> {
+/// `[sensing]`'s as-built keys (in `section`): the LOS system's errors and their tolerances.
+pub(super) fn validate_los_keys(
+    c: &Checker,
+    section: &str,
+    s: &super::SensingSpec,
+) -> Result<(), SpecError> {
     each(
         c,
-        "sensing.source_offset_um",
+        &format!("{section}.source_offset_um"),
         &s.source_offset_um,
         bounded(MAX_UM),
     )?;
     each(
         c,
-        "sensing.steering_gain_error",
+        &format!("{section}.steering_gain_error"),
         &s.steering_gain_error,
         bounded(MAX_GAIN),
     )?;
     each(
         c,
-        "sensing.steering_offset_urad",
+        &format!("{section}.steering_offset_urad"),
         &s.steering_offset_urad,
         bounded(MAX_URAD),
     )?;
     each(
         c,
-        "sensing.psd_offset_um",
+        &format!("{section}.psd_offset_um"),
         &s.psd_offset_um,
         bounded(MAX_UM),
     )?;
     each(
         c,
-        "sensing.psd_rotation_urad",
+        &format!("{section}.psd_rotation_urad"),
         &s.psd_rotation_urad,
         bounded(MAX_URAD),
     )?;
     each(
         c,
-        "sensing.psd_scale_error",
+        &format!("{section}.psd_scale_error"),
         &s.psd_scale_error,
         bounded(MAX_GAIN),
     )?;
     each(
         c,
-        "sensing.psd_distortion_per_mm2",
+        &format!("{section}.psd_distortion_per_mm2"),
         &[s.psd_distortion_per_mm2],
         bounded(1e-2),
     )?;
@@ -437,7 +458,7 @@ fn validate_sensing(c: &Checker, s: &super::SensingSpec) -> Result<(), SpecError
             "at most 0.5",
         ),
     ] {
-        each(c, &format!("sensing.{key}"), &[v], sigma(max, what))?;
+        each(c, &format!("{section}.{key}"), &[v], sigma(max, what))?;
     }
     Ok(())
 }

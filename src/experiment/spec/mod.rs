@@ -16,6 +16,7 @@
 //! [`ExperimentSpec::from_file`].
 
 mod as_built;
+mod calibration;
 mod error;
 pub mod map;
 mod mechanism;
@@ -28,6 +29,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use as_built::{Eta, MachineSpec};
+pub use calibration::{CalibratedSpec, CalibrationSpec, MAX_CALIBRATION_POSES};
 pub(crate) use error::closest;
 pub use error::{Location, SpecError};
 pub use map::MapSpec;
@@ -88,6 +90,14 @@ pub struct ExperimentSpec {
     /// A map of the trials over two axes of the desired pose (absent: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map: Option<MapSpec>,
+    /// What the controller and the estimator believe the machine is (absent: the model;
+    /// `docs/calibration.md`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibrated: Option<CalibratedSpec>,
+    /// The calibration study: every trial's machine calibrated from its own campaign, its loop
+    /// run again believing the calibration (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationSpec>,
     /// Parameters to sweep (absent: a single run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<sweep::SweepSpec>,

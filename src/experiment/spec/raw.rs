@@ -34,6 +34,8 @@ pub(super) struct RawSpec {
     #[serde(default)]
     poses: RawPoses,
     map: Option<super::MapSpec>,
+    calibrated: Option<super::calibration::RawCalibrated>,
+    calibration: Option<super::CalibrationSpec>,
     sweep: Option<crate::experiment::spec::sweep::SweepSpec>,
 }
 
@@ -253,6 +255,8 @@ pub(super) fn resolve(
         r#loop: raw.r#loop,
         poses,
         map: raw.map,
+        calibrated: super::calibration::resolve_calibrated(raw.calibrated, origin)?,
+        calibration: super::calibration::resolve_calibration(raw.calibration),
         sweep: raw.sweep,
     };
     Ok((spec, pattern))

@@ -87,6 +87,9 @@ pub struct SweepSpec {
     /// `sensing.psd_distortion_per_mm2` values (the machine or the LOS system as built).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub psd_distortion_per_mm2: Vec<f64>,
+    /// `calibration.poses` values (the calibration study; 0: none at that point).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub calibration_poses: Vec<u32>,
 }
 
 /// Largest number of points a sweep may expand to.
@@ -187,6 +190,16 @@ fn set_estimator(s: &mut ExperimentSpec, v: &SweepValue) {
     }
 }
 
+/// Sets `calibration.poses` (0: no study, the section removed).
+fn set_calibration_poses(s: &mut ExperimentSpec, poses: f64) {
+    let poses = poses as u32;
+    if poses == 0 {
+        s.calibration = None;
+    } else {
+        s.calibration.get_or_insert_with(Default::default).poses = poses;
+    }
+}
+
 /// Applies `set` to the random pose box (explicit cases have none).
 fn random_box(s: &mut ExperimentSpec, set: impl FnOnce(&mut RandomPoses)) {
     if let PoseSource::Random(r) = &mut s.poses {
@@ -209,9 +222,19 @@ impl SweepSpec {
     /// The swept parameters in expansion order (the last varies fastest), with their values:
     /// the model's, then the machine's as built.
     fn axes(&self) -> Vec<Axis> {
+        let calibration: (&'static str, Vec<SweepValue>, Apply) = (
+            "calibration_poses",
+            self.calibration_poses
+                .iter()
+                .map(|m| SweepValue::Number(f64::from(*m)))
+                .collect(),
+            // Integral by construction (from a u32); 0 is no study, as without the section.
+            |s, v| number(s, v, set_calibration_poses),
+        );
         self.model_axes()
             .into_iter()
             .chain(self.as_built_axes())
+            .chain([calibration])
             .filter(|(_, v, _)| !v.is_empty())
             .map(|(name, values, apply)| Axis {
                 name,

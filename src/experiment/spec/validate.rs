@@ -126,6 +126,7 @@ pub(crate) fn spec(spec: &ExperimentSpec, origin: &str) -> Result<(), SpecError>
     actuation(&c, spec)?;
     sensing(&c, spec)?;
     super::as_built::validate(&c, spec)?;
+    super::calibration::validate(&c, spec)?;
     estimator_and_loop(&c, spec)?;
     match &spec.poses {
         PoseSource::Random(r) => {
