@@ -22,14 +22,15 @@ out=docs/summaries
 d=$(mktemp -d)
 trap 'rm -rf "$d"' EXIT
 for e in default paper-table1-noise paper-b1 hexapod-default sensing-quantization design-4 \
-    design-square4; do
+    design-square4 pprs-calibration; do
     "$bin" run "experiments/$e.toml" --quiet --no-timing --json > "$d/$e.json"
     # Drop the top-level "state": the lines from `  "state": {` to its closing `  },`.
     awk '/^  "state": \{$/ { skip = 1; next } skip && /^  },?$/ { skip = 0; next } !skip' \
         "$d/$e.json" > "$out/$e.json"
     echo "$out/$e.json"
 done
-for e in sweep-eta-sigma sweep-psd-noise backlash hexapod-tolerances psd-calibration; do
+for e in sweep-eta-sigma sweep-psd-noise backlash hexapod-tolerances psd-calibration \
+    hexapod-calibration; do
     "$bin" run "experiments/$e.toml" --quiet --no-timing --json > "$out/$e.json"
     echo "$out/$e.json"
 done

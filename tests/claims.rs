@@ -149,6 +149,14 @@ impl<'a> Eval<'a> {
         }
     }
 
+    /// True when the `-` at the cursor joins two lowercase letters (a key's, not a minus).
+    fn hyphen_in_key(&self) -> bool {
+        let before = self.text[..self.at].chars().next_back();
+        let after = self.text[self.at + 1..].chars().next();
+        before.is_some_and(|c| c.is_ascii_lowercase())
+            && after.is_some_and(|c| c.is_ascii_lowercase())
+    }
+
     fn factor(&mut self) -> Vec<f64> {
         if self.eat('(') {
             let v = self.expr();
@@ -179,6 +187,8 @@ impl<'a> Eval<'a> {
                 ']' => depth -= 1,
                 // `.*` is a path's wildcard, any other `*` a product.
                 '*' if depth == 0 && !self.text[..self.at].ends_with('.') => break,
+                // `-` between two lowercase letters is part of a key (`joint-offsets`).
+                '-' if depth == 0 && self.hyphen_in_key() => {}
                 '+' | '-' | '/' | '(' | ')' | ',' if depth == 0 => break,
                 _ => {}
             }

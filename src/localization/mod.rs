@@ -377,14 +377,8 @@ impl<M: Kinematics> Localizer<M> {
             // Measurement.
             let truth =
                 self.measure(drive.output(), physical, &mut fk, sensing, k, &mut readings)?;
-            if let Some(b) = setup.belief.filter(|b| b.los.response.is_some()) {
-                readings.iter_mut().for_each(|r| *r = b.hit(*r));
-            }
             // Estimation.
-            let mut estimates = setup.estimator.estimate(setup.aim, &readings, &mut warm);
-            if let (Some(b), Ok(e)) = (setup.belief, estimates.result.as_mut()) {
-                e.pose = b.from_reading_frame(e.pose);
-            }
+            let estimates = setup.estimate(&mut readings, &mut warm);
             observer.measurement(&Measurement {
                 iteration: k,
                 aim: setup.aim,
@@ -419,12 +413,8 @@ impl<M: Kinematics> Localizer<M> {
             if k == cfg.max_iterations {
                 break;
             }
-            let ik = match setup.belief {
-                None => self.mechanism.inverse(&est.pose),
-                Some(b) => b.joints(&self.mechanism, &est.pose),
-            };
-            believed = match ik {
-                Ok(ik) => ik.joints,
+            believed = match setup.joints(&self.mechanism, &est.pose) {
+                Ok(q) => q,
                 Err(_) => return Err(Outcome::CorrectionUnreachable { iteration: k }),
             };
         }
@@ -517,6 +507,33 @@ struct Setup<'a, M> {
     estimator: Estimator,
     /// What the controller and the estimator work with (`None`: the model).
     belief: Option<&'a Belief<M>>,
+}
+
+impl<M: Kinematics> Setup<'_, M> {
+    /// The estimate of `readings` (through the believed response's inverse first, which
+    /// changes them in place), in the platform's frame under the belief.
+    fn estimate(
+        &self,
+        readings: &mut Readings,
+        warm: &mut EstimatorWarm,
+    ) -> crate::estimation::Estimates {
+        if let Some(b) = self.belief.filter(|b| b.los.response.is_some()) {
+            readings.iter_mut().for_each(|r| *r = b.hit(*r));
+        }
+        let mut estimates = self.estimator.estimate(self.aim, readings, warm);
+        if let (Some(b), Ok(e)) = (self.belief, estimates.result.as_mut()) {
+            e.pose = b.from_reading_frame(e.pose);
+        }
+        estimates
+    }
+
+    /// The joints the controller commands for `pose`: the model's IK, or the belief's.
+    fn joints(&self, model: &M, pose: &Pose) -> Result<JointsMm, crate::mechanism::IkError> {
+        match self.belief {
+            None => model.inverse(pose).map(|ik| ik.joints),
+            Some(b) => b.joints(model, pose).map(|ik| ik.joints),
+        }
+    }
 }
 
 /// The truth at a measurement: the true pose and its PSD frame (the readings there are in the

@@ -54,6 +54,9 @@ pub struct GroupStats {
     pub error: BTreeMap<String, Moments>,
     /// `((identified - true) / std_error)^2` of every parameter identified alone.
     pub normalized_squared: Moments,
+    /// `(identified - true)^2` of every parameter identified alone (the group's RMS error,
+    /// where its parameters share a unit).
+    pub squared_error: Moments,
 }
 
 /// The study's exact state.
@@ -101,6 +104,7 @@ impl CalibrationStats {
                 .entry(format!("{} [{}]", p.name, p.unit))
                 .or_default()
                 .add(p.error);
+            g.squared_error.add(p.error * p.error);
             if let Some(s) = p.std_error.filter(|s| *s > 0.0) {
                 g.normalized_squared.add((p.error / s).powi(2));
             }
@@ -131,6 +135,7 @@ impl CalibrationStats {
                 mine.error.entry(name.clone()).or_default().merge(m);
             }
             mine.normalized_squared.merge(&g.normalized_squared);
+            mine.squared_error.merge(&g.squared_error);
         }
         self.iterations.merge(&o.iterations);
         self.rank.merge(&o.rank);
@@ -167,7 +172,19 @@ impl CalibrationStats {
 
 impl GroupStats {
     fn summary(&self) -> GroupSummary {
+        // The unit of every key (`name [unit]`), where they share one.
+        let units: std::collections::BTreeSet<&str> = self
+            .error
+            .keys()
+            .filter_map(|k| k.rsplit_once(" [").map(|(_, u)| u.trim_end_matches(']')))
+            .collect();
+        let unit = (units.len() == 1).then(|| units.iter().next().map(|u| u.to_string()));
         GroupSummary {
+            rms_error: unit
+                .is_some()
+                .then(|| self.squared_error.mean().map(f64::sqrt))
+                .flatten(),
+            rms_error_unit: unit.flatten(),
             fitted: self.fitted,
             identified: self.identified,
             identified_share: (self.fitted > 0)
@@ -281,6 +298,11 @@ pub struct GroupSummary {
     pub mean_squared_normalized_error: Option<f64>,
     /// Values in that mean.
     pub normalized_count: u64,
+    /// The RMS of identified minus true over the group's parameters identified alone and the
+    /// trials (null when they have different units, as the 3xPPRS's lengths and angles).
+    pub rms_error: Option<f64>,
+    /// Its unit.
+    pub rms_error_unit: Option<String>,
     /// Per parameter (`name [unit]`): identified minus true.
     pub error: BTreeMap<String, ScalarSummary>,
 }

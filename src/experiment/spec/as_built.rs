@@ -425,6 +425,15 @@ pub(super) fn validate_los_keys(
         &[s.psd_distortion_per_mm2],
         bounded(1e-2),
     )?;
+    validate_los_sigmas(c, section, s)
+}
+
+/// `[sensing]`'s tolerances of the LOS system (in `section`).
+fn validate_los_sigmas(
+    c: &Checker,
+    section: &str,
+    s: &super::SensingSpec,
+) -> Result<(), SpecError> {
     for (key, v, max, what) in [
         (
             "source_offset_sigma_um",

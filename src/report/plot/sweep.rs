@@ -70,6 +70,7 @@ pub fn axis_label(key: &str) -> String {
         "psd_rotation_sigma_urad" => "PSD rotation sigma [urad]",
         "psd_scale_sigma" => "PSD scale sigma [-]",
         "psd_distortion_per_mm2" => "PSD distortion k [1/mm^2]",
+        "calibration_poses" => "calibration campaign poses [-]",
         _ => return key.to_string(),
     };
     label.to_string()
@@ -121,20 +122,43 @@ fn sweep_value(v: &serde_json::Value) -> Option<SweepValue> {
     }
 }
 
-/// The samples of a sweep summary, one per point in its order.
+/// The samples of a sweep summary, one per point in its order; a point with a calibration study
+/// gives two, its loop believing the model and its loop believing each trial's calibration (the
+/// named parameter `belief`, `"model"` or `"calibrated"`, labels their lines).
 pub fn sweep_samples(sweep: &SweepSummary) -> Vec<SweepSample> {
-    sweep
-        .points
-        .iter()
-        .map(|p| SweepSample {
+    let mut out = Vec::new();
+    for p in &sweep.points {
+        let s = &p.summary;
+        let mut first = SweepSample {
             values: p.values.clone(),
-            mean_iterations: p.summary.iterations.mean,
-            convergence_rate: p.summary.iterations.convergence_rate,
-            converged: p.summary.iterations.converged,
-            trials: p.summary.trials,
-            truly_within: p.summary.true_offset.within_tolerance.share_of_trials,
-        })
-        .collect()
+            mean_iterations: s.iterations.mean,
+            convergence_rate: s.iterations.convergence_rate,
+            converged: s.iterations.converged,
+            trials: s.trials,
+            truly_within: s.true_offset.within_tolerance.share_of_trials,
+        };
+        let Some(c) = &s.calibration else {
+            out.push(first);
+            continue;
+        };
+        let belief = |name: &str| {
+            let mut v = p.values.clone();
+            v.insert("belief".into(), SweepValue::Text(name.into()));
+            v
+        };
+        first.values = belief("model");
+        let l = &c.calibrated_loop;
+        out.push(first);
+        out.push(SweepSample {
+            values: belief("calibrated"),
+            mean_iterations: l.iterations.mean,
+            convergence_rate: l.iterations.convergence_rate,
+            converged: l.iterations.converged,
+            trials: l.outcomes.values().sum(),
+            truly_within: l.true_offset.within_tolerance.share_of_trials,
+        });
+    }
+    out
 }
 
 /// ` (numeric: a, b)`: the numeric parameters of a sample, for error messages.
