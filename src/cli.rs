@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use losloc::calibration::setup;
 use losloc::estimation::Method;
 use losloc::experiment::app::MAX_THREADS;
 use losloc::experiment::shard::Shard;
@@ -59,7 +60,7 @@ pub struct CampaignArgs {
     /// Experiment file (TOML): the machine, its tolerances, the sensing, the desired box.
     pub experiment: PathBuf,
     /// Measurement poses.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=setup::MAX_POSES as i64))]
     pub poses: u32,
     /// The trial whose machine is measured (its as-built draws).
     #[arg(long, default_value_t = 0)]

@@ -5,16 +5,20 @@
 //! ([`calibrate`]) fits the static as-built terms ([`params::Group`]) that explain the readings,
 //! on the forward model every trial runs ([`model`]), by Levenberg-Marquardt along the
 //! directions the readings determine ([`fit`]), and reports those it cannot determine by name.
+//! An experiment is resolved into these calls' inputs by [`setup`]; a campaign's files are
+//! written by [`files`].
 
 pub mod campaign;
 mod chi2;
 pub mod design;
+pub mod files;
 pub mod fit;
 pub mod model;
 pub mod params;
 pub mod readings;
 mod report;
 pub mod sections;
+pub mod setup;
 
 pub use chi2::survival as chi2_survival;
 pub use params::Group;

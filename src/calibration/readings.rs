@@ -215,8 +215,12 @@ fn row(text: &str, line: usize, l: &Layout) -> Result<RayReading, ReadingsError>
     })
 }
 
-/// Every row of a pose has the joints of its first row.
-fn check_poses(rows: &[(usize, RayReading)]) -> Result<(), ReadingsError> {
+/// Every row of a pose has the joints of its first row. `rows` carry their lines (or, for rows
+/// that come from no file, whatever numbers their caller names them by).
+///
+/// # Errors
+/// [`ReadingsError::PoseJointsDisagree`] for the first row that differs.
+pub fn check_poses(rows: &[(usize, RayReading)]) -> Result<(), ReadingsError> {
     let mut first: std::collections::BTreeMap<u64, (usize, [f64; 6])> = Default::default();
     for (line, r) in rows {
         let (first_line, q) = *first.entry(r.pose).or_insert((*line, r.q_mm));

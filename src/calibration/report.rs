@@ -7,7 +7,7 @@ use serde::Serialize;
 use super::fit::{FitResult, Split, RANK_RTOL};
 use super::model::{PoseRays, Problem};
 use super::params::{with_values, Parameter};
-use super::{chi2, Options, DEFAULT_SIGMA_MM};
+use super::{chi2, sections, Group, Options, DEFAULT_SIGMA_MM};
 use crate::as_built::MachineValues;
 use crate::mechanism::Kinematics;
 
@@ -286,6 +286,33 @@ impl Calibration {
         let mut s = serde_json::to_string_pretty(self)?;
         s.push('\n');
         Ok(s)
+    }
+
+    /// The fitted groups' values as an experiment fragment (`[machine]`, `[sensing]`:
+    /// `losloc calibrate --toml`), after comments naming the engine, the readings (`readings`,
+    /// as the caller names them), the rank and the parameters not identified alone.
+    pub fn toml(&self, readings: &str) -> String {
+        let groups: Vec<Group> = self.groups.iter().filter_map(|g| Group::parse(g)).collect();
+        let mut comments = vec![format!(
+            "losloc {} calibrate {readings}: rank {} of {} parameters",
+            env!("CARGO_PKG_VERSION"),
+            self.rank,
+            self.parameter_count
+        )];
+        let held: Vec<&str> = self
+            .parameters
+            .iter()
+            .filter(|p| !p.identified)
+            .map(|p| p.name.as_str())
+            .collect();
+        if !held.is_empty() {
+            comments.push(format!(
+                "not identified alone (one representative of their unidentifiable directions, \
+                 held at the start values there; see the report): {}",
+                held.join(", ")
+            ));
+        }
+        sections::toml_fragment(&self.values, &groups, &comments)
     }
 }
 

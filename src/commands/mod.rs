@@ -83,17 +83,11 @@ fn load_spec(path: Option<&Path>) -> Result<ExperimentSpec, Failure> {
 
 /// The experiment at `path`, of one machine: a `[sweep]` is refused (`command` names the
 /// command that needs one experiment).
-fn load_one_spec(path: &Path, command: &str) -> Result<ExperimentSpec, Failure> {
+fn load_one_spec(path: &Path, command: &'static str) -> Result<ExperimentSpec, Failure> {
     let spec = load_spec(Some(path))?;
-    match &spec.sweep {
-        Some(sweep) => Err(Failure::Usage(format!(
-            "{}: has a [sweep] of {} points; {command} measures one experiment's machine: set \
-             the point's values in a copy without [sweep]",
-            path.display(),
-            sweep.len()
-        ))),
-        None => Ok(spec),
-    }
+    losloc::calibration::setup::one_machine(&spec, command)
+        .map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
+    Ok(spec)
 }
 
 /// Runs the command.
