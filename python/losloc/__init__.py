@@ -14,6 +14,10 @@ grids under ``summary["maps"]``), :func:`trials` (the per-trial rows of
 ``losloc run --trials-out`` as numpy columns), :func:`trial` (``losloc trial --json``; its
 defaults: :func:`trial_defaults`), :func:`resolve` (an experiment with its defaults filled in),
 :func:`design` (the target layout of ``losloc design``, with numpy arrays).
+Calibration (docs/calibration.md): :func:`campaign` (a simulated campaign of ``losloc campaign``,
+its readings as numpy columns, its drawn truth, ``write`` for the readings file) and
+:func:`calibrate` (``losloc calibrate``: the as-built values fitted to readings, the report as a
+:class:`Calibration` with ``to_dict``, ``to_json`` and ``toml``).
 Hardware pieces: :class:`Mechanism` (``ik``, ``fk``), :func:`aim`, :func:`read`, :func:`estimate`.
 
 Bad input raises ``ValueError`` with the CLI's message (the key path and the value), a missing
@@ -24,10 +28,15 @@ batch at its next wave and raises ``KeyboardInterrupt``. Each function's docstri
 
 from ._losloc import (
     Aim,
+    Calibration,
+    Campaign,
     EstimationError,
     Mechanism,
+    Parameter,
     __version__,
     aim,
+    calibrate,
+    campaign,
     design,
     estimate,
     read,
@@ -40,10 +49,15 @@ from ._losloc import (
 
 __all__ = [
     "Aim",
+    "Calibration",
+    "Campaign",
     "EstimationError",
     "Mechanism",
+    "Parameter",
     "__version__",
     "aim",
+    "calibrate",
+    "campaign",
     "design",
     "estimate",
     "read",

@@ -393,6 +393,12 @@ pub fn finite<T: AsRef<[f64]>>(name: &str, values: T) -> PyResult<T> {
     }
 }
 
+/// A column of numbers (shape `(N,)`) from an array-like; `what` says what they are.
+pub fn column(name: &str, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    let (_, v) = numbers(name, obj, &[None], what)?;
+    Ok(v)
+}
+
 /// Six numbers (shape `(6,)`) from an array-like; `what` says what they are.
 pub fn six(name: &str, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 6]> {
     let (_, v) = numbers(name, obj, &[Some(6)], what)?;

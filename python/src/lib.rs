@@ -3,6 +3,8 @@
 //! gives their types.
 
 mod batch;
+mod calibrate;
+mod campaign;
 mod convert;
 mod design;
 mod maps;
@@ -28,6 +30,11 @@ fn _losloc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::trial_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(batch::resolve, m)?)?;
     m.add_function(wrap_pyfunction!(design::design, m)?)?;
+    m.add_function(wrap_pyfunction!(campaign::campaign, m)?)?;
+    m.add_class::<campaign::Campaign>()?;
+    m.add_function(wrap_pyfunction!(calibrate::calibrate, m)?)?;
+    m.add_class::<calibrate::Calibration>()?;
+    m.add_class::<calibrate::Parameter>()?;
     m.add_class::<model::Mechanism>()?;
     m.add_class::<model::Aim>()?;
     m.add_function(wrap_pyfunction!(model::aim, m)?)?;

@@ -68,6 +68,16 @@ def test_trial_arguments_default_to_none_meaning_the_clis_defaults(cli):
 def test_joints_are_named_as_the_mechanism_names_them():
     assert losloc.Mechanism().joint_names == ("s1", "s2", "s3", "u1", "u2", "u3")
     assert losloc.Mechanism("6-UPS").joint_names == ("l1", "l2", "l3", "l4", "l5", "l6")
+    # The readings file of a calibration (docs/calibration.md) names its joint columns q1..q6
+    # whatever the mechanism: those columns' bindings and the stub's Campaign class may.
+    columns = {"campaign.rs", "calibrate.rs"}
     sources = [pathlib.Path(losloc.__file__), STUB, *STUB.parents[1].glob("src/*.rs")]
     for path in sources:
-        assert not re.search(r"\bq[1-6]\b", path.read_text()), f"{path.name} names a joint q1..q6"
+        if path.name in columns:
+            continue
+        text = path.read_text()
+        if path == STUB:
+            stub = ast.parse(text)
+            campaign = next(n for n in stub.body if getattr(n, "name", None) == "Campaign")
+            text = text.replace(ast.get_source_segment(text, campaign), "")
+        assert not re.search(r"\bq[1-6]\b", text), f"{path.name} names a joint q1..q6"
