@@ -10,6 +10,7 @@
 //! summaries echo.
 
 pub mod app;
+pub mod calibration;
 pub mod rows;
 pub mod runner;
 pub mod shard;

@@ -157,7 +157,7 @@ impl<'a, M: Kinematics> TrialContext<'a, M> {
         };
         let machine = localizer.machine::<streams::TrialRng>(None);
         let belief = spec.calibrated.as_ref().map(|c| c.values_on(m).belief(m));
-        let study = Study::of(spec, &localizer);
+        let study = Study::of(spec, &localizer, home);
         TrialContext {
             spec,
             home,

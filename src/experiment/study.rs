@@ -8,9 +8,10 @@ use crate::as_built::{BuildError, Built, MachineValues, Tolerances};
 use crate::calibration::campaign::{self, CampaignError, Design};
 use crate::calibration::readings::RayReading;
 use crate::calibration::{self, Calibration, CalibrationError, Options, Start};
-use crate::draws::sampling::PoseBox;
 use crate::draws::streams;
-use crate::experiment::spec::{CalibrationSpec, ExperimentSpec, PoseSource};
+use crate::experiment::calibration as setup;
+use crate::experiment::spec::{CalibrationSpec, ExperimentSpec};
+use crate::geometry::Pose;
 use crate::localization::{Localizer, TrialInput, TrialResult};
 use crate::mechanism::Kinematics;
 use crate::summary::calibration::{CalibrationStats, FitRecord, ParameterError};
@@ -24,39 +25,22 @@ pub(super) struct Study {
 }
 
 impl Study {
-    /// The study of `spec` on `loc` (`None`: no `[calibration]`, or no random poses).
-    pub(super) fn of<M: Kinematics>(spec: &ExperimentSpec, loc: &Localizer<M>) -> Option<Study> {
+    /// The study of `spec` on `loc`, its poses around `home` (`None`: no `[calibration]`, or no
+    /// random poses), resolved as `losloc campaign` and `losloc calibrate` resolve an experiment
+    /// ([`super::calibration`]).
+    pub(super) fn of<M: Kinematics>(
+        spec: &ExperimentSpec,
+        loc: &Localizer<M>,
+        home: Pose,
+    ) -> Option<Study> {
         let s: &CalibrationSpec = spec.calibration.as_ref()?;
-        let PoseSource::Random(r) = &spec.poses else {
-            return None;
-        };
-        let noise = loc.sensing.noise;
+        let design = setup::design(spec, 0, s.poses as usize, s.d_optimal()).ok()?;
+        let start = setup::start(loc);
         Some(Study {
-            design: Design {
-                home: loc.mechanism.home_pose(),
-                pose_box: PoseBox {
-                    half_width_mm: r.desired_half_width_mm,
-                    half_width_deg: r.desired_half_width_deg,
-                },
-                margin_mm: r.joint_margin_mm,
-                max_draws: r.max_draws,
-                seed: spec.seed,
-                index: 0,
-                poses: s.poses as usize,
-                d_optimal: s.d_optimal(),
-            },
-            options: Options {
-                groups: s.groups(),
-                holdout: 0,
-                sensor_sigma_mm: (!noise.is_exact())
-                    .then(|| noise.reading_sigma_mm(spec.mechanism.source_distance_mm())),
-            },
-            start_values: loc.as_built.values::<_, streams::TrialRng>(
-                &loc.mechanism,
-                loc.actuation.eta,
-                None,
-            ),
-            tolerances: loc.as_built.tolerances,
+            design: Design { home, ..design },
+            options: setup::options(spec, loc, s.groups(), 0),
+            start_values: start.values,
+            tolerances: start.tolerances,
         })
     }
 
