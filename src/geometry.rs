@@ -292,6 +292,18 @@ impl Pose {
     pub fn is_finite(&self) -> bool {
         self.0.iter().all(|v| v.is_finite())
     }
+    /// The world angular velocity per radian of each angle `(gamma, beta, alpha)`: `R e_x`,
+    /// `Rz(alpha) e_y`, `e_z` (`dR / d angle_k = [w_k]x R` for `R = Rz Ry Rx`).
+    pub fn angle_axes(&self) -> [Vec3; 3] {
+        let [_, _, _, g, b, a] = self.0;
+        let rot = Rot3::from_euler_xyz(g.to_radians(), b.to_radians(), a.to_radians());
+        let (sa, ca) = a.to_radians().sin_cos();
+        [
+            rot.column(0),
+            Vec3::new(-sa, ca, 0.0),
+            Vec3::new(0.0, 0.0, 1.0),
+        ]
+    }
 }
 
 /// Wraps an angle in degrees into (-180, 180].

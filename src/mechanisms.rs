@@ -11,8 +11,8 @@
 use crate::geometry::{Isometry, Pose};
 use crate::hexapod::{HexWarm, Hexapod};
 use crate::mechanism::{
-    BuildError, FkError, ForwardSolution, GeometryValues, IkError, IkSolution, JointsMm,
-    Kinematics, RoundTrip,
+    BuildError, DerivativeError, FkError, ForwardSolution, GeometryValues, IkError, IkSolution,
+    JointDerivatives, JointsMm, Kinematics, RoundTrip,
 };
 use crate::pprs::{FkWarm, Pprs};
 
@@ -175,12 +175,76 @@ impl Kinematics for Mechanism {
             Mechanism::Hexapod(m) => m.built(geometry).map(|(b, s)| (Mechanism::Hexapod(b), s)),
         }
     }
+
+    /// The variant's own; a machine of another variant is [`DerivativeError::OtherKind`].
+    fn joint_derivatives(
+        &self,
+        machine: &Mechanism,
+        geometry: &GeometryValues,
+        poses: &[Pose],
+        with_geometry: bool,
+    ) -> Result<Vec<JointDerivatives>, DerivativeError> {
+        match (self, machine) {
+            (Mechanism::Pprs(m), Mechanism::Pprs(b)) => {
+                m.joint_derivatives(b, geometry, poses, with_geometry)
+            }
+            (Mechanism::Hexapod(m), Mechanism::Hexapod(b)) => {
+                m.joint_derivatives(b, geometry, poses, with_geometry)
+            }
+            _ => Err(DerivativeError::OtherKind),
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::mechanism::Extent;
+
+    /// The closed forms of both mechanisms against the default's central differences of the IK
+    /// and of the build, on a machine built otherwise than modelled, at a pose away from home.
+    #[test]
+    fn closed_form_joint_derivatives_are_the_central_differences() {
+        for model in [
+            Mechanism::Pprs(Pprs::paper()),
+            Mechanism::Hexapod(Hexapod::default_geometry()),
+        ] {
+            let mut geometry = model.geometry();
+            let mean = geometry;
+            for (i, v) in geometry.as_mut_slice().iter_mut().enumerate() {
+                *v += model.geometry_sigma(0.05, i, &mean) * ((i as f64) * 2.3).cos();
+            }
+            let machine = model.built(&geometry).unwrap().0;
+            let mut pose = model.home_pose();
+            for (i, v) in pose.0.iter_mut().enumerate() {
+                *v += [1.5, -2.0, 1.0, 2.0, -1.5, 3.0][i];
+            }
+            let exact = model
+                .joint_derivatives(&machine, &geometry, &[pose], true)
+                .unwrap();
+            let by_differences = crate::mechanism::derivatives::by_differences(
+                &model,
+                &machine,
+                &geometry,
+                &[pose],
+                true,
+            )
+            .unwrap();
+            let (a, b) = (&exact[0], &by_differences[0]);
+            let rows = a.pose.iter().zip(&b.pose);
+            let columns = a.geometry.iter().zip(&b.geometry).take(geometry.len());
+            let scale = b.pose.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (x, y) in rows.chain(columns) {
+                for (u, v) in x.iter().zip(y) {
+                    assert!(
+                        (u - v).abs() <= 1e-7 * scale,
+                        "{}: {u} against {v}",
+                        model.kind()
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn both_mechanisms_round_trip_through_the_seam() {

@@ -4,11 +4,13 @@
 //! Newton from home) for the admissibility's round trip, within [`ROUND_TRIP_TOL`].
 
 use super::{
-    HexFkError, HexIkError, HexWarm, Hexapod, HexapodError, HexapodGeometry, HexapodParams,
+    check_legs, HexFkError, HexIkError, HexWarm, Hexapod, HexapodError, HexapodGeometry,
+    HexapodParams,
 };
 use crate::geometry::Pose;
 use crate::mechanism::{
-    self, BuildError, FkError, ForwardSolution, GeometryValues, IkSolution, JointsMm, Kinematics,
+    self, BuildError, DerivativeError, FkError, ForwardSolution, GeometryValues, IkSolution,
+    JointDerivatives, JointsMm, Kinematics,
 };
 
 /// The `kind` of `[mechanism]` for the hexapod.
@@ -149,6 +151,62 @@ impl Kinematics for Hexapod {
         let shift = std::array::from_fn(|i| model[i] - own[i]);
         Ok((machine, shift))
     }
+
+    /// In closed form: less the shift, leg `i`'s joint is `|d_i| - l0_i` with the model's home
+    /// legs, `d_i = R p_i + t - b_i`, so row `i` of `dG/dP` is `n_i` on the position and
+    /// `((R p_i) x n_i) . w_k` on angle `k` ([`Pose::angle_axes`], per degree). A datasheet base
+    /// joint `(a, b, c)` stands at `(a, D + H - c, b)` and a platform joint at `(a, -c, b)`, so
+    /// joint `i` moves by `(-n_x, -n_z, n_y)` per `(a, b, c)` of `b_i` and by `(m_x, m_z, -m_y)`
+    /// of `p_i`, `m = R^T n_i`.
+    fn joint_derivatives(
+        &self,
+        machine: &Hexapod,
+        geometry: &GeometryValues,
+        poses: &[Pose],
+        with_geometry: bool,
+    ) -> Result<Vec<JointDerivatives>, DerivativeError> {
+        let with_geometry = with_geometry && geometry.len() == 36;
+        poses
+            .iter()
+            .map(|pose| leg_derivatives(machine, pose, with_geometry))
+            .collect()
+    }
+}
+
+/// [`Kinematics::joint_derivatives`] of the hexapod at one pose.
+fn leg_derivatives(
+    machine: &Hexapod,
+    pose: &Pose,
+    with_geometry: bool,
+) -> Result<JointDerivatives, DerivativeError> {
+    if !pose.is_finite() {
+        return Err(mechanism::IkError::from(HexIkError::NonFinite).into());
+    }
+    let iso = pose.to_isometry();
+    let legs = machine.legs(&iso);
+    check_legs(&legs).map_err(mechanism::IkError::from)?;
+    let axes = pose.angle_axes();
+    let mut out = JointDerivatives::ZERO;
+    for (i, leg) in legs.iter().enumerate() {
+        let n = leg.d * (1.0 / leg.length_mm);
+        let moment = leg.arm.cross(n);
+        let row = &mut out.pose[i];
+        row[..3].copy_from_slice(&n.0);
+        for k in 0..3 {
+            row[3 + k] = moment.dot(axes[k]).to_radians();
+        }
+        if with_geometry {
+            let m = iso.rot.apply_transpose(n);
+            let ([nx, ny, nz], [mx, my, mz]) = (n.0, m.0);
+            for (j, v) in [-nx, -nz, ny].into_iter().enumerate() {
+                out.geometry[3 * i + j][i] = v;
+            }
+            for (j, v) in [mx, mz, -my].into_iter().enumerate() {
+                out.geometry[18 + 3 * i + j][i] = v;
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// The hexapod's FK failure as the shared [`FkError`].

@@ -16,11 +16,13 @@
 
 mod admissibility;
 mod build;
+pub mod derivatives;
 mod error;
 mod joints;
 
 pub use admissibility::{round_trips, Admissibility, Extent, RoundTrip};
 pub use build::{BuildError, GeometryValues, MAX_GEOMETRY};
+pub use derivatives::{DerivativeError, JointDerivatives};
 pub use error::{FkError, IkError};
 pub use joints::{joints_within, JointLimitError, JointsMm};
 
@@ -188,5 +190,27 @@ pub trait Kinematics: Sync {
     {
         let _ = geometry;
         Err(BuildError::Unsupported)
+    }
+
+    /// At each of `poses`, the derivatives of the joints that place `machine` (this model built
+    /// to `geometry`, or the model itself) there, less the build's shift, with respect to the
+    /// pose and (with `with_geometry`) to the geometry values: what a calibration's Jacobian
+    /// takes through the FK by the implicit function theorem ([`derivatives`]). Default:
+    /// central differences ([`derivatives::by_differences`]); a mechanism may write them in
+    /// closed form, never differently.
+    ///
+    /// # Errors
+    /// When the IK fails near a pose, or a nearby machine cannot be built.
+    fn joint_derivatives(
+        &self,
+        machine: &Self,
+        geometry: &GeometryValues,
+        poses: &[Pose],
+        with_geometry: bool,
+    ) -> Result<Vec<JointDerivatives>, DerivativeError>
+    where
+        Self: Sized,
+    {
+        derivatives::by_differences(self, machine, geometry, poses, with_geometry)
     }
 }

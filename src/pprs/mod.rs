@@ -16,6 +16,7 @@ use crate::linalg;
 use crate::mechanism::{self, BuildError, FkError, JointsMm};
 
 mod admissibility;
+mod derivatives;
 mod params;
 mod seam;
 
