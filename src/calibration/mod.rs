@@ -10,6 +10,7 @@ pub mod campaign;
 mod chi2;
 pub mod design;
 pub mod fit;
+mod jacobian;
 pub mod model;
 pub mod params;
 pub mod readings;

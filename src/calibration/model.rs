@@ -6,8 +6,8 @@
 //! functions an exact trial reading runs.
 
 use crate::as_built::{Built, MachineValues};
-use crate::geometry::{Isometry, Vec3};
-use crate::mechanism::{FkError, JointsMm, Kinematics};
+use crate::geometry::{Isometry, Pose, Vec3};
+use crate::mechanism::{DerivativeError, FkError, JointsMm, Kinematics};
 use crate::sensing::front_hit;
 
 use super::params::{with_values, Parameter};
@@ -74,6 +74,15 @@ pub enum PredictionError {
         /// Why.
         error: FkError,
     },
+    /// The derivatives through the FK cannot be taken.
+    #[error("the derivatives of the FK cannot be taken: {0}")]
+    Derivative(#[from] DerivativeError),
+    /// The joints' derivative with respect to the pose (`dG/dP`) is singular at a pose.
+    #[error("the FK of pose {pose} is singular: its joints' derivative cannot be inverted")]
+    Singular {
+        /// The pose's number.
+        pose: u64,
+    },
     /// A ray does not meet the PSD's face.
     #[error("ray {ray} of pose {pose} does not meet the PSD's face")]
     Miss {
@@ -100,9 +109,9 @@ impl<M: Kinematics> Problem<'_, M> {
         Ok(with_values(self.params, &self.base, theta).build(self.model)?)
     }
 
-    /// The PSD frame (`world_from_psd`) of every pose on `built`: the FK of `q + shift`, cold
-    /// from home (a pure function of the values, whatever was solved before).
-    pub fn psd_frames(&self, built: &Built<M>) -> Result<Vec<Isometry>, PredictionError> {
+    /// The platform's true pose at every pose on `built`: the FK of `q + shift`, cold from home
+    /// (a pure function of the values, whatever was solved before).
+    pub fn true_poses(&self, built: &Built<M>) -> Result<Vec<Pose>, PredictionError> {
         let m = built.mechanism(self.model);
         self.poses
             .iter()
@@ -113,9 +122,19 @@ impl<M: Kinematics> Problem<'_, M> {
                         error,
                     }
                 })?;
-                Ok(m.world_from_psd(&sol.pose.to_isometry()))
+                Ok(sol.pose)
             })
             .collect()
+    }
+
+    /// The PSD frame (`world_from_psd`) of every pose on `built` ([`Problem::true_poses`]).
+    pub fn psd_frames(&self, built: &Built<M>) -> Result<Vec<Isometry>, PredictionError> {
+        let m = built.mechanism(self.model);
+        Ok(self
+            .true_poses(built)?
+            .iter()
+            .map(|pose| m.world_from_psd(&pose.to_isometry()))
+            .collect())
     }
 
     /// The whitened residuals `(predicted - read) / sigma` of every ray on `built`, whose poses'
@@ -152,9 +171,10 @@ impl<M: Kinematics> Problem<'_, M> {
     }
 
     /// The Jacobian of the whitened residuals at `theta` by central differences (column-major:
-    /// column `j` at `j * len()`). A parameter of the LOS system reuses the PSD frames of
-    /// `theta` (it does not move the platform).
-    pub fn jacobian(&self, theta: &[f64]) -> Result<Vec<f64>, PredictionError> {
+    /// column `j` at `j * len()`), each parameter moved by its step: the reference that
+    /// [`Problem::jacobian`] (closed form) is checked against. A parameter of the LOS system
+    /// reuses the PSD frames of `theta` (it does not move the platform).
+    pub fn central_jacobian(&self, theta: &[f64]) -> Result<Vec<f64>, PredictionError> {
         let n = self.len();
         let frames = self.psd_frames(&self.machine(theta)?)?;
         let mut jac = vec![0.0; n * theta.len()];
