@@ -9,12 +9,14 @@
 //! fit moves only along the first: `theta = start + D^-1 V_r z`, so every unidentifiable
 //! direction stays at its start value. LM on `z`: `(Jz^T Jz + lambda diag(Jz^T Jz)) dz = -Jz^T r`
 //! (Marquardt 1963), with the damping schedule and the stop reasons the `ml` estimator's fit uses
-//! too (`crate::linalg::lm`: [`Damping`], [`Termination`]). The covariance of the identified
+//! too (`crate::linalg::lm`: [`Damping`], [`Termination`]), and one more: the step taken where
+//! the Gauss-Newton decrement `g^T A^-1 g` (`A = Jz^T Jz`, `g = Jz^T r`) is at most
+//! `DECREMENT_TOL` is the last. The covariance of the identified
 //! values is `D^-1 V_r (Jz^T Jz)^-1 V_r^T D^-1` (the Gauss-Newton approximation; Jz with the
 //! prior's rows).
 
 use faer::linalg::solvers::Solve;
-use faer::{Mat, Side};
+use faer::{Mat, MatRef, Side};
 
 use crate::linalg::lm::Damping;
 pub use crate::linalg::lm::Termination;
@@ -23,10 +25,11 @@ use super::model::{PredictionError, Problem};
 use crate::mechanism::Kinematics;
 
 /// Rank threshold: a singular value of the column-scaled data Jacobian below this times the
-/// largest is a direction the readings do not determine. The central-difference Jacobian is
-/// accurate to about 1e-8 of its columns (the FK's 1e-12 mm over the 1e-3 mm step), so an exact
-/// degeneracy shows as about 1e-9; a combination this weakly determined would need readings
-/// 1e6 times more precise than their sigma to be known to one sigma.
+/// largest is a direction the readings do not determine. The closed-form Jacobian is exact to
+/// the FK's rounding (1e-12 mm at one FK per pose), so an exact degeneracy shows at the
+/// rounding level (1e-15 or an exact zero; the central differences showed it at about 1e-11); a
+/// combination this weakly determined would need readings 1e6 times more precise than their
+/// sigma to be known to one sigma.
 pub const RANK_RTOL: f64 = 1e-6;
 
 /// Most LM iterations (per split).
@@ -44,6 +47,13 @@ const STEP_RTOL: f64 = 1e-12;
 
 /// Stop when an accepted step lowers the cost by at most this share of it.
 const COST_RTOL: f64 = 1e-14;
+
+/// Stop after a step taken where the full Gauss-Newton step would lower the cost (a chi-square)
+/// by at most this: the values are then within `1e-5` of their standard errors of the minimum
+/// of the linearized cost, and the step taken brings them nearer. Above the rounding of the FK
+/// (1e-12 mm) in the readings' sigma down to 1 nm, whose noise the fit would otherwise follow
+/// with steps that lower the cost by rounding only, each at the price of a Jacobian.
+const DECREMENT_TOL: f64 = 1e-10;
 
 /// The split of parameter space at some values.
 #[derive(Clone, Debug, PartialEq)]
@@ -189,9 +199,9 @@ impl<M: Kinematics> Problem<'_, M> {
         Ok(Point { theta, data, cost })
     }
 
-    /// The reduced Jacobian `[J; P] B` (row-major is not needed: faer column-major) and the
-    /// residual vector `[r; prior]`, with `B = D^-1 V_r`.
-    fn reduced(&self, jac: &[f64], at: &Point, start: &[f64], s: &Split) -> (Mat<f64>, Mat<f64>) {
+    /// The reduced system of the Jacobian `jac` at `at`: `Jz = [J; P] B` (`B = D^-1 V_r`, the
+    /// prior's rows `P`), `A = Jz^T Jz` and `g = Jz^T [r; prior]`.
+    fn reduced(&self, jac: &[f64], at: &Point, start: &[f64], s: &Split) -> Reduced {
         let n = at.data.len();
         let p = s.params();
         let prior: Vec<(usize, f64)> = self
@@ -200,13 +210,14 @@ impl<M: Kinematics> Problem<'_, M> {
             .enumerate()
             .filter_map(|(j, q)| q.prior_sigma.map(|sd| (j, sd)))
             .collect();
-        let b = |j: usize, k: usize| s.vector(k)[j] / s.scales[j];
+        let b = Mat::from_fn(p, s.rank, |j, k| s.vector(k)[j] / s.scales[j]);
+        let data = MatRef::from_column_major_slice(jac, n, p) * &b;
         let jz = Mat::from_fn(n + prior.len(), s.rank, |i, k| {
             if i < n {
-                (0..p).map(|j| jac[j * n + i] * b(j, k)).sum()
+                data[(i, k)]
             } else {
                 let (j, sd) = prior[i - n];
-                b(j, k) / sd
+                b[(j, k)] / sd
             }
         });
         let prior_r: Vec<f64> = self.prior_rows(&at.theta, start).collect();
@@ -217,7 +228,14 @@ impl<M: Kinematics> Problem<'_, M> {
                 prior_r[i - n]
             }
         });
-        (jz, r)
+        let a = jz.transpose() * &jz;
+        let g = jz.transpose() * &r;
+        Reduced {
+            decrement: decrement(&a, &g),
+            jz,
+            a,
+            g,
+        }
     }
 
     /// The LM fit from `start` (the prior's mean too). When the rank at the solution differs
@@ -241,9 +259,9 @@ impl<M: Kinematics> Problem<'_, M> {
             let again = here.rank != s.rank && resplits < MAX_RESPLITS;
             s = here;
             if !again {
-                let (jz, _) = self.reduced(&jac, &at, start, &s);
+                let reduced = self.reduced(&jac, &at, start, &s);
                 return Ok(FitResult {
-                    covariance: covariance(&jz, &s),
+                    covariance: covariance(&reduced.jz, &s),
                     theta: at.theta,
                     residuals: at.data,
                     rank_at_start,
@@ -257,7 +275,8 @@ impl<M: Kinematics> Problem<'_, M> {
         }
     }
 
-    /// The LM iterations on the identifiable directions of `s` (fixed at the start).
+    /// The LM iterations on the identifiable directions of `s` (fixed at the start). The reduced
+    /// system is made once per Jacobian: a rejected step only solves it again with more damping.
     fn iterate(
         &self,
         mut at: Point,
@@ -268,24 +287,30 @@ impl<M: Kinematics> Problem<'_, M> {
         let mut damping = Damping::START;
         let mut travelled = vec![0.0; s.rank];
         let mut jac_current = true;
+        let mut system: Option<Reduced> = None;
         for it in 0..MAX_ITERATIONS {
             if at.data.iter().all(|r| r.abs() <= RESIDUAL_FLOOR) {
                 return Ok((at, it, Termination::CostFloor));
             }
             if !jac_current {
                 jac = self.jacobian(&at.theta)?;
+                jac_current = true;
             }
-            let (jz, r) = self.reduced(&jac, &at, start, s);
-            let Some(dz) = damped_step(&jz, &r, damping.lambda()) else {
+            let sys = match system.take() {
+                Some(sys) => sys,
+                None => self.reduced(&jac, &at, start, s),
+            };
+            let Some(dz) = damped_step(&sys, damping.lambda()) else {
                 if !damping.singular() {
                     return Ok((at, it + 1, Termination::DampingLimit));
                 }
-                jac_current = true;
+                system = Some(sys);
                 continue;
             };
             let norm_travelled = travelled.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let step = dz.iter().map(|v| v * v).sum::<f64>().sqrt();
             let small =
-                dz.iter().map(|v| v * v).sum::<f64>().sqrt() <= STEP_RTOL * (1.0 + norm_travelled);
+                step <= STEP_RTOL * (1.0 + norm_travelled) || sys.decrement <= DECREMENT_TOL;
             let theta: Vec<f64> = (0..s.params())
                 .map(|j| {
                     let d: f64 = (0..s.rank).map(|k| s.vector(k)[j] * dz[k]).sum();
@@ -308,7 +333,7 @@ impl<M: Kinematics> Problem<'_, M> {
                 }
                 None if small => return Ok((at, it + 1, Termination::SmallStep)),
                 None => {
-                    jac_current = true;
+                    system = Some(sys);
                     if !damping.rejected() {
                         return Ok((at, it + 1, Termination::DampingLimit));
                     }
@@ -319,15 +344,42 @@ impl<M: Kinematics> Problem<'_, M> {
     }
 }
 
-/// The damped Gauss-Newton step `(A + lambda diag A) dz = -Jz^T r`, `A = Jz^T Jz`; `None` when
-/// the system is not positive definite.
-fn damped_step(jz: &Mat<f64>, r: &Mat<f64>, lambda: f64) -> Option<Vec<f64>> {
-    let k = jz.ncols();
+/// The reduced system of one Jacobian ([`Problem::reduced`]).
+struct Reduced {
+    jz: Mat<f64>,
+    a: Mat<f64>,
+    g: Mat<f64>,
+    /// `g^T A^-1 g`: what the full Gauss-Newton step would take off the cost (infinite when `A`
+    /// is not positive definite).
+    decrement: f64,
+}
+
+/// The Gauss-Newton decrement `g^T A^-1 g` of `a` and `g`; infinite when `a` is not positive
+/// definite.
+fn decrement(a: &Mat<f64>, g: &Mat<f64>) -> f64 {
+    if a.ncols() == 0 {
+        return 0.0;
+    }
+    let Ok(llt) = a.llt(Side::Lower) else {
+        return f64::INFINITY;
+    };
+    let x = llt.solve(g);
+    let d: f64 = (0..a.ncols()).map(|i| g[(i, 0)] * x[(i, 0)]).sum();
+    if d.is_finite() {
+        d.max(0.0)
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The damped Gauss-Newton step `(A + lambda diag A) dz = -g` of the reduced system; `None` when
+/// it is not positive definite.
+fn damped_step(sys: &Reduced, lambda: f64) -> Option<Vec<f64>> {
+    let (a, g) = (&sys.a, &sys.g);
+    let k = a.ncols();
     if k == 0 {
         return Some(Vec::new());
     }
-    let a = jz.transpose() * jz;
-    let g = jz.transpose() * r;
     let damped = Mat::from_fn(k, k, |i, j| {
         if i == j {
             a[(i, j)] + lambda * a[(i, j)]
