@@ -201,14 +201,12 @@ mod tests {
     use super::*;
     use crate::mechanism::Extent;
 
-    /// The closed forms of both mechanisms against the default's central differences of the IK
-    /// and of the build, on a machine built otherwise than modelled, at a pose away from home.
+    /// The hexapod's closed form against the default's central differences of the IK and of the
+    /// build, on a machine built otherwise than modelled, at a pose away from home.
     #[test]
     fn closed_form_joint_derivatives_are_the_central_differences() {
-        for model in [
-            Mechanism::Pprs(Pprs::paper()),
-            Mechanism::Hexapod(Hexapod::default_geometry()),
-        ] {
+        {
+            let model = Mechanism::Hexapod(Hexapod::default_geometry());
             let mut geometry = model.geometry();
             let mean = geometry;
             for (i, v) in geometry.as_mut_slice().iter_mut().enumerate() {

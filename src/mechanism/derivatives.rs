@@ -5,7 +5,7 @@
 //! `dP = (dG/dP)^-1 (d offset - dG/dg dg)`: what [`Kinematics::joint_derivatives`] gives is
 //! `dG/dP` and `dG/dg` at each pose. Default: central differences of [`Kinematics::inverse`]
 //! (and of [`Kinematics::built`] for the geometry), so a mechanism of a user's own needs nothing
-//! more; the shipped mechanisms write them in closed form.
+//! more; the hexapod writes them in closed form (the 3xPPRS takes the default).
 
 use super::{BuildError, GeometryValues, IkError, Kinematics, MAX_GEOMETRY};
 use crate::geometry::Pose;

@@ -16,7 +16,6 @@ use crate::linalg;
 use crate::mechanism::{self, BuildError, FkError, JointsMm};
 
 mod admissibility;
-mod derivatives;
 mod params;
 mod seam;
 

@@ -5,8 +5,7 @@
 use super::{FkWarm, IkError, IkSolution, Pprs, JOINT_NAMES};
 use crate::geometry::{Isometry, Pose};
 use crate::mechanism::{
-    self, BuildError, DerivativeError, FkError, ForwardSolution, GeometryValues, JointDerivatives,
-    JointsMm, Kinematics, RoundTrip,
+    self, BuildError, FkError, ForwardSolution, GeometryValues, JointsMm, Kinematics, RoundTrip,
 };
 
 /// The `kind` of `[mechanism]` for the 3xPPRS.
@@ -100,20 +99,5 @@ impl Kinematics for Pprs {
                 reason: "wrong number of values",
             })?;
         Ok((self.with_chain_geometry(&g)?, [0.0; 6]))
-    }
-
-    /// In closed form (`derivatives.rs`).
-    fn joint_derivatives(
-        &self,
-        machine: &Pprs,
-        geometry: &GeometryValues,
-        poses: &[Pose],
-        with_geometry: bool,
-    ) -> Result<Vec<JointDerivatives>, DerivativeError> {
-        let with_geometry = with_geometry && geometry.len() == 9;
-        poses
-            .iter()
-            .map(|pose| machine.joint_derivatives_at(pose, with_geometry))
-            .collect()
     }
 }
