@@ -15,7 +15,7 @@
 use crate::as_built::Built;
 use crate::geometry::{Isometry, Pose, Rot3, Vec3};
 use crate::linalg::LuFactors;
-use crate::mechanism::{JointDerivatives, Kinematics};
+use crate::mechanism::{DerivativeError, JointDerivatives, Kinematics};
 use crate::sensing::PsdResponse;
 
 use super::model::{PredictionError, Problem, Ray};
@@ -166,11 +166,21 @@ impl<M: Kinematics> Problem<'_, M> {
             .collect();
         let with_geometry = platform.iter().any(|s| matches!(s, Slot::Geometry(_)));
         let derivatives = if platform.is_empty() {
-            vec![JointDerivatives::ZERO; poses.len()]
+            Some(vec![JointDerivatives::ZERO; poses.len()])
         } else {
-            self.model
-                .joint_derivatives(m, &values.geometry, &poses, with_geometry)?
+            match self
+                .model
+                .joint_derivatives(m, &values.geometry, &poses, with_geometry)
+            {
+                Ok(d) => Some(d),
+                Err(DerivativeError::NotTheFkInverse) => None,
+                Err(e) => return Err(e.into()),
+            }
         };
+        // Declined: the platform's columns by central differences through the FK.
+        let through_fk = derivatives.is_none();
+        let derivatives = derivatives.unwrap_or_else(|| vec![JointDerivatives::ZERO; poses.len()]);
+        let platform = if through_fk { Vec::new() } else { platform };
         let mount_jr = right_jacobian(Vec3(values.los.psd_rotation_rad));
         let n = self.len();
         let mut jac = vec![0.0; n * theta.len()];
@@ -196,6 +206,14 @@ impl<M: Kinematics> Problem<'_, M> {
                     jac[j * n + row + 1] = c[1] / r.sigma_mm;
                 }
                 row += 2;
+            }
+        }
+        if through_fk {
+            let frames = self.psd_frames(&built)?;
+            for (j, p) in self.params.iter().enumerate() {
+                if p.slot.moves_the_platform() {
+                    self.central_column(theta, &frames, j, &mut jac[j * n..(j + 1) * n])?;
+                }
             }
         }
         Ok(jac)

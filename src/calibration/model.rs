@@ -178,26 +178,39 @@ impl<M: Kinematics> Problem<'_, M> {
         let n = self.len();
         let frames = self.psd_frames(&self.machine(theta)?)?;
         let mut jac = vec![0.0; n * theta.len()];
-        let (mut plus, mut minus) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        let mut at = theta.to_vec();
-        for (j, p) in self.params.iter().enumerate() {
-            let h = p.step;
-            for (x, out) in [(theta[j] + h, &mut plus), (theta[j] - h, &mut minus)] {
-                at[j] = x;
-                let built = self.machine(&at)?;
-                if p.slot.moves_the_platform() {
-                    self.residuals_into(&built, &self.psd_frames(&built)?, out)?;
-                } else {
-                    self.residuals_into(&built, &frames, out)?;
-                }
-            }
-            at[j] = theta[j];
-            let col = &mut jac[j * n..(j + 1) * n];
-            for (c, (a, b)) in col.iter_mut().zip(plus.iter().zip(&minus)) {
-                *c = (a - b) / (2.0 * h);
-            }
+        for j in 0..self.params.len() {
+            self.central_column(theta, &frames, j, &mut jac[j * n..(j + 1) * n])?;
         }
         Ok(jac)
+    }
+
+    /// Column `j` of [`Problem::central_jacobian`] into `col`; `frames` are the PSD frames of
+    /// `theta`.
+    pub(super) fn central_column(
+        &self,
+        theta: &[f64],
+        frames: &[Isometry],
+        j: usize,
+        col: &mut [f64],
+    ) -> Result<(), PredictionError> {
+        let n = self.len();
+        let (mut plus, mut minus) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut at = theta.to_vec();
+        let p = &self.params[j];
+        let h = p.step;
+        for (x, out) in [(theta[j] + h, &mut plus), (theta[j] - h, &mut minus)] {
+            at[j] = x;
+            let built = self.machine(&at)?;
+            if p.slot.moves_the_platform() {
+                self.residuals_into(&built, &self.psd_frames(&built)?, out)?;
+            } else {
+                self.residuals_into(&built, frames, out)?;
+            }
+        }
+        for (c, (a, b)) in col.iter_mut().zip(plus.iter().zip(&minus)) {
+            *c = (a - b) / (2.0 * h);
+        }
+        Ok(())
     }
 }
 

@@ -5,7 +5,9 @@
 //! `dP = (dG/dP)^-1 (d offset - dG/dg dg)`: what [`Kinematics::joint_derivatives`] gives is
 //! `dG/dP` and `dG/dg` at each pose. Default: central differences of [`Kinematics::inverse`]
 //! (and of [`Kinematics::built`] for the geometry), so a mechanism of a user's own needs nothing
-//! more; the hexapod writes them in closed form (the 3xPPRS takes the default).
+//! more, as long as its IK is its FK's inverse as built; the hexapod writes them in closed form,
+//! and the 3xPPRS declines ([`DerivativeError::NotTheFkInverse`]: as built to other rail angles,
+//! its IK moves the platform's joints with the rails while its FK keeps the equilateral platform).
 
 use super::{BuildError, GeometryValues, IkError, Kinematics, MAX_GEOMETRY};
 use crate::geometry::Pose;
@@ -49,6 +51,10 @@ pub enum DerivativeError {
     /// The machine given is not the model's kind (a dispatching mechanism).
     #[error("the machine is not a mechanism of the model's kind")]
     OtherKind,
+    /// The mechanism's IK is not its FK's inverse as built, so `G` is not what its FK solves: a
+    /// caller differentiates through the FK itself.
+    #[error("the mechanism's IK is not its FK's inverse as built")]
+    NotTheFkInverse,
 }
 
 /// The default of [`Kinematics::joint_derivatives`]: central differences of `machine`'s IK

@@ -5,7 +5,8 @@
 use super::{FkWarm, IkError, IkSolution, Pprs, JOINT_NAMES};
 use crate::geometry::{Isometry, Pose};
 use crate::mechanism::{
-    self, BuildError, FkError, ForwardSolution, GeometryValues, JointsMm, Kinematics, RoundTrip,
+    self, BuildError, DerivativeError, FkError, ForwardSolution, GeometryValues, JointDerivatives,
+    JointsMm, Kinematics, RoundTrip,
 };
 
 /// The `kind` of `[mechanism]` for the 3xPPRS.
@@ -99,5 +100,19 @@ impl Kinematics for Pprs {
                 reason: "wrong number of values",
             })?;
         Ok((self.with_chain_geometry(&g)?, [0.0; 6]))
+    }
+
+    /// Declined ([`DerivativeError::NotTheFkInverse`]): built to other rail angles, the IK puts
+    /// the platform's joints at the machine's angles (`platform_joint` turns with `theta_i`)
+    /// while the FK solves for the model's equilateral platform (Eq. A10-A15), so `IK(FK(q))`
+    /// is not `q` and the IK's derivatives are not the FK's.
+    fn joint_derivatives(
+        &self,
+        _machine: &Pprs,
+        _geometry: &GeometryValues,
+        _poses: &[Pose],
+        _with_geometry: bool,
+    ) -> Result<Vec<JointDerivatives>, DerivativeError> {
+        Err(DerivativeError::NotTheFkInverse)
     }
 }
