@@ -13,6 +13,7 @@ mod chi2;
 pub mod design;
 pub mod files;
 pub mod fit;
+mod jacobian;
 pub mod model;
 pub mod params;
 pub mod readings;
