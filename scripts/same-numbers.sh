@@ -3,7 +3,8 @@
 # (the default at 1 and 2 threads, the Table 1 case, both hexapod experiments, paper-b1, the three
 # sweeps, ci-small) and on three sensing runs (a noisy `ml` batch at 1 and 2 threads, and two
 # studies comparing every estimator: pointing noise and a ring of targets; quantization and
-# averaged readings), and compares each pair of summaries (outside "engine") and of trial-row
+# averaged readings), and compares each pair of summaries (outside "engine" and the
+# "experiment_hash" that names its version) and of trial-row
 # CSVs byte for byte. A refactor must pass this: it changes no number. Exit 0 when every pair is
 # identical, 1 otherwise.
 #
@@ -139,11 +140,18 @@ PY
         python3 - "$d/$n.old.json" "$d/$n.new.json" <<'PY' || same=0
 import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
-for s in (a, b):
+# The engine and the hash of the experiment with it (which names the engine's version).
+def strip(s):
     s.pop("engine", None)
+    s.pop("experiment_hash", None)
+    for p in s.get("points", []):
+        strip(p.get("summary", {}))
+for s in (a, b):
+    strip(s)
 sys.exit(0 if a == b else 1)
 PY
-        diff -q <(grep -v '"engine"' "$d/$n.old.json") <(grep -v '"engine"' "$d/$n.new.json") > /dev/null || same=0
+        drop='"engine"\|"version": \|"experiment_hash"'
+        diff -q <(grep -v "$drop" "$d/$n.old.json") <(grep -v "$drop" "$d/$n.new.json") > /dev/null || same=0
         cmp -s "$d/$n.old.csv" "$d/$n.new.csv" || same=0
     fi
     echo "$n (threads $t): $([ $same = 1 ] && echo identical || echo DIFFERENT)"

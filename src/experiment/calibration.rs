@@ -5,8 +5,8 @@
 //! Python bindings resolve an experiment by these functions, and word their errors by the flag or
 //! keyword the value came from (`--index 7: ...`, `index=7: ...`).
 //!
-//! [`campaign::campaign`]: super::campaign::campaign
-//! [`calibrate`]: super::calibrate
+//! [`campaign::campaign`]: crate::calibration::campaign::campaign
+//! [`calibrate`]: crate::calibration::calibrate
 
 use crate::calibration::campaign::Design;
 use crate::calibration::{Group, Options, Start};
