@@ -190,15 +190,7 @@ impl ExperimentSpec {
             joint_offset_mm: m.joint_offset_um.map(um),
             eta: a.eta.per_joint(),
             backlash_mm: um(a.backlash_um),
-            los: LosErrors {
-                source_offset_mm: s.source_offset_um.map(um),
-                steering_gain_error: s.steering_gain_error,
-                steering_offset_rad: s.steering_offset_urad.map(urad),
-                psd_offset_mm: s.psd_offset_um.map(um),
-                psd_rotation_rad: s.psd_rotation_urad.map(urad),
-                psd_scale_error: s.psd_scale_error,
-                psd_distortion_per_mm2: s.psd_distortion_per_mm2,
-            },
+            los: los_errors(s),
             tolerances: Tolerances {
                 geometry_sigma_mm: um(m.geometry_sigma_um),
                 joint_offset_sigma_mm: um(m.joint_offset_sigma_um),
@@ -213,6 +205,22 @@ impl ExperimentSpec {
                 },
             },
         }
+    }
+}
+
+/// The LOS system's errors of `[sensing]`-style keys `s`: micrometres to mm (/ 1000),
+/// microradians to rad (/ 1e6).
+pub(super) fn los_errors(s: &super::SensingSpec) -> LosErrors {
+    let um = |v: f64| v / 1000.0;
+    let urad = |v: f64| v / 1e6;
+    LosErrors {
+        source_offset_mm: s.source_offset_um.map(um),
+        steering_gain_error: s.steering_gain_error,
+        steering_offset_rad: s.steering_offset_urad.map(urad),
+        psd_offset_mm: s.psd_offset_um.map(um),
+        psd_rotation_rad: s.psd_rotation_urad.map(urad),
+        psd_scale_error: s.psd_scale_error,
+        psd_distortion_per_mm2: s.psd_distortion_per_mm2,
     }
 }
 

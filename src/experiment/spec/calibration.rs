@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::as_built::{all_zero, is_zero};
 use super::validate::Checker;
 use super::{ExperimentSpec, MachineSpec, SensingSpec, SpecError};
-use crate::as_built::{LosErrors, MachineValues};
+use crate::as_built::MachineValues;
 use crate::calibration::Group;
 use crate::mechanism::Kinematics;
 
@@ -98,23 +98,13 @@ impl CalibratedSpec {
 
     /// The believed values on `model` (library units; eta and play are not beliefs: zero).
     pub fn values_on<M: Kinematics>(&self, model: &M) -> MachineValues {
-        let s = self.sensing();
-        let (um, urad) = (|v: f64| v / 1000.0, |v: f64| v / 1e6);
         MachineValues {
             geometry: super::as_built::geometry_of(&self.machine(), model)
                 .unwrap_or(model.geometry()),
-            joint_offset_mm: self.joint_offset_um.map(um),
+            joint_offset_mm: self.joint_offset_um.map(|v| v / 1000.0),
             eta: [0.0; 6],
             backlash_mm: 0.0,
-            los: LosErrors {
-                source_offset_mm: s.source_offset_um.map(um),
-                steering_gain_error: s.steering_gain_error,
-                steering_offset_rad: s.steering_offset_urad.map(urad),
-                psd_offset_mm: s.psd_offset_um.map(um),
-                psd_rotation_rad: s.psd_rotation_urad.map(urad),
-                psd_scale_error: s.psd_scale_error,
-                psd_distortion_per_mm2: s.psd_distortion_per_mm2,
-            },
+            los: super::as_built::los_errors(&self.sensing()),
         }
     }
 }
