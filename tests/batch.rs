@@ -125,6 +125,8 @@ struct Row {
     converged_at: Option<u64>,
     measurements: u64,
     last_offset: Option<[f64; 6]>,
+    first_offset: Option<[f64; 6]>,
+    true_offset: Option<[f64; 6]>,
 }
 
 fn six(fields: &[&str]) -> [f64; 6] {
@@ -141,16 +143,15 @@ fn parse_csv(text: &str) -> Vec<Row> {
     let header = lines.next().expect("a header");
     assert_eq!(format!("{header}\n"), CSV_HEADER);
     let columns = header.split(',').count();
-    assert_eq!(columns, 22);
+    assert_eq!(columns, 34);
     assert!(header.starts_with("index,start_x_mm,"), "{header}");
     lines
         .map(|line| {
             let f: Vec<&str> = line.split(',').collect();
             assert_eq!(f.len(), columns, "row {line}");
-            let last = if f[16..22].iter().all(|s| s.is_empty()) {
-                None
-            } else {
-                Some(six(&f[16..22]))
+            let offset = |at: usize| {
+                let cells = &f[at..at + 6];
+                (!cells.iter().all(|s| s.is_empty())).then(|| six(cells))
             };
             Row {
                 index: f[0].parse().expect("index"),
@@ -159,7 +160,9 @@ fn parse_csv(text: &str) -> Vec<Row> {
                 outcome: f[13].to_string(),
                 converged_at: (!f[14].is_empty()).then(|| f[14].parse().expect("converged_at")),
                 measurements: f[15].parse().expect("measurements"),
-                last_offset: last,
+                last_offset: offset(16),
+                first_offset: offset(22),
+                true_offset: offset(28),
             }
         })
         .collect()
@@ -469,6 +472,20 @@ fn trial_csv_matches_summary_library_and_replays() {
             (None, None) => {}
             (Some(j), Some(c)) => assert!(same_six(&j, &c), "trial {i}: {j:?} vs {c:?}"),
             (j, c) => panic!("trial {i}: replay's last offset {j:?}, CSV's {c:?}"),
+        }
+        let first = its.first().map(|it| six_numbers(&it["offset"], "offset"));
+        match (first, r.first_offset) {
+            (None, None) => {}
+            (Some(j), Some(c)) => assert!(same_six(&j, &c), "trial {i}: {j:?} vs {c:?}"),
+            (j, c) => panic!("trial {i}: replay's first offset {j:?}, CSV's {c:?}"),
+        }
+        let true_last = its
+            .last()
+            .map(|it| six_numbers(&it["true_offset"], "true_offset"));
+        match (true_last, r.true_offset) {
+            (None, None) => {}
+            (Some(j), Some(c)) => assert!(same_six(&j, &c), "trial {i}: {j:?} vs {c:?}"),
+            (j, c) => panic!("trial {i}: replay's true offset {j:?}, CSV's {c:?}"),
         }
     }
 }

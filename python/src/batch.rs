@@ -257,6 +257,8 @@ struct Columns {
     converged_at: Vec<f64>,
     measurements: Vec<u64>,
     final_offset: [Vec<f64>; 6],
+    first_offset: [Vec<f64>; 6],
+    true_offset: [Vec<f64>; 6],
 }
 
 /// One column's values: `uint64`, `float64` or `str`.
@@ -277,6 +279,8 @@ impl Columns {
             converged_at: Vec::with_capacity(n),
             measurements: Vec::with_capacity(n),
             final_offset: six(),
+            first_offset: six(),
+            true_offset: six(),
         }
     }
 
@@ -289,6 +293,8 @@ impl Columns {
         out.push(Values::Number(self.converged_at));
         out.push(Values::Integer(self.measurements));
         out.extend(self.final_offset.into_iter().map(Values::Number));
+        out.extend(self.first_offset.into_iter().map(Values::Number));
+        out.extend(self.true_offset.into_iter().map(Values::Number));
         out
     }
 
@@ -333,9 +339,15 @@ impl RowSink for Columns {
         self.converged_at
             .push(r.converged_at.map_or(f64::NAN, |k| k as f64));
         self.measurements.push(r.iterations as u64);
-        let fin = r.final_offset.unwrap_or([f64::NAN; 6]);
-        for (c, v) in self.final_offset.iter_mut().zip(fin) {
-            c.push(v);
+        let columns = [
+            (&mut self.final_offset, r.final_offset),
+            (&mut self.first_offset, r.first_offset),
+            (&mut self.true_offset, r.final_true_offset),
+        ];
+        for (cols, offset) in columns {
+            for (c, v) in cols.iter_mut().zip(offset.unwrap_or([f64::NAN; 6])) {
+                c.push(v);
+            }
         }
         Ok(())
     }
@@ -347,8 +359,9 @@ impl RowSink for Columns {
 ///
 /// `index` and `measurements` are `uint64`, `outcome` `str`, every other column `float64`: the
 /// start and desired poses (`start_x_mm` ... `desired_alpha_deg`), `converged_at` (NaN where the
-/// trial did not converge) and the final offset (`final_x_mm` ... `final_alpha_deg`, NaN where
-/// the trial has none). The values are those of the CSV (the same decimal text parses to them);
+/// trial did not converge), the final offset (`final_x_mm` ... `final_alpha_deg`), the first
+/// measurement's (`first_x_mm` ...) and where the platform truly ends (`true_x_mm` ..., the true
+/// pose of the last measurement from the desired pose), each NaN where the trial has none. The values are those of the CSV (the same decimal text parses to them);
 /// memory is proportional to the trials run. Arguments as in `run` (no sweeps).
 #[pyfunction]
 #[pyo3(signature = (experiment=None, *, trials=None, seed=None, threads=None, shard=None))]

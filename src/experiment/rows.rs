@@ -57,11 +57,15 @@ pub trait RowSink {
 /// Header of the trial CSV.
 pub const CSV_HEADER: &str = "index,start_x_mm,start_y_mm,start_z_mm,start_gamma_deg,start_beta_deg,start_alpha_deg,\
 desired_x_mm,desired_y_mm,desired_z_mm,desired_gamma_deg,desired_beta_deg,desired_alpha_deg,outcome,converged_at,\
-measurements,final_x_mm,final_y_mm,final_z_mm,final_gamma_deg,final_beta_deg,final_alpha_deg\n";
+measurements,final_x_mm,final_y_mm,final_z_mm,final_gamma_deg,final_beta_deg,final_alpha_deg,\
+first_x_mm,first_y_mm,first_z_mm,first_gamma_deg,first_beta_deg,first_alpha_deg,\
+true_x_mm,true_y_mm,true_z_mm,true_gamma_deg,true_beta_deg,true_alpha_deg\n";
 
 /// The trial CSV ([`CSV_HEADER`], then one line per trial) written to `W`: numbers as Rust prints
 /// them (the shortest text that parses back to the same `f64`), an empty cell for a missing
-/// `converged_at` or final offset.
+/// `converged_at` or offset. The offsets: the final estimate's from the desired pose
+/// (`final_*`), the first measurement's (`first_*`), and where the platform truly ends, the true
+/// pose of the last measurement from the desired pose (`true_*`).
 pub struct CsvRows<W: Write> {
     out: W,
     line: String,
@@ -95,11 +99,13 @@ pub fn csv_line(out: &mut String, row: &TrialRow<'_>) {
         let _ = write!(out, "{k}");
     }
     let _ = write!(out, ",{}", r.iterations);
-    match &r.final_offset {
-        Some(o) => o.iter().for_each(|v| {
-            let _ = write!(out, ",{v}");
-        }),
-        None => out.push_str(",,,,,,"),
+    for offset in [&r.final_offset, &r.first_offset, &r.final_true_offset] {
+        match offset {
+            Some(o) => o.iter().for_each(|v| {
+                let _ = write!(out, ",{v}");
+            }),
+            None => out.push_str(",,,,,,"),
+        }
     }
     out.push('\n');
 }
