@@ -129,6 +129,10 @@ const COSINE_STEP_TOL_MM: f64 = 1e-11;
 const COSINE_MAX_ITERATIONS: usize = 40;
 /// Relative pivot threshold of the 3x3 eliminations (the library's `PIVOT_RTOL`).
 const PIVOT_RTOL: f64 = 1e-13;
+/// Largest Newton step (rad) over which FK carries an angle's sine and cosine by the angle-sum
+/// formulas with the step's Taylor polynomials (exact to rounding: the first term left out is
+/// below 3e-22 of the step); a larger step calls `sin_cos` on the new angle.
+const FK_ROTATE_MAX_RAD: f64 = 1e-2;
 /// The shared lengths' agreement and the readings' consistency (mm), for exact readings.
 const AGREEMENT_TOL_MM: f64 = 1e-6;
 /// Reading residuals (mm) above which the library repairs or polishes an exact-reading estimate.
@@ -155,6 +159,15 @@ struct Aim {
     mean: V3,
 }
 
+/// `phi_i.sin_cos()` of the three revolute angles.
+type Trig = [(f64, f64); 3];
+
+/// FK's warm start: the last root's angles and their sines and cosines.
+struct Warm {
+    phi: V3,
+    trig: Trig,
+}
+
 impl Floor {
     /// The paper's set-up (`Localizer::paper()`).
     pub fn paper() -> Floor {
@@ -172,7 +185,7 @@ impl Floor {
             home_det_sign: 1.0,
             face_on_cos: FACE_ON_RAD.cos(),
         };
-        let (_, jac, _) = f.constraints(&[0.0; 6], &[home_phi; 3]);
+        let (_, jac, _) = f.constraints(&[0.0; 6], &[home_phi.sin_cos(); 3]);
         f.home_det_sign = det(&jac).signum();
         f
     }
@@ -191,7 +204,7 @@ impl Floor {
             final_offset: None,
         };
         let (desired_rot, desired_trans) = pose_to_frame(desired);
-        let (Some((mut q, _)), Some((q_desired, phi_desired))) = (
+        let (Some((mut q, _)), Some((q_desired, trig_desired))) = (
             self.inverse(&pose_to_frame(start)),
             self.inverse(&(desired_rot, desired_trans)),
         ) else {
@@ -200,7 +213,10 @@ impl Floor {
         };
         let aim = aim(&desired_rot, &desired_trans);
         let mut believed = q;
-        let mut phi = phi_desired;
+        let mut warm = Warm {
+            phi: trig_desired.map(|(s, _)| s.asin()),
+            trig: trig_desired,
+        };
         for k in 1..=MAX_ITERATIONS {
             for j in 0..6 {
                 let z: f64 = StandardNormal.sample(rng);
@@ -210,7 +226,7 @@ impl Floor {
                 result.outcome = FloorOutcome::JointLimitExceeded { iteration: k };
                 return result;
             }
-            let (est_rot, est_trans, offset) = match self.measure(&q, &mut phi, &aim, desired, k) {
+            let (est_rot, est_trans, offset) = match self.measure(&q, &mut warm, &aim, desired, k) {
                 Ok(found) => found,
                 Err(outcome) => {
                     result.outcome = outcome;
@@ -239,18 +255,18 @@ impl Floor {
         result
     }
 
-    /// Measurement `k` at joints `q`: FK from `phi` (updated), the readings, the estimate's
+    /// Measurement `k` at joints `q`: FK from `warm` (updated), the readings, the estimate's
     /// world PSD frame and its offset from `desired`.
     fn measure(
         &self,
         q: &[f64; 6],
-        phi: &mut V3,
+        warm: &mut Warm,
         aim: &Aim,
         desired: &[f64; 6],
         k: usize,
     ) -> Result<(M3, V3, [f64; 6]), FloorOutcome> {
         let points = self
-            .forward(q, phi)
+            .forward(q, warm)
             .ok_or(FloorOutcome::FkFailed { iteration: k })?;
         let (rot, trans) = world_from_platform(&self.centroid_frame(&points), self.home_height);
         let mut readings = [[0.0; 2]; 4];
@@ -263,9 +279,10 @@ impl Floor {
             .map_err(|why| FloorOutcome::NeedsLibrary { iteration: k, why })
     }
 
-    /// Closed-form IK (Eq. A6-A9) of a world platform frame: the joints and the angles `phi`, or
-    /// `None` off the working branch.
-    fn inverse(&self, (rot, trans): &(M3, V3)) -> Option<([f64; 6], V3)> {
+    /// Closed-form IK (Eq. A6-A9) of a world platform frame: the joints and the sines and
+    /// cosines of the angles `phi` (`cos = sqrt((1 - sin)(1 + sin))`, no `asin`), or `None` off
+    /// the working branch.
+    fn inverse(&self, (rot, trans): &(M3, V3)) -> Option<([f64; 6], Trig)> {
         // root_from_centroid = root_from_world * world_from_platform * platform_from_centroid,
         // with world (x, y, z) = root (-y, x, z) + (0, d + Rp/2, -z0) and
         // centroid (x, y, z) = platform (-y, x, z) + (-Rp/2, 0, 0).
@@ -283,7 +300,7 @@ impl Floor {
             [t[2], rot[2][0], rot[2][1]],
         ];
         let mut joints = [0.0; 6];
-        let mut phi = [0.0; 3];
+        let mut trig = [(0.0, 0.0); 3];
         for i in 0..3 {
             let (c, s) = (self.cos_theta[i], self.sin_theta[i]);
             // Platform joint i (Eq. A9) in the platform frame: with the centroid's
@@ -298,20 +315,21 @@ impl Floor {
             if !(sin_phi > 0.0 && sin_phi < 1.0) {
                 return None;
             }
-            phi[i] = sin_phi.asin();
+            let cos_phi = ((1.0 - sin_phi) * (1.0 + sin_phi)).sqrt();
+            trig[i] = (sin_phi, cos_phi);
             joints[i] = loc[1];
-            joints[3 + i] = loc[0] - BASE_RADIUS_MM + LINK_MM * phi[i].cos();
+            joints[3 + i] = loc[0] - BASE_RADIUS_MM + LINK_MM * cos_phi;
         }
-        Some((joints, phi))
+        Some((joints, trig))
     }
 
     /// Eq. A10's residuals for pairs (1,2), (2,3), (1,3), their Jacobian in `phi` (row-major),
-    /// and the three spherical joints in the root frame (Eq. A7).
-    fn constraints(&self, q: &[f64; 6], phi: &V3) -> (V3, M3, [V3; 3]) {
+    /// and the three spherical joints in the root frame (Eq. A7), from `trig[i] = phi_i.sin_cos()`.
+    fn constraints(&self, q: &[f64; 6], trig: &Trig) -> (V3, M3, [V3; 3]) {
         let mut p = [[0.0; 3]; 3];
         let mut dp = [[0.0; 3]; 3];
         for i in 0..3 {
-            let (sp, cp) = phi[i].sin_cos();
+            let (sp, cp) = trig[i];
             let (c, s) = (self.cos_theta[i], self.sin_theta[i]);
             let a = BASE_RADIUS_MM + q[3 + i] - LINK_MM * cp;
             let da = LINK_MM * sp;
@@ -329,26 +347,51 @@ impl Floor {
         (f, jac, p)
     }
 
-    /// FK's Newton on Eq. A10 from `phi` (updated on success): the spherical joints at the root,
-    /// or `None` (not converged, singular, or not the working mode connected to home).
-    fn forward(&self, q: &[f64; 6], phi: &mut V3) -> Option<[V3; 3]> {
+    /// FK's Newton on Eq. A10 from `warm` (the last root's angles with their sines and cosines;
+    /// updated on success): the spherical joints at the root, or `None` (not converged, singular,
+    /// or not the working mode connected to home). Each step carries the sines and cosines along
+    /// (`rotate`), so a warm solve calls no `sin_cos`. Stops as `newton` does.
+    fn forward(&self, q: &[f64; 6], warm: &mut Warm) -> Option<[V3; 3]> {
         let floor = 8.0 * f64::EPSILON * self.edge_sq;
-        let root = newton(
-            *phi,
-            |x| self.constraints(q, x),
-            floor,
-            FK_STEP_TOL,
-            FK_MAX_ITERATIONS,
-        )?;
-        let (x, jac, points) = root;
-        let working = x
-            .iter()
-            .all(|&p| p > 0.0 && p < std::f64::consts::FRAC_PI_2)
-            && det(&jac) * self.home_det_sign > 0.0;
-        working.then(|| {
-            *phi = x;
-            points
-        })
+        let (mut x, mut trig) = (warm.phi, warm.trig);
+        for _ in 0..FK_MAX_ITERATIONS {
+            let (f, jac, points) = self.constraints(q, &trig);
+            let residual = f[0].abs().max(f[1].abs()).max(f[2].abs());
+            if !residual.is_finite() {
+                return None;
+            }
+            let step = if residual <= floor {
+                None
+            } else {
+                let step = Lu3::factor(&jac)?.solve(&f);
+                for k in 0..3 {
+                    x[k] -= step[k];
+                    trig[k] = rotate(trig[k], step[k], x[k]);
+                }
+                let size = step[0].abs().max(step[1].abs()).max(step[2].abs());
+                if !size.is_finite() {
+                    return None;
+                }
+                Some(size)
+            };
+            let (jac, points) = match step {
+                None => (jac, points),
+                Some(size) if size <= FK_STEP_TOL => {
+                    let (_, jac, points) = self.constraints(q, &trig);
+                    (jac, points)
+                }
+                Some(_) => continue,
+            };
+            let working = x
+                .iter()
+                .all(|&p| p > 0.0 && p < std::f64::consts::FRAC_PI_2)
+                && det(&jac) * self.home_det_sign > 0.0;
+            return working.then(|| {
+                *warm = Warm { phi: x, trig };
+                points
+            });
+        }
+        None
     }
 
     /// `root_from_centroid` from the spherical joints (Eq. A11-A15).
@@ -430,8 +473,17 @@ fn estimate(
     // Eq. 9 on rays 1-3: [x_Li, z_Li, 1] (r_k1, r_k3, t_k) = (d_i u_i)_k for each world axis k.
     let rows = [0, 1, 2].map(|i| [r[i][0], r[i][1], 1.0]);
     let hits = [0, 1, 2].map(|i| scale(&aim.u[i], a[i]));
-    let x = solve3(&rows, &hits).ok_or(Bail::Repair)?;
-    let (c1, c3, t) = (x[0], x[1], x[2]);
+    let lu9 = Lu3::factor(&rows).ok_or(Bail::Repair)?;
+    let x = [0, 1, 2].map(|k| lu9.solve(&[hits[0][k], hits[1][k], hits[2][k]]));
+    if !x.iter().flatten().all(|v| v.is_finite()) {
+        return Err(Bail::Repair);
+    }
+    // Column k of the solution holds (r_k1, r_k3, t_k).
+    let (c1, c3, t) = (
+        [x[0][0], x[1][0], x[2][0]],
+        [x[0][1], x[1][1], x[2][1]],
+        [x[0][2], x[1][2], x[2][2]],
+    );
     let raw = from_columns(&c1, &cross(&c3, &c1), &c3); // Eq. 10
     let (gamma, beta, alpha) = to_euler(&raw); // Eq. 11
     let rot = from_euler(gamma, beta, alpha);
@@ -479,11 +531,11 @@ fn cosine_law(aim: &Aim, r: &[[f64; 2]; 4], rays: [usize; 3]) -> Option<V3> {
             jac[k][i] = 2.0 * diff + d[j] * chord_sq[k];
             jac[k][j] = -2.0 * diff + d[i] * chord_sq[k];
         }
-        (g, jac, ())
+        (g, jac)
     };
     let floor = 8.0 * f64::EPSILON * e_sq.iter().fold(1.0f64, |m, v| m.max(*v));
     let start = rays.map(|k| aim.length[k]);
-    let (d, _, ()) = newton(
+    let d = newton(
         start,
         eval,
         floor,
@@ -493,83 +545,116 @@ fn cosine_law(aim: &Aim, r: &[[f64; 2]; 4], rays: [usize; 3]) -> Option<V3> {
     d.iter().all(|&v| v > 0.0).then_some(d)
 }
 
-/// Newton on three equations from `x`: stops when the largest residual is at most `floor` or a
-/// step is at most `step_tol` (then evaluates once more); the root with the Jacobian and the
-/// extra output of `eval` there, or `None` (singular Jacobian, not finite, iteration limit).
-fn newton<T>(
+/// Newton on three equations from `x`, a fresh factorization per step: stops when the largest
+/// residual is at most `floor` or a step is at most `step_tol`; the root, or `None` (singular
+/// Jacobian, not finite, iteration limit). (Chord steps, the library's reuse of an earlier
+/// solve's factors, cost this kernel more evaluations than the factorizations they save.)
+fn newton(
     mut x: V3,
-    eval: impl Fn(&V3) -> (V3, M3, T),
+    eval: impl Fn(&V3) -> (V3, M3),
     floor: f64,
     step_tol: f64,
     max_iterations: usize,
-) -> Option<(V3, M3, T)> {
+) -> Option<V3> {
     for _ in 0..max_iterations {
-        let (f, jac, extra) = eval(&x);
-        let residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let (f, jac) = eval(&x);
+        let residual = f[0].abs().max(f[1].abs()).max(f[2].abs());
         if !residual.is_finite() {
             return None;
         }
         if residual <= floor {
-            return Some((x, jac, extra));
+            return Some(x);
         }
-        let step = solve3(&jac, &[[f[0]], [f[1]], [f[2]]])?;
-        let size = step.iter().fold(0.0f64, |m, v| m.max(v[0].abs()));
+        let step = Lu3::factor(&jac)?.solve(&f);
+        let size = step[0].abs().max(step[1].abs()).max(step[2].abs());
         for k in 0..3 {
-            x[k] -= step[k][0];
+            x[k] -= step[k];
         }
         if !size.is_finite() {
             return None;
         }
         if size <= step_tol {
-            let (_, jac, extra) = eval(&x);
-            return Some((x, jac, extra));
+            return Some(x);
         }
     }
     None
 }
 
-/// `A X = B` for a 3x3 `A` (row-major) and `N` right-hand sides (`B` row by row) by Gaussian
-/// elimination with partial pivoting; `None` when a pivot is below `PIVOT_RTOL` times the
-/// largest entry of `A` (or not finite).
-fn solve3<const N: usize>(a: &M3, b: &[[f64; N]; 3]) -> Option<[[f64; N]; 3]> {
-    let mut m = *a;
-    let mut x = *b;
-    let scale = m.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
-    if !(scale.is_finite() && scale > 0.0) {
-        return None;
-    }
-    for k in 0..3 {
-        let mut p = k;
-        for i in k + 1..3 {
-            if m[i][k].abs() > m[p][k].abs() {
-                p = i;
-            }
+/// The LU factors of a 3x3 matrix by Gaussian elimination with partial pivoting, unrolled: the
+/// row order, the multipliers and `U` (row-major upper triangle).
+#[derive(Clone, Copy, Debug)]
+struct Lu3 {
+    perm: [usize; 3],
+    l: [f64; 3],
+    u: [f64; 6],
+}
+
+impl Lu3 {
+    /// The factors of `a` (row-major), or `None` when a pivot is below `PIVOT_RTOL` times the
+    /// largest entry of `a` (or not finite).
+    fn factor(a: &M3) -> Option<Lu3> {
+        let mut scale = 0.0f64;
+        for row in a {
+            scale = scale.max(row[0].abs()).max(row[1].abs()).max(row[2].abs());
         }
-        m.swap(k, p);
-        x.swap(k, p);
-        if !(m[k][k].abs() > PIVOT_RTOL * scale) {
+        if !(scale.is_finite() && scale > 0.0) {
             return None;
         }
-        for i in k + 1..3 {
-            let f = m[i][k] / m[k][k];
-            for j in k + 1..3 {
-                m[i][j] -= f * m[k][j];
-            }
-            for j in 0..N {
-                x[i][j] -= f * x[k][j];
-            }
+        let tol = PIVOT_RTOL * scale;
+        // First column: the largest entry (the first of equals) leads.
+        let mut p0 = 0;
+        if a[1][0].abs() > a[p0][0].abs() {
+            p0 = 1;
         }
-    }
-    for k in (0..3).rev() {
-        for j in 0..N {
-            let mut v = x[k][j];
-            for c in k + 1..3 {
-                v -= m[k][c] * x[c][j];
-            }
-            x[k][j] = v / m[k][k];
+        if a[2][0].abs() > a[p0][0].abs() {
+            p0 = 2;
         }
+        let (r1, r2) = match p0 {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (1, 0),
+        };
+        let pivot0 = a[p0][0];
+        if !(pivot0.abs() > tol) {
+            return None;
+        }
+        let l1 = a[r1][0] / pivot0;
+        let l2 = a[r2][0] / pivot0;
+        let mut b = [a[r1][1] - l1 * a[p0][1], a[r1][2] - l1 * a[p0][2]];
+        let mut c = [a[r2][1] - l2 * a[p0][1], a[r2][2] - l2 * a[p0][2]];
+        let (mut perm, mut l) = ([p0, r1, r2], [l1, l2, 0.0]);
+        if c[0].abs() > b[0].abs() {
+            std::mem::swap(&mut b, &mut c);
+            perm.swap(1, 2);
+            l.swap(0, 1);
+        }
+        if !(b[0].abs() > tol) {
+            return None;
+        }
+        let l21 = c[0] / b[0];
+        let u22 = c[1] - l21 * b[1];
+        if !(u22.abs() > tol) {
+            return None;
+        }
+        l[2] = l21;
+        Some(Lu3 {
+            perm,
+            l,
+            u: [a[p0][0], a[p0][1], a[p0][2], b[0], b[1], u22],
+        })
     }
-    x.iter().flatten().all(|v| v.is_finite()).then_some(x)
+
+    /// `x` with `A x = rhs`.
+    fn solve(&self, rhs: &V3) -> V3 {
+        let (u, l) = (&self.u, &self.l);
+        let y0 = rhs[self.perm[0]];
+        let y1 = rhs[self.perm[1]] - l[0] * y0;
+        let y2 = rhs[self.perm[2]] - l[1] * y0 - l[2] * y1;
+        let x2 = y2 / u[5];
+        let x1 = (y1 - u[4] * x2) / u[3];
+        let x0 = (y0 - u[1] * x1 - u[2] * x2) / u[0];
+        [x0, x1, x2]
+    }
 }
 
 /// Largest difference (mm) between a reading and the hit the PSD frame `(rot, t)` predicts.
@@ -625,6 +710,20 @@ fn wrap_deg(v: f64) -> f64 {
     } else {
         w
     }
+}
+
+/// `(sin, cos)` of `phi - step` from `(sin, cos)` of `phi` (`sc`): the angle-sum formulas with the
+/// Taylor polynomials of the step's sine and cosine (to the 7th and 8th power) while
+/// `|step| <= FK_ROTATE_MAX_RAD`, else `sin_cos` of the new angle `phi_new`.
+fn rotate((s, c): (f64, f64), step: f64, phi_new: f64) -> (f64, f64) {
+    if !(step.abs() <= FK_ROTATE_MAX_RAD) {
+        return phi_new.sin_cos();
+    }
+    let d2 = step * step;
+    let sd = step * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+    // cos(step) - 1, kept apart so that the update adds a small correction to (s, c).
+    let cm1 = -d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+    (s + (s * cm1 - c * sd), c + (c * cm1 + s * sd))
 }
 
 fn det(m: &M3) -> f64 {
