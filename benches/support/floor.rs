@@ -593,9 +593,14 @@ impl Lu3 {
     /// The factors of `a` (row-major), or `None` when a pivot is below `PIVOT_RTOL` times the
     /// largest entry of `a` (or not finite).
     fn factor(a: &M3) -> Option<Lu3> {
+        // The largest |entry| by plain comparisons (one `maxsd` each; a NaN entry is skipped as
+        // `f64::max` skips it, and then fails the pivot test or the caller's finiteness test).
         let mut scale = 0.0f64;
         for row in a {
-            scale = scale.max(row[0].abs()).max(row[1].abs()).max(row[2].abs());
+            for v in row {
+                let v = v.abs();
+                scale = if v > scale { v } else { scale };
+            }
         }
         if !(scale.is_finite() && scale > 0.0) {
             return None;
