@@ -17,10 +17,11 @@ const DESIRED: Pose = Pose::new(9.0, 306.0, -10.0, -5.0, 7.0, -2.0);
 const TRIALS: u64 = 10_000;
 
 /// Largest difference allowed between the two final offsets (mm and deg). Both compute the same
-/// roots with different rounding (hand elimination against faer's LU, Newton against chord steps,
-/// the frames built in another order): over these trials they differ by at most 7.4e-12 (the
-/// narrow ray bundle amplifies the readings' rounding in the estimate), 135 times below this
-/// bound, which is itself 1e5 times below the loop's tolerance (1.2e-4 mm, 3.5e-4 deg).
+/// roots with different rounding (hand elimination against the library's kernel, Newton against
+/// chord steps, FK's sines and cosines carried across steps against `sin_cos` at each, the frames
+/// built in another order): over these trials they differ by at most 8.1e-12 (the narrow ray
+/// bundle amplifies the readings' rounding in the estimate), 124 times below this bound, which is
+/// itself 1e5 times below the loop's tolerance (1.2e-4 mm, 3.5e-4 deg).
 const OFFSET_TOL: f64 = 1e-9;
 
 /// The library's outcome in the floor's terms.

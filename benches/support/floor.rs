@@ -10,13 +10,38 @@
 //!
 //! - IK (Eq. A6-A9) of the start and the desired pose; the rays aimed at the desired PSD (Eq. 4).
 //! - Each measurement: the move `IK(P_d) - believed` executed as `(1 + eta) dq + sigma n` (six
-//!   standard normals from the stream, joint order), the stroke check, FK by Newton on Eq. A10
-//!   (a hand 3x3 elimination per step, warm from the last solve's angles, the library's residual
-//!   floor, step tolerance, iteration limit and working-mode test), the centroid frame (Eq.
-//!   A11-A15), the PSD readings (ray-plane hits, the active-area check), the estimator (Eq. 6 and
-//!   Eq. 7 by Newton from the desired ray lengths, the shared-`(d_1, d_3)` test, Eq. 9 on rays
-//!   1-3, Eq. 10, Eq. 11, the frame rebuilt from the angles and checked against every reading),
-//!   the offset, the tolerance test, and the correction's IK.
+//!   standard normals from the stream, joint order: `rand_distr::StandardNormal` on the trial's
+//!   ChaCha8 stream, as `src/actuation.rs` draws them, so the same numbers), the stroke check,
+//!   FK by Newton on Eq. A10 (warm from the last root, the library's residual floor, step
+//!   tolerance, iteration limit and working-mode test), the centroid frame (Eq. A11-A15), the PSD
+//!   readings (ray-plane hits, the active-area check), the estimator (Eq. 6 and Eq. 7 by Newton
+//!   from the desired ray lengths, the shared-`(d_1, d_3)` test, Eq. 9 on rays 1-3, Eq. 10,
+//!   Eq. 11, the frame rebuilt from the angles and checked against every reading), the offset,
+//!   the tolerance test, and the correction's IK.
+//!
+//! It is a plain kernel of that trial, written for speed where the numbers allow (each change
+//! moves results by rounding only; `tests/floor.rs` holds them to the library's):
+//!
+//! - FK carries each angle's sine and cosine along with the angle: a Newton step `phi -= s`
+//!   updates `(sin, cos)` by the angle-sum formulas with the Taylor polynomials of `sin s` and
+//!   `cos s` (exact to rounding for `|s| <= 1e-2`; a larger step calls `sin_cos`), and a solve
+//!   starts from the last root's values. A warm FK calls no `sin_cos` (the library: three per
+//!   Newton evaluation, about 35 per trial).
+//! - IK takes `cos phi = sqrt((1 - sin phi)(1 + sin phi))`; `asin` only for the desired pose's
+//!   angles, FK's first start (the library: `asin` and `cos` per angle).
+//! - Newton factors its 3x3 Jacobian at every step with an unrolled LU (partial pivoting, the
+//!   library's pivot test). The library reuses an earlier solve's factors (chord steps): tried
+//!   here (before the first change), that cost more evaluations than the factorizations it
+//!   saved: 17% more instructions per trial, 57% more `sin_cos`.
+//!
+//! Cost, callgrind (`valgrind --tool=callgrind`, Ir, the Table 1 case, 3.25 measurements per
+//! trial on average): 20.3k instructions per trial (it was 25.9k before these three changes:
+//! 51 `sin_cos` at about 100 each, 12.75 `asin` and `cos`, 23.5 general eliminations at about 220
+//! each); `Localizer::trial` with its `TrialInput` 55.1k, without it 42.8k (seeding the streams,
+//! outside the benches' timing, left out of all three). What is left is the model's arithmetic:
+//! the two cosine-law Newtons with their LUs (about 5.5k), FK's 11.75 evaluations of Eq. A10
+//! (2k) and their LUs (1k), Eq. 11's three `atan2` and the frames from Euler angles (2.8k, the
+//! library's rounding), the normals with their ChaCha blocks (0.8k), the IKs (0.9k).
 //!
 //! What the library does beyond it, and the floor does not: its estimator's search and repair
 //! (seeded and mirror roots, the joint six-pair solve, Grunert's complete root set) and the polish
@@ -25,8 +50,7 @@
 //! would leave the plain recipe and ends the trial as [`FloorOutcome::NeedsLibrary`]. It also
 //! skips the library's bookkeeping: the true pose's Euler angles (only statistics use them), the
 //! admissibility round trips of the two poses (`TrialInput::new`), the Cramér-Rao bound (off for
-//! exact readings) and the observer. Newton refactors its 3x3 Jacobian by hand at every step
-//! where the library reuses faer's factors (chord steps): the roots agree to rounding.
+//! exact readings) and the observer.
 
 // Index loops read like the equations; `!(a <= b)` also rejects NaN, as in the library.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
