@@ -32,7 +32,8 @@
 //! - Newton factors its 3x3 Jacobian at every step with an unrolled LU (partial pivoting, the
 //!   library's pivot test). The library reuses an earlier solve's factors (chord steps): tried
 //!   here (before the first change), that cost more evaluations than the factorizations it
-//!   saved: 17% more instructions per trial, 57% more `sin_cos`.
+//!   saved: 17% more instructions per trial, 57% more `sin_cos`. Reusing factors within one
+//!   cosine-law solve only saves 0.9% of a trial: not kept.
 //!
 //! Cost, callgrind (`valgrind --tool=callgrind`, Ir, the Table 1 case, 3.25 measurements per
 //! trial on average): 20.3k instructions per trial (it was 25.9k before these three changes:
