@@ -25,8 +25,8 @@
 //! - FK carries each angle's sine and cosine along with the angle: a Newton step `phi -= s`
 //!   updates `(sin, cos)` by the angle-sum formulas with the Taylor polynomials of `sin s` and
 //!   `cos s` (exact to rounding for `|s| <= 1e-2`; a larger step calls `sin_cos`), and a solve
-//!   starts from the last root's values. A warm FK calls no `sin_cos` (the library: three per
-//!   Newton evaluation, about 35 per trial).
+//!   starts from the last root's values. A warm FK calls no `sin_cos` (the library, and this floor
+//!   before: three per evaluation of Eq. A10, about 35 per trial).
 //! - IK takes `cos phi = sqrt((1 - sin phi)(1 + sin phi))`; `asin` only for the desired pose's
 //!   angles, FK's first start (the library: `asin` and `cos` per angle).
 //! - Newton factors its 3x3 Jacobian at every step with an unrolled LU (partial pivoting, the
