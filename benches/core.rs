@@ -13,7 +13,6 @@ use losloc::experiment::streams;
 use losloc::linalg::{self, faer_reference, SingularPivot, PIVOT_RTOL};
 use losloc::localization::TrialInput;
 use losloc::mechanism::Kinematics;
-use losloc::pprs::FkWarm;
 use losloc::sensing::{Sensing, Targets};
 use losloc::{Localizer, Pose};
 
@@ -25,13 +24,10 @@ fn kinematics(c: &mut Criterion) {
     let mut g = c.benchmark_group("kinematics");
     g.bench_function("ik", |b| b.iter(|| m.inverse(black_box(&DESIRED))));
     // Warm start as in the loop: from angles a correction step away.
-    let warm = [
-        ik.warm.phi[0] + 1e-4,
-        ik.warm.phi[1] - 1e-4,
-        ik.warm.phi[2] + 1e-4,
-    ];
+    let phi = m.angles_of(&ik.warm.heights_mm);
+    let warm = m.warm_at(&[phi[0] + 1e-4, phi[1] - 1e-4, phi[2] + 1e-4]);
     g.bench_function("fk_warm", |b| {
-        b.iter(|| m.forward(black_box(&ik.joints), &mut black_box(FkWarm::at(warm))))
+        b.iter(|| m.forward(black_box(&ik.joints), &mut black_box(warm)))
     });
     g.bench_function("fk_cold", |b| {
         b.iter(|| m.forward(black_box(&ik.joints), &mut black_box(m.cold_start())))

@@ -8,6 +8,9 @@
 
 use std::ops::{Add, Mul, Neg, Sub};
 
+mod trig;
+pub use trig::sin_cos;
+
 /// A 3-vector (a point or a direction; the transform methods say which).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Vec3(pub [f64; 3]);
@@ -83,24 +86,32 @@ impl Rot3 {
 
     /// Rotation about x by `a` radians.
     pub fn rx(a: f64) -> Rot3 {
-        let (s, c) = a.sin_cos();
+        let (s, c) = sin_cos(a);
         Rot3([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
     }
     /// Rotation about y by `a` radians.
     pub fn ry(a: f64) -> Rot3 {
-        let (s, c) = a.sin_cos();
+        let (s, c) = sin_cos(a);
         Rot3([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
     }
     /// Rotation about z by `a` radians (Eq. A8).
     pub fn rz(a: f64) -> Rot3 {
-        let (s, c) = a.sin_cos();
+        let (s, c) = sin_cos(a);
         Rot3([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     }
     /// `Rz(alpha) * Ry(beta) * Rx(gamma)` from fixed X-Y-Z angles in radians.
     pub fn from_euler_xyz(gamma: f64, beta: f64, alpha: f64) -> Rot3 {
-        let (sg, cg) = gamma.sin_cos();
-        let (sb, cb) = beta.sin_cos();
-        let (sa, ca) = alpha.sin_cos();
+        let (sg, cg) = sin_cos(gamma);
+        let (sb, cb) = sin_cos(beta);
+        let (sa, ca) = sin_cos(alpha);
+        Rot3::from_euler_sin_cos((sg, cg), (sb, cb), (sa, ca))
+    }
+    /// [`Rot3::from_euler_xyz`] from the angles' sines and cosines.
+    fn from_euler_sin_cos(
+        (sg, cg): (f64, f64),
+        (sb, cb): (f64, f64),
+        (sa, ca): (f64, f64),
+    ) -> Rot3 {
         Rot3([
             [ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg],
             [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg],
@@ -123,6 +134,27 @@ impl Rot3 {
         let gamma = m[2][1].atan2(m[2][2]);
         (gamma, beta, alpha)
     }
+    /// The rotation of this matrix's Euler angles, `from_euler_xyz(to_euler_xyz())` (Eq. 11,
+    /// then Eq. 8: what makes a nearly orthonormal matrix a rotation), from the angles' sines and
+    /// cosines read off the matrix as `to_euler_xyz`'s `atan2(y, x)` would take them,
+    /// `(y, x) / |(y, x)|`: no arctangent and no sine. At the gimbal lock (`cos beta = 0`) and
+    /// for a matrix that is not finite, through the angles.
+    pub fn euler_rebuilt(&self) -> Rot3 {
+        let m = &self.0;
+        let cb2 = m[0][0] * m[0][0] + m[1][0] * m[1][0];
+        let cb = cb2.sqrt();
+        let nb = (cb2 + m[2][0] * m[2][0]).sqrt();
+        let ng = (m[2][1] * m[2][1] + m[2][2] * m[2][2]).sqrt();
+        if !(cb > 0.0 && cb.is_finite() && nb.is_finite() && ng > 0.0 && ng.is_finite()) {
+            let (g, b, a) = self.to_euler_xyz();
+            return Rot3::from_euler_xyz(g, b, a);
+        }
+        Rot3::from_euler_sin_cos(
+            (m[2][1] / ng, m[2][2] / ng),
+            (-m[2][0] / nb, cb / nb),
+            (m[1][0] / cb, m[0][0] / cb),
+        )
+    }
     /// The rotation by the rotation vector `omega` (angle `|omega|` radians about `omega / |omega|`,
     /// Rodrigues' formula); the identity for the zero vector.
     pub fn from_rotation_vector(omega: Vec3) -> Rot3 {
@@ -132,7 +164,7 @@ impl Rot3 {
         } else {
             Vec3::ZERO
         };
-        let (s, c) = theta.sin_cos();
+        let (s, c) = sin_cos(theta);
         let v = 1.0 - c;
         let [x, y, z] = k.0;
         Rot3([
@@ -297,7 +329,7 @@ impl Pose {
     pub fn angle_axes(&self) -> [Vec3; 3] {
         let [_, _, _, g, b, a] = self.0;
         let rot = Rot3::from_euler_xyz(g.to_radians(), b.to_radians(), a.to_radians());
-        let (sa, ca) = a.to_radians().sin_cos();
+        let (sa, ca) = sin_cos(a.to_radians());
         [
             rot.column(0),
             Vec3::new(-sa, ca, 0.0),
@@ -335,6 +367,48 @@ mod tests {
         }
         let (g2, b2, a2) = e.to_euler_xyz();
         assert!((g - g2).abs() < 1e-15 && (b - b2).abs() < 1e-15 && (a - a2).abs() < 1e-15);
+    }
+
+    #[test]
+    fn euler_rebuilt_is_the_rotation_of_the_angles() {
+        // Perturbed rotations (the raw matrices of Eq. 9 are rotations to rounding and noise),
+        // in every quadrant of alpha and gamma; a fixed LCG, the same matrices on every run.
+        let mut state: u64 = 7;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..10_000 {
+            let r = Rot3::from_euler_xyz(6.0 * next(), 3.0 * next(), 6.0 * next());
+            let mut raw = r;
+            for row in &mut raw.0 {
+                for v in row {
+                    *v += 1e-6 * next();
+                }
+            }
+            let (g, b, a) = raw.to_euler_xyz();
+            let through_angles = Rot3::from_euler_xyz(g, b, a);
+            let rebuilt = raw.euler_rebuilt();
+            for i in 0..3 {
+                for j in 0..3 {
+                    let d = (rebuilt.0[i][j] - through_angles.0[i][j]).abs();
+                    assert!(d <= 1e-15, "{raw:?}: {d:e}");
+                }
+            }
+        }
+        let nan = Rot3([[f64::NAN; 3]; 3]).euler_rebuilt();
+        assert!(nan.0.iter().flatten().all(|v| v.is_nan()));
+        // The gimbal lock goes through the angles.
+        let lock = Rot3::from_euler_xyz(0.2, std::f64::consts::FRAC_PI_2, 0.0);
+        let locked = Rot3([
+            [0.0, lock.0[0][1], lock.0[0][2]],
+            [0.0, lock.0[1][1], lock.0[1][2]],
+            lock.0[2],
+        ]);
+        let (g, b, a) = locked.to_euler_xyz();
+        assert_eq!(locked.euler_rebuilt(), Rot3::from_euler_xyz(g, b, a));
     }
 
     #[test]

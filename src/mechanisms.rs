@@ -116,6 +116,33 @@ impl Kinematics for Mechanism {
         }
     }
 
+    /// As [`Kinematics::forward`]: a warm start of another mechanism is replaced by a cold one.
+    fn forward_frame(
+        &self,
+        q: &JointsMm,
+        warm: &mut Warm,
+    ) -> Result<(ForwardSolution, Isometry), FkError> {
+        match (self, warm) {
+            (Mechanism::Pprs(m), Warm::Pprs(w)) => Kinematics::forward_frame(m, q, w),
+            (Mechanism::Hexapod(m), Warm::Hexapod(w)) => Kinematics::forward_frame(m, q, w),
+            (m, warm) => {
+                *warm = m.cold_start();
+                m.forward_frame(q, warm)
+            }
+        }
+    }
+
+    fn inverse_at(&self, pose: &Pose, frame: &Isometry) -> Result<IkSolution<Warm>, IkError> {
+        match self {
+            Mechanism::Pprs(m) => {
+                Kinematics::inverse_at(m, pose, frame).map(|ik| wrap(ik, Warm::Pprs))
+            }
+            Mechanism::Hexapod(m) => {
+                Kinematics::inverse_at(m, pose, frame).map(|ik| wrap(ik, Warm::Hexapod))
+            }
+        }
+    }
+
     /// A warm start of another mechanism says nothing about the side: not home's.
     fn home_side(&self, ik: &IkSolution<Warm>) -> bool {
         match (self, &ik.warm) {

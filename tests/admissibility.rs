@@ -1,7 +1,8 @@
 //! The 3xPPRS's admissibility: `Kinematics::admissibility`, which skips building the cold
-//! FK's pose when its root is provably close to the IK's angles, decides every draw as the
-//! criterion as first written (`pprs::admissible_cold_fk`: cold FK to a pose, then the round
-//! trip) does: 10^5 draws in the default start box, and draws in a wider box where the cold FK
+//! FK's pose when its root is provably close to the IK's angles and takes its sines and cosines
+//! from the crate's kernel, decides every draw as the criterion as first written
+//! (`pprs::admissible_cold_fk`: cold FK to a pose with libm's trigonometry, as 0.4.0, then the
+//! round trip) does: 10^5 draws in the default start box, and draws in a wider box where the cold FK
 //! does reject poses that pass every other check.
 
 use losloc::experiment::sampling::{self, PoseBox};
@@ -55,7 +56,8 @@ fn same_decisions_in_the_default_box() {
     // Every kind of decision the box offers is exercised: rejections by the limits, by the cold
     // FK (seed 1: 284 failures and 2 round trips to another pose) and acceptances.
     assert!(counts[1] > 10_000 && counts[4] > 50_000, "{counts:?}");
-    assert!(counts[3] > 100 && counts[6] > 0, "{counts:?}");
+    // 0.4.0's criterion (libm's trigonometry throughout) rejected exactly these by the cold FK.
+    assert_eq!((counts[3], counts[6]), (284, 2), "{counts:?}");
 }
 
 #[test]
@@ -70,5 +72,5 @@ fn same_decisions_where_the_round_trip_rejects() {
     eprintln!("wide box, 10^5 draws: {counts:?}");
     // Seed 2: 688 cold-FK failures and one round trip to another pose among 18,031 draws that
     // pass the checks before the FK (3.8%, against 0.4% in the default box).
-    assert!(counts[3] > 100 && counts[6] > 0, "{counts:?}");
+    assert_eq!((counts[3], counts[6]), (688, 1), "{counts:?}");
 }

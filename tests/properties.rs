@@ -11,7 +11,7 @@ use losloc::geometry::Rot3;
 use losloc::localization::{Localizer, PoseError, TrialInput};
 use losloc::mechanism::Kinematics;
 use losloc::mechanisms::Mechanism;
-use losloc::pprs::{FkWarm, IkError, Pprs};
+use losloc::pprs::{IkError, Pprs};
 use losloc::sensing::{Sensing, SensorNoise, Targets};
 use losloc::Pose;
 use proptest::prelude::*;
@@ -26,8 +26,8 @@ proptest! {
         let (back, _) = m.forward_pose(&ik.joints, &mut m.cold_start()).unwrap();
         let d = back.offset_from(&p);
         prop_assert!(d.iter().all(|v| v.abs() < 1e-9), "{:?}", d);
-        // Warm start from the IK angles converges at once to the same pose.
-        let (warm, sol) = m.forward_pose(&ik.joints, &mut FkWarm::at(ik.warm.phi)).unwrap();
+        // Warm start from the IK's heights converges at once to the same pose.
+        let (warm, sol) = m.forward_pose(&ik.joints, &mut ik.warm.clone()).unwrap();
         prop_assert!(sol.iterations <= 2);
         prop_assert!(warm.offset_from(&p).iter().all(|v| v.abs() < 1e-9));
     }
@@ -99,7 +99,8 @@ proptest! {
     fn fk_jacobian_matches_central_differences(p in admissible_pose(), dphi in prop::array::uniform3(-0.05f64..0.05)) {
         let m = Pprs::paper();
         let ik = m.inverse(&p).unwrap();
-        let phi = [ik.warm.phi[0] + dphi[0], ik.warm.phi[1] + dphi[1], ik.warm.phi[2] + dphi[2]];
+        let ik_phi = m.angles_of(&ik.warm.heights_mm);
+        let phi = [ik_phi[0] + dphi[0], ik_phi[1] + dphi[1], ik_phi[2] + dphi[2]];
         let (_, jac) = m.constraint_jacobian(&ik.joints, &phi);
         let h = 1e-6;
         for c in 0..3 {
@@ -129,7 +130,7 @@ proptest! {
             (Ok(_), Err(e)) => Some(PoseError::DesiredUnreachable(e.into())),
             (Ok(_), Ok(ik)) => match m.check_limits(&ik.joints) {
                 Err(e) => Some(PoseError::DesiredBeyondLimits(e)),
-                Ok(()) => (!pprs.in_working_mode(&ik.joints, &ik.warm.phi))
+                Ok(()) => (!pprs.in_working_mode(&ik.joints, &pprs.angles_of(&ik.warm.heights_mm)))
                     .then_some(PoseError::DesiredBeyondSingularity),
             },
         };

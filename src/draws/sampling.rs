@@ -111,10 +111,10 @@ mod tests {
             .joints
             .iter()
             .all(|q| q.abs() <= m.joint_limit_mm - margin_mm);
-        let mode = m.in_working_mode(&ik.joints, &ik.warm.phi);
+        let mode = m.in_working_mode(&ik.joints, &m.angles_of(&ik.warm.heights_mm));
         let round_trip = m
-            .forward_pose(&ik.joints, &mut m.cold_start())
-            .is_ok_and(|(back, _)| back.offset_from(pose).iter().all(|d| d.abs() <= 1e-6));
+            .forward_cold_pose(&ik.joints)
+            .is_ok_and(|back| back.offset_from(pose).iter().all(|d| d.abs() <= 1e-6));
         [true, within, mode, round_trip]
     }
 

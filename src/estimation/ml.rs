@@ -546,7 +546,8 @@ fn finish(
     if !(residual_mm <= cfg.consistency_tol_mm()) {
         return Err(EstimationError::Inconsistent { residual_mm });
     }
-    let pose = Pose::from_isometry(&world_from_psd.compose(&platform_from_psd.inverse()));
+    let world_from_platform = world_from_psd.compose(&platform_from_psd.inverse());
+    let pose = Pose::from_isometry(&world_from_platform);
     if !pose.is_finite() {
         return Err(EstimationError::NonFinite);
     }
@@ -556,6 +557,7 @@ fn finish(
     Ok(Estimate {
         pose,
         world_from_psd,
+        world_from_platform,
         lengths_mm,
         mismatch_mm: 0.0,
         fit: Some(FitReport {

@@ -259,6 +259,9 @@ pub struct Estimate {
     pub pose: Pose,
     /// `world_from_psd` as estimated (rebuilt from the Euler angles, so orthonormal).
     pub world_from_psd: Isometry,
+    /// The platform's frame in the world that `pose` was read from (`world_from_psd` times the
+    /// PSD's frame in the platform's, inverted), which the correction's IK starts from.
+    pub world_from_platform: Isometry,
     /// Ray lengths (mm): rays 1-3 from Eq. 6, ray 4 from Eq. 7.
     pub lengths_mm: [f64; RAYS],
     /// `max(|d_1^A - d_1^B|, |d_3^A - d_3^B|)` of the chosen pair (mm).

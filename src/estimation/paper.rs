@@ -168,13 +168,15 @@ pub(super) fn polished(
     if !(reading_residual(aim, readings, &p) < reading_residual(aim, readings, &e.world_from_psd)) {
         return e;
     }
-    let pose = Pose::from_isometry(&p.compose(&platform_from_psd.inverse()));
+    let world_from_platform = p.compose(&platform_from_psd.inverse());
+    let pose = Pose::from_isometry(&world_from_platform);
     if !pose.is_finite() {
         return e;
     }
     Estimate {
         pose,
         world_from_psd: p,
+        world_from_platform,
         ..e
     }
 }
@@ -220,20 +222,23 @@ pub(super) fn finish(
 ) -> Result<(Estimate, f64), EstimationError> {
     let world_from_psd_raw = solve_eq9(aim, quad, &lengths_mm, readings, cfg.eq9)?;
     // Eq. 11, then W_T_Da rebuilt from the Euler angles, then Eq. 2.
-    let psd_pose = Pose::from_isometry(&world_from_psd_raw);
-    let world_from_psd = psd_pose.to_isometry();
+    let world_from_psd = Isometry::new(
+        world_from_psd_raw.rot.euler_rebuilt(),
+        world_from_psd_raw.trans,
+    );
     let residual_mm = reading_residual(aim, readings, &world_from_psd);
     if !(residual_mm <= cfg.consistency_tol_mm()) {
         return Err(EstimationError::Inconsistent { residual_mm });
     }
-    let platform = world_from_psd.compose(&platform_from_psd.inverse());
-    let pose = Pose::from_isometry(&platform);
+    let world_from_platform = world_from_psd.compose(&platform_from_psd.inverse());
+    let pose = Pose::from_isometry(&world_from_platform);
     if !pose.is_finite() {
         return Err(EstimationError::NonFinite);
     }
     let estimate = Estimate {
         pose,
         world_from_psd,
+        world_from_platform,
         lengths_mm,
         mismatch_mm,
         fit: None,

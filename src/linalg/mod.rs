@@ -349,7 +349,7 @@ pub fn newton3(
     let mut residual = f64::INFINITY;
     for it in 0..max_iterations {
         let (f, jac) = eval(&x);
-        residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        residual = max_abs(&f);
         if !residual.is_finite() {
             break;
         }
@@ -381,7 +381,7 @@ pub fn newton3(
         }
         if size <= step_tol {
             let (f, jacobian) = eval(&x);
-            let residual = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let residual = max_abs(&f);
             return Ok(NewtonRoot {
                 x,
                 iterations: it + 1,
@@ -396,6 +396,15 @@ pub fn newton3(
         iterations: max_iterations,
         residual,
     })
+}
+
+/// The largest `|v_i|`, NaN when any `v_i` is NaN (`f64::max` alone would skip it, and a residual
+/// with a NaN component would pass for converged).
+fn max_abs(v: &[f64; 3]) -> f64 {
+    if v.iter().any(|x| x.is_nan()) {
+        return f64::NAN;
+    }
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
 /// Solves the 3x3 system `A x = b` (row-major `a`): [`Lu3::factor`] (the kernel, faer's bits),
@@ -568,6 +577,17 @@ mod tests {
             newton3([0.0; 3], g, 1e-15, 1e-15, 10, &mut None),
             Err(NewtonFailure::Singular { iteration: 0 })
         );
+        // A residual with a NaN component is not a root (f64::max would skip the NaN).
+        let h = |_: &[f64; 3]| {
+            (
+                [0.0, f64::NAN, 0.0],
+                [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            )
+        };
+        assert!(matches!(
+            newton3([0.0; 3], h, 1e-15, 1e-15, 10, &mut None),
+            Err(NewtonFailure::NotConverged { .. })
+        ));
     }
 
     #[test]

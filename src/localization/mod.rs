@@ -413,7 +413,7 @@ impl<M: Kinematics> Localizer<M> {
             if k == cfg.max_iterations {
                 break;
             }
-            believed = match setup.joints(&self.mechanism, &est.pose) {
+            believed = match setup.joints(&self.mechanism, &est) {
                 Ok(q) => q,
                 Err(_) => return Err(Outcome::CorrectionUnreachable { iteration: k }),
             };
@@ -463,14 +463,14 @@ impl<M: Kinematics> Localizer<M> {
     ) -> Result<Truth, Outcome> {
         let built = physical.built;
         let m = built.mechanism(&self.mechanism);
-        let pose = m
-            .forward(&built.fk_joints(q), fk)
-            .map(|s| s.pose)
-            .map_err(|error| Outcome::FkFailed {
-                iteration: k,
-                error,
-            })?;
-        let psd = m.world_from_psd(&pose.to_isometry());
+        let (sol, world_from_platform) =
+            m.forward_frame(&built.fk_joints(q), fk)
+                .map_err(|error| Outcome::FkFailed {
+                    iteration: k,
+                    error,
+                })?;
+        let pose = sol.pose;
+        let psd = m.world_from_psd(&world_from_platform);
         let frame = built.los.reading_frame(&psd);
         let response = built.los.response.as_ref();
         self.sensing
@@ -523,15 +523,19 @@ impl<M: Kinematics> Setup<'_, M> {
         let mut estimates = self.estimator.estimate(self.aim, readings, warm);
         if let (Some(b), Ok(e)) = (self.belief, estimates.result.as_mut()) {
             e.pose = b.from_reading_frame(e.pose);
+            e.world_from_platform = e.pose.to_isometry();
         }
         estimates
     }
 
-    /// The joints the controller commands for `pose`: the model's IK, or the belief's.
-    fn joints(&self, model: &M, pose: &Pose) -> Result<JointsMm, crate::mechanism::IkError> {
+    /// The joints the controller commands for the estimate `est`: the model's IK of its frame,
+    /// or the belief's of its pose.
+    fn joints(&self, model: &M, est: &Estimate) -> Result<JointsMm, crate::mechanism::IkError> {
         match self.belief {
-            None => model.inverse(pose).map(|ik| ik.joints),
-            Some(b) => b.joints(model, pose).map(|ik| ik.joints),
+            None => model
+                .inverse_at(&est.pose, &est.world_from_platform)
+                .map(|ik| ik.joints),
+            Some(b) => b.joints(model, &est.pose).map(|ik| ik.joints),
         }
     }
 }

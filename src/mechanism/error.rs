@@ -62,8 +62,9 @@ pub enum FkError {
     WrongAssembly {
         /// The FK Jacobian's determinant at the root.
         det: f64,
-        /// Which Jacobian: `"d(A10)/d(phi)"` for the 3xPPRS, `"J"` (the twist Jacobian of the
-        /// leg lengths) for the hexapod.
+        /// Which Jacobian: `"d(A10)/dh"` for the 3xPPRS (in its joints' heights; `"d(A10)/d(phi)"`
+        /// from a cold start, in its angles), `"J"` (the twist Jacobian of the leg lengths) for
+        /// the hexapod.
         jacobian: &'static str,
         /// Its sign at home.
         home_positive: bool,

@@ -86,6 +86,30 @@ pub trait Kinematics: Sync {
         Isometry::IDENTITY
     }
 
+    /// [`Kinematics::forward`] with the platform's frame in the world (`world_from_platform`)
+    /// of the pose it returns. Default: the pose's frame; a mechanism whose FK builds the frame
+    /// first returns that one, without the Euler angles' round trip.
+    fn forward_frame(
+        &self,
+        q: &JointsMm,
+        warm: &mut Self::Warm,
+    ) -> Result<(ForwardSolution, Isometry), FkError> {
+        self.forward(q, warm)
+            .map(|sol| (sol, sol.pose.to_isometry()))
+    }
+
+    /// [`Kinematics::inverse`] of `pose`, whose frame in the world (`world_from_platform`) is
+    /// known too (an estimate's). Default: the IK of the pose; a mechanism whose IK starts from
+    /// the frame takes it as it is, without the Euler angles' round trip.
+    fn inverse_at(
+        &self,
+        pose: &Pose,
+        world_from_platform: &Isometry,
+    ) -> Result<IkSolution<Self::Warm>, IkError> {
+        let _ = world_from_platform;
+        self.inverse(pose)
+    }
+
     /// FK of `q` cold-started from home (the admissibility's round trip). Default: [`Kinematics::forward`]
     /// from [`Kinematics::cold_start`]; a mechanism may solve from afar its own way.
     fn forward_cold(&self, q: &JointsMm) -> Result<ForwardSolution, FkError> {

@@ -31,10 +31,17 @@
 //! when each is within a tenth of the tolerance. When
 //! the root is farther than `DELTA` from `phi*` (another root of Eq. A10, or a badly conditioned
 //! one), or `|beta| > 60 deg`, it builds the pose and compares exactly as
-//! [`admissible_cold_fk`] does. The decisions are therefore the same draw for draw;
-//! `tests/admissibility.rs` checks it on 10^5 draws in the default box and in a wider box where the
-//! round trip does reject.
+//! [`admissible_cold_fk`] does. The shortcut therefore decides as the full comparison does.
+//!
+//! Since 0.5.0 the sampler's cold FK takes its sines and cosines from the crate's own kernel
+//! ([`crate::geometry::sin_cos`], within one ulp of libm's) while [`admissible_cold_fk`] keeps
+//! libm's, as 0.4.0: the Newton iterates differ in their last bits, which could only change a
+//! decision where the cold FK's path from home is itself decided by rounding.
+//! `tests/admissibility.rs` checks that the two decide each of 10^5 draws alike, in the default
+//! box and in a wider box where the round trip does reject, and that the counts of each verdict
+//! are 0.4.0's.
 
+use super::cold::libm_sin_cos;
 use super::{IkSolution, Pprs};
 use crate::geometry::Pose;
 use crate::mechanism::{self, Kinematics, RoundTrip};
@@ -52,16 +59,18 @@ const SHORTCUT_BETA_DEG: f64 = 60.0;
 impl Pprs {
     /// The working-mode check and the cold FK round trip of `pose`, whose IK is `ik`.
     pub(super) fn round_trip(&self, pose: &Pose, ik: &IkSolution) -> RoundTrip {
-        if !self.in_working_mode(&ik.joints, &ik.warm.phi) {
+        let ik_phi = self.angles_of(&ik.warm.heights_mm);
+        if !self.in_working_mode(&ik.joints, &ik_phi) {
             return RoundTrip::WrongMode;
         }
-        let Ok((root, points)) = self.solve_angles(&ik.joints, &mut self.cold_start()) else {
+        let Ok((root, points)) = self.solve_angles_cold(&ik.joints, crate::geometry::sin_cos)
+        else {
             return RoundTrip::FkFailed;
         };
         let near = root
             .x
             .iter()
-            .zip(ik.warm.phi)
+            .zip(ik_phi)
             .all(|(a, b)| (a - b).abs() <= DELTA_RAD);
         if near && pose.0[4].abs() <= SHORTCUT_BETA_DEG && self.shortcut_bounds_hold() {
             return RoundTrip::NearIk;
@@ -83,12 +92,25 @@ impl Pprs {
     }
 }
 
+impl Pprs {
+    /// The cold FK from home, in the angles as the admissibility's round trip solves it
+    /// (`pprs/cold.rs`), to the world pose.
+    pub fn forward_cold_pose(
+        &self,
+        q: &crate::mechanism::JointsMm,
+    ) -> Result<Pose, crate::mechanism::FkError> {
+        let (_, points) = self.solve_angles_cold(q, crate::geometry::sin_cos)?;
+        let frame = super::frame_of_points(&points, self.geometry.edge_mm());
+        Ok(Pose::from_isometry(&self.world_from_platform(&frame)))
+    }
+}
+
 fn round_trips(back: &Pose, pose: &Pose) -> bool {
     mechanism::round_trips(back, pose, ROUND_TRIP_TOL)
 }
 
 /// The admissibility criterion as first written: the cold-start FK to a world pose and its
-/// comparison with `pose`. [`Pprs::admissibility`] decides the same way at less cost
+/// comparison with `pose`, with libm's sines and cosines (0.4.0's criterion). [`Pprs::admissibility`] decides the same way at less cost
 /// (module docs); this one is kept for the test of that claim and for the bench.
 #[doc(hidden)]
 pub fn admissible_cold_fk(m: &Pprs, pose: &Pose, margin_mm: f64) -> bool {
@@ -96,12 +118,15 @@ pub fn admissible_cold_fk(m: &Pprs, pose: &Pose, margin_mm: f64) -> bool {
         return false;
     };
     if m.check_limits_with_margin(&ik.joints, margin_mm).is_err()
-        || !m.in_working_mode(&ik.joints, &ik.warm.phi)
+        || !m.in_working_mode_with(&ik.joints, &m.angles_of(&ik.warm.heights_mm), libm_sin_cos)
     {
         return false;
     }
-    match m.forward_pose(&ik.joints, &mut m.cold_start()) {
-        Ok((back, _)) => round_trips(&back, pose),
+    match m.solve_angles_cold(&ik.joints, libm_sin_cos) {
+        Ok((_, points)) => {
+            let frame = super::frame_of_points(&points, m.geometry.edge_mm());
+            round_trips(&Pose::from_isometry(&m.world_from_platform(&frame)), pose)
+        }
         Err(_) => false,
     }
 }

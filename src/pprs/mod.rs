@@ -5,8 +5,12 @@
 //! `p_i = Rz(theta_i) [Rb + u_i - L cos phi_i, s_i, L sin phi_i]` in the root frame; the platform
 //! joints sit at `Cp_i = Rp (cos theta_i, sin theta_i, 0)` in the centroid frame (Eq. A9).
 //! Inverse kinematics is closed form; forward kinematics solves the three constraints
-//! `|p_i - p_j|^2 = l^2` (Eq. A10, squared: the paper's typo) for `phi` by Newton on faer, then builds
-//! the centroid frame by Eq. A11-A15. World pose of the platform frame:
+//! `|p_i - p_j|^2 = l^2` (Eq. A10, squared: the paper's typo) by Newton, then builds the centroid
+//! frame by Eq. A11-A15. Newton's unknowns are the joints' heights `h_i = L sin phi_i` rather than
+//! the angles: on the working branch `0 < phi_i < pi/2`, `L cos phi_i = sqrt(L^2 - h_i^2)`, so a
+//! step costs three square roots instead of three sines and cosines, with the same root (the
+//! same `p_i`), the same working-mode test (`0 < h_i < L`, and the Jacobian's determinant, whose
+//! sign the positive factors `dh_i / dphi_i` leave as it is) and the same failures. World pose of the platform frame:
 //! `world_from_platform(q) = world_from_root * root_from_centroid(q) * centroid_from_platform`.
 
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -16,6 +20,7 @@ use crate::linalg;
 use crate::mechanism::{self, BuildError, FkError, JointsMm};
 
 mod admissibility;
+mod cold;
 mod params;
 mod seam;
 
@@ -24,7 +29,7 @@ pub use params::PprsParams;
 pub use seam::KIND;
 
 /// The seam's IK solution of the 3xPPRS: the joints and the FK warm start at the pose's own
-/// revolute angles (`warm.phi`).
+/// revolute angles (`warm`'s heights).
 pub type IkSolution = mechanism::IkSolution<FkWarm>;
 
 /// Dimensions of the mechanism (mm).
@@ -91,8 +96,8 @@ pub const JOINT_NAMES: [&str; 6] = ["s1", "s2", "s3", "u1", "u2", "u3"];
 pub struct FkSolution {
     /// `root_from_centroid`.
     pub root_from_centroid: Isometry,
-    /// Revolute angles (rad), to warm-start the next solve.
-    pub phi: [f64; 3],
+    /// The joints' heights `h_i = L_i sin phi_i` (mm), Newton's unknowns.
+    pub heights_mm: [f64; 3],
     /// Newton iterations used.
     pub iterations: usize,
     /// Final largest constraint residual (mm^2).
@@ -172,8 +177,7 @@ impl Pprs {
             radii_mm: [geometry.base_radius_mm; 3],
             theta_deg: CHAIN_ANGLES_DEG,
         };
-        let phi0 = [geometry.home_phi(); 3];
-        let (_, jac) = m.constraints(&[0.0; 6], &phi0);
+        let (_, jac, _) = m.constraints_at(&[0.0; 6], &m.cold_start().heights_mm);
         m.home_det_sign = det3(&jac).signum();
         m
     }
@@ -277,7 +281,7 @@ impl Pprs {
     pub fn inverse_iso(&self, world_from_platform: &Isometry) -> Result<IkSolution, IkError> {
         let rc = self.root_from_centroid(world_from_platform);
         let mut joints = [0.0; 6];
-        let mut phi = [0.0; 3];
+        let mut heights = [0.0; 3];
         for i in 0..3 {
             let p = rc.transform_point(self.platform_joint(i));
             let (c, s) = (self.cos_theta[i], self.sin_theta[i]);
@@ -287,50 +291,54 @@ impl Pprs {
             if !(sin_phi > 0.0 && sin_phi < 1.0) {
                 return Err(IkError::OffBranch { chain: i, sin_phi });
             }
-            phi[i] = sin_phi.asin();
+            heights[i] = loc[2];
             joints[i] = loc[1];
-            joints[3 + i] = loc[0] - self.radii_mm[i] + self.links_mm[i] * phi[i].cos();
+            joints[3 + i] = loc[0] - self.radii_mm[i] + self.across(i, loc[2]);
         }
         Ok(IkSolution {
             joints,
-            warm: FkWarm::at(phi),
+            warm: FkWarm {
+                heights_mm: heights,
+                lu: None,
+            },
         })
     }
 
-    /// Spherical joint `i` in the root frame for joints `q` and revolute angle `phi` (Eq. A7), with
-    /// its derivative with respect to `phi`. Always inlined: FK evaluates it three times per Newton
-    /// step, and left to the inliner it was sometimes an out-of-line closure call (10-20% slower
-    /// FK depending on how unrelated code split into codegen units).
+    /// `L_i cos phi_i` of chain `i` at height `h = L_i sin phi_i` on the working branch:
+    /// `sqrt(L_i^2 - h^2)`, as `(L_i - h)(L_i + h)` (no cancellation near `h = L_i`); NaN beyond
+    /// the link.
     #[inline(always)]
-    fn chain_point(&self, q: &JointsMm, i: usize, phi: f64) -> (Vec3, Vec3) {
-        let (link, radius) = (self.links_mm[i], self.radii_mm[i]);
-        let (sp, cp) = phi.sin_cos();
+    fn across(&self, i: usize, h: f64) -> f64 {
+        let link = self.links_mm[i];
+        ((link - h) * (link + h)).sqrt()
+    }
+
+    /// Spherical joint `i` in the root frame for joints `q` at height `h = L sin phi` (Eq. A7),
+    /// with its derivative with respect to `h`. Always inlined: FK evaluates it three times per
+    /// Newton step, and left to the inliner it was sometimes an out-of-line closure call (10-20%
+    /// slower FK depending on how unrelated code split into codegen units).
+    #[inline(always)]
+    fn chain_point(&self, q: &JointsMm, i: usize, h: f64) -> (Vec3, Vec3) {
+        let across = self.across(i, h);
         let (c, s) = (self.cos_theta[i], self.sin_theta[i]);
-        let a = radius + q[3 + i] - link * cp;
+        let a = self.radii_mm[i] + q[3 + i] - across;
         let b = q[i];
-        let h = link * sp;
-        let da = link * sp;
-        let dh = link * cp;
+        let da = h / across;
         (
             Vec3::new(c * a - s * b, s * a + c * b, h),
-            Vec3::new(c * da, s * da, dh),
+            Vec3::new(c * da, s * da, 1.0),
         )
     }
 
-    /// Residuals of Eq. A10 for pairs (1,2), (2,3), (1,3) and their Jacobian d/d(phi) (row-major).
-    fn constraints(&self, q: &JointsMm, phi: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
-        let (f, jac, _) = self.constraints_at(q, phi);
-        (f, jac)
-    }
-
-    /// [`Pprs::constraints`] with the spherical joints they were computed from.
+    /// Residuals of Eq. A10 for pairs (1,2), (2,3), (1,3) at heights `h`, their Jacobian
+    /// d/dh (row-major), and the spherical joints they were computed from.
     #[inline]
-    fn constraints_at(&self, q: &JointsMm, phi: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3], [Vec3; 3]) {
+    fn constraints_at(&self, q: &JointsMm, h: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3], [Vec3; 3]) {
         let l2 = self.geometry.edge_mm().powi(2);
         let pts = [
-            self.chain_point(q, 0, phi[0]),
-            self.chain_point(q, 1, phi[1]),
-            self.chain_point(q, 2, phi[2]),
+            self.chain_point(q, 0, h[0]),
+            self.chain_point(q, 1, h[1]),
+            self.chain_point(q, 2, h[2]),
         ];
         let mut f = [0.0; 3];
         let mut jac = [[0.0; 3]; 3];
@@ -343,16 +351,28 @@ impl Pprs {
         (f, jac, pts.map(|p| p.0))
     }
 
-    /// Analytic Jacobian of Eq. A10 with respect to `phi` (exposed for tests and diagnostics).
-    pub fn constraint_jacobian(&self, q: &JointsMm, phi: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
-        self.constraints(q, phi)
+    /// The heights `L_i sin phi_i` of the angles `phi`.
+    pub fn heights_of(&self, phi: &[f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|i| self.links_mm[i] * phi[i].sin())
     }
 
-    /// True when `phi` is on the working assembly mode connected to home: `0 < phi_i < pi/2` and
-    /// the constraint Jacobian's determinant has home's sign.
-    pub fn in_working_mode(&self, q: &JointsMm, phi: &[f64; 3]) -> bool {
-        let (_, jac) = self.constraints(q, phi);
-        phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det3(&jac) * self.home_det_sign > 0.0
+    /// The angles `phi_i = asin(h_i / L_i)` of the heights `h`.
+    pub fn angles_of(&self, h: &[f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|i| (h[i] / self.links_mm[i]).asin())
+    }
+
+    /// [`Pprs::in_working_mode`] at heights `h`: `0 < h_i < L_i` and the determinant's sign.
+    pub fn in_working_mode_at(&self, q: &JointsMm, h: &[f64; 3]) -> bool {
+        let (_, jac, _) = self.constraints_at(q, h);
+        self.working(h, &jac)
+    }
+
+    /// `0 < h_i < L_i` and the Jacobian `jac` at `h` of home's sign.
+    fn working(&self, h: &[f64; 3], jac: &[[f64; 3]; 3]) -> bool {
+        h.iter()
+            .zip(&self.links_mm)
+            .all(|(&v, &l)| v > 0.0 && v < l)
+            && det3(jac) * self.home_det_sign > 0.0
     }
 
     /// Forward kinematics (Eq. A10-A15) by Newton from `warm` (the previous solve's angles and
@@ -364,14 +384,14 @@ impl Pprs {
             // The spherical joints at the root, from Newton's last evaluation (which is at the
             // root): the frame `centroid_frame(q, &root.x)` builds, without recomputing them.
             root_from_centroid: frame_of_points(&points, self.geometry.edge_mm()),
-            phi: root.x,
+            heights_mm: root.x,
             iterations: root.iterations,
             residual: root.residual,
         })
     }
 
     /// The first half of [`Pprs::forward`]: Newton on Eq. A10 and the working-mode check,
-    /// without building the centroid frame. Returns Newton's root (`x` holds `phi`); the same
+    /// without building the centroid frame. Returns Newton's root (`x` holds the heights); the same
     /// Newton iterates, the same failures, in the same cases.
     pub fn forward_angles(
         &self,
@@ -391,48 +411,50 @@ impl Pprs {
         // Residuals are differences of squared lengths near l^2: their rounding level.
         let floor = 8.0 * f64::EPSILON * self.geometry.edge_mm().powi(2);
         let mut points = [Vec3::ZERO; 3];
-        let eval = |phi: &[f64; 3]| {
-            let (f, jac, p) = self.constraints_at(q, phi);
+        let eval = |h: &[f64; 3]| {
+            let (f, jac, p) = self.constraints_at(q, h);
             points = p;
             (f, jac)
         };
         let lu = &mut warm.lu;
-        match linalg::newton3(warm.phi, eval, floor, FK_STEP_TOL, FK_MAX_ITERATIONS, lu) {
-            Ok(root) => {
-                let (phi, det) = (root.x, det3(&root.jacobian));
-                if phi.iter().all(|&p| p > 0.0 && p < FRAC_PI_2) && det * self.home_det_sign > 0.0 {
-                    warm.phi = phi;
-                    Ok((root, points))
-                } else {
-                    Err(FkError::WrongAssembly {
-                        det,
-                        jacobian: "d(A10)/d(phi)",
-                        home_positive: self.home_det_sign > 0.0,
-                    })
-                }
+        let step_tol = FK_STEP_TOL * self.geometry.link_mm;
+        let start = warm.heights_mm;
+        match linalg::newton3(start, eval, floor, step_tol, FK_MAX_ITERATIONS, lu) {
+            Ok(root) if self.working(&root.x, &root.jacobian) => {
+                warm.heights_mm = root.x;
+                return Ok((root, points));
             }
-            Err(linalg::NewtonFailure::Singular { iteration }) => {
-                Err(FkError::Singular { iteration })
-            }
-            Err(linalg::NewtonFailure::NotConverged {
-                iterations,
-                residual,
-            }) => Err(FkError::NotConverged {
-                iterations,
-                residual,
-                unit: "mm^2",
-            }),
+            _ => {}
+        }
+        // From afar the heights' Newton can step off the branch (`h_i > L_i`) where the angles'
+        // comes back: the angles' Newton from the same start decides, as it did before 0.5.0.
+        warm.lu = None;
+        let (root, points) =
+            self.solve_in_angles(q, self.angles_of(&start), crate::geometry::sin_cos)?;
+        warm.heights_mm = self.heights_of(&root.x);
+        let root = linalg::NewtonRoot {
+            x: warm.heights_mm,
+            ..root
+        };
+        Ok((root, points))
+    }
+
+    /// A cold start for [`Pprs::forward`]: home's heights, no factors.
+    pub fn cold_start(&self) -> FkWarm {
+        self.warm_at(&self.home_phi())
+    }
+
+    /// A warm start at the angles `phi`, without factors.
+    pub fn warm_at(&self, phi: &[f64; 3]) -> FkWarm {
+        FkWarm {
+            heights_mm: self.heights_of(phi),
+            lu: None,
         }
     }
 
-    /// A cold start for [`Pprs::forward`]: home's angles, no factors.
-    pub fn cold_start(&self) -> FkWarm {
-        FkWarm::at(self.home_phi())
-    }
-
-    /// `root_from_centroid` from the joints and solved revolute angles (Eq. A11-A15).
-    pub fn centroid_frame(&self, q: &JointsMm, phi: &[f64; 3]) -> Isometry {
-        let p = [0, 1, 2].map(|i| self.chain_point(q, i, phi[i]).0);
+    /// `root_from_centroid` from the joints and solved heights (Eq. A11-A15).
+    pub fn centroid_frame(&self, q: &JointsMm, h: &[f64; 3]) -> Isometry {
+        let p = [0, 1, 2].map(|i| self.chain_point(q, i, h[i]).0);
         frame_of_points(&p, self.geometry.edge_mm())
     }
 
@@ -460,20 +482,29 @@ fn frame_of_points(p: &[Vec3; 3], l: f64) -> Isometry {
     Isometry::new(Rot3::from_columns(r1, r2, r3), centroid) // Eq. A15
 }
 
-/// What a forward solve carries to the next (a warm start): the revolute angles to start from
-/// and the Jacobian factors of the last Newton step. The correction loop keeps one per trial; the
-/// factors change only the Newton iterates' cost, the angles pick the assembly mode's root.
+/// What a forward solve carries to the next (a warm start): the joints' heights to start from
+/// (`L_i sin phi_i`: [`Pprs::warm_at`] makes one from angles) and the Jacobian factors of the
+/// last Newton step. The correction loop keeps one per trial; the factors change only the Newton
+/// iterates' cost, the heights pick the assembly mode's root.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FkWarm {
-    /// Revolute angles (rad) the next solve starts from.
-    pub phi: [f64; 3],
+    /// Heights (mm) the next solve starts from.
+    pub heights_mm: [f64; 3],
     lu: Option<linalg::Lu3>,
 }
 
-impl FkWarm {
-    /// A start from `phi` without factors.
-    pub fn at(phi: [f64; 3]) -> FkWarm {
-        FkWarm { phi, lu: None }
+/// The FK's error for a Newton failure on Eq. A10.
+fn newton_failure(e: linalg::NewtonFailure) -> FkError {
+    match e {
+        linalg::NewtonFailure::Singular { iteration } => FkError::Singular { iteration },
+        linalg::NewtonFailure::NotConverged {
+            iterations,
+            residual,
+        } => FkError::NotConverged {
+            iterations,
+            residual,
+            unit: "mm^2",
+        },
     }
 }
 
@@ -525,7 +556,7 @@ mod tests {
         let root = m.forward_angles(&ik.joints, &mut m.cold_start()).unwrap();
         assert_eq!(
             (root.x, root.iterations, root.residual),
-            (sol.phi, sol.iterations, sol.residual)
+            (sol.heights_mm, sol.iterations, sol.residual)
         );
         assert_eq!(
             m.centroid_frame(&ik.joints, &root.x),
@@ -535,7 +566,7 @@ mod tests {
         let far = [30.0, -30.0, 30.0, 30.0, -30.0, -30.0];
         assert_eq!(
             m.forward_angles(&far, &mut m.cold_start()).map(|r| r.x),
-            m.forward(&far, &mut m.cold_start()).map(|s| s.phi)
+            m.forward(&far, &mut m.cold_start()).map(|s| s.heights_mm)
         );
     }
 

@@ -65,8 +65,44 @@ impl Kinematics for Pprs {
         })
     }
 
+    fn forward_frame(
+        &self,
+        q: &JointsMm,
+        warm: &mut FkWarm,
+    ) -> Result<(ForwardSolution, Isometry), FkError> {
+        let sol = Pprs::forward(self, q, warm)?;
+        let frame = self.world_from_platform(&sol.root_from_centroid);
+        let solution = ForwardSolution {
+            pose: Pose::from_isometry(&frame),
+            iterations: sol.iterations,
+        };
+        Ok((solution, frame))
+    }
+
+    fn inverse_at(
+        &self,
+        pose: &Pose,
+        world_from_platform: &Isometry,
+    ) -> Result<IkSolution, mechanism::IkError> {
+        if !pose.is_finite() {
+            return Err(mechanism::IkError::NonFinite);
+        }
+        Ok(self.inverse_iso(world_from_platform)?)
+    }
+
     fn home_side(&self, ik: &IkSolution) -> bool {
-        self.in_working_mode(&ik.joints, &ik.warm.phi)
+        self.in_working_mode(&ik.joints, &self.angles_of(&ik.warm.heights_mm))
+    }
+
+    /// The cold FK in the angles, as the admissibility's round trip solves it
+    /// ([`Pprs::forward_cold_pose`]).
+    fn forward_cold(&self, q: &JointsMm) -> Result<ForwardSolution, FkError> {
+        let (root, points) = self.solve_angles_cold(q, crate::geometry::sin_cos)?;
+        let frame = super::frame_of_points(&points, self.geometry.edge_mm());
+        Ok(ForwardSolution {
+            pose: Pose::from_isometry(&self.world_from_platform(&frame)),
+            iterations: root.iterations,
+        })
     }
 
     fn round_trip_tol(&self) -> f64 {
