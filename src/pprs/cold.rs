@@ -58,21 +58,11 @@ impl Pprs {
         phi: &[f64; 3],
         trig: Trig,
     ) -> ([f64; 3], [[f64; 3]; 3], [Vec3; 3]) {
-        let l2 = self.geometry.edge_mm().powi(2);
-        let pts = [
+        self.pair_constraints([
             self.chain_point_angle(q, 0, phi[0], trig),
             self.chain_point_angle(q, 1, phi[1], trig),
             self.chain_point_angle(q, 2, phi[2], trig),
-        ];
-        let mut f = [0.0; 3];
-        let mut jac = [[0.0; 3]; 3];
-        for (row, (i, j)) in [(0, 1), (1, 2), (0, 2)].into_iter().enumerate() {
-            let d = pts[i].0 - pts[j].0;
-            f[row] = d.norm_sq() - l2;
-            jac[row][i] = 2.0 * d.dot(pts[i].1);
-            jac[row][j] = -2.0 * d.dot(pts[j].1);
-        }
-        (f, jac, pts.map(|p| p.0))
+        ])
     }
 
     /// Residuals of Eq. A10 at the angles `phi` and their analytic Jacobian d/d(phi) (exposed

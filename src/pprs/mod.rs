@@ -334,12 +334,19 @@ impl Pprs {
     /// d/dh (row-major), and the spherical joints they were computed from.
     #[inline]
     fn constraints_at(&self, q: &JointsMm, h: &[f64; 3]) -> ([f64; 3], [[f64; 3]; 3], [Vec3; 3]) {
-        let l2 = self.geometry.edge_mm().powi(2);
-        let pts = [
+        self.pair_constraints([
             self.chain_point(q, 0, h[0]),
             self.chain_point(q, 1, h[1]),
             self.chain_point(q, 2, h[2]),
-        ];
+        ])
+    }
+
+    /// Eq. A10 for pairs (1,2), (2,3), (1,3) from the spherical joints and their derivatives
+    /// with respect to each chain's own unknown (a height or an angle): the residuals, the
+    /// Jacobian (row-major) and the joints.
+    #[inline(always)]
+    fn pair_constraints(&self, pts: [(Vec3, Vec3); 3]) -> ([f64; 3], [[f64; 3]; 3], [Vec3; 3]) {
+        let l2 = self.geometry.edge_mm().powi(2);
         let mut f = [0.0; 3];
         let mut jac = [[0.0; 3]; 3];
         for (row, (i, j)) in [(0, 1), (1, 2), (0, 2)].into_iter().enumerate() {
