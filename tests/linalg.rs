@@ -1,9 +1,10 @@
-//! The fixed-size 3x3 kernel of `linalg` against faer itself, live: on 2.4 * 10^5 pseudo-random
-//! matrices of twelve families (several scales, a mix of huge and tiny entries, subnormals, small
-//! integers with ties, near-singular, rank-deficient, zero and non-finite matrices) the kernel's
-//! LU factors and row permutation, its solutions (`solve3`, `solve_in_place` with one and three
-//! right-hand sides) and its `SingularPivot` decisions (index, pivot, scale) equal faer's bit for
-//! bit. NaN results are compared as NaN (their payload and sign are not specified by Rust or LLVM).
+//! The fixed-size 3x3 and 6x6 kernels of `linalg` against faer itself, live: on pseudo-random
+//! matrices of twelve families (2.4 * 10^5 of 3x3, 6 * 10^4 of 6x6: several scales, a mix of huge
+//! and tiny entries, subnormals, small integers with ties, near-singular, rank-deficient, zero and
+//! non-finite matrices) the kernels' LU factors and row permutations, their solutions (`solve3`,
+//! `LuFactors::<6>::solve`, `solve_in_place` with one and three right-hand sides) and their
+//! `SingularPivot` decisions (index, pivot, scale) equal faer's bit for bit. NaN results are
+//! compared as NaN (their payload and sign are not specified by Rust or LLVM).
 
 use losloc::linalg::{self, faer_reference, Lu3, SingularPivot, PIVOT_RTOL};
 
@@ -32,7 +33,7 @@ impl Rng {
         self.next() % n
     }
 
-    fn matrix(&mut self, scale: f64) -> [[f64; 3]; 3] {
+    fn matrix<const N: usize>(&mut self, scale: f64) -> [[f64; N]; N] {
         std::array::from_fn(|_| std::array::from_fn(|_| self.uniform() * scale))
     }
 }
@@ -64,7 +65,7 @@ const FAMILIES: [Family; 12] = [
     Family::NonFinite,
 ];
 
-fn draw(family: Family, rng: &mut Rng) -> [[f64; 3]; 3] {
+fn draw<const N: usize>(family: Family, rng: &mut Rng) -> [[f64; N]; N] {
     match family {
         Family::Uniform(scale) => rng.matrix(scale),
         // Each entry its own power of ten in [1e-300, 1e300].
@@ -88,8 +89,8 @@ fn draw(family: Family, rng: &mut Rng) -> [[f64; 3]; 3] {
             let mut a = rng.matrix(1.0);
             let (alpha, beta) = (rng.uniform(), rng.uniform());
             let eps = 10f64.powi(-(rng.below(8) as i32) - 10);
-            let r = rng.below(3) as usize;
-            let (p, q) = ((r + 1) % 3, (r + 2) % 3);
+            let r = rng.below(N as u64) as usize;
+            let (p, q) = ((r + 1) % N, (r + 2) % N);
             a[r] = std::array::from_fn(|j| alpha * a[p][j] + beta * a[q][j] + eps * rng.uniform());
             transpose_half_the_time(a, rng)
         }
@@ -97,25 +98,25 @@ fn draw(family: Family, rng: &mut Rng) -> [[f64; 3]; 3] {
         // or a rank-1 outer product.
         Family::RankDeficient => {
             let mut a = rng.matrix(1.0);
-            let r = rng.below(3) as usize;
+            let r = rng.below(N as u64) as usize;
             match rng.below(3) {
                 0 => {
                     let f = 2f64.powi(rng.below(7) as i32 - 3);
-                    a[r] = a[(r + 1) % 3].map(|v| v * f);
+                    a[r] = a[(r + 1) % N].map(|v| v * f);
                 }
-                1 => a[r] = [0.0; 3],
+                1 => a[r] = [0.0; N],
                 _ => {
-                    let (u, v) = (rng.matrix(1.0)[0], rng.matrix(1.0)[0]);
+                    let (u, v) = (rng.matrix::<N>(1.0)[0], rng.matrix::<N>(1.0)[0]);
                     a = std::array::from_fn(|i| std::array::from_fn(|j| u[i] * v[j]));
                 }
             }
             transpose_half_the_time(a, rng)
         }
-        // Zero, or zero but for one to three entries.
+        // Zero, or zero but for one to N entries.
         Family::SparseOrZero => {
-            let mut a = [[0.0; 3]; 3];
-            for _ in 0..rng.below(4) {
-                a[rng.below(3) as usize][rng.below(3) as usize] = rng.uniform();
+            let mut a = [[0.0; N]; N];
+            for _ in 0..rng.below(N as u64 + 1) {
+                a[rng.below(N as u64) as usize][rng.below(N as u64) as usize] = rng.uniform();
             }
             a
         }
@@ -124,14 +125,14 @@ fn draw(family: Family, rng: &mut Rng) -> [[f64; 3]; 3] {
             let mut a = rng.matrix(1.0);
             for _ in 0..=rng.below(2) {
                 let v = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][rng.below(3) as usize];
-                a[rng.below(3) as usize][rng.below(3) as usize] = v;
+                a[rng.below(N as u64) as usize][rng.below(N as u64) as usize] = v;
             }
             a
         }
     }
 }
 
-fn transpose_half_the_time(a: [[f64; 3]; 3], rng: &mut Rng) -> [[f64; 3]; 3] {
+fn transpose_half_the_time<const N: usize>(a: [[f64; N]; N], rng: &mut Rng) -> [[f64; N]; N] {
     if rng.below(2) == 0 {
         a
     } else {
@@ -341,5 +342,109 @@ fn known_systems_and_decisions() {
             .unwrap_err()
             .index,
         2
+    );
+}
+
+/// Matrices per family for the 6x6 kernel.
+const PER_FAMILY6: usize = 5_000;
+
+/// Outcomes of one family of 6x6 matrices.
+#[derive(Debug, Default)]
+struct Tally6 {
+    ok: usize,
+    singular_at: [usize; 6],
+    other_fusion_differs: usize,
+}
+
+/// Checks one 6x6 matrix (and right-hand sides) against faer; panics with the case on a mismatch.
+fn check6(a: &[[f64; 6]; 6], rng: &mut Rng, tally: &mut Tally6) {
+    use linalg::LuFactors;
+    // `a` is taken column by column, as LuFactors takes it.
+    let ours = LuFactors::<6>::factor(a);
+    let theirs = faer_reference::lu_factors(a);
+    let eq = |x: &LuFactors<6>, y: &LuFactors<6>| {
+        let (xl, xp, xq) = faer_reference::lu_factors_parts(x);
+        let (yl, yp, yq) = faer_reference::lu_factors_parts(y);
+        same_all(xl.as_flattened(), yl.as_flattened()) && xp == yp && xq == yq
+    };
+    assert!(
+        same_result(&ours, &theirs, eq),
+        "LuFactors::<6>::factor of {a:?}: kernel {ours:?}, faer {theirs:?}"
+    );
+    match &theirs {
+        Ok(_) => tally.ok += 1,
+        Err(e) => tally.singular_at[e.index] += 1,
+    }
+    let other = faer_reference::lu6_factor_other_fusion(a);
+    let differs = match (&other, &theirs) {
+        (Ok((lu, perm)), Ok(f)) => {
+            let (fl, fp, _) = faer_reference::lu_factors_parts(f);
+            !same_all(lu, fl.as_flattened()) || perm != fp
+        }
+        (Err(e), Err(f)) => !same_error(e, f),
+        _ => true,
+    };
+    tally.other_fusion_differs += usize::from(differs);
+    // The solve over the factors (chord Newton, the ml fit) and solve_in_place (1 and 3 rhs).
+    if let (Ok(f), Ok(g)) = (&ours, &theirs) {
+        let b = rhs::<6>(rng);
+        let (x, y) = (f.solve(&b), faer_reference::lu_factors_solve(g, &b));
+        assert!(
+            same_result(&x, &y, |u, v| same_all(u, v)),
+            "LuFactors::<6>::solve of {a:?}, {b:?}: kernel {x:?}, faer {y:?}"
+        );
+    }
+    let b1 = rhs::<6>(rng);
+    let b3 = rhs::<18>(rng);
+    for b in [&b1[..], &b3[..]] {
+        let nrhs = b.len() / 6;
+        let (mut am, mut bm) = (a.as_flattened().to_vec(), b.to_vec());
+        let (mut af, mut bf) = (a.as_flattened().to_vec(), b.to_vec());
+        let x = linalg::solve_in_place(&mut am, 6, &mut bm, nrhs);
+        let y = faer_reference::solve_in_place(&mut af, 6, &mut bf, nrhs);
+        assert!(
+            same_result(&x, &y, |_, _| true) && same_all(&am, &af) && same_all(&bm, &bf),
+            "solve_in_place of {a:?}, {b:?}: kernel {x:?} {am:?} {bm:?}, faer {y:?} {af:?} {bf:?}"
+        );
+    }
+}
+
+#[test]
+fn kernel6_has_faers_bits_and_decisions() {
+    let mut rng = Rng(0x6a6b_6c6d);
+    let mut total = Tally6::default();
+    let mut tallies = Vec::new();
+    for family in FAMILIES {
+        let mut tally = Tally6::default();
+        for _ in 0..PER_FAMILY6 {
+            check6(&draw(family, &mut rng), &mut rng, &mut tally);
+        }
+        let singular: usize = tally.singular_at.iter().sum();
+        assert_eq!(tally.ok + singular, PER_FAMILY6);
+        match family {
+            Family::Uniform(_) | Family::SmallIntegers => {
+                assert!(tally.ok > PER_FAMILY6 / 2, "{family:?}: {tally:?}")
+            }
+            Family::NearSingular => assert!(
+                tally.ok > PER_FAMILY6 / 10 && singular > PER_FAMILY6 / 10,
+                "{family:?}: {tally:?}"
+            ),
+            Family::RankDeficient => assert_eq!(singular, PER_FAMILY6, "{family:?}: {tally:?}"),
+            Family::NonFinite => assert_eq!(tally.ok, 0, "{family:?}: {tally:?}"),
+            _ => {}
+        }
+        total.ok += tally.ok;
+        total.other_fusion_differs += tally.other_fusion_differs;
+        for i in 0..6 {
+            total.singular_at[i] += tally.singular_at[i];
+        }
+        tallies.push(format!("{family:?}: {tally:?}"));
+    }
+    // Every pivot can be the first singular one, and one rounding of the update is told from two.
+    println!("{}", tallies.join("\n"));
+    assert!(total.singular_at.iter().all(|&n| n > 100), "{total:?}");
+    assert!(
+        total.other_fusion_differs > FAMILIES.len() * PER_FAMILY6 / 100,
+        "{total:?}"
     );
 }

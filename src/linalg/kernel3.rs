@@ -37,7 +37,7 @@ use super::{check_pivots, scale_of, SingularPivot};
 
 /// The instruction set faer's kernels run on, detected once (pulp's `Arch::new`, as faer's
 /// `dispatch!` does on every call).
-fn arch() -> Arch {
+pub(super) fn arch() -> Arch {
     static ARCH: OnceLock<Arch> = OnceLock::new();
     *ARCH.get_or_init(Arch::new)
 }
@@ -50,7 +50,7 @@ pub(super) fn faer_fuses() -> bool {
 
 /// `a * b + c`, rounded once (`FUSED`) or twice, as pulp's `mul_add_e` on the dispatched level.
 #[inline(always)]
-fn mul_add<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
+pub(super) fn mul_add<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
     if FUSED {
         a.mul_add(b, c)
     } else {

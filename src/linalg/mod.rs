@@ -1,11 +1,11 @@
-//! Small dense linear solves without heap allocation: faer for the general ones, a fixed-size
-//! kernel for the 3x3 systems of a trial.
+//! Small dense linear solves without heap allocation: faer for the general ones, fixed-size
+//! kernels for the 3x3 and 6x6 systems of a trial.
 //!
 //! **faer** (`faer::linalg::lu::partial_pivoting`, `Par::Seq`, column-major buffers and a
-//! `MemStack` on the caller's stack) solves every system of order other than 3: the 4x4 and 6x6
-//! Levenberg-Marquardt steps, the Fisher-information inverse, the hexapod's 6x6 FK Newton
-//! ([`LuFactors`]), IPPE's 8x8. faer's LU reports no singular pivot, so this module checks the
-//! pivots of U itself (below [`PIVOT_RTOL`] times the largest entry, or not a number).
+//! `MemStack` on the caller's stack) solves every other system: the 4x4 Levenberg-Marquardt step,
+//! the Fisher-information inverse (6x6 with six right-hand sides), IPPE's 8x8. faer's LU reports
+//! no singular pivot, so this module checks the pivots of U itself (below [`PIVOT_RTOL`] times the
+//! largest entry, or not a number).
 //!
 //! **The 3x3 kernel** (`linalg/kernel3.rs`) serves [`Lu3`] (so [`newton3`]: the 3xPPRS FK and the
 //! cosine-law Newton), [`solve3`] and [`solve_in_place`] with n = 3 (Eq. 9's system with three
@@ -18,13 +18,21 @@
 //! triangular-solve order for [`solve_in_place`]. So it gives faer's bits, and the same
 //! `SingularPivot` decisions: the golden summaries do not move.
 //!
-//! **Tests.** `tests/linalg.rs` compares the kernel with faer live (faer's paths stay in
-//! [`faer_reference`], hidden from the docs) on 2.4 * 10^5 pseudo-random matrices (several scales,
-//! huge-small mixes, subnormals, ties, near-singular, rank-deficient, zero, NaN and infinite
-//! entries): factors, permutations, solutions and errors equal bit for bit (NaN as NaN), and the
-//! kernel with the other fusion choice differs from faer, so agreement is not an accident of the
-//! data. The benches time the kernel, faer and a hand-written 3x3 elimination
-//! (`benches/support/solve3_hand.rs`, also a reference of this module's unit tests).
+//! **The 6x6 kernel** (`linalg/kernel6.rs`) serves [`LuFactors<6>`](LuFactors) (the `ml` fit's
+//! normal equations, the hexapod's FK Newton) and [`solve_in_place`] with n = 6 and one
+//! right-hand side, the same way: faer's unblocked LU written out, and faer's triangular solves as
+//! they run for n = 6 (two 3x3 base cases around a 3x3 block's multiply-add, for the lower and the
+//! reversed upper triangle). With several right-hand sides faer's block product sums in another
+//! order, so those systems stay with faer.
+//!
+//! **Tests.** `tests/linalg.rs` compares both kernels with faer live (faer's paths stay in
+//! [`faer_reference`], hidden from the docs) on pseudo-random matrices of twelve families (2.4 *
+//! 10^5 of 3x3, 6 * 10^4 of 6x6: several scales, huge-small mixes, subnormals, ties,
+//! near-singular, rank-deficient, zero, NaN and infinite entries): factors, permutations,
+//! solutions and errors equal bit for bit (NaN as NaN), and each kernel with the other fusion
+//! choice differs from faer, so agreement is not an accident of the data. The benches time the
+//! 3x3 kernel, faer and a hand-written 3x3 elimination (`benches/support/solve3_hand.rs`, also a
+//! reference of this module's unit tests).
 
 use core::mem::MaybeUninit;
 
@@ -34,6 +42,7 @@ use faer::perm::PermRef;
 use faer::{Conj, MatMut, MatRef, Par};
 
 mod kernel3;
+mod kernel6;
 pub mod lm;
 
 /// Largest system order [`solve_in_place`] accepts.
@@ -59,7 +68,8 @@ pub struct SingularPivot {
 
 /// Solves `A X = B` in place for square `A` (`n x n`, column-major in `a`) and `nrhs` right-hand
 /// sides (`n x nrhs`, column-major in `b`). On success `b` holds `X`; `a` holds the LU factors.
-/// n = 3 runs the fixed-size kernel, every other order faer; both give faer's bits.
+/// n = 3, and n = 6 with one right-hand side, run the fixed-size kernels, everything else faer;
+/// all give faer's bits.
 ///
 /// # Panics
 /// Only on caller bugs: `n` of 0 or above [`MAX_ORDER`], or buffers of the wrong length.
@@ -72,11 +82,33 @@ pub fn solve_in_place(
     assert!(n > 0 && n <= MAX_ORDER && a.len() == n * n && b.len() == n * nrhs);
     match <&mut [f64; 9]>::try_from(&mut *a) {
         Ok(a3) if n == 3 => kernel3::solve_in_place(a3, b),
+        _ if n == 6 && nrhs == 1 => solve_in_place6(a, b),
         _ => faer_solve_in_place(a, n, b, nrhs),
     }
 }
 
-/// [`solve_in_place`] through faer for every order (the kernel's reference for n = 3).
+/// [`solve_in_place`] for n = 6 and one right-hand side by the 6x6 kernel (faer's bits): the
+/// factors into `a`, the solution into `b`. (With several right-hand sides faer's triangular
+/// solves take its matrix product, which sums in another order: those stay with faer.)
+fn solve_in_place6(a: &mut [f64], b: &mut [f64]) -> Result<(), SingularPivot> {
+    let a6 = <&mut [f64; 36]>::try_from(a).expect("a 6x6 matrix");
+    let perm = kernel6::factor(a6)?;
+    for x in b.chunks_exact_mut(6) {
+        let x6 = <&mut [f64; 6]>::try_from(x).expect("a column of 6");
+        *x6 = kernel6::solve(a6, &perm, x6);
+    }
+    if b.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SingularPivot {
+            index: 5,
+            pivot: f64::NAN,
+            scale: f64::NAN,
+        })
+    }
+}
+
+/// [`solve_in_place`] through faer for every order (the kernels' reference for n = 3 and 6).
 fn faer_solve_in_place(
     a: &mut [f64],
     n: usize,
@@ -184,11 +216,12 @@ fn factor_checked(
     check_pivots((0..n).map(|i| lu[(i, i)]), scale)
 }
 
-/// An `N x N` LU factorization by faer (partial pivoting, `Par::Seq`), factored once and kept to
+/// An `N x N` LU factorization with faer's bits (partial pivoting: the 6x6 kernel for N = 6, faer
+/// with `Par::Seq` for every other order), factored once and kept to
 /// solve many right-hand sides: a chord (simplified) Newton method reuses the factors of an earlier
 /// Jacobian for several steps. `N` is at most [`MAX_ORDER`]; nothing is allocated (the factors live
 /// in the value, which is `Copy`). [`LuFactors::factor`] then [`LuFactors::solve`] is
-/// [`solve_in_place`] in two parts: the same pivot checks, the same faer calls, the same bits.
+/// [`solve_in_place`] in two parts: the same pivot checks, the same operations, the same bits.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LuFactors<const N: usize> {
     /// L (unit lower, below the diagonal) and U (on and above it), column by column.
@@ -207,12 +240,26 @@ impl<const N: usize> LuFactors<N> {
         Ok(f)
     }
 
-    /// [`LuFactors::factor`] of `a` into `self`, whose buffers it reuses (the same faer calls,
+    /// [`LuFactors::factor`] of `a` into `self`, whose buffers it reuses (the same operations,
     /// the same checks, the same bits; nothing is moved). On an error `self` holds no usable
     /// factors (a valid permutation, so solving over them is wrong but cannot fail otherwise).
     pub fn refactor(&mut self, a: &[[f64; N]; N]) -> Result<(), SingularPivot> {
         const { assert!(N > 0 && N <= MAX_ORDER) };
         self.lu = *a;
+        if let Ok(a6) = <&mut [f64; 36]>::try_from(self.lu.as_flattened_mut()) {
+            let perm = kernel6::factor(a6)?;
+            for (i, &p) in perm.iter().enumerate() {
+                self.perm[i] = p;
+                self.perm_inv[p] = i;
+            }
+            return Ok(());
+        }
+        self.faer_refactor()
+    }
+
+    /// [`LuFactors::refactor`] through faer at every order (the 6x6 kernel's reference), of the
+    /// matrix already in `self.lu`.
+    fn faer_refactor(&mut self) -> Result<(), SingularPivot> {
         factor_checked(
             self.lu.as_flattened_mut(),
             N,
@@ -224,22 +271,41 @@ impl<const N: usize> LuFactors<N> {
     /// Solves `A x = b` over the factors with faer's triangular solves. A result that is not
     /// finite (an overflow) is reported as [`solve_in_place`] reports it.
     pub fn solve(&self, b: &[f64; N]) -> Result<[f64; N], SingularPivot> {
+        let six = (
+            <&[f64; 36]>::try_from(self.lu.as_flattened()),
+            <&[usize; 6]>::try_from(&self.perm[..]),
+            <&[f64; 6]>::try_from(&b[..]),
+        );
         let mut x = *b;
+        match six {
+            (Ok(lu), Ok(perm), Ok(b6)) => x.copy_from_slice(&kernel6::solve(lu, perm, b6)),
+            _ => self.faer_solve(&mut x),
+        }
+        finite_solution(x)
+    }
+
+    /// [`LuFactors::solve`]'s faer path, in place (the 6x6 kernel's reference).
+    fn faer_solve(&self, x: &mut [f64; N]) {
         let p = PermRef::new_checked(&self.perm, &self.perm_inv, N);
         let mut buf = [MaybeUninit::<u8>::uninit(); 1024];
         let stack = MemStack::new(&mut buf);
         let lu = MatRef::from_column_major_slice(self.lu.as_flattened(), N, N);
-        let rhs = MatMut::from_column_major_slice_mut(&mut x, N, 1);
+        let rhs = MatMut::from_column_major_slice_mut(x, N, 1);
         solve::solve_in_place_with_conj(lu, lu, p, Conj::No, rhs, Par::Seq, stack);
-        if x.iter().all(|v| v.is_finite()) {
-            Ok(x)
-        } else {
-            Err(SingularPivot {
-                index: N - 1,
-                pivot: f64::NAN,
-                scale: f64::NAN,
-            })
-        }
+    }
+}
+
+/// A solution of [`LuFactors::solve`], or its error when an entry is not finite (an overflow),
+/// as [`solve_in_place`] reports it.
+fn finite_solution<const N: usize>(x: [f64; N]) -> Result<[f64; N], SingularPivot> {
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(x)
+    } else {
+        Err(SingularPivot {
+            index: N - 1,
+            pivot: f64::NAN,
+            scale: f64::NAN,
+        })
     }
 }
 
@@ -439,8 +505,49 @@ fn column_major3(a: &[[f64; 3]; 3]) -> [f64; 9] {
 #[doc(hidden)]
 pub mod faer_reference {
     use super::{
-        column_major3, factor_checked, faer_solve_in_place, finite3, kernel3, Lu3, SingularPivot,
+        column_major3, factor_checked, faer_solve_in_place, finite3, finite_solution, kernel3,
+        kernel6, Lu3, LuFactors, SingularPivot,
     };
+
+    /// [`LuFactors::factor`] through faer's `lu_in_place` at every order (the 6x6 kernel's
+    /// reference): the same scale and pivot checks.
+    pub fn lu_factors<const N: usize>(a: &[[f64; N]; N]) -> Result<LuFactors<N>, SingularPivot> {
+        let mut f = LuFactors {
+            lu: *a,
+            ..LuFactors::default()
+        };
+        f.faer_refactor()?;
+        Ok(f)
+    }
+
+    /// [`LuFactors::solve`] through faer's triangular solves at every order.
+    pub fn lu_factors_solve<const N: usize>(
+        f: &LuFactors<N>,
+        b: &[f64; N],
+    ) -> Result<[f64; N], SingularPivot> {
+        let mut x = *b;
+        f.faer_solve(&mut x);
+        finite_solution(x)
+    }
+
+    /// The factors (column by column), the row permutation and its inverse, to compare bit for
+    /// bit.
+    pub fn lu_factors_parts<const N: usize>(
+        f: &LuFactors<N>,
+    ) -> (&[[f64; N]; N], &[usize; N], &[usize; N]) {
+        (&f.lu, &f.perm, &f.perm_inv)
+    }
+
+    /// The 6x6 kernel's factorization of the column-major `a` with the other fusion of the
+    /// update than faer's on this CPU: not faer's bits (the tests show it), so that agreement
+    /// with faer is evidence of the same operations.
+    pub fn lu6_factor_other_fusion(
+        a: &[[f64; 6]; 6],
+    ) -> Result<([f64; 36], [usize; 6]), SingularPivot> {
+        let mut lu: [f64; 36] = std::array::from_fn(|k| a[k / 6][k % 6]);
+        let perm = kernel6::factor_as(&mut lu, !kernel3::faer_fuses())?;
+        Ok((lu, perm))
+    }
 
     /// [`Lu3::factor`] through faer's `lu_in_place`: the factors (column-major) and the row
     /// permutation, after the same pivot checks.
