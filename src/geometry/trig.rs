@@ -46,7 +46,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
         return x.sin_cos();
     }
     // x = k pi/2 + (y0 + y1): `k * PIO2_1` and `r` are exact, `y1` is the tail `y0` lost.
-    let k = (x * std::f64::consts::FRAC_2_PI).round();
+    let k = round_half_away(x * std::f64::consts::FRAC_2_PI);
     let r = x - k * PIO2_1;
     let w = k * PIO2_1T;
     let y0 = r - w;
@@ -59,6 +59,26 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
         2 => (-s, -c),
         _ => (-c, s),
     }
+}
+
+/// `y.round()` (the nearest integer, halves away from zero, the sign of `y`) for `|y| < 2^51`,
+/// inlined: `f64::round` is a libm call (x86-64 has no instruction for halves away from zero,
+/// and `round` showed as 1% of a default run's instructions in callgrind). Adding and subtracting
+/// `1.5 * 2^52` rounds to the nearest integer with halves to even, exactly; the difference `d`
+/// from `y` is exact too, and tells the halves that went to even towards zero (`d = 0.5` with
+/// `y > 0`, `d = -0.5` with `y < 0`), which move one further out.
+#[inline(always)]
+fn round_half_away(y: f64) -> f64 {
+    const TO_INTEGER: f64 = 6_755_399_441_055_744.0;
+    let n = (y + TO_INTEGER) - TO_INTEGER;
+    let d = y - n;
+    let rounded = if (d == 0.5 && y > 0.0) || (d == -0.5 && y < 0.0) {
+        n + 2.0 * d
+    } else {
+        n
+    };
+    // A zero result takes `y`'s sign, as `round` gives it (`-0.3` rounds to `-0.0`).
+    rounded.copysign(y)
 }
 
 /// `sin(x + y)` for `|x| <= pi/4` and a tail `|y|` below half an ulp of `x` (fdlibm's
@@ -141,6 +161,41 @@ mod tests {
         }
         for x in [0.0, -0.0, 1e-300, -1e-20, 1e-8, std::f64::consts::FRAC_PI_4] {
             agrees(x);
+        }
+    }
+
+    #[test]
+    fn rounds_as_f64_round() {
+        // Halves (ties either way), their neighbours, and 10^6 values of the reduction's range,
+        // against `f64::round` bit for bit (|x| <= 1e5 rad makes |y| below 6.4e4).
+        let mut cases = Vec::new();
+        for k in -70_000i32..=70_000 {
+            let half = f64::from(k) + 0.5;
+            cases.extend([half, half.next_up(), half.next_down(), f64::from(k)]);
+        }
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..1_000_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            cases.push((u * 2.0 - 1.0) * 1e5 * std::f64::consts::FRAC_2_PI);
+        }
+        cases.extend([
+            0.49999999999999994,
+            -0.49999999999999994,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+        ]);
+        for y in cases {
+            assert_eq!(
+                round_half_away(y).to_bits(),
+                y.round().to_bits(),
+                "round of {y:e}"
+            );
         }
     }
 
