@@ -31,32 +31,42 @@ const fn at(r: usize, c: usize) -> usize {
 #[inline(always)]
 fn factor_unchecked<const FUSED: bool>(a: &mut [f64; 36]) -> [usize; 6] {
     let mut perm = [0, 1, 2, 3, 4, 5];
-    for k in 0..5 {
-        let (mut imax, mut max) = (k, 0.0);
-        for i in k..6 {
-            let v = a[at(i, k)].abs();
-            if v > max {
-                (imax, max) = (i, v);
-            }
-        }
-        if imax != k {
-            for c in 0..6 {
-                a.swap(at(k, c), at(imax, c));
-            }
-            perm.swap(k, imax);
-        }
-        let inv = 1.0 / a[at(k, k)];
-        for i in k + 1..6 {
-            a[at(i, k)] *= inv;
-        }
-        for j in k + 1..6 {
-            let neg_u = -a[at(k, j)];
-            for i in k + 1..6 {
-                a[at(i, j)] = mul_add::<FUSED>(a[at(i, k)], neg_u, a[at(i, j)]);
-            }
+    // Column by column, each step with its bounds known at compile time (unrolled).
+    column_step::<0, FUSED>(a, &mut perm);
+    column_step::<1, FUSED>(a, &mut perm);
+    column_step::<2, FUSED>(a, &mut perm);
+    column_step::<3, FUSED>(a, &mut perm);
+    column_step::<4, FUSED>(a, &mut perm);
+    perm
+}
+
+/// Step `K` of [`factor_unchecked`]: the pivot of column `K`, the row swap, L's column and the
+/// rank-1 update of the trailing block.
+#[inline(always)]
+fn column_step<const K: usize, const FUSED: bool>(a: &mut [f64; 36], perm: &mut [usize; 6]) {
+    let (mut imax, mut max) = (K, 0.0);
+    for i in K..6 {
+        let v = a[at(i, K)].abs();
+        if v > max {
+            (imax, max) = (i, v);
         }
     }
-    perm
+    if imax != K {
+        for c in 0..6 {
+            a.swap(at(K, c), at(imax, c));
+        }
+        perm.swap(K, imax);
+    }
+    let inv = 1.0 / a[at(K, K)];
+    for i in K + 1..6 {
+        a[at(i, K)] *= inv;
+    }
+    for j in K + 1..6 {
+        let neg_u = -a[at(K, j)];
+        for i in K + 1..6 {
+            a[at(i, j)] = mul_add::<FUSED>(a[at(i, K)], neg_u, a[at(i, j)]);
+        }
+    }
 }
 
 /// faer's solve over the factors `lu` (column-major) and the row permutation `perm`, of one
