@@ -33,7 +33,7 @@ use std::sync::OnceLock;
 
 use faer::traits::pulp::Arch;
 
-use super::{check_pivots, scale_of, SingularPivot};
+use super::{check_pivots, finite_or_overflow, scale_of, SingularPivot};
 
 /// The instruction set faer's kernels run on, detected once (pulp's `Arch::new`, as faer's
 /// `dispatch!` does on every call).
@@ -130,13 +130,5 @@ pub(super) fn solve_in_place(a: &mut [f64; 9], b: &mut [f64]) -> Result<(), Sing
         let z0 = x0 * inv00 + c02 * z2 + c01 * z1;
         x.copy_from_slice(&[z0, z1, z2]);
     }
-    if b.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(SingularPivot {
-            index: 2,
-            pivot: f64::NAN,
-            scale: f64::NAN,
-        })
-    }
+    finite_or_overflow(b, 3)
 }

@@ -97,15 +97,7 @@ fn solve_in_place6(a: &mut [f64], b: &mut [f64]) -> Result<(), SingularPivot> {
         let x6 = <&mut [f64; 6]>::try_from(x).expect("a column of 6");
         *x6 = kernel6::solve(a6, &perm, x6);
     }
-    if b.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(SingularPivot {
-            index: 5,
-            pivot: f64::NAN,
-            scale: f64::NAN,
-        })
-    }
+    finite_or_overflow(b, 6)
 }
 
 /// [`solve_in_place`] through faer for every order (the kernels' reference for n = 3 and 6).
@@ -125,7 +117,13 @@ fn faer_solve_in_place(
     let lu = MatRef::from_column_major_slice(a, n, n);
     let rhs = MatMut::from_column_major_slice_mut(b, n, nrhs);
     solve::solve_in_place_with_conj(lu, lu, p, Conj::No, rhs, Par::Seq, stack);
-    if b.iter().all(|v| v.is_finite()) {
+    finite_or_overflow(b, n)
+}
+
+/// `Ok` when every value of a solution of order `n` is finite, else the error that reports an
+/// overflow (the last pivot, its value and the scale unknown).
+fn finite_or_overflow(values: &[f64], n: usize) -> Result<(), SingularPivot> {
+    if values.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
         Err(SingularPivot {
@@ -298,15 +296,7 @@ impl<const N: usize> LuFactors<N> {
 /// A solution of [`LuFactors::solve`], or its error when an entry is not finite (an overflow),
 /// as [`solve_in_place`] reports it.
 fn finite_solution<const N: usize>(x: [f64; N]) -> Result<[f64; N], SingularPivot> {
-    if x.iter().all(|v| v.is_finite()) {
-        Ok(x)
-    } else {
-        Err(SingularPivot {
-            index: N - 1,
-            pivot: f64::NAN,
-            scale: f64::NAN,
-        })
-    }
+    finite_or_overflow(&x, N).map(|()| x)
 }
 
 impl<const N: usize> Default for LuFactors<N> {
@@ -481,15 +471,7 @@ pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Result<[f64; 3], SingularPivot>
 
 /// `x`, or the error [`solve3`] reports for a solution that is not finite (an overflow).
 fn finite3(x: [f64; 3]) -> Result<[f64; 3], SingularPivot> {
-    if x.iter().all(|v| v.is_finite()) {
-        Ok(x)
-    } else {
-        Err(SingularPivot {
-            index: 2,
-            pivot: f64::NAN,
-            scale: f64::NAN,
-        })
-    }
+    finite_or_overflow(&x, 3).map(|()| x)
 }
 
 /// Column-major copy of the row-major 3x3 `a`.
